@@ -31,12 +31,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from normalform import load_model  # noqa: E402
+from normalform import datasets, load_model  # noqa: E402
 from normalform.identify import (ContinuationForward, NormalFormForward, fit_free_decay, fit_lco_amplitudes,  # noqa: E402
                                  lco_measurements, load_lco_measurements, paper_parametrisation,
                                  simulate_free_decay)
 
-DATA = ROOT.parent / "shared" / "data" / "flutter_rig"
+DATA = datasets.path("flutter_rig")
 TRUE_LIN = {"I_a": 0.1724, "c_a": 0.5628, "c_h": 14.5756}
 TRUE_INIT = {"h": 0.02, "h_dot": -0.5, "alpha": 0.01, "alpha_dot": -0.8}
 NOISE = (5e-4, 1e-3)

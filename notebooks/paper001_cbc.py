@@ -39,7 +39,7 @@ ROOT = Path.cwd() if (Path.cwd() / "models").exists() else Path.cwd().parent
 sys.path.insert(0, str(ROOT))
 
 import normalform
-from normalform import continue_from_hopf, load_model
+from normalform import continue_from_hopf, datasets, load_model
 from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, switch_off
 from normalform.forced import control_unfolding, forced_hopf_symbolic
 
@@ -222,7 +222,7 @@ fig5 = figure5()
 def figure6():
     import csv
 
-    meas = list(csv.DictReader(open(ROOT.parent / "shared" / "data" / "flutter_rig" / "lco_unstable_model1.csv")))
+    meas = list(csv.DictReader(open(datasets.path("flutter_rig", "lco_unstable_model1.csv"))))
     if not meas:
         meas = []
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))

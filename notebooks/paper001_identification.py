@@ -12,7 +12,7 @@
 # Linear grey-box model from the zero-wind free decay ((5.7)-(5.10)), checked against the flutter
 # speed and frequency measured by CBC (Fig. 8); then the nonlinear pitch stiffness (k_a2, k_a3) from
 # the measured unstable-LCO amplitudes ((5.12)-(5.14)) with the normal form and with continuation as
-# forward models.  Data: `shared/data/flutter_rig` (real public measurements, SI units).
+# forward models.  Data: `normalform.datasets` (real public measurements of the rig, SI units, MIT).
 # Runs as plain `python notebooks/paper001_identification.py` from the repository root.
 
 # %%
@@ -29,12 +29,12 @@ import numpy as np  # noqa: E402
 
 ROOT = Path.cwd() if (Path.cwd() / "models").exists() else Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from normalform import CONVENTION, load_model  # noqa: E402
+from normalform import CONVENTION, datasets, load_model  # noqa: E402
 from normalform.identify import (ContinuationForward, NormalFormForward, authors_parametrisation,  # noqa: E402
                                  fit_free_decay, fit_lco_amplitudes, flutter_from_lcos, load_free_decay,
                                  load_lco_measurements, paper_parametrisation, predict_branch)
 
-DATA = ROOT.parent / "shared" / "data" / "flutter_rig"
+DATA = datasets.path("flutter_rig")  # shipped with the package (normalform.datasets)
 OUT = ROOT / "notebooks" / "figures"
 OUT.mkdir(exist_ok=True)
 T0 = time.perf_counter()

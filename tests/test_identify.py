@@ -11,16 +11,14 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from normalform import DataError, hopf_point
+from normalform import DataError, datasets, hopf_point
 from normalform.identify import (ContinuationForward, NormalFormForward, fit_free_decay, fit_lco_amplitudes,
                                  flutter_from_lcos, free_decay_record, lco_measurements, load_free_decay,
                                  load_lco_measurements, authors_parametrisation, paper_parametrisation,
                                  simulate_free_decay, whiteness_test)
 from normalform.identify.freedecay import LinearGreyBox, _orbit
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "flutter_rig"
-needs_data = pytest.mark.skipif(not (DATA / "free_decay_model1.csv").exists(),
-                                reason=f"rig data not found at {DATA} (shared/ must sit beside the clone)")
+DATA = datasets.path("flutter_rig")
 W_A = 17.718582566246432  # measured pitch frequency stored with the free decay (parameter_sets.json)
 TABLE2 = {"I_a": 0.1724, "c_a": 0.5628, "c_h": 14.5756}
 TRUE_INIT = {"h": 0.02, "h_dot": -0.5, "alpha": 0.01, "alpha_dot": -0.8}
@@ -65,7 +63,6 @@ def test_record_too_short_for_fit(flutter_rig):
         fit_free_decay(flutter_rig, rec, paper_parametrisation(flutter_rig))
 
 
-@needs_data
 def test_real_data_sampling_consistent_and_too_few_lcos():
     rec = load_free_decay(DATA / "free_decay_model1.csv")
     assert rec.n == 15001 and rec.Ts == 2e-4 and abs(rec.t[0] - 1.2904) < 1e-9
@@ -202,7 +199,6 @@ def test_whiteness_detects_colour():
 
 
 # ---------------------------------------------------------------------- real free decay
-@needs_data
 def test_real_free_decay_against_table2_and_cbc(flutter_rig):
     rec = load_free_decay(DATA / "free_decay_model1.csv")
     fit = fit_free_decay(flutter_rig, rec, authors_parametrisation(flutter_rig, W_A))
@@ -235,7 +231,6 @@ def test_flutter_from_lcos_exact_line():
     assert abs(est.speed - 18.0) < 1e-10 and abs(est.frequency_hz - 2.5) < 1e-10 and est.speed_std < 1e-8
 
 
-@needs_data
 def test_flutter_from_real_lcos_matches_published():
     meas = load_lco_measurements(DATA / "lco_unstable_model1.csv")
     est = flutter_from_lcos(meas)
@@ -270,7 +265,6 @@ def test_order3_kernel_is_the_closed_form_and_fit_is_linear_ls(flutter_rig, nf3)
     assert abs(fit.l1_std - 2 * s**-3 * sd_s) < 1e-3 * fit.l1_std
 
 
-@needs_data
 def test_real_lcos_normal_form_fit(flutter_rig, nf3):
     meas = load_lco_measurements(DATA / "lco_unstable_model1.csv")
     fit_lco_amplitudes(flutter_rig, meas, nf3)  # warm-up

@@ -24,9 +24,9 @@ __all__ = ["add_identify_command", "run_identify"]
 
 EXAMPLES = """\
 examples:
-  normalform identify linear models/flutter_rig.py ../shared/data/flutter_rig/free_decay_model1.csv \\
-      --parametrisation authors --w-a 17.718582566246432 --lco ../shared/data/flutter_rig/lco_unstable_model1.csv
-  normalform identify nonlinear models/flutter_rig.py ../shared/data/flutter_rig/lco_unstable_model1.csv --order 3
+  normalform identify linear models/flutter_rig.py normalform/datasets/flutter_rig/free_decay_model1.csv \\
+      --parametrisation authors --w-a 17.718582566246432 --lco normalform/datasets/flutter_rig/lco_unstable_model1.csv
+  normalform identify nonlinear models/flutter_rig.py normalform/datasets/flutter_rig/lco_unstable_model1.csv --order 3
   normalform identify nonlinear models/flutter_rig.py LCO.csv --forward continuation --branch -o fit.json
 Column formats: free decay t_s, heave_m, pitch_rad[, in_id_segment]; LCOs wind_speed_m_s, heave_amp_cbc_m,
 frequency_cbc_hz (SI units; other units are rejected).

@@ -1,4 +1,4 @@
-"""Readers and validators for the rig's measured data (the CSV formats of ``shared/data/flutter_rig``).
+"""Readers and validators for the rig's measured data (the CSV formats of the shipped data set, :mod:`normalform.datasets`).
 
 Every check that fails raises :class:`~normalform.errors.DataError` with a message that says
 what is wrong and what to do: NaNs, records too short for the requested fit, inconsistent
