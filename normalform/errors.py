@@ -24,6 +24,9 @@ __all__ = [
     "ControlDesignError",
     "UncontrollableError",
     "IllConditionedWarning",
+    "UnsupportedFunctionError",
+    "ValidityWarning",
+    "CrossCheckWarning",
 ]
 
 
@@ -92,3 +95,15 @@ class UncontrollableError(ControlDesignError):
 
 class IllConditionedWarning(UserWarning):
     """A computation is ill-conditioned (e.g. eigenvectors near a defective eigenvalue)."""
+
+
+class UnsupportedFunctionError(ModelError):
+    """The right-hand side uses a function the Taylor (jet) expansion cannot expand."""
+
+
+class ValidityWarning(UserWarning):
+    """A result holds only in a small neighbourhood (near-resonance, weakly damped modes)."""
+
+
+class CrossCheckWarning(UserWarning):
+    """Two independent computations of the same coefficient disagree, or a certificate failed."""

@@ -34,6 +34,7 @@ equilibrium.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
@@ -48,7 +49,9 @@ from .errors import (
     NotAHopfPointError,
     ParameterError,
     ResonanceError,
+    UnsupportedFunctionError,
 )
+from .jets import SUPPORTED_FUNCTIONS, JetRing, NotExact, ParameterNotPolynomial, expand, unsupported_functions
 from .linear import CONVENTION, DefectiveHopfPoint, HopfPoint, hopf_point
 from .model import System
 from .series import DomainField, FloatField, Series, SeriesRing
@@ -158,13 +161,15 @@ def _exact_number(v: float, tol: float = 1e-12, max_den: int = 10**6):
 
 
 def _is_exact_expr(e: sp.Expr) -> bool:
-    """Rational coefficients only: no floats, no pi/E/sqrt, no transcendental functions."""
+    """Rational constants only: no floats, no pi/E, no I, no irrational numbers.
+
+    Functions (``sin``, ``exp``, ...) and non-integer powers are allowed: the jet expansion
+    decides whether their values at the point are rational (``sin 0 = 0``, ``sqrt 4 = 2``) and
+    falls back to floating point otherwise.
+    """
     if e.atoms(sp.Float) or e.atoms(sp.NumberSymbol) or e.has(sp.I):
         return False
-    if any(not a.is_Rational for a in e.atoms(sp.Number)):
-        return False
-    return all(isinstance(a, (sp.Add, sp.Mul, sp.Pow, sp.Symbol, sp.Number)) for a in sp.preorder_traversal(e)) and all(
-        p.exp.is_Integer for p in e.atoms(sp.Pow))
+    return all(a.is_Rational for a in e.atoms(sp.Number))
 
 
 def _exact_hopf_data(system, hopf, keep, subs_exact):
@@ -235,121 +240,70 @@ def _exact_field(keep):
 def _taylor(system, par, keep, gen_params, subs, x0, p0, order, mu_weight, field_, ring):
     """Taylor polynomial of f(x0 + y, p0 + mu) minus its linear part, as Series coefficients.
 
+    Expanded by jet arithmetic (:mod:`normalform.jets`) on the original expressions: exact
+    when ``field_`` is exact (the point then is exact: a Newton residue was snapped away by
+    :func:`_exact_hopf_data`), in floating point at the given point otherwise.
+
     Returns a list (per equation) of dicts ``alpha -> Series`` where ``alpha`` is a tuple of
     exponents of ``(y_1 .. y_n, mu)`` and the Series holds the parameter dependence.
+
+    Raises
+    ------
+    jets.NotExact, jets.ParameterNotPolynomial (handled by the caller)
     """
+    from sympy import QQ
+
     n = system.n
-    ys = sp.symbols(f"y_0:{n}", real=True)
-    mu = sp.Symbol("mu_", real=True)
-    t = sp.Symbol("t_", positive=True)
-    gens = list(ys) + [mu] + (list(keep) if gen_params else [])
+    exact = field_.exact
+    carried = tuple(keep) if gen_params else ()
+    domain = (QQ.frac_field(*keep) if keep and not gen_params else QQ) if exact else None
+    jr = JetRing(n + 1, order, [1] * n + [mu_weight], len(carried), exact=exact, domain=domain)
+    num = jr.ops.number
+    leaves = {}
+    for i, s in enumerate(system.states):
+        leaves[s] = jr.variable(i, num(x0[i]))
+    leaves[par] = jr.variable(n, num(p0))
+    for i, s in enumerate(carried):
+        leaves[s] = jr.parameter(i)
+    if exact and keep and not gen_params:
+        leaves.update({s: s for s in keep})
+    for p, v in subs.items():
+        leaves[p] = v if exact else float(v)
+    jets = expand(list(system.rhs), leaves, jr)
+    if exact:
+        src = jr.ops.domain
+        conv = lambda c: field_.domain.convert_from(c, src)
+    else:
+        conv = complex
+    defaults = [float(system.defaults[s.name]) for s in carried]
     out = []
-    shift = {s: x0[i] + ys[i] for i, s in enumerate(system.states)}
-    for i, e in enumerate(system.rhs):
-        e = e.xreplace(subs)
-        e = e.xreplace(shift)
-        e = e.xreplace({par: p0 + mu})
-        try:
-            poly_terms = _polynomial_terms(e, gens, field_.exact, keep if not gen_params else ())
-        except _NotPolynomial:
-            if gen_params and keep and not e.is_polynomial(*keep):
-                raise _NeedsFractionField() from None
-            scaled = e.xreplace({**{y: t * y for y in ys}, mu: t**mu_weight * mu})
-            ser = sp.series(scaled, t, 0, order + 1).removeO().subs(t, 1)
-            poly_terms = sp.Poly(sp.expand(ser), *gens).terms()
+    for i, jet in enumerate(jets):
+        res = 0.0
+        for key, c in jet.c[0].items():
+            e = jr.unpack(key)
+            res += abs(float(c) if not (exact and keep and not gen_params) else complex(sp.N(
+                jr.ops.to_sympy(c).xreplace({s: system.defaults[s.name] for s in keep})))) * math.prod(
+                d ** pe for d, pe in zip(defaults, e[n + 1:]))
+        if res > 1e-10:
+            raise NotAHopfPointError(
+                f"f({system.states[i].name}') = {res:.3g} at the Hopf point: x0 is not an equilibrium"
+                + (" for all values of the symbolic parameters (they must not move the equilibrium)." if keep else ".")
+            )
         terms: dict = {}
-        for monom, c in poly_terms:
-            alpha = monom[: n + 1]
-            deg = sum(alpha[:n]) + mu_weight * alpha[n]
-            if deg > order or deg == 0:
-                if deg == 0 and c != 0:
-                    val = complex(sp.N(c.xreplace({s: system.defaults[s.name] for s in keep}) if keep else c))
-                    if abs(val) > 1e-10:
-                        raise NotAHopfPointError(
-                            f"f({system.states[i].name}') = {val:.3g} at the Hopf point: x0 is not an equilibrium"
-                            + (" for all values of the symbolic parameters (they must not move the equilibrium)."
-                               if keep else ".")
-                        )
-                continue
-            if sum(alpha[:n]) == 1 and alpha[n] == 0:
-                continue  # linear part: A
-            pexp = monom[n + 1:] if gen_params else ()
-            coeff = field_.from_sympy(c)
-            if field_.is_zero(coeff):
-                continue
-            s = terms.setdefault(alpha, ring.zero())
-            key = ring.key(0, 0, 0, pexp)
-            s.terms[key] = s.terms.get(key, field_.zero) + coeff
+        for comp in jet.c[1:]:
+            for key, c in comp.items():
+                e = jr.unpack(key)
+                alpha = e[: n + 1]
+                if alpha[n] == 0 and sum(alpha[:n]) == 1:
+                    continue  # linear part: A
+                coeff = conv(c)
+                if field_.is_zero(coeff):
+                    continue
+                s = terms.setdefault(alpha, ring.zero())
+                k = ring.key(0, 0, 0, e[n + 1:])
+                s.terms[k] = s.terms.get(k, field_.zero) + coeff
         out.append(terms)
     return out
-
-
-class _NeedsFractionField(Exception):
-    pass
-
-
-class _NotPolynomial(Exception):
-    pass
-
-
-def _polynomial_terms(expr, gens, exact, domain_symbols=()):
-    """Expand ``expr`` as a polynomial in ``gens`` with sparse ring arithmetic.
-
-    Much faster than ``Poly(expand(expr))`` on the nested products that a mechanical model
-    produces (M^-1 times sums): the expression tree is folded bottom-up with SymPy's
-    ``PolyElement`` arithmetic.  Raises _NotPolynomial for non-polynomial nodes.
-    Returns ``[(monomial exponents, SymPy coefficient), ...]``.
-    """
-    from sympy import QQ, RR
-    from sympy.polys.rings import ring as make_ring
-
-    if domain_symbols:
-        dom = QQ.frac_field(*domain_symbols)
-    else:
-        dom = QQ if exact else RR
-    R, *gs = make_ring([str(g) for g in gens], dom)
-    index = {g: gs[i] for i, g in enumerate(gens)}
-    genset = set(gens)
-    memo = {}
-
-    def const(e):
-        if exact or domain_symbols:
-            try:
-                return R(dom.from_sympy(e))
-            except Exception:
-                raise _NotPolynomial() from None
-        v = sp.N(e, 17)
-        if not v.is_number or v.has(sp.I):
-            raise _NotPolynomial()
-        return R(dom.from_sympy(sp.Float(v, 17)))
-
-    def conv(e):
-        r = memo.get(e)
-        if r is not None:
-            return r
-        if not (e.free_symbols & genset):
-            r = const(e)
-        elif e in index:
-            r = index[e]
-        elif e.is_Add:
-            r = R.zero
-            for a in e.args:
-                r = r + conv(a)
-        elif e.is_Mul:
-            r = R.one
-            for a in e.args:
-                r = r * conv(a)
-        elif e.is_Pow and e.exp.is_Integer and e.exp >= 0:
-            r = conv(e.base) ** int(e.exp)
-        else:
-            raise _NotPolynomial()
-        memo[e] = r
-        return r
-
-    P = conv(expr)
-    return [(m, dom.to_sympy(c)) for m, c in P.items()]
-
-
 
 
 def _compose(G, H, mu_series, maxdeg, ring):
@@ -560,26 +514,47 @@ def center_manifold(
             "that needs an exact model with a rational Hopf point (then coefficients are rational functions). "
             "Keep symbolic only parameters of the nonlinear terms, or give exact defaults."
         )
-    if exact_data is not None:
-        x0, p0, omega = exact_data
-        field_ = _exact_field(keep if linear_has_keep else ())
-        gen_params = not linear_has_keep
-        subs = subs_exact
-    else:
-        field_ = FloatField()
-        x0 = [float(v) for v in hopf.equilibrium]
-        p0 = float(hopf.value)
-        omega = hopf.omega
-        gen_params = True
-        subs = {p: sp.Float(float(values[p.name]), 17) if not values[p.name].is_Rational else values[p.name]
-                for p in system.parameters if p not in keep and p != par}
-    ring = SeriesRing(field_, int(order), int(mu_weight), tuple(keep) if gen_params else ())
-    try:
+    unsupported = unsupported_functions(list(system.rhs), system.states)
+    if unsupported:
+        raise UnsupportedFunctionError(
+            f"the right-hand side uses {', '.join(unsupported)}, which the Taylor (jet) expansion does not support; "
+            f"supported: {', '.join(SUPPORTED_FUNCTIONS)} and + - * / powers. Rewrite the model with these."
+        )
+
+    def expansion(exact_data):
+        if exact_data is not None:
+            x0, p0, omega = exact_data
+            field_ = _exact_field(keep if linear_has_keep else ())
+            gen_params = not linear_has_keep
+            subs = subs_exact
+        else:
+            field_ = FloatField()
+            x0 = [float(v) for v in hopf.equilibrium]
+            p0 = float(hopf.value)
+            omega = hopf.omega
+            gen_params = True
+            subs = {p: sp.Float(float(values[p.name]), 17) if not values[p.name].is_Rational else values[p.name]
+                    for p in system.parameters if p not in keep and p != par}
+        ring = SeriesRing(field_, int(order), int(mu_weight), tuple(keep) if gen_params else ())
         G = _taylor(system, par, keep, gen_params, subs, x0, p0, order, mu_weight, field_, ring)
-    except _NeedsFractionField:
+        return x0, p0, omega, field_, gen_params, subs, ring, G
+
+    try:
+        try:
+            x0, p0, omega, field_, gen_params, subs, ring, G = expansion(exact_data)
+        except NotExact:
+            if exact is True or linear_has_keep:
+                raise ModelError(
+                    "exact arithmetic was needed (exact=True, or symbolic parameters in the linear part), but a "
+                    "function of the model takes an irrational value at the Hopf point (e.g. exp(1/2)); use "
+                    "exact='auto' and keep symbolic only parameters of the nonlinear terms."
+                ) from None
+            exact_data = None
+            x0, p0, omega, field_, gen_params, subs, ring, G = expansion(None)
+    except ParameterNotPolynomial:
         raise ModelError(
-            f"symbolic parameters {[s.name for s in keep]} enter non-polynomially; keep them numeric or give an "
-            "exact model."
+            f"symbolic parameters {[s.name for s in keep]} enter non-polynomially (under a function, a "
+            "non-integer power or in a denominator); keep them numeric (symbolic=None) or give an exact model."
         ) from None
 
     n = system.n
