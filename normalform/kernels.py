@@ -19,7 +19,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import sympy as sp
 
-__all__ = ["compile_expressions", "Kernel", "SparseTensor", "SystemKernels", "system_kernels"]
+__all__ = ["compile_expressions", "numeric_constants", "Kernel", "SparseTensor", "SystemKernels", "system_kernels"]
 
 
 def _flatten_args(args: Sequence[Any]) -> list[Any]:
@@ -51,15 +51,34 @@ class Kernel:
         return res
 
 
+_INT_EXACT = 2**53  # integers below this are exact in float64 (and stay integers: exponents)
+
+
+def numeric_constants(e: sp.Expr) -> sp.Expr:
+    """``e`` with exact numbers numpy cannot take made floating point (17 digits).
+
+    Rationals and integers of ``2**53`` or more become ``Float``; ``sqrt(n)`` and other
+    powers of numbers then evaluate to floats.  Without this, lambdify prints a big
+    rational's ``sqrt`` as ``numpy.sqrt(<Python int>)``, which numpy refuses (TypeError on
+    object arrays).  Small integers stay exact, so ``x**2`` keeps an integer exponent.
+    """
+    e = sp.sympify(e)
+    reps = {a: sp.Float(a, 17) for a in e.atoms(sp.Rational) if not (a.is_Integer and abs(a) < _INT_EXACT)}
+    return e.xreplace(reps) if reps else e
+
+
 def compile_expressions(exprs: Sequence[sp.Expr], args: Sequence[Any], name: str = "kernel") -> Kernel:
     """Compile expressions of ``args`` (symbols or lists of symbols) into a :class:`Kernel`.
 
     This is the single place where the toolkit calls :func:`sympy.lambdify` (``cse=True``).
+    Exact numbers are converted to floats first (:func:`numeric_constants`), so kernels of
+    exact models with large rationals evaluate in float64.
     """
     exprs = tuple(sp.sympify(e) for e in exprs)
     if not exprs:
         return Kernel((), lambda *a: [], name)
-    func = sp.lambdify(_flatten_args(args), list(exprs), modules="numpy", cse=True, docstring_limit=0)
+    numeric = [numeric_constants(e) for e in exprs]
+    func = sp.lambdify(_flatten_args(args), numeric, modules=["numpy", "scipy"], cse=True, docstring_limit=0)
     return Kernel(exprs, func, name)
 
 
