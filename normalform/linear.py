@@ -358,9 +358,17 @@ class HopfPoint(ImaginaryPair):
     def resonances(self) -> list[str]:
         return list(self.diagnostics.get("resonances", []))
 
+    @property
+    def validity_warnings(self) -> list[dict]:
+        """Near-resonances ``k i omega`` (k = 1..4) and weakly damped modes, with their relative
+        distance (:func:`normalform.validity.validity_warnings`)."""
+        from .validity import validity_warnings
+
+        return validity_warnings(self.eigenvalues, self.omega, self.transversality)
+
     def _extra_dict(self) -> dict:
         return {"eigenvalue_derivative": _pairs([self.eigenvalue_derivative])[0], "q": _pairs(self.q),
-                "p": _pairs(self.p)}
+                "p": _pairs(self.p), "validity_warnings": self.validity_warnings}
 
     def __str__(self) -> str:
         return (
