@@ -123,7 +123,10 @@ class InvariantCoefficients:
         ``qq_error = |<q,q> - 1|``, ``equilibrium_residual = ||f(x0)||_inf``,
         ``residual_<h>`` (normwise backward error of each solve), ``cond_<k>`` (1-norm
         condition estimates of ``k i omega - A`` and of the bordered matrix),
-        ``G21_bordered_error = |s - G21| / |G21|`` from K5 (0 if ``G21 = 0``).
+        ``G21_bordered_error = |s - G21| / |G21|`` from K5 (0 if ``G21 = 0``),
+        ``c1_terms_scale`` and ``c2_terms_scale``: the sums of the absolute values of the
+        projected terms of K3 and K9 (``/2``, ``/12``), the size against which a vanishing
+        ``c1`` or ``c2`` is judged (:mod:`normalform.criticality`).
     """
 
     c1: complex
@@ -194,6 +197,50 @@ class _Form:
         return np.bincount(rows, weights=terms.real, minlength=self.n) + 1j * np.bincount(
             rows, weights=terms.imag, minlength=self.n
         )
+
+
+class _CircleForms:
+    """``B, C, D, E`` as Taylor coefficients of the compiled ``f`` on complex circles.
+
+    ``D^k f(x0)(v1..vk)`` from ``f(x0 + t w)`` on ``|t| = radius`` by the DFT and polarisation
+    (the machinery of :func:`normalform.numeric.multilinear_form`).
+    """
+
+    def __init__(self, system, x0, pvec, radius, points, diag):
+        from .numeric import NumericModel, _check_circle, _scale_vector
+
+        self.model = NumericModel.from_system(system)
+        self.x0, self.pvec = np.asarray(x0, dtype=float), np.asarray(pvec, dtype=float)
+        self.radius, self.points = _check_circle(radius, points)
+        self.scale = _scale_vector(self.model, self.x0, None)
+        self.cache: dict = {}
+        self.roundoff = 0.0  # the largest a-priori round-off bound of the forms evaluated
+
+    def _key(self, vectors):
+        return tuple(np.ascontiguousarray(v, dtype=complex).tobytes() for v in vectors)
+
+    def prefetch(self, requests) -> None:
+        """Evaluate several forms in one batch of ``f`` calls (the formulas then hit the cache)."""
+        from .numeric import _forms_at
+
+        todo = [tuple(r) for r in requests if self._key(r) not in self.cache]
+        if not todo:
+            return
+        vals, rounds, _, _ = _forms_at(self.model, self.x0, self.pvec, todo, self.scale, (self.radius,), self.points)
+        for r, v, ro in zip(todo, vals, rounds):
+            self.cache[self._key(r)] = v[0]
+            self.roundoff = max(self.roundoff, float(ro[0]))
+
+    def form(self, k: int):
+        def evaluate(*vectors):
+            if len(vectors) != k:
+                raise TypeError(f"a {k}-linear form takes {k} vectors, got {len(vectors)}")
+            key = self._key(vectors)
+            if key not in self.cache:
+                self.prefetch([vectors])
+            return self.cache[key]
+
+        return evaluate
 
 
 # ---------------------------------------------------------------------- linear algebra
@@ -399,6 +446,10 @@ def invariant_coefficients(
     normalize: bool = True,
     tol: float = 1e-8,
     estimate_condition: bool = True,
+    forms: str = "derivatives",
+    radius: float = 0.4,
+    points: int = 32,
+    jacobian: np.ndarray | None = None,
 ) -> InvariantCoefficients:
     """First (and second) Lyapunov coefficients at a given Hopf point, by Kuznetsov's formulas.
 
@@ -437,6 +488,23 @@ def invariant_coefficients(
         ``scale = max(||A||_1, omega)``) and of the equilibrium check.
     estimate_condition : bool, keyword-only
         Compute 1-norm condition estimates of the solves (a few extra solves when sparse).
+    forms : {"derivatives", "circles"}, keyword-only
+        How ``B, C, D, E`` are evaluated: ``"derivatives"`` (default) from the compiled
+        symbolic derivative tensors (:meth:`normalform.kernels.SystemKernels.derivative`);
+        ``"circles"`` as Taylor coefficients of the compiled ``f`` on complex circles
+        (Cauchy's formula by the DFT, polarisation for mixed forms; :mod:`normalform.numeric`),
+        which needs no symbolic differentiation: cheap for transcendental right-hand sides,
+        where the fifth derivatives of nested functions are large expressions.  The whole
+        computation is repeated with circles of ``0.7 radius``: ``diagnostics["c1_circle_error"]``
+        and ``["c2_circle_error"]`` are the absolute differences, but at least ten times
+        ``sum |p_i|`` times the forms' a-priori round-off bound (error estimates; about
+        ``1e-15`` absolute on O(1) models, i.e. limited by round-off ``eps |f| / r^5`` in ``E``).
+    jacobian : ndarray, keyword-only, optional
+        ``A = f_x(x0)`` if already known (e.g. the Hopf point's); otherwise it is compiled from
+        the model (one symbolic differentiation).
+    radius, points : keyword-only
+        The circles of ``forms="circles"`` (radius in units of ``max(1, |x0|_inf)``; default
+        0.4 and 32 points: exact for polynomials of degree < 32).
 
     Returns
     -------
@@ -478,6 +546,8 @@ def invariant_coefficients(
         raise ValueError(f"omega must be a positive frequency (eigenvalues +-i omega, omega > 0), got {omega!r}.")
     if sparse not in (True, False, "auto"):
         raise ValueError(f"sparse must be True, False or 'auto', got {sparse!r}.")
+    if forms not in ("derivatives", "circles"):
+        raise ValueError(f"forms must be 'derivatives' or 'circles', got {forms!r}.")
     n = system.n
     use_sparse = (n >= SPARSE_THRESHOLD) if sparse == "auto" else bool(sparse)
     x0 = _state_vector(system, x0)
@@ -486,11 +556,16 @@ def invariant_coefficients(
     diag: dict[str, float] = {}
 
     # ---- the linearisation and the equilibrium check
+    if jacobian is not None:
+        J = jacobian.toarray() if sps.issparse(jacobian) else np.asarray(jacobian)
+        if J.shape != (n, n) or not np.all(np.isfinite(J)) or np.iscomplexobj(J) and np.any(J.imag != 0):
+            raise ValueError(f"jacobian must be a real finite {n}x{n} matrix, got shape {J.shape}.")
+        J = np.asarray(J.real, dtype=float)
     if use_sparse:
-        A = sps.csc_matrix(kern.jac.to_scipy(x0, pvec), dtype=float)
+        A = sps.csc_matrix(kern.jac.to_scipy(x0, pvec) if jacobian is None else J, dtype=float)
         normA = float(spla.norm(A, 1))
     else:
-        A = np.asarray(kern.jac.dense(x0, pvec), dtype=float).reshape(n, n)
+        A = np.asarray(kern.jac.dense(x0, pvec) if jacobian is None else J, dtype=float).reshape(n, n)
         normA = float(np.linalg.norm(A, 1))
     scale = max(normA, omega)
     fx = np.asarray(kern.f(x0, pvec), dtype=float).reshape(n)
@@ -555,14 +630,25 @@ def invariant_coefficients(
         )
 
     # ---- multilinear forms at the point (entries evaluated once)
-    B = _Form(kern.derivative(2), x0, pvec)
-    C = _Form(kern.derivative(3), x0, pvec)
+    if forms == "derivatives":
+        providers = [(_Form(kern.derivative(2), x0, pvec), _Form(kern.derivative(3), x0, pvec),
+                      lambda: (_Form(kern.derivative(4), x0, pvec), _Form(kern.derivative(5), x0, pvec)),
+                      lambda requests: None)]
+    else:
+        # the circles at radius and at 0.7 radius: the difference of the coefficients is their error estimate
+        providers = []
+        circles = []
+        for r in (radius, 0.7 * radius):
+            circ = _CircleForms(system, x0, pvec, r, points, diag)
+            circles.append(circ)
+            providers.append((circ.form(2), circ.form(3), lambda circ=circ: (circ.form(4), circ.form(5)),
+                              circ.prefetch))
     qb = q.conj()
     iw = 1j * omega
 
     solvers: dict[Any, _Solve] = {}
 
-    def solver(k: int) -> _Solve:
+    def solver(k: int, diag) -> _Solve:
         if k not in solvers:
             label = "A" if k == 0 else f"{k} i omega - A"
             s = _Solve(_shifted(A, k * iw, use_sparse), use_sparse, label)
@@ -573,63 +659,90 @@ def invariant_coefficients(
             solvers[k] = s
         return solvers[k]
 
-    def solve(k: int, rhs: np.ndarray, name: str, real: bool = False) -> np.ndarray:
-        s = solver(k)
-        if real:
-            rhs = rhs.real
-        h = s.solve(rhs)
-        if real:
-            h = np.asarray(h).real
-        diag[f"residual_{name}"] = s.backward_error(h, rhs)
-        return h
+    def kuznetsov(B, C, more, prefetch, diag):
+        """K1-K9 of the module docstring with the forms B, C (and D, E from ``more()``);
+        ``prefetch`` batches the forms each stage needs (circles: one set of ``f`` calls)."""
 
-    # K1, K2, K3
-    h20 = solve(2, B(q, q), "h20")
-    h11 = solve(0, B(q, qb), "h11", real=True)
-    R21 = C(q, q, qb) + B(qb, h20) + 2 * B(q, h11)
-    G21 = complex(np.vdot(p, R21))
-    c1 = G21 / 2
-    result = dict(c1=c1, l1=c1.real / omega, c2=None, l2=None, G21=G21, G32=None, h20=h20, h11=h11)
+        def solve(k: int, rhs: np.ndarray, name: str, real: bool = False) -> np.ndarray:
+            s = solver(k, diag)
+            if real:
+                rhs = rhs.real
+            h = s.solve(rhs)
+            if real:
+                h = np.asarray(h).real
+            diag[f"residual_{name}"] = s.backward_error(h, rhs)
+            return h
 
-    if order == 2:
-        D = _Form(kern.derivative(4), x0, pvec)
-        E = _Form(kern.derivative(5), x0, pvec)
-        # K5: bordered (Fredholm) solve for h21
-        K = _Solve(_bordered(_shifted(A, iw, use_sparse), q, p, use_sparse), use_sparse,
-                   "the bordered matrix [[i omega - A, q], [p^H, 0]]")
-        rhs = np.concatenate([R21, [0.0]])
-        sol = K.solve(rhs)
-        h21, s21 = sol[:n], complex(sol[n])
-        diag["residual_h21"] = K.backward_error(sol, rhs)
-        diag["G21_bordered_error"] = float(abs(s21 - G21) / abs(G21)) if G21 != 0 else float(abs(s21))
-        diag["ph21"] = float(abs(np.vdot(p, h21)))
-        if estimate_condition:
-            diag["cond_bordered"] = K.condition()
-            _check_condition(diag["cond_bordered"], "the bordered matrix")
-        h02, h12 = h20.conj(), h21.conj()
-        # K4
-        h30 = solve(3, C(q, q, q) + 3 * B(q, h20), "h30")
-        # K6 (not needed for c2; None if 4 i omega is an eigenvalue)
-        try:
-            h40 = solve(4, D(q, q, q, q) + 6 * C(q, q, h20) + 4 * B(q, h30) + 3 * B(h20, h20), "h40")
-        except ResonanceError:
-            h40 = None
-        # K7
-        R31 = (D(q, q, q, qb) + 3 * C(q, q, h11) + 3 * C(q, qb, h20) + 3 * B(q, h21) + B(qb, h30)
-               + 3 * B(h20, h11))
-        h31 = solve(2, R31 - 3 * G21 * h20, "h31")
-        # K8
-        R22 = (D(q, q, qb, qb) + 4 * C(q, qb, h11) + C(q, q, h02) + C(qb, qb, h20) + 2 * B(q, h12)
-               + 2 * B(qb, h21) + B(h20, h02) + 2 * B(h11, h11))
-        h22 = solve(0, R22 - 4 * G21.real * h11, "h22", real=True)
-        # K9
-        R32 = (E(q, q, q, qb, qb) + D(q, q, q, h02) + 6 * D(q, q, qb, h11) + 3 * D(q, qb, qb, h20)
-               + 3 * C(q, q, h12) + 6 * C(q, qb, h21) + C(qb, qb, h30) + 3 * C(q, h20, h02)
-               + 6 * C(q, h11, h11) + 6 * C(qb, h20, h11)
-               + 3 * B(q, h22) + 2 * B(qb, h31) + 3 * B(h20, h12) + 6 * B(h11, h21) + B(h30, h02))
-        G32 = complex(np.vdot(p, R32))
-        c2 = G32 / 12
-        result.update(c2=c2, l2=c2.real / omega, G32=G32, h30=h30, h21=h21, h40=h40, h31=h31, h22=h22)
+        # K1, K2, K3
+        prefetch([(q, q), (q, qb), (q, q, qb)] + ([(q, q, q), (q, q, q, q), (q, q, q, qb), (q, q, qb, qb),
+                                                  (q, q, q, qb, qb)] if order == 2 else []))
+        h20 = solve(2, B(q, q), "h20")
+        h11 = solve(0, B(q, qb), "h11", real=True)
+        h02 = h20.conj()
+        prefetch([(qb, h20), (q, h11)] + ([
+            (q, h20), (q, q, h20), (h20, h20), (q, q, h11), (q, qb, h20), (h20, h11), (q, qb, h11), (q, q, h02),
+            (qb, qb, h20), (h20, h02), (h11, h11), (q, q, q, h02), (q, q, qb, h11), (q, qb, qb, h20), (q, h20, h02),
+            (q, h11, h11), (qb, h20, h11)] if order == 2 else []))
+        parts21 = [C(q, q, qb), B(qb, h20), 2 * B(q, h11)]
+        R21 = parts21[0] + parts21[1] + parts21[2]
+        G21 = complex(np.vdot(p, R21))
+        c1 = G21 / 2
+        diag["c1_terms_scale"] = float(sum(abs(np.vdot(p, t)) for t in parts21)) / 2
+        result = dict(c1=c1, l1=c1.real / omega, c2=None, l2=None, G21=G21, G32=None, h20=h20, h11=h11)
+
+        if order == 2:
+            D, E = more()
+            # K5: bordered (Fredholm) solve for h21
+            K = _Solve(_bordered(_shifted(A, iw, use_sparse), q, p, use_sparse), use_sparse,
+                       "the bordered matrix [[i omega - A, q], [p^H, 0]]")
+            rhs = np.concatenate([R21, [0.0]])
+            sol = K.solve(rhs)
+            h21, s21 = sol[:n], complex(sol[n])
+            diag["residual_h21"] = K.backward_error(sol, rhs)
+            diag["G21_bordered_error"] = float(abs(s21 - G21) / abs(G21)) if G21 != 0 else float(abs(s21))
+            diag["ph21"] = float(abs(np.vdot(p, h21)))
+            if estimate_condition:
+                diag["cond_bordered"] = K.condition()
+                _check_condition(diag["cond_bordered"], "the bordered matrix")
+            h12 = h21.conj()
+            # K4
+            h30 = solve(3, C(q, q, q) + 3 * B(q, h20), "h30")
+            prefetch([(q, h30), (q, h21), (qb, h30), (q, h12), (qb, h21), (q, q, h12), (q, qb, h21), (qb, qb, h30),
+                      (h20, h12), (h11, h21), (h30, h02)])
+            # K6 (not needed for c2; None if 4 i omega is an eigenvalue)
+            try:
+                h40 = solve(4, D(q, q, q, q) + 6 * C(q, q, h20) + 4 * B(q, h30) + 3 * B(h20, h20), "h40")
+            except ResonanceError:
+                h40 = None
+            # K7
+            R31 = (D(q, q, q, qb) + 3 * C(q, q, h11) + 3 * C(q, qb, h20) + 3 * B(q, h21) + B(qb, h30)
+                   + 3 * B(h20, h11))
+            h31 = solve(2, R31 - 3 * G21 * h20, "h31")
+            # K8
+            R22 = (D(q, q, qb, qb) + 4 * C(q, qb, h11) + C(q, q, h02) + C(qb, qb, h20) + 2 * B(q, h12)
+                   + 2 * B(qb, h21) + B(h20, h02) + 2 * B(h11, h11))
+            h22 = solve(0, R22 - 4 * G21.real * h11, "h22", real=True)
+            prefetch([(q, h22), (qb, h31)])
+            # K9
+            parts32 = [E(q, q, q, qb, qb), D(q, q, q, h02), 6 * D(q, q, qb, h11), 3 * D(q, qb, qb, h20),
+                       3 * C(q, q, h12), 6 * C(q, qb, h21), C(qb, qb, h30), 3 * C(q, h20, h02),
+                       6 * C(q, h11, h11), 6 * C(qb, h20, h11),
+                       3 * B(q, h22), 2 * B(qb, h31), 3 * B(h20, h12), 6 * B(h11, h21), B(h30, h02)]
+            R32 = np.sum(parts32, axis=0)
+            G32 = complex(np.vdot(p, R32))
+            c2 = G32 / 12
+            diag["c2_terms_scale"] = float(sum(abs(np.vdot(p, t)) for t in parts32)) / 12
+            result.update(c2=c2, l2=c2.real / omega, G32=G32, h30=h30, h21=h21, h40=h40, h31=h31, h22=h22)
+        return result
+
+    result = kuznetsov(*providers[0], diag)
+    if len(providers) > 1:
+        second = kuznetsov(*providers[1], {})
+        # error estimate: the two radii, but never below the round-off of the forms (all-zero forms)
+        floor = 10 * float(np.sum(np.abs(p))) * max(c.roundoff for c in circles)
+        diag["c1_circle_error"] = max(float(abs(result["c1"] - second["c1"])), floor)
+        if order == 2:
+            diag["c2_circle_error"] = max(float(abs(result["c2"] - second["c2"])), floor)
 
     arrays = {k: _freeze(v) for k, v in result.items() if k.startswith("h")}
     scalars = {k: v for k, v in result.items() if not k.startswith("h")}

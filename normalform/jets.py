@@ -546,17 +546,17 @@ def function(name: str, u: Jet, expr=None) -> Jet:
     elif name == "atan":
         g = reciprocal(_one_minus_square(u, +1, +1), expr)
     elif name in ("asin", "acos"):
-        _check_regular(u, (-1.0, 1.0), name, expr)
+        _check_domain(u, name, expr, lambda v: -1 < v < 1, "in (-1, 1)")
         g = real_power(_one_minus_square(u, +1, -1), sp.Rational(-1, 2), expr)
         if name == "acos":
             g = scale(g, -ops.one)
     elif name == "asinh":
         g = real_power(_one_minus_square(u, +1, +1), sp.Rational(-1, 2), expr)
     elif name == "acosh":
-        _check_regular(u, (1.0,), name, expr)
+        _check_domain(u, name, expr, lambda v: v > 1, "above 1")
         g = real_power(_one_minus_square(u, -1, +1), sp.Rational(-1, 2), expr)
     elif name == "atanh":
-        _check_regular(u, (-1.0, 1.0), name, expr)
+        _check_domain(u, name, expr, lambda v: -1 < v < 1, "in (-1, 1)")
         g = reciprocal(_one_minus_square(u, +1, -1), expr)
     elif name in ("erf", "erfc"):
         e = exp(scale(_square(u), -ops.one))
@@ -567,6 +567,19 @@ def function(name: str, u: Jet, expr=None) -> Jet:
     if u0 is None:
         u0 = _scalar_or_param_error(u, name)
     return _integrate(u, g, _value(ring, name, u0))
+
+
+def _check_domain(u: Jet, name: str, expr, inside, where: str) -> None:
+    """Singular end points -> NonSmoothError; outside the real domain -> ModelError."""
+    sing = {"asin": (-1.0, 1.0), "acos": (-1.0, 1.0), "atanh": (-1.0, 1.0), "acosh": (1.0,)}[name]
+    u0 = _check_regular(u, sing, name, expr)
+    ring = u.ring
+    e = ring.ops.to_sympy(u0)
+    if e.free_symbols:
+        raise ParameterNotPolynomial(name)
+    if not inside(float(e)):
+        raise ModelError(f"{expr}: the argument of {name} is {float(e):.6g} at the expansion point, not {where}; "
+                         "the right-hand side is not real there.")
 
 
 def _cos_of(u: Jet) -> Jet:

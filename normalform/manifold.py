@@ -56,7 +56,10 @@ from .linear import CONVENTION, DefectiveHopfPoint, HopfPoint, hopf_point
 from .model import System
 from .series import DomainField, FloatField, Series, SeriesRing
 
-__all__ = ["CenterManifold", "center_manifold"]
+__all__ = ["CenterManifold", "center_manifold", "CERTIFICATE_ORDER_TOL"]
+
+#: The certificate passes when the observed order in eps is at least the expected one minus this.
+CERTIFICATE_ORDER_TOL = 0.25
 
 
 @dataclass(frozen=True)
@@ -80,7 +83,12 @@ class CenterManifold:
     q_norm2 : <q0, q0>
     exact : bool
     residual : float, max |coefficient| of the invariance-equation residual up to ``order``
-        (exactly 0 for exact models)
+        (exactly 0 for exact models); a consistency check of the series against the
+        *expansion*, see :meth:`certificate` for the check against the model's own ``f``
+    taylor : the expansion ``G`` of ``f(x0 + y, p0 + mu)`` minus its linear part (per equation,
+        ``alpha -> Series``), as the recursion used it
+    point : ``(x0, p0)`` in floating point, the expansion point (the snapped exact point when
+        exact)
     """
 
     system: System = field(repr=False)
@@ -99,10 +107,230 @@ class CenterManifold:
     ring: SeriesRing = field(repr=False)
     omega_expr: Any = field(repr=False, default=None)
     diagnostics: Mapping[str, Any] = field(repr=False, default_factory=dict)
+    taylor: tuple = field(repr=False, default=())
+    point: tuple = field(repr=False, default=None)
 
     @property
     def parameter(self) -> str:
         return self.hopf.parameter
+
+    # numeric views -------------------------------------------------------------------
+    def _number(self, c) -> complex:
+        f = self.ring.field
+        if not f.exact:
+            return complex(c)
+        if hasattr(c, "x") and hasattr(c, "y"):  # a Gaussian rational
+            return complex(float(c.x), float(c.y))
+        e = f.to_sympy(c)
+        if e.free_symbols:
+            e = e.xreplace({s: self.system.defaults[s.name] for s in self.symbolic})
+        return complex(sp.N(e))
+
+    def _vector_entry(self, v) -> complex:
+        if isinstance(v, sp.Basic):
+            if v.free_symbols:
+                v = v.xreplace({s: self.system.defaults[s.name] for s in self.symbolic})
+            return complex(sp.N(v))
+        return complex(v)
+
+    def numeric_terms(self, series: Series, absolute: bool = False) -> dict:
+        """``{(j, k, l): coefficient}`` with symbolic parameters at their defaults (complex;
+        with ``absolute=True`` the sum of the absolute values of the parameter monomials)."""
+        ring = series.ring
+        defaults = [float(self.system.defaults[s.name]) for s in ring.params]
+        out: dict = {}
+        for key, c in series.terms.items():
+            w = 1.0
+            if defaults:
+                for d, e in zip(defaults, ring.unpack(key)[3:]):
+                    w *= d ** e
+            v = self._number(c) * w
+            jkl = ring.jkl(key)
+            out[jkl] = out.get(jkl, 0) + (abs(v) if absolute else v)
+        return out
+
+    def coefficient_scales(self) -> dict:
+        """Size of the terms that make up each coefficient of ``R`` (for ``<q, q> = 1``).
+
+        Every reduced coefficient is ``r_jkl = -<p0, E_jkl>`` (module docstring, (*)), where
+        ``E_jkl`` sums products of lower-order coefficients of ``G``, ``H`` and ``R``.  The same
+        sums with every coefficient replaced by its absolute value (a majorant series) give
+        ``M_jkl >= |E_jkl|`` componentwise; the scale is ``sum_i |p0_i| M_jkl,i`` times the
+        normalisation factor of :meth:`normalised_coefficient`.  ``|r_jkl| <= scale``, with
+        near-equality unless the terms cancel.  Returns ``{(j, k, l): scale}``.
+        """
+        cache = self.__dict__.get("_scales")
+        if cache is not None:
+            return cache
+        fring = SeriesRing(FloatField(), self.order, self.mu_weight, ())
+
+        def absolute(series):
+            t = self.numeric_terms(series, absolute=True)
+            return Series(fring, {fring.key(*jkl): complex(v) for jkl, v in t.items()})
+
+        H = [absolute(h) for h in self.H]
+        R = absolute(self.R)
+        G = []
+        for Gi in self.taylor:
+            d = {}
+            for alpha, coef in Gi.items():
+                v = sum(self.numeric_terms(coef, absolute=True).values())
+                if v:
+                    d[alpha] = Series(fring, {0: complex(v)})
+            G.append(d)
+        mu_s = fring.monomial(0, 0, 1)
+        Gh = _compose(G, H, mu_s, self.order, fring)
+        lin = (fring.key(1, 0, 0), fring.key(0, 1, 0))
+        pabs = np.abs(np.array([self._vector_entry(v) for v in self.p0], dtype=complex))
+        Rc = R.conj()
+        total: dict = {}
+        for i in range(self.system.n):
+            Hn = Series(fring, {k: c for k, c in H[i].terms.items() if k not in lin})
+            M = Gh[i] + Hn.diff_z(0).mul(R) + Hn.diff_z(1).mul(Rc)
+            for key, c in M.terms.items():
+                total[key] = total.get(key, 0.0) + pabs[i] * abs(c)
+        qn2 = abs(self._number(self.q_norm2))
+        out = {}
+        for key, v in total.items():
+            j, k, l = fring.jkl(key)
+            out[(j, k, l)] = float(v) * qn2 ** ((1 - j - k) / 2)
+        self.__dict__["_scales"] = out  # a cache on the frozen result
+        return out
+
+    def certificate(self, eps_max: float = 0.5, n_eps: int = 30, n_theta: int = 7,
+                    mu_multipliers: Sequence[float] = (-1.0, 0.0, 1.0), margin: float = 100.0,
+                    window: int = 4) -> dict:
+        """The invariance equation checked against the model's own ``f`` (not the expansion).
+
+        On ``z = eps e^{i theta}``, ``mu = m eps^mu_weight`` the residual
+
+            rho(eps) = max_{theta, m} || f(x0 + H(z, zbar, mu), p0 + mu)
+                                          - H_z R(z, zbar, mu) - H_zbar conj(R(z, zbar, mu)) ||_inf
+
+        (``R`` the full reduced dynamics, ``i omega z`` included) must scale like
+        ``eps^(K+1)`` at order ``K``: every term of weighted degree ``<= K`` cancels.  ``f`` is
+        compiled from the model's expressions (:func:`normalform.kernels.system_kernels`), so
+        a wrong expansion, a wrong coefficient or a wrong equilibrium leaves a term of lower
+        degree and shows up as a lower observed order.
+
+        ``eps`` runs over ``eps_max 2^(-j/2)``, ``j < n_eps``; points whose residual is below
+        ``margin`` times the round-off floor are not used.  The floor is the larger of
+        ``64 u`` times the size of the terms and the noise: the residual seen at the three
+        smallest ``eps`` (where only round-off is left: it catches cancellation inside ``f``,
+        e.g. ``log(1 + x y)``) or ``2 ||f(x0, p0)||`` (the Newton residue), capped at ``1e-11``
+        times the size of the terms at ``eps_max`` (so a wrong equilibrium, a residual that does
+        not decrease, is never taken for round-off).  The observed order is the least-squares
+        slope of ``log rho`` against ``log eps`` over the ``window`` smallest usable ``eps``.
+        The check passes when ``observed >= expected - 0.25`` (:data:`CERTIFICATE_ORDER_TOL`; a
+        correct expansion gives the expected order to a few hundredths), or when the residual
+        is at round-off for every ``eps`` (then ``observed_order`` is None).
+
+        Sensitivity: an error ``delta`` in a coefficient of degree ``d <= K`` leaves a term
+        ``~ delta eps^d``; it is seen when it exceeds the true residual ``C eps^(K+1)`` at the
+        smallest usable ``eps`` (limited by double precision: ``eps ~ 1e-3..1e-2``).  Errors in
+        the expansion or the equilibrium (degree 0..2) are always far above; small errors in
+        the top coefficients are the cross-check's business (:func:`normalform.hopf.invariant_cross_check`).
+
+        Returns
+        -------
+        dict with ``eps``, ``residual`` (the fitted window), ``observed_order``,
+        ``expected_order``, ``ok``, ``floor`` and ``note``.
+        """
+        from .kernels import system_kernels
+
+        n = self.system.n
+        w = self.mu_weight
+        x0, p0 = self.point if self.point is not None else (tuple(self.hopf.equilibrium), float(self.hopf.value))
+        x0 = np.asarray(x0, dtype=float)
+        eps = eps_max * 2.0 ** (-np.arange(n_eps) / 2)
+        th = 2 * np.pi * (np.arange(n_theta) + 0.3) / n_theta
+        mm = np.asarray(mu_multipliers, dtype=float)
+        E, T, Mm = np.meshgrid(eps, th, mm, indexing="ij")
+        z = (E * np.exp(1j * T)).ravel()
+        zb = z.conj()
+        mu = (Mm * E ** w).ravel()
+
+        # every series as a coefficient row over one table of monomials z^j zbar^k mu^l
+        rows = {"H": [], "Hz": [], "Hzb": []}
+        monos: dict = {}
+
+        def row(terms):
+            out = {}
+            for jkl, c in terms.items():
+                if c != 0:
+                    out[monos.setdefault(jkl, len(monos))] = c
+            return out
+
+        for h in self.H:
+            t = self.numeric_terms(h)
+            rows["H"].append(row(t))
+            rows["Hz"].append(row({(j - 1, k, l): c * j for (j, k, l), c in t.items() if j}))
+            rows["Hzb"].append(row({(j, k - 1, l): c * k for (j, k, l), c in t.items() if k}))
+        Rrow = row(self.numeric_terms(self.R))
+        Rrow[monos.setdefault((1, 0, 0), len(monos))] = Rrow.get(monos[(1, 0, 0)], 0) + 1j * float(self.hopf.omega)
+        top = max((max(jkl) for jkl in monos), default=0) + 1
+        zp, zbp, mup = (np.array([v ** e for e in range(top)]) for v in (z, zb, mu.astype(complex)))
+        table = np.empty((len(monos), z.size), dtype=complex)
+        for (j, k, l), i in monos.items():
+            table[i] = zp[j] * zbp[k] * mup[l]
+
+        def matrix(rws):
+            C = np.zeros((len(rws), len(monos)), dtype=complex)
+            for r, d in enumerate(rws):
+                for i, c in d.items():
+                    C[r, i] = c
+            return C
+
+        Hv, Hz, Hzb = (matrix(rows[k]) @ table for k in ("H", "Hz", "Hzb"))
+        Rv = (matrix([Rrow]) @ table)[0]
+        kern = system_kernels(self.system)
+        names = [p.name for p in self.system.parameters]
+        pvals = [float(self.system.defaults[nm]) if self.system.defaults[nm] is not None else 0.0 for nm in names]
+        pvals = [np.full(z.shape, v) for v in pvals]
+        pvals[names.index(self.parameter)] = p0 + mu
+        X = x0[:, None] + Hv.real
+        with np.errstate(all="ignore"):
+            F = np.asarray(kern.f(list(X), pvals), dtype=complex).reshape(n, -1)
+            F0 = np.asarray(kern.f(list(x0), [float(v[0]) if i != names.index(self.parameter) else p0
+                                               for i, v in enumerate(pvals)]), dtype=complex).reshape(n)
+        flow = Hz * Rv[None, :] + Hzb * Rv.conj()[None, :]
+        res = np.abs(F - flow).max(axis=0).reshape(E.shape).max(axis=(1, 2))
+        size = (np.abs(F) + np.abs(Hz * Rv[None, :]) + np.abs(Hzb * Rv.conj()[None, :]) + np.abs(Hv.imag)
+                ).max(axis=0).reshape(E.shape).max(axis=(1, 2))
+        finite = np.isfinite(res)
+        tail = res[-3:][np.isfinite(res[-3:])]
+        ref = size[np.isfinite(size)]
+        seen = max(float(tail.max()) if tail.size else 0.0, 2 * float(np.max(np.abs(F0))))
+        noise = min(seen, 1e-11 * float(ref[0]) if ref.size else 0.0)
+        floor = np.maximum(64 * np.finfo(float).eps * size, noise)
+        usable = finite & (res > margin * floor)
+        idx = np.flatnonzero(usable)
+        K = int(self.order)
+        out = {"expected_order": K + 1, "mu_multipliers": [float(v) for v in mm], "n_theta": int(n_theta)}
+        if idx.size == 0:
+            ok = bool(np.all(finite))
+            out.update(eps=[float(e) for e in eps[:window]], residual=[float(r) for r in res[:window]],
+                       observed_order=None, ok=ok, floor=float(floor[0]),
+                       note="residual at round-off level for every eps (the manifold is exact to this order)"
+                       if ok else "the model's f is not finite on the manifold")
+            return out
+        # the window: the smallest usable eps (they are the most asymptotic)
+        last = idx[-1]
+        first = last
+        while first - 1 >= 0 and usable[first - 1] and last - first + 1 < window:
+            first -= 1
+        sel = np.arange(first, last + 1)
+        le, lr = np.log(eps[sel]), np.log(res[sel])
+        if sel.size >= 2:
+            slope = float(np.polyfit(le, lr, 1)[0])
+        else:
+            slope = None
+        ok = slope is not None and slope >= K + 1 - CERTIFICATE_ORDER_TOL
+        out.update(eps=[float(e) for e in eps[sel]], residual=[float(r) for r in res[sel]],
+                   observed_order=slope, ok=bool(ok), floor=float(floor[sel[-1]]),
+                   note=(f"residual ~ eps^{slope:.2f} (expected eps^{K + 1})" if slope is not None
+                         else "only one eps above round-off: order not resolved"))
+        return out
 
     @property
     def omega(self):
@@ -495,9 +723,10 @@ def center_manifold(
     exact_params = all(isinstance(values[p.name], sp.Rational) or values[p.name].is_Rational for p in system.parameters
                        if p not in keep and p != par)
     subs_exact = {p: values[p.name] for p in system.parameters if p not in keep and p != par}
-    A_sym = system.jacobian
-    A_at = sp.ImmutableMatrix(A_sym.xreplace({**subs_exact, par: sp.Float(hopf.value)}).xreplace(
-        dict(zip(system.states, [sp.Float(v) for v in hopf.equilibrium]))))
+    A_at = ()
+    if keep:  # which kept symbols enter the linear part (the symbolic Jacobian is costly: only then)
+        A_at = sp.ImmutableMatrix(system.jacobian.xreplace({**subs_exact, par: sp.Float(hopf.value)}).xreplace(
+            dict(zip(system.states, [sp.Float(v) for v in hopf.equilibrium]))))
     linear_has_keep = bool(keep) and any(e.has(*keep) for e in A_at)
 
     exact_data = None
@@ -561,7 +790,7 @@ def center_manifold(
     # ---- linear data
     if field_.exact:
         point = dict(zip(system.states, x0))
-        A_ex = sp.Matrix(A_sym.xreplace({**subs, par: p0}).xreplace(point))
+        A_ex = sp.Matrix(system.jacobian.xreplace({**subs, par: p0}).xreplace(point))
         K = field_.domain
         conv = K.from_sympy
         Am = DomainMatrix([[conv(A_ex[i, j]) for j in range(n)] for i in range(n)], (n, n), K)
@@ -621,7 +850,8 @@ def center_manifold(
     return CenterManifold(
         system=system, hopf=hopf, order=int(order), mu_weight=int(mu_weight), style=style, symbolic=tuple(keep),
         H=tuple(H), R=R, q0=q0_out, p0=p0_out, q_norm2=qn2, exact=field_.exact, residual=residual, ring=ring,
-        omega_expr=omega if field_.exact else sp.Float(omega), diagnostics=diagnostics,
+        omega_expr=omega if field_.exact else sp.Float(omega), diagnostics=diagnostics, taylor=tuple(G),
+        point=(tuple(float(v) for v in x0), float(p0)),
     )
 
 
