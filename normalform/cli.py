@@ -1,7 +1,9 @@
 """Command-line front end: ``normalform report MODEL ...`` (and later subcommands).
 
 Uses only the public API.  Errors of the toolkit are printed as one line on stderr with
-exit status 2; a traceback is shown only with ``--debug``.
+exit status 2; a traceback is shown only with ``--debug``.  ``report`` exits with status 3
+when a built-in check fails (the certificate, or the cross-check by the invariant formulas):
+the report is still written, and stderr says which paths disagree and by how much.
 """
 
 from __future__ import annotations
@@ -123,7 +125,13 @@ def _run_report(args) -> int:
         print(f"wrote {args.output}", file=sys.stderr)
     else:
         sys.stdout.write(text if text.endswith("\n") else text + "\n")
-    return 0
+    from .report import check_failures
+
+    failures = check_failures(report.document)
+    for msg in failures:
+        print(f"normalform: error: {msg}; the coefficients above cannot be trusted (see 'checks' in --format json)",
+              file=sys.stderr)
+    return 3 if failures else 0
 
 
 def _report_options(args) -> dict:

@@ -21,16 +21,19 @@ first-harmonic amplitude of every state through the center manifold:
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 import sympy as sp
 
+from .criticality import DEFAULT_RTOL, Coefficient, Criticality, classify
 from .manifold import CenterManifold, center_manifold
-from .errors import DegenerateError, ParameterError
-from .kernels import compile_expressions, system_kernels
+from .errors import CrossCheckWarning, DegenerateError, NormalFormError, ParameterError, ValidityWarning
+from .kernels import compile_expressions
 from .linear import CONVENTION, HopfPoint
 from .model import System
 
@@ -70,6 +73,13 @@ class NormalForm:
     coefficients : dict (j, l) -> sympy.Expr
         Coefficient of ``mu^l`` in ``c_j(mu)`` (normalised ``<q, q> = 1``).
     symbolic : tuple of sympy.Symbol
+    degeneracy_rtol : float
+        ``l_j`` counts as zero below this times the size of its terms (:mod:`normalform.criticality`).
+    checks : mapping
+        ``"certificate"``: the invariance equation against the model's own ``f``
+        (:meth:`CenterManifold.certificate`); ``"invariant_formulas"``: ``c1`` (and ``c2`` at
+        order >= 5) recomputed by Kuznetsov's invariant formulas (:mod:`normalform.invariant`),
+        ``{"c1_rel_diff", "c2_rel_diff", "tolerance", "ok"}``.  Empty with ``checks=False``.
     """
 
     manifold: CenterManifold = field(repr=False)
@@ -80,7 +90,8 @@ class NormalForm:
     coefficients: Mapping[tuple, sp.Expr] = field(repr=False)
     symbolic: tuple
     defaults: Mapping[sp.Symbol, float] = field(repr=False)
-    degeneracy_rtol: float = 1e-9
+    degeneracy_rtol: float = DEFAULT_RTOL
+    checks: Mapping[str, Any] = field(repr=False, default_factory=dict)
 
     @property
     def order(self) -> int:
@@ -173,37 +184,55 @@ class NormalForm:
         return f
 
     # criticality --------------------------------------------------------------------
-    def _l1_scale(self) -> float:
-        """Size of the terms whose sum is Re c1 (to judge l1 ~ 0 relative to them)."""
-        terms = sp.Add.make_args(sp.expand(_real_part(self.c(1))))
-        s = sum(abs(self.evaluate(t)) for t in terms)
-        return max(s, _c1_parts_scale(self.hopf))
+    def lyapunov_entry(self, j: int) -> Coefficient:
+        """``l_j`` as the criticality rule sees it: value, size of its terms, exact zero or not."""
+        expr = self.lyapunov(j)
+        val = self.lyapunov_value(j)
+        scale = self.manifold.coefficient_scales().get((j + 1, j, 0), 0.0) / self.omega
+        exact_zero = None
+        if self.exact:
+            e = sp.sympify(expr)
+            if e.free_symbols:
+                if sp.simplify(e) == 0:
+                    exact_zero = True
+                else:
+                    ev = sp.nsimplify(e.xreplace(dict(self.defaults))) if all(
+                        sp.sympify(v).is_Rational for v in self.defaults.values()) else None
+                    if ev is not None and ev.is_Rational:
+                        exact_zero = ev == 0
+            else:
+                exact_zero = bool(sp.simplify(e) == 0)
+        return Coefficient(j, val, scale, exact_zero)
+
+    @property
+    def criticality_info(self) -> Criticality:
+        """The verdict of the one criticality rule (:func:`normalform.criticality.classify`) on
+        ``l_1 .. l_J`` (all computed ones)."""
+        cached = self.__dict__.get("_criticality_info")
+        if cached is None:
+            coeffs = [self.lyapunov_entry(j) for j in range(1, max(self.max_j, 1) + 1)]
+            cached = classify(coeffs, self.degeneracy_rtol, next_order=2 * self.max_j + 3)
+            self.__dict__["_criticality_info"] = cached  # a cache on the frozen result
+        return cached
 
     @property
     def criticality(self) -> str:
-        """``"supercritical"`` (l1 < 0), ``"subcritical"`` (l1 > 0) or ``"degenerate"`` (l1 = 0
-        exactly, or ``|Re c1|`` below ``degeneracy_rtol`` times the size of its terms)."""
-        return self._criticality()[0]
+        """``"supercritical"`` or ``"subcritical"`` (the first non-vanishing ``l_j``), or
+        ``"degenerate"`` when every computed ``l_j`` vanishes (:mod:`normalform.criticality`)."""
+        return self.criticality_info.verdict
 
-    def _criticality(self):
-        l1 = self.lyapunov(1)
-        if self.exact and not self.symbolic and sp.simplify(l1) == 0:
-            return "degenerate", "l1 = 0 exactly"
-        val = self.lyapunov_value(1)
-        scale = self._l1_scale() / self.omega
-        if val == 0 or abs(val) <= self.degeneracy_rtol * scale:
-            return "degenerate", f"|l1| = {abs(val):.3g} <= {self.degeneracy_rtol:g} x {scale:.3g}"
-        return ("supercritical" if val < 0 else "subcritical"), f"l1 = {val:.6g}"
+    @property
+    def degeneracy(self) -> dict | None:
+        """``{"vanishing": ["l1"], "point": "Bautin"}`` and the like; None at a generic Hopf point."""
+        return self.criticality_info.degeneracy
 
     def criticality_note(self) -> str:
-        kind, why = self._criticality()
-        if kind != "degenerate":
-            return f"{kind} ({why})"
-        if self.order >= 5:
-            l2 = self.lyapunov_value(2)
-            return (f"degenerate: {why}; a Bautin (generalised Hopf) point; l2 = {l2:.6g}, so the fifth-order "
-                    f"normal form is {'supercritical' if l2 < 0 else 'subcritical'}")
-        return f"degenerate: {why}; recompute with order >= 5 to get l2"
+        return self.criticality_info.note
+
+    @property
+    def validity_warnings(self) -> list[dict]:
+        """Near-resonances and weakly damped modes of the Hopf point (:mod:`normalform.validity`)."""
+        return self.hopf.validity_warnings
 
     # predictor ------------------------------------------------------------------------
     def lco(self) -> "LCOPrediction":
@@ -231,21 +260,6 @@ class NormalForm:
         return "\n".join(render_normal_form_markdown(_report_entries(self)))
 
 
-def _c1_parts_scale(hopf: HopfPoint) -> float:
-    """|<p,C(q,q,qbar)>| + |<p,B(qbar,h20)>| + 2|<p,B(q,h11)>| (the three parts of 2 c1)."""
-    k = system_kernels(hopf.system)
-    pv = np.array([hopf.parameter_values[p.name] for p in hopf.system.parameters])
-    x, q, p, A, w = hopf.equilibrium, hopf.q, hopf.p, hopf.jacobian, hopf.omega
-    B = k.derivative(2)
-    C = k.derivative(3)
-    n = len(q)
-    h20 = np.linalg.solve(2j * w * np.eye(n) - A, B.contract([q, q], x, pv))
-    h11 = -np.linalg.solve(A, B.contract([q, q.conj()], x, pv))
-    parts = [np.vdot(p, C.contract([q, q, q.conj()], x, pv)), np.vdot(p, B.contract([q.conj(), h20], x, pv)),
-             2 * np.vdot(p, B.contract([q, h11], x, pv))]
-    return 0.5 * float(sum(abs(v) for v in parts))
-
-
 def normal_form(
     system: System,
     order: int = 3,
@@ -254,7 +268,8 @@ def normal_form(
     hopf: HopfPoint | None = None,
     mu_weight: int = 1,
     exact: bool | str = "auto",
-    degeneracy_rtol: float = 1e-9,
+    degeneracy_rtol: float = DEFAULT_RTOL,
+    checks: bool = True,
 ) -> NormalForm:
     """The classical Hopf normal form to weighted order ``order`` (any ``order >= 3``).
 
@@ -267,7 +282,12 @@ def normal_form(
     hopf : HopfPoint, optional (default: the model's first Hopf point)
     mu_weight, exact : see :func:`normalform.center_manifold`
     degeneracy_rtol : float
-        ``l1`` counts as zero when ``|Re c1|`` is below this times the size of its terms.
+        ``l_j`` counts as zero when ``|l_j|`` is below this times the size of its terms.
+    checks : bool
+        Compute the certificate against the model's ``f`` and the cross-check by the invariant
+        formulas (default; :attr:`NormalForm.checks`).  A failed check warns
+        (:class:`~normalform.errors.CrossCheckWarning`); a near-resonance or weakly damped mode
+        warns too (:class:`~normalform.errors.ValidityWarning`).
 
     Examples
     --------
@@ -278,10 +298,91 @@ def normal_form(
         raise ValueError(f"the normal form needs order >= 3 (c1 is cubic), got {order}.")
     cm = center_manifold(system, order, symbolic=symbolic, hopf=hopf, style="normal_form", mu_weight=mu_weight,
                          exact=exact)
-    return _from_manifold(cm, degeneracy_rtol)
+    nf = _from_manifold(cm, degeneracy_rtol, checks=checks)
+    for w in nf.validity_warnings:
+        warnings.warn(w["message"], ValidityWarning, stacklevel=2)
+    return nf
 
 
-def _from_manifold(cm: CenterManifold, degeneracy_rtol: float = 1e-9) -> NormalForm:
+#: Relative tolerance of the cross-check by the invariant formulas (raised to 100 u cond for
+#: ill-conditioned solves).
+CROSS_CHECK_RTOL = 1e-8
+
+
+def invariant_cross_check(nf: "NormalForm") -> dict:
+    """``c1`` (and ``c2`` at order >= 5) recomputed by Kuznetsov's invariant formulas.
+
+    An independent path (:func:`normalform.invariant_coefficients` with ``forms="circles"``:
+    the multilinear forms are Taylor coefficients of the compiled original ``f`` on complex
+    circles -- no expansion, no symbolic differentiation -- and one linear solve per Taylor
+    coefficient of the manifold) at the same point and the defaults of any symbolic parameter.  ``c*_rel_diff = |c_nf - c_inv| / max(|c_nf|, |c_inv|,
+    s, err)`` with ``s`` the size of the terms of K3 / K9 (so a vanishing coefficient is compared on
+    the scale of its terms) and ``err`` the circles' error estimate (so two round-off zeros agree).  ``ok`` when every difference is below its tolerance
+    ``max(CROSS_CHECK_RTOL, 100 u cond, 3 err / max(|c_nf|, |c_inv|, s))`` where ``err`` is the
+    circles' own error estimate (radius 0.4 against 0.28, ``diagnostics["c*_circle_error"]``).
+    """
+    from .invariant import invariant_coefficients
+
+    cm = nf.manifold
+    hp = nf.hopf
+    order = 2 if nf.order >= 5 else 1
+    x0, p0 = cm.point
+    pv = dict(hp.parameter_values)
+    pv[hp.parameter] = p0
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ic = invariant_coefficients(nf.system, np.asarray(x0), pv, hp.omega, order=order, estimate_condition=True,
+                                        forms="circles", jacobian=hp.jacobian)
+    except NormalFormError as exc:
+        return {"ok": None, "status": f"not computed: {exc}", "c1_rel_diff": None, "c2_rel_diff": None}
+    conds = [v for k, v in ic.diagnostics.items() if k.startswith("cond_") and np.isfinite(v)]
+    base = max(CROSS_CHECK_RTOL, 100 * np.finfo(float).eps * max(conds, default=1.0))
+
+    def compare(name, a, b, scale):
+        err = ic.diagnostics.get(f"{name}_circle_error", 0.0)
+        den = max(abs(a), abs(b), scale, err)
+        diff = float(abs(a - b) / den) if den > 0 else 0.0
+        tol = max(base, 3 * err / den if den > 0 else 0.0)
+        return diff, float(tol)
+
+    c1 = nf.evaluate(nf.c(1))
+    d1, t1 = compare("c1", c1, ic.c1, ic.diagnostics.get("c1_terms_scale", 0.0))
+    out = {"c1": [c1.real, c1.imag], "c1_invariant": [ic.c1.real, ic.c1.imag], "c1_rel_diff": d1, "c2_rel_diff": None,
+           "tolerance": t1}
+    ok = d1 <= t1
+    if order == 2:
+        c2 = nf.evaluate(nf.c(2))
+        d2, t2 = compare("c2", c2, ic.c2, ic.diagnostics.get("c2_terms_scale", 0.0))
+        out.update(c2=[c2.real, c2.imag], c2_invariant=[ic.c2.real, ic.c2.imag], c2_rel_diff=d2, c2_tolerance=t2)
+        ok = ok and d2 <= t2
+    out["ok"] = bool(ok)
+    out["paths"] = ["center-manifold normal form (normalform.normal_form)",
+                    "Kuznetsov's invariant formulas (normalform.invariant_coefficients)"]
+    return out
+
+
+def _checks(nf: "NormalForm") -> dict:
+    cert = nf.manifold.certificate()
+    inv = invariant_cross_check(nf)
+    if cert["ok"] is False:
+        warnings.warn(
+            f"the certificate of the normal form of {nf.system.name} failed: the invariance residual with the model's "
+            f"own f scales like eps^{cert['observed_order']:.2f}, expected eps^{cert['expected_order']} "
+            "(a wrong expansion, coefficient or equilibrium).", CrossCheckWarning, stacklevel=3)
+    if inv["ok"] is False:
+        warnings.warn(_disagreement(inv), CrossCheckWarning, stacklevel=3)
+    return {"certificate": cert, "invariant_formulas": inv}
+
+
+def _disagreement(inv: Mapping[str, Any]) -> str:
+    parts = [f"c1 differs by {inv['c1_rel_diff']:.3g} (relative; tolerance {inv['tolerance']:.3g})"]
+    if inv.get("c2_rel_diff") is not None:
+        parts.append(f"c2 by {inv['c2_rel_diff']:.3g} (tolerance {inv['c2_tolerance']:.3g})")
+    return "the center-manifold normal form and Kuznetsov's invariant formulas disagree: " + ", ".join(parts)
+
+
+def _from_manifold(cm: CenterManifold, degeneracy_rtol: float = DEFAULT_RTOL, checks: bool = False) -> NormalForm:
     order, w = cm.order, cm.mu_weight
     lam = [sp.I * cm.omega_expr]
     for l in range(1, (order - 1) // w + 1):
@@ -292,10 +393,14 @@ def _from_manifold(cm: CenterManifold, degeneracy_rtol: float = 1e-9) -> NormalF
             coeffs[(j, l)] = cm.normalised_coefficient(cm.R, j + 1, j, l, reduced=True)
     defaults = {s: cm.system.defaults[s.name] for s in cm.symbolic}
     hp = cm.hopf
-    return NormalForm(
-        manifold=cm, parameter=hp.parameter, value=float(hp.value), omega=float(hp.omega), eigenvalue=tuple(lam),
+    nf = NormalForm(
+        manifold=cm, parameter=hp.parameter, value=float(cm.point[1]) if cm.point else float(hp.value),
+        omega=float(hp.omega), eigenvalue=tuple(lam),
         coefficients=coeffs, symbolic=cm.symbolic, defaults=defaults, degeneracy_rtol=degeneracy_rtol,
     )
+    if checks:
+        nf = dataclasses.replace(nf, checks=_checks(nf))
+    return nf
 
 
 def lyapunov_coefficients(system: System, order: int = 3, **kwargs) -> dict:
@@ -322,9 +427,16 @@ class LCOPrediction:
     harmonics : dict state -> tuple of sympy.Expr
         ``S_i(mu)`` with first-harmonic complex amplitude ``a_i = r S_i(mu)``; amplitude ``2 r |S_i|``.
     amplitude_coefficient : dict state -> float
-        ``2 |q_i| sqrt(|rho_1|)``: amplitude of state i ~ coefficient * sqrt(|parameter - p_c|).
+        ``2 |q_i| |rho_1|^(1/(2 power))``: amplitude of state i ~ coefficient *
+        ``|parameter - p_c|^amplitude_exponent``.
     n_terms : int
-        Number of consistent terms of ``rho`` (``floor((order - 1) / 2)``).
+        Number of consistent terms of ``rho`` (``floor((order - 1) / 2)``; 1 at a degenerate point).
+    power : int
+        ``k`` when ``l_k`` decides (:mod:`normalform.criticality`): ``rho^k = sum_m rho_m mu^m``,
+        1 at a generic Hopf point, 2 at a Bautin point (``l1 = 0``; then
+        ``r^4 = -Re lambda'(0) mu / Re c2(0)`` to leading order, amplitude ~ ``|mu|^(1/4)``,
+        Kuznetsov, *Elements*, Sec. 8.3).  For ``power > 1`` only the leading term is given
+        (``radius_squared = (rho_1,)``, ``frequency = (omega,)``, harmonics ``q``).
     """
 
     normal_form: NormalForm = field(repr=False)
@@ -335,12 +447,24 @@ class LCOPrediction:
     harmonics: Mapping[str, tuple] = field(repr=False)
     amplitude_coefficient: Mapping[str, float]
     n_terms: int
+    power: int = 1
+
+    @property
+    def amplitude_exponent(self) -> float:
+        """The amplitude grows like ``|mu|^amplitude_exponent`` (1/2 generic, 1/4 Bautin)."""
+        return 1.0 / (2 * self.power)
 
     def _mu_series(self, coeffs, start=0):
         return sp.Add(*[c * MU ** (m + start) for m, c in enumerate(coeffs)])
 
-    def radius_squared_expr(self) -> sp.Expr:
+    def _rho_power_expr(self) -> sp.Expr:
+        """``rho^power`` as a series in mu."""
         return self._mu_series(self.radius_squared, start=1)
+
+    def radius_squared_expr(self) -> sp.Expr:
+        """``rho(mu) = r^2`` (a series in mu; ``(rho_1 mu)^(1/power)`` at a degenerate point)."""
+        e = self._rho_power_expr()
+        return e if self.power == 1 else e ** sp.Rational(1, self.power)
 
     def frequency_expr(self) -> sp.Expr:
         return self._mu_series(self.frequency)
@@ -364,7 +488,7 @@ class LCOPrediction:
             raise ValueError("what must be 'amplitude', 'radius' or 'frequency'.")
         P = sp.Symbol("P_", real=True)
         shift = {MU: P - sp.Float(nf.value, 17)}
-        exprs = [self.radius_squared_expr().xreplace(shift)]
+        exprs = [self._rho_power_expr().xreplace(shift)]
         if what == "amplitude":
             exprs.append(self._mu_series(self.harmonics[state]).xreplace(shift))
         elif what == "frequency":
@@ -382,7 +506,7 @@ class LCOPrediction:
             out = kern(np.asarray(parameter_value, dtype=float), *args)
             rho = np.real(out[0])
             with np.errstate(invalid="ignore"):
-                r = np.sqrt(np.where(rho >= 0, rho, np.nan))
+                r = np.where(rho >= 0, np.abs(rho), np.nan) ** (1.0 / (2 * self.power))
             if what == "radius":
                 return r
             if what == "frequency":
@@ -401,6 +525,8 @@ class LCOPrediction:
         return {
             "side": self.side,
             "stable": self.stable,
+            "power": self.power,
+            "amplitude_exponent": self.amplitude_exponent,
             "amplitude_coefficient": dict(self.amplitude_coefficient),
             "radius_squared_series": [{"mu_power": m + 1, "expr": _sstr(c), "value": nf.evaluate(c).real}
                                       for m, c in enumerate(self.radius_squared)],
@@ -414,12 +540,15 @@ def _sstr(e) -> str:
 
 
 def _lco(nf: NormalForm) -> LCOPrediction:
-    kind, why = nf._criticality()
-    if kind == "degenerate":
+    crit = nf.criticality_info
+    if crit.verdict == "degenerate":
         raise DegenerateError(
-            f"l1 vanishes ({why}): the LCO amplitude does not scale like sqrt(mu) at this Hopf point "
-            f"(a Bautin point). {nf.criticality_note()}."
+            f"every computed Lyapunov coefficient vanishes: the LCO amplitude does not follow from order {nf.order} "
+            f"(possibly a Bautin point, where l2 decides). {crit.note}."
         )
+    if crit.deciding > 1:
+        return _lco_leading(nf, crit.deciding, crit.verdict)
+    kind = crit.verdict
     cm = nf.manifold
     order, w = cm.order, cm.mu_weight
     N = max(1, (order - 1) // 2)
@@ -474,6 +603,27 @@ def _lco(nf: NormalForm) -> LCOPrediction:
     )
 
 
+def _lco_leading(nf: NormalForm, k: int, kind: str) -> LCOPrediction:
+    """Leading-order cycle where ``l_1 .. l_{k-1}`` vanish and ``l_k`` decides:
+    ``r' = r (Re lambda'(0) mu + Re c_k(0) r^{2k})`` gives ``rho^k = -Re lambda'(0) mu / Re c_k(0)``."""
+    cm = nf.manifold
+    if len(nf.eigenvalue) < 2:
+        raise DegenerateError("the normal form has no mu-dependence of lambda (order too low).")
+    lam1 = _real_part(nf.eigenvalue[1])
+    ck = _real_part(nf.c(k))
+    rho1 = sp.cancel(-lam1 / ck) if nf.exact else -lam1 / ck
+    if nf.evaluate(lam1).real == 0:
+        raise DegenerateError("Re lambda'(0) = 0: the Hopf point is not transversal; no LCO prediction.")
+    states = cm.system.state_names
+    harmonics = {s: (cm.normalised_coefficient(cm.H[i], 1, 0, 0, reduced=False),) for i, s in enumerate(states)}
+    val = nf.evaluate(rho1).real
+    lead = {s: 2 * abs(nf.evaluate(harmonics[s][0])) * abs(val) ** (1.0 / (2 * k)) for s in states}
+    return LCOPrediction(
+        normal_form=nf, side="above" if val > 0 else "below", stable=(kind == "supercritical"), radius_squared=(rho1,),
+        frequency=(nf._omega_expr(),), harmonics=harmonics, amplitude_coefficient=lead, n_terms=1, power=k,
+    )
+
+
 # ---------------------------------------------------------------------- report entries
 def _report_entries(nf: NormalForm) -> dict:
     def entry(expr):
@@ -484,10 +634,13 @@ def _report_entries(nf: NormalForm) -> dict:
         v = nf.evaluate(expr)
         return {**extra, "expr": _sstr(expr), "value": [v.real, v.imag]}
 
+    crit = nf.criticality_info
     out = {
         "lyapunov": {f"l{j}": entry(nf.lyapunov(j)) for j in range(1, nf.max_j + 1)},
-        "criticality": nf.criticality,
-        "criticality_note": nf.criticality_note(),
+        "criticality": crit.verdict,
+        "criticality_note": crit.note,
+        "degeneracy": crit.degeneracy,
+        "criticality_rule": crit.to_dict(),
         "normal_form": {
             "kind": "classical",
             "order": nf.order,
@@ -503,8 +656,10 @@ def _report_entries(nf: NormalForm) -> dict:
             "convention": CONVENTION,
         },
     }
-    if nf.criticality != "degenerate":
+    if crit.verdict != "degenerate":
         out["lco"] = nf.lco().to_dict()
     else:
-        out["lco"] = {"status": "degenerate: " + nf.criticality_note()}
+        out["lco"] = {"status": crit.note}
+    out["checks"] = {k: dict(v) for k, v in nf.checks.items()}
+    out["validity_warnings"] = nf.validity_warnings
     return out

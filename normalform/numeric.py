@@ -571,7 +571,9 @@ class NumericLyapunov:
         capped at 1),
         ``c1_radius_error`` (``|c1(r) - c1(r/2)| / |c1(r)|``), ``radius``, ``points``,
         ``f_evaluations``, ``imag_h11`` (``||Im B(q,qbar)||_inf`` relative as above; it is
-        real in exact arithmetic, so this is round-off).
+        real in exact arithmetic, so this is round-off), ``c1_terms_scale``
+        (``(|<p,C(q,q,qbar)>| + |<p,B(qbar,h20)>| + 2 |<p,B(q,h11)>|) / 2``, the size against which
+        a vanishing ``c1`` is judged).
     timings : mapping str -> float
         Wall seconds: ``"eigenvectors"``, ``"forms"``, ``"solves"``, ``"total"``.
     """
@@ -595,8 +597,30 @@ class NumericLyapunov:
         return CONVENTION
 
     @property
+    def criticality_info(self):
+        """The one criticality rule (:mod:`normalform.criticality`) on ``l1``: it vanishes when
+        ``|l1|`` is below ``DEFAULT_RTOL`` times the size of its terms
+        (``diagnostics["c1_terms_scale"] / omega``) or below the path's own uncertainty
+        ``|c1(r) - c1(r/2)| / omega``.  This path computes ``l1`` only, so a vanishing ``l1`` is
+        "degenerate" with the advice to compute ``l2`` elsewhere."""
+        from .criticality import Coefficient, classify
+
+        d = self.diagnostics
+        unc = d.get("c1_radius_error", 0.0) * abs(self.c1) / self.omega
+        coeff = Coefficient(1, float(self.l1), d.get("c1_terms_scale", abs(self.c1)) / self.omega, None, unc)
+        return classify([coeff], advice=(
+            "numeric_lyapunov computes l1 only: get l2 from normalform.normal_form(system, 5) or "
+            "normalform.invariant_coefficients(..., order=2) on the symbolic model"))
+
+    @property
     def criticality(self) -> str:
-        return "supercritical" if self.l1 < 0 else "subcritical" if self.l1 > 0 else "degenerate"
+        """``"supercritical"``, ``"subcritical"`` or ``"degenerate"`` (l1 vanishes; see
+        :attr:`criticality_info`)."""
+        return self.criticality_info.verdict
+
+    @property
+    def degeneracy(self) -> dict | None:
+        return self.criticality_info.degeneracy
 
     def __repr__(self) -> str:
         d = self.diagnostics
@@ -851,6 +875,9 @@ def numeric_lyapunov(
         c1s.append(complex(np.vdot(p, R21)) / 2)
     c1, c1b = c1s
     diag["c1_radius_error"] = abs(c1 - c1b) / abs(c1) if c1 != 0 else abs(c1b)
+    # the size of the three terms of 2 c1 (Kuznetsov (3.20)), for the criticality rule
+    diag["c1_terms_scale"] = 0.5 * float(abs(np.vdot(p, V1[2][0])) + abs(np.vdot(p, V2[0][0]))
+                                         + 2 * abs(np.vdot(p, V2[1][0])))
     names = ["B(q,q)", "B(q,qbar)", "C(q,q,qbar)", "B(qbar,h20)", "B(q,h11)"]
     orders = [2, 2, 3, 2, 2]
     pairs = [(V1[i][0], V1[i][1], RO1[i][0], S1[i][0]) for i in range(3)] + [

@@ -14,7 +14,7 @@ from typing import Any, Mapping, Sequence
 from .linear import CONVENTION, hopf_points
 from .model import System
 
-__all__ = ["Report", "build_report", "render", "render_markdown_hopf"]
+__all__ = ["Report", "build_report", "render", "render_markdown_hopf", "check_failures"]
 
 
 @dataclass(frozen=True)
@@ -76,11 +76,15 @@ def build_report(
     if order:
         doc.update(_normal_form_entries(system, points[0], int(order), symbolic))
         if kind == "simplest" and "status" not in doc["normal_form"]:
+            from .errors import DegenerateError
             from .simplest import snf_report_entries
 
             classical = doc["normal_form"]
-            doc.update(snf_report_entries(system, points[0], int(order), symbolic))
-            doc["classical_normal_form"] = classical
+            try:
+                doc.update(snf_report_entries(system, points[0], int(order), symbolic))
+                doc["classical_normal_form"] = classical
+            except DegenerateError as exc:  # l1 vanishes: no SNF; the classical verdict stands
+                doc["simplest_normal_form"] = {"status": f"not computed: {exc}"}
     if options:
         raise TypeError(f"unknown report option(s) {sorted(options)}.")
     return Report(doc)
@@ -144,6 +148,8 @@ def _md_hopf(h: Mapping[str, Any], states: Sequence[str]) -> list[str]:
         lines.append(row)
     lines.append("")
     lines.append("Eigenvalues: " + ", ".join(_cplx(e, 8) for e in h["eigenvalues"]))
+    for w in h.get("validity_warnings") or []:
+        lines += ["", f"**Validity warning ({w['kind']}, relative distance {_fmt(w['distance'], 3)}):** {w['message']}"]
     return lines
 
 
@@ -173,6 +179,8 @@ def _render_md(doc: Mapping[str, Any]) -> str:
             out.append(f"| {h['kind']} | {_fmt(h['value'], 12)} | {_fmt(h['omega'], 10)} |")
     if "normal_form" in doc:
         out += ["", *render_normal_form_markdown(doc)]
+    if "simplest_normal_form" in doc:
+        out += ["", "## Simplest normal form", "", doc["simplest_normal_form"]["status"]]
     if "continuation" in doc:
         out += ["", *_md_continuation(doc["continuation"])]
     out += ["", "## Parameters", "", "| name | value |", "|---|---|"]
@@ -273,11 +281,15 @@ def render_normal_form_markdown(doc: Mapping[str, Any]) -> list[str]:
         out.append(f"| {k} = Re c{k[1:]}/ω | `{e['expr']}` | {_fmt(e['value'], 8)} |")
     out += ["", f"**Criticality:** {doc.get('criticality_note', doc.get('criticality'))}",
             f"(invariance residual of the center manifold: {nf['invariance_residual']:.2g})"]
+    out += _md_checks(doc.get("checks") or {})
     lco = doc.get("lco")
     if lco and "side" in lco:
+        expo = lco.get("amplitude_exponent", 0.5)
+        law = (f"sqrt(|{nf['parameter']} - {nf['parameter']}_c|)" if expo == 0.5
+               else f"|{nf['parameter']} - {nf['parameter']}_c|^(1/{round(1 / expo)})")
         out += ["", f"**LCO:** {'stable' if lco['stable'] else 'unstable'}, exists for {nf['parameter']} "
                 f"{'>' if lco['side'] == 'above' else '<'} {nf['parameter']}_c; first-harmonic amplitude "
-                f"≈ coefficient × sqrt(|{nf['parameter']} - {nf['parameter']}_c|):", "",
+                f"≈ coefficient × {law}:", "",
                 "| state | amplitude coefficient |", "|---|---|"]
         for s, v in lco["amplitude_coefficient"].items():
             out.append(f"| {s} | {_fmt(v, 8)} |")
@@ -285,6 +297,59 @@ def render_normal_form_markdown(doc: Mapping[str, Any]) -> list[str]:
         out += ["", f"**LCO:** {lco['status']}"]
     out += ["", "Convention: " + nf["convention"]]
     return out
+
+
+def _md_checks(checks: Mapping[str, Any]) -> list[str]:
+    """The ``checks`` entry: certificate against the model's f and the invariant-formula cross-check."""
+    out = []
+    cert = checks.get("certificate")
+    if cert:
+        if cert.get("observed_order") is None:
+            got = cert.get("note", "")
+        else:
+            got = (f"residual ~ eps^{cert['observed_order']:.2f} for eps in [{_fmt(min(cert['eps']), 3)}, "
+                   f"{_fmt(max(cert['eps']), 3)}], expected eps^{cert['expected_order']}")
+        out.append(f"- certificate (invariance equation with the model's own f): {got}: "
+                   f"{'ok' if cert['ok'] else 'FAILED'}")
+    inv = checks.get("invariant_formulas")
+    if inv:
+        if inv.get("ok") is None:
+            out.append(f"- invariant formulas: {inv.get('status', 'not computed')}")
+        else:
+            diffs = f"c1 relative difference {inv['c1_rel_diff']:.2g} (tolerance {inv['tolerance']:.2g})"
+            if inv.get("c2_rel_diff") is not None:
+                diffs += f", c2 {inv['c2_rel_diff']:.2g} (tolerance {inv['c2_tolerance']:.2g})"
+            out.append(f"- cross-check by Kuznetsov's invariant formulas: {diffs}: {'ok' if inv['ok'] else 'DISAGREE'}")
+    return ["", "**Checks:**", *out] if out else []
+
+
+def check_failures(doc: Mapping[str, Any]) -> list[str]:
+    """Messages for every failed check of a report document (empty when all passed).
+
+    The CLI exits non-zero when this is not empty: a certificate that fails, or two independent
+    paths that disagree, mean the printed coefficients cannot be trusted.
+    """
+    out = []
+    checks = doc.get("checks") or {}
+    cert = checks.get("certificate")
+    if cert and cert.get("ok") is False:
+        order = cert.get("observed_order")
+        out.append("the certificate failed: the invariance residual with the model's own f scales like "
+                   f"eps^{order:.2f}, expected eps^{cert['expected_order']} (a wrong expansion, coefficient or "
+                   "equilibrium)" if order is not None else f"the certificate failed: {cert.get('note', '')}")
+    inv = checks.get("invariant_formulas")
+    if inv and inv.get("ok") is False:
+        diffs = f"c1 by {inv['c1_rel_diff']:.3g} (tolerance {inv['tolerance']:.3g})"
+        if inv.get("c2_rel_diff") is not None:
+            diffs += f", c2 by {inv['c2_rel_diff']:.3g} (tolerance {inv['c2_tolerance']:.3g})"
+        out.append("the center-manifold normal form (normalform.normal_form) and Kuznetsov's invariant formulas "
+                   f"(normalform.invariant_coefficients) disagree: {diffs}, relative differences")
+    return out
+
+
+def _tex_text(s: str) -> str:
+    """Plain text (notes, checks) for LaTeX text mode: escaped, with ``~`` and ``^`` made safe."""
+    return _tex_escape(s).replace("~", r"$\sim$").replace("^", r"\^{}")
 
 
 def _render_normal_form_tex(doc: Mapping[str, Any]) -> list[str]:
@@ -306,5 +371,6 @@ def _render_normal_form_tex(doc: Mapping[str, Any]) -> list[str]:
         out.append(f"{name} & \\verb|{e['expr']}| & {_tex_escape(_cval(e['value']))} \\\\")
     for k, e in doc.get("lyapunov", {}).items():
         out.append(f"$l_{{{k[1:]}}}$ & \\verb|{e['expr']}| & ${_tex_num(e['value'], 8)}$ \\\\")
-    out += [r"\end{tabular}", "", "Criticality: " + _tex_escape(doc.get("criticality_note", ""))]
+    out += [r"\end{tabular}", "", "Criticality: " + _tex_text(doc.get("criticality_note", ""))]
+    out += ["", *(_tex_text(line) + r" \\" for line in _md_checks(doc.get("checks") or {})[2:])]
     return out

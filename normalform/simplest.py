@@ -50,14 +50,16 @@ corresponding time-rescaling coefficient to zero (paper 001's order-3 choice,
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import sympy as sp
 
+from .criticality import Coefficient, Criticality, classify
 from .manifold import CenterManifold, center_manifold
-from .errors import DegenerateError, ParameterError
+from .errors import CrossCheckWarning, DegenerateError, ParameterError, ValidityWarning
 from .kernels import compile_expressions
 from .linear import CONVENTION, HopfPoint
 from .model import System
@@ -559,6 +561,12 @@ class SimplestNormalForm:
         "parameter": coefficients of ``v^m`` in ``b(v)``; "yu": ``b_k`` of ``R^{2k}`` (``k = 1, ...``).
     p : tuple of sympy.Expr, ``mu = v + p_2 v^2 + ...`` (``p[0]`` is the coefficient of ``v``)
     residual : float, the certificate (0.0 exactly for exact models)
+    criticality_info : normalform.criticality.Criticality
+        The one criticality rule applied to ``a = l1`` (``a`` is nonzero by construction: at a
+        point where it vanishes :func:`simplest_normal_form` raises DegenerateError).
+    checks : mapping
+        ``"certificate"``: the center manifold's invariance equation against the model's own
+        ``f`` (:meth:`CenterManifold.certificate`).
     """
 
     manifold: CenterManifold = field(repr=False)
@@ -575,8 +583,20 @@ class SimplestNormalForm:
     symbolic: tuple
     defaults: Mapping = field(repr=False, default_factory=dict)
     states: Mapping[str, sp.Expr] = field(repr=False, default_factory=dict)
+    criticality_info: Any = field(repr=False, default=None)
+    checks: Mapping[str, Any] = field(repr=False, default_factory=dict)
 
     # ---------------------------------------------------------------- basics
+    @property
+    def criticality(self) -> str:
+        """``"supercritical"`` (``a = l1 < 0``) or ``"subcritical"``, by :mod:`normalform.criticality`."""
+        if self.criticality_info is not None:
+            return self.criticality_info.verdict
+        return "supercritical" if self.evaluate(self.a).real < 0 else "subcritical"
+
+    @property
+    def validity_warnings(self) -> list[dict]:
+        return self.hopf.validity_warnings
     @property
     def system(self) -> System:
         return self.manifold.system
@@ -849,6 +869,9 @@ def simplest_normal_form(
     want = closure
     cm = center_manifold(system, K + 2 if want in (True, "auto") else K, symbolic=symbolic, hopf=hopf, style="graph",
                          mu_weight=2, exact=exact)
+    crit = _l1_criticality(cm)
+    if crit.verdict == "degenerate":
+        _refuse_degenerate(system, K, symbolic, cm.hopf, exact, crit)
     f = cm.ring.field
     w = f.from_sympy(cm.omega_expr) if f.exact else complex(float(cm.hopf.omega))
     iw = f.one / w
@@ -887,9 +910,73 @@ def simplest_normal_form(
         c0 = f.from_sympy(sp.nsimplify(x0[i]) if cm.exact else float(x0[i]))
         Xi.terms[0] = Xi.terms.get(0, f.zero) + c0
         states[name] = Xi.prune()
+    for wmsg in cm.hopf.validity_warnings:
+        warnings.warn(wmsg["message"], ValidityWarning, stacklevel=2)
+    cert = cm.certificate()
+    if cert["ok"] is False:
+        warnings.warn(f"the certificate of the center manifold under the SNF of {system.name} failed: residual ~ "
+                      f"eps^{cert['observed_order']:.2f}, expected eps^{cert['expected_order']}.", CrossCheckWarning,
+                      stacklevel=2)
     return SimplestNormalForm(
         manifold=cm, core=core, order=K, angular=angular, closure=core.closure, sigma=sigma, a=a, b=tuple(b), p=p,
-        residual=core.residual, exact=cm.exact, symbolic=tuple(cm.symbolic), defaults=defaults, states=states)
+        residual=core.residual, exact=cm.exact, symbolic=tuple(cm.symbolic), defaults=defaults, states=states,
+        criticality_info=crit, checks={"certificate": cert})
+
+
+def _l1_criticality(cm: CenterManifold) -> Criticality:
+    """The criticality rule on ``l1`` from the graph-style reduced dynamics, before the SNF
+    recursion divides by ``a = l1``.
+
+    With ``r_jk`` the coefficients of ``z^j zbar^k`` of ``R`` (for ``<q, q> = 1``) the planar
+    formula (Kuznetsov, *Elements*, (3.20); Guckenheimer and Holmes (3.4.11)) reads
+    ``c1 = r21 + i/(2 omega) (2 r20 r11 - 2 |r11|^2 - 4/3 |r02|^2)``; the size of its terms is
+    ``M(r21) + (2 |r20 r11| + 2 |r11|^2 + 4/3 |r02|^2) / (2 omega)`` with ``M`` the majorant of
+    :meth:`CenterManifold.coefficient_scales`.
+    """
+    from .hopf import _real_part
+
+    def r(j, k):
+        return cm.normalised_coefficient(cm.R, j, k, 0, reduced=True)
+
+    w = cm.omega_expr
+    c1 = r(2, 1) + sp.I / (2 * w) * (2 * r(2, 0) * r(1, 1) - 2 * r(1, 1) * sp.conjugate(r(1, 1))
+                                     - sp.Rational(4, 3) * r(0, 2) * sp.conjugate(r(0, 2)))
+    l1 = _real_part(sp.expand(c1)) / w
+    subs = {s: cm.system.defaults[s.name] for s in cm.symbolic}
+
+    def num(e):
+        return complex(sp.N(sp.sympify(e).xreplace(subs)))
+
+    omega = float(cm.hopf.omega)
+    scale = (cm.coefficient_scales().get((2, 1, 0), 0.0)
+             + (2 * abs(num(r(2, 0)) * num(r(1, 1))) + 2 * abs(num(r(1, 1))) ** 2
+                + 4 / 3 * abs(num(r(0, 2))) ** 2) / (2 * omega)) / omega
+    exact_zero = None
+    if cm.exact:
+        e = sp.simplify(l1)
+        if not e.free_symbols:
+            exact_zero = bool(e == 0)
+        elif e == 0:
+            exact_zero = True
+    return classify([Coefficient(1, num(l1).real, scale, exact_zero)])
+
+
+def _refuse_degenerate(system, K, symbolic, hopf, exact, crit: Criticality):
+    """l1 vanishes: the SNF does not exist; raise with the verdict of the classical normal form."""
+    from .hopf import normal_form
+
+    order = max(K, 5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        nf = normal_form(system, order, symbolic=symbolic, hopf=hopf, exact=exact, checks=False)
+    verdict = nf.criticality_info
+    exc = DegenerateError(
+        f"l1 vanishes at this Hopf point ({crit.coefficients[0].why(crit.rtol)}): the simplest normal form "
+        f"divides by a = l1 and does not exist here. The classical normal form of order {order} says: "
+        f"{verdict.note}. Use normalform.normal_form(model, {order}), or the report without --normal-form simplest."
+    )
+    exc.criticality = verdict
+    raise exc
 
 
 # ---------------------------------------------------------------------- report entries
@@ -943,6 +1030,10 @@ def _entries(snf: SimplestNormalForm) -> dict:
         "lco": {"amplitude": _sstr(snf.amplitude_expr()), "side": None},
         "certificate": {"residual": snf.residual, "exact_zero": core.residual_exact_zero,
                         "meaning": "Phi_u g + Phi_ubar conj(g) - (1 + T) F(Phi, conj(Phi), P(v)) up to the order"},
+        "criticality": snf.criticality,
+        "criticality_rule": snf.criticality_info.to_dict() if snf.criticality_info is not None else None,
+        "checks": {k: dict(v) for k, v in snf.checks.items()},
+        "validity_warnings": snf.validity_warnings,
         "convention": f"{CONVENTION}; {SNF_CONVENTION}",
     }
     try:
