@@ -869,8 +869,8 @@ def simplest_normal_form(
     want = closure
     cm = center_manifold(system, K + 2 if want in (True, "auto") else K, symbolic=symbolic, hopf=hopf, style="graph",
                          mu_weight=2, exact=exact)
-    crit = _l1_criticality(cm)
-    if crit.verdict == "degenerate":
+    crit, symbolic_l1 = _l1_criticality(cm)
+    if crit.verdict == "degenerate" and not symbolic_l1:
         _refuse_degenerate(system, K, symbolic, cm.hopf, exact, crit)
     f = cm.ring.field
     w = f.from_sympy(cm.omega_expr) if f.exact else complex(float(cm.hopf.omega))
@@ -923,9 +923,11 @@ def simplest_normal_form(
         criticality_info=crit, checks={"certificate": cert})
 
 
-def _l1_criticality(cm: CenterManifold) -> Criticality:
+def _l1_criticality(cm: CenterManifold) -> tuple[Criticality, bool]:
     """The criticality rule on ``l1`` from the graph-style reduced dynamics, before the SNF
-    recursion divides by ``a = l1``.
+    recursion divides by ``a = l1``; and whether ``l1`` depends on the symbolic parameters
+    (then it is judged at their defaults, and a vanishing value there is not refused: the
+    order-3 SNF stays valid as a function of the parameters).
 
     With ``r_jk`` the coefficients of ``z^j zbar^k`` of ``R`` (for ``<q, q> = 1``) the planar
     formula (Kuznetsov, *Elements*, (3.20); Guckenheimer and Holmes (3.4.11)) reads
@@ -952,13 +954,13 @@ def _l1_criticality(cm: CenterManifold) -> Criticality:
              + (2 * abs(num(r(2, 0)) * num(r(1, 1))) + 2 * abs(num(r(1, 1))) ** 2
                 + 4 / 3 * abs(num(r(0, 2))) ** 2) / (2 * omega)) / omega
     exact_zero = None
+    depends = bool(sp.sympify(l1).free_symbols)
     if cm.exact:
         e = sp.simplify(l1)
-        if not e.free_symbols:
+        depends = bool(e.free_symbols)
+        if not depends:
             exact_zero = bool(e == 0)
-        elif e == 0:
-            exact_zero = True
-    return classify([Coefficient(1, num(l1).real, scale, exact_zero)])
+    return classify([Coefficient(1, num(l1).real, scale, exact_zero)]), depends
 
 
 def _refuse_degenerate(system, K, symbolic, hopf, exact, crit: Criticality):
