@@ -89,6 +89,7 @@ class CenterManifold:
         ``alpha -> Series``), as the recursion used it
     point : ``(x0, p0)`` in floating point, the expansion point (the snapped exact point when
         exact)
+    parameter_values : every parameter's value at the point (symbolic ones at their defaults)
     """
 
     system: System = field(repr=False)
@@ -109,6 +110,7 @@ class CenterManifold:
     diagnostics: Mapping[str, Any] = field(repr=False, default_factory=dict)
     taylor: tuple = field(repr=False, default=())
     point: tuple = field(repr=False, default=None)
+    parameter_values: Mapping[str, float] = field(repr=False, default_factory=dict)
 
     @property
     def parameter(self) -> str:
@@ -285,7 +287,8 @@ class CenterManifold:
         Rv = (matrix([Rrow]) @ table)[0]
         kern = system_kernels(self.system)
         names = [p.name for p in self.system.parameters]
-        pvals = [float(self.system.defaults[nm]) if self.system.defaults[nm] is not None else 0.0 for nm in names]
+        at = self.parameter_values or {}
+        pvals = [float(at[nm]) if nm in at else float(self.system.defaults[nm]) for nm in names]
         pvals = [np.full(z.shape, v) for v in pvals]
         pvals[names.index(self.parameter)] = p0 + mu
         X = x0[:, None] + Hv.real
@@ -718,7 +721,7 @@ def center_manifold(
         )
     par = system.parameter(hopf.parameter)
     keep = _symbols_to_keep(system, symbolic, par.name)
-    values = system.parameter_values()
+    values = _point_parameter_values(system, hopf, keep, par)
     # exact or floating substitution of the other parameters
     exact_params = all(isinstance(values[p.name], sp.Rational) or values[p.name].is_Rational for p in system.parameters
                        if p not in keep and p != par)
@@ -852,7 +855,25 @@ def center_manifold(
         H=tuple(H), R=R, q0=q0_out, p0=p0_out, q_norm2=qn2, exact=field_.exact, residual=residual, ring=ring,
         omega_expr=omega if field_.exact else sp.Float(omega), diagnostics=diagnostics, taylor=tuple(G),
         point=(tuple(float(v) for v in x0), float(p0)),
+        parameter_values={p.name: (float(p0) if p == par else float(system.defaults[p.name]) if p in keep
+                                   else float(values[p.name])) for p in system.parameters},
     )
+
+
+def _point_parameter_values(system, hopf, keep, par):
+    """The values of the fixed parameters at the Hopf point: the model's defaults (exact ones stay
+    exact), unless the Hopf point was located at other values (``hopf_point(...,
+    parameter_values=...)``): then those, so that the expansion, the linear data and the
+    certificate all refer to the same point."""
+    values = dict(system.parameter_values())
+    at = dict(getattr(hopf, "parameter_values", None) or {})
+    for p in system.parameters:
+        if p in keep or p == par or p.name not in at:
+            continue
+        v, h = values.get(p.name), float(at[p.name])
+        if v is None or abs(float(v) - h) > 1e-12 * max(1.0, abs(h)):
+            values[p.name] = sp.Float(h, 17)
+    return values
 
 
 def _solve_degree(m, E, H, R, ring, lin, field_, style, n):

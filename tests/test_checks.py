@@ -18,7 +18,7 @@ from normalform import (
     HopfPoint,
     System,
     center_manifold,
-    invariant_coefficients,
+    hopf_point,
     normal_form,
 )
 from normalform.cli import main
@@ -206,3 +206,15 @@ def test_random_smooth_models_agree_with_the_invariant_formulas(model):
     assert inv["ok"], inv
     cert = nf.checks["certificate"]
     assert cert["ok"], cert
+
+
+def test_hopf_point_at_other_parameter_values(flutter_rig):
+    """A Hopf point located at non-default values of the other parameters: the expansion, the
+    linear data and the certificate all use those values (the certificate caught the mix-up)."""
+    hp = hopf_point(flutter_rig, "U", (5.0, 25.0), parameter_values={"k_a": 54.2})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CrossCheckWarning)
+        nf = normal_form(flutter_rig, 3, hopf=hp)
+    assert nf.checks["certificate"]["ok"] and nf.checks["invariant_formulas"]["ok"]
+    ref = normal_form(flutter_rig.with_defaults(k_a=54.2), 3)
+    assert nf.lyapunov_value(1) == pytest.approx(ref.lyapunov_value(1), rel=1e-9)
