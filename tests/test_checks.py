@@ -43,8 +43,8 @@ def test_old_wrong_value_fails_both_checks(exact):
     cm = center_manifold(reproducer(), 3, exact=exact)
     good = _from_manifold(cm, checks=True)
     assert good.checks["certificate"]["ok"] and good.checks["invariant_formulas"]["ok"]
-    shift = (OLD_WRONG_L1 - good.lyapunov_value(1)) * good.omega  # in the manifold's own scaling of q
-    shift /= abs(complex(sp.N(cm.ring.field.to_sympy(cm.q_norm2)))) ** -1
+    # r21 of the internal parametrisation is c1 <q0, q0> (CenterManifold.normalised_coefficient)
+    shift = (OLD_WRONG_L1 - good.lyapunov_value(1)) * good.omega * abs(complex(sp.N(cm.ring.field.to_sympy(cm.q_norm2))))
     delta = cm.ring.field.from_sympy(sp.nsimplify(shift)) if exact else complex(shift)
     bad_cm = with_coefficient(cm, 2, 1, 0, delta)
     with pytest.warns(CrossCheckWarning):
@@ -76,11 +76,18 @@ def test_certificate_catches_a_wrong_equilibrium():
     assert not cert["ok"] and cert["observed_order"] < 1.5
 
 
-def test_checks_in_json_and_markdown(capsys, tmp_path):
+@pytest.fixture
+def reproducer_file(tmp_path):
+    """The issue's reproducer as a TOML model file."""
     path = tmp_path / "reproducer.toml"
     path.write_text('name = "reproducer"\nstates = ["x", "y", "z"]\n[parameters]\nmu = 0\n[equations]\n'
                     'x = "mu*x - sin(y) + z*(exp(y) - 1)/4"\ny = "mu*y/2 + (1 + y)*sin(x) + log(1 + x*y)"\n'
                     'z = "-z + sin(x)/2 + mu/5"\n[hopf]\nparameter = "mu"\nbracket = [-0.5, 0.5]\n')
+    return path
+
+
+def test_checks_in_json_and_markdown(capsys, reproducer_file):
+    path = reproducer_file
     assert main(["report", str(path), "--format", "json", "--order", "5"]) == 0
     doc = json.loads(capsys.readouterr().out)
     cert = doc["checks"]["certificate"]
@@ -94,12 +101,9 @@ def test_checks_in_json_and_markdown(capsys, tmp_path):
     assert "certificate (invariance equation with the model's own f)" in md and "invariant formulas" in md
 
 
-def test_cli_exits_non_zero_when_the_paths_disagree(capsys, tmp_path, monkeypatch):
+def test_cli_exits_non_zero_when_the_paths_disagree(capsys, reproducer_file, monkeypatch):
     """Negative control for the CLI: an expansion that loses a term (as sympy.series did) is caught."""
-    path = tmp_path / "reproducer.toml"
-    path.write_text('name = "reproducer"\nstates = ["x", "y", "z"]\n[parameters]\nmu = 0\n[equations]\n'
-                    'x = "mu*x - sin(y) + z*(exp(y) - 1)/4"\ny = "mu*y/2 + (1 + y)*sin(x) + log(1 + x*y)"\n'
-                    'z = "-z + sin(x)/2 + mu/5"\n[hopf]\nparameter = "mu"\nbracket = [-0.5, 0.5]\n')
+    path = reproducer_file
     taylor = manifold_module._taylor
 
     def lossy(*args, **kwargs):

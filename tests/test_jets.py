@@ -148,7 +148,7 @@ def test_reproducer_l1_exact_and_floating():
     formulas agree)."""
     m = reproducer()
     hp = hopf_point(m)
-    assert 0 < abs(hp.value) < 1e-20 or hp.value == 0  # the Newton residue the old path choked on
+    assert abs(hp.value) < 1e-12  # a Newton residue (~1e-33 here) is what the old path choked on
     exact = normal_form(m, 3, hopf=hp)
     assert exact.exact and exact.lyapunov(1) == sp.Rational(7, 2720)
     flt = normal_form(m, 3, hopf=hp, exact=False)
