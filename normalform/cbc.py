@@ -41,7 +41,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
-from .errors import ConvergenceError, ModelError
+from .errors import ConvergenceError, ModelError, OptionError
 from .forced import control_input_vector, _velocity_row
 from .kernels import system_kernels
 from .linear import _index, _resolve_parameter, equilibrium, parameter_vector
@@ -99,7 +99,7 @@ class CBCSettings:
 
     def __post_init__(self):
         if not self.dt > 0 or not self.window > 0 or not self.frequency_interval >= self.dt:
-            raise ValueError("dt, window must be > 0 and frequency_interval >= dt.")
+            raise OptionError("dt, window must be > 0 and frequency_interval >= dt.")
 
 
 @dataclass(frozen=True)
@@ -501,7 +501,7 @@ def cbc_sweep(rig: CBCRig, values, A_hat_grid: Sequence[float], settings: CBCSet
     values = [float(v) for v in np.atleast_1d(values)]
     grid = np.asarray(A_hat_grid, dtype=float)
     if grid.ndim != 1 or grid.size < 2 or np.any(np.diff(grid) <= 0):
-        raise ValueError("A_hat_grid must be an increasing sequence of at least two amplitudes.")
+        raise OptionError("A_hat_grid must be an increasing sequence of at least two amplitudes.")
     V = np.repeat(values, grid.size)
     AH = np.tile(grid, len(values))
     meas = measure_xi(rig, V, AH, settings)

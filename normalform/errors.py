@@ -2,7 +2,13 @@
 
 Every error the toolkit raises on purpose derives from :class:`NormalFormError`, so a
 caller can catch them all at once; each subclass names one cause, and its message says
-what to do about it.  Errors about the user's input also derive from :class:`ValueError`.
+what to do about it.  Errors about the user's input also derive from :class:`ValueError`
+(and from :class:`TypeError` or :class:`KeyError` where Python would raise those).
+
+The command line (:mod:`normalform.cli`) prints every :class:`NormalFormError` as one line
+``normalform: error: ...`` and exits with status 2; :class:`InternalError` (a failed
+consistency check of the toolkit itself) and any other exception exit with status 1 and a
+hint to rerun with ``--debug`` for the traceback.
 """
 
 from __future__ import annotations
@@ -20,9 +26,19 @@ __all__ = [
     "ResonanceError",
     "DegenerateError",
     "ConvergenceError",
+    "ContinuationError",
+    "BranchLeftBracketError",
+    "MaxStepsError",
+    "OptionError",
+    "OptionTypeError",
+    "OutputPathError",
+    "MissingDependencyError",
+    "StateError",
     "DataError",
+    "IdentificationError",
     "ControlDesignError",
     "UncontrollableError",
+    "InternalError",
     "IllConditionedWarning",
 ]
 
@@ -78,8 +94,54 @@ class ConvergenceError(NormalFormError):
     """An iterative solver (Newton, continuation, fit) did not converge."""
 
 
+class ContinuationError(ConvergenceError):
+    """Continuation stopped before its target; ``.branch`` holds the part computed so far.
+
+    ``.branch.status`` says why (``"newton_failed"``, ``"left_bracket"``, ``"max_steps"``).
+    """
+
+    def __init__(self, message: str, branch=None):
+        super().__init__(message)
+        self.branch = branch
+
+
+class BranchLeftBracketError(ContinuationError):
+    """The branch left the parameter bracket before reaching the target value."""
+
+
+class MaxStepsError(ContinuationError):
+    """The step budget ran out before the target value was reached."""
+
+
+class OptionError(NormalFormError, ValueError):
+    """An option or argument has an invalid value (``order=2``, ``--samples 0``, an unknown kind)."""
+
+
+class OptionTypeError(OptionError, TypeError):
+    """An unknown keyword option, or an argument of the wrong type."""
+
+
+class OutputPathError(OptionError):
+    """An output file cannot be written (missing directory, a directory, no permission, disk full)."""
+
+
+class MissingDependencyError(NormalFormError, ImportError):
+    """An optional dependency is not installed; the message names the extra to install."""
+
+
+class StateError(ModelError, KeyError):
+    """A state named by the caller is not a state of the model."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
 class DataError(NormalFormError, ValueError):
     """Measured data are unusable as given (NaNs, too short, inconsistent units or sampling)."""
+
+
+class IdentificationError(DataError):
+    """The model cannot explain the data as asked (e.g. LCOs measured where the model has none)."""
 
 
 class ControlDesignError(NormalFormError, ValueError):
@@ -88,6 +150,10 @@ class ControlDesignError(NormalFormError, ValueError):
 
 class UncontrollableError(ControlDesignError):
     """A mode (Jordan block) cannot be influenced by the input."""
+
+
+class InternalError(NormalFormError, RuntimeError):
+    """A consistency check of the toolkit itself failed: a bug, please report it (with ``--debug``)."""
 
 
 class IllConditionedWarning(UserWarning):

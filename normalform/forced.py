@@ -50,7 +50,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
-from .errors import ModelError, ParameterError
+from .errors import ModelError, OptionError, ParameterError
 from .linear import CONVENTION, HopfPoint, hopf_point
 from .model import System
 
@@ -192,7 +192,7 @@ class ForcedHopf:
         The cubic in ``s = R^2`` is solved by :func:`numpy.roots`; ``v`` follows from (3.25).
         """
         if eps <= 0:
-            raise ValueError(f"eps must be > 0 (the forcing amplitude), got {eps}.")
+            raise OptionError(f"eps must be > 0 (the forcing amplitude), got {eps}.")
         d = self.b1 - w
         coeffs = [self.a2**2 + self.b2**2, 2 * (self.a1 * self.a2 + self.b2 * d), self.a1**2 + d**2, -eps**2]
         if coeffs[0] == 0:
@@ -278,7 +278,7 @@ def _velocity_row(system: System, coordinate: str, velocity: str | None, input: 
     if velocity not in states:
         raise ModelError(f"velocity {velocity!r} is not a state of {system.name!r}: {states}.")
     if input not in ("force", "acceleration"):
-        raise ValueError(f"input must be 'force' or 'acceleration', got {input!r}.")
+        raise OptionError(f"input must be 'force' or 'acceleration', got {input!r}.")
     if input == "force" and system.mechanical is None:
         raise ModelError("input='force' needs a mechanical model (System.from_mechanical); use input='acceleration' "
                          "to add the control to the velocity equation as in (3.12).")
@@ -489,7 +489,7 @@ class ControlUnfolding:
             return float((target - (self.lam[g0] * other).real) / self.lam[g1].real)
         if which == "kp":
             return float((target - (self.lam[g1] * other).real) / self.lam[g0].real)
-        raise ValueError("which must be 'kp' or 'kd'.")
+        raise OptionError("which must be 'kp' or 'kd'.")
 
     def phase_locked_response(self, value: float, kp: float, kd: float, A_hat: float) -> tuple[float, float]:
         """Normal-form prediction of the CBC response (3.29) to target amplitude ``A_hat``.

@@ -29,7 +29,7 @@ import numpy as np
 import sympy as sp
 
 from .manifold import CenterManifold, center_manifold
-from .errors import DegenerateError, ParameterError
+from .errors import DegenerateError, OptionError, ParameterError
 from .kernels import compile_expressions, system_kernels
 from .linear import CONVENTION, HopfPoint
 from .model import System
@@ -106,9 +106,9 @@ class NormalForm:
     def c(self, j: int, mu_power: int = 0) -> sp.Expr:
         """Coefficient of ``mu^mu_power`` in ``c_j(mu)`` (0 if beyond the computed order)."""
         if j < 1:
-            raise ValueError("j >= 1")
+            raise OptionError(f"j must be >= 1 (c_1, c_2, ...), got {j}.")
         if (j, 0) not in self.coefficients and 2 * j + 1 > self.order:
-            raise ValueError(f"c_{j} needs order >= {2 * j + 1}; this normal form has order {self.order}.")
+            raise OptionError(f"c_{j} needs order >= {2 * j + 1}; this normal form has order {self.order}.")
         return self.coefficients.get((j, mu_power), sp.Integer(0))
 
     def c_series(self, j: int) -> sp.Expr:
@@ -156,7 +156,7 @@ class NormalForm:
             j = int(name[1:])
             expr = self.lyapunov(j) if name[0] == "l" else self.c(j)
         else:
-            raise ValueError(f"unknown coefficient {name!r}; use 'l1', 'l2', ..., 'c1', ... or 'transversality'.")
+            raise OptionError(f"unknown coefficient {name!r}; use 'l1', 'l2', ..., 'c1', ... or 'transversality'.")
         syms = list(self.symbolic)
         kern = compile_expressions([expr], syms, f"normal_form.{name}")
         names = [s.name for s in syms]
@@ -275,7 +275,7 @@ def normal_form(
     >>> nf.lyapunov(1)          # -4.5501e-5 k_a3 + 8.4150e-7 k_a2**2
     """
     if order < 3:
-        raise ValueError(f"the normal form needs order >= 3 (c1 is cubic), got {order}.")
+        raise OptionError(f"the normal form needs order >= 3 (c1 is cubic), got {order}.")
     cm = center_manifold(system, order, symbolic=symbolic, hopf=hopf, style="normal_form", mu_weight=mu_weight,
                          exact=exact)
     return _from_manifold(cm, degeneracy_rtol)
@@ -361,7 +361,7 @@ class LCOPrediction:
         if what == "amplitude" and state not in self.harmonics:
             raise ParameterError(f"{state!r} is not a state; states are {list(self.harmonics)}.")
         if what not in ("amplitude", "radius", "frequency"):
-            raise ValueError("what must be 'amplitude', 'radius' or 'frequency'.")
+            raise OptionError("what must be 'amplitude', 'radius' or 'frequency'.")
         P = sp.Symbol("P_", real=True)
         shift = {MU: P - sp.Float(nf.value, 17)}
         exprs = [self.radius_squared_expr().xreplace(shift)]
@@ -506,5 +506,5 @@ def _report_entries(nf: NormalForm) -> dict:
     if nf.criticality != "degenerate":
         out["lco"] = nf.lco().to_dict()
     else:
-        out["lco"] = {"status": "degenerate: " + nf.criticality_note()}
+        out["lco"] = {"status": nf.criticality_note()}
     return out

@@ -67,6 +67,8 @@ from .errors import (
     DefectivePairError,
     IllConditionedWarning,
     NotAHopfPointError,
+    OptionError,
+    OptionTypeError,
     ParameterError,
     ResonanceError,
 )
@@ -150,7 +152,7 @@ class InvariantCoefficients:
     def convention(self) -> str:
         qq = float(np.vdot(self.q, self.q).real)
         norm = "<q,q> = 1" if abs(qq - 1.0) <= 1e-12 else f"<q,q> = {qq:.12g} (caller's q, not renormalised)"
-        return f"{CONVENTION}; formulas: {FORMULA_NOTE}; {norm}"
+        return f"{CONVENTION.rstrip('.')}; formulas: {FORMULA_NOTE}; {norm}"
 
     def __repr__(self) -> str:
         def c(z):
@@ -184,7 +186,7 @@ class _Form:
 
     def __call__(self, *vectors: np.ndarray) -> np.ndarray:
         if len(vectors) != self.k:
-            raise TypeError(f"a {self.k}-linear form takes {self.k} vectors, got {len(vectors)}")
+            raise OptionTypeError(f"a {self.k}-linear form takes {self.k} vectors, got {len(vectors)}")
         if not self.vals.size:
             return np.zeros(self.n, dtype=complex)
         terms = self.vals.astype(complex)
@@ -289,7 +291,7 @@ def _parameter_vector(system, parameter_values) -> np.ndarray:
         return np.array([complex(vals[p.name]).real for p in pars], dtype=float)
     vec = np.asarray(parameter_values, dtype=float).reshape(-1)
     if vec.size != len(pars):
-        raise ValueError(
+        raise OptionError(
             f"parameter_values has {vec.size} entries but the model has {len(pars)} parameters "
             f"{list(system.parameter_names)}; pass a mapping name -> value or one value per parameter."
         )
@@ -302,11 +304,11 @@ def _state_vector(system, x0) -> np.ndarray:
         bad = sorted(set(names) - set(system.state_names))
         missing = [s for s in system.state_names if s not in names]
         if bad or missing:
-            raise ValueError(f"x0 must give every state {list(system.state_names)}; unknown {bad}, missing {missing}.")
+            raise OptionError(f"x0 must give every state {list(system.state_names)}; unknown {bad}, missing {missing}.")
         return np.array([float(names[s]) for s in system.state_names])
     x = np.asarray(x0, dtype=float).reshape(-1)
     if x.size != system.n:
-        raise ValueError(f"x0 has {x.size} entries but the model has {system.n} states.")
+        raise OptionError(f"x0 has {x.size} entries but the model has {system.n} states.")
     return x
 
 
@@ -472,12 +474,12 @@ def invariant_coefficients(
     (``<p, h21> = 0``).
     """
     if order not in (1, 2) or isinstance(order, bool):
-        raise ValueError(f"order must be 1 (c1, l1) or 2 (c1, c2, l1, l2), got {order!r}.")
+        raise OptionError(f"order must be 1 (c1, l1) or 2 (c1, c2, l1, l2), got {order!r}.")
     omega = float(omega)
     if not np.isfinite(omega) or omega <= 0:
-        raise ValueError(f"omega must be a positive frequency (eigenvalues +-i omega, omega > 0), got {omega!r}.")
+        raise OptionError(f"omega must be a positive frequency (eigenvalues +-i omega, omega > 0), got {omega!r}.")
     if sparse not in (True, False, "auto"):
-        raise ValueError(f"sparse must be True, False or 'auto', got {sparse!r}.")
+        raise OptionError(f"sparse must be True, False or 'auto', got {sparse!r}.")
     n = system.n
     use_sparse = (n >= SPARSE_THRESHOLD) if sparse == "auto" else bool(sparse)
     x0 = _state_vector(system, x0)
@@ -504,7 +506,7 @@ def invariant_coefficients(
     # ---- eigenvectors
     for name, v in (("q", q), ("p", p)):
         if v is not None and np.asarray(v).reshape(-1).size != n:
-            raise ValueError(f"{name} must have {n} entries, got {np.asarray(v).size}.")
+            raise OptionError(f"{name} must have {n} entries, got {np.asarray(v).size}.")
     q = None if q is None else np.asarray(q, dtype=complex).reshape(n).copy()
     p = None if p is None else np.asarray(p, dtype=complex).reshape(n).copy()
     q_given, p_given = q is not None, p is not None
@@ -541,7 +543,7 @@ def invariant_coefficients(
     if normalize or not p_given:
         p = p / np.conj(pq)
     elif abs(pq - 1) > 1e-8:
-        raise ValueError(f"normalize=False needs <p, q> = 1 for the given p and q, got {pq:.12g}.")
+        raise OptionError(f"normalize=False needs <p, q> = 1 for the given p and q, got {pq:.12g}.")
 
     diag["pq_error"] = float(abs(np.vdot(p, q) - 1))
     diag["qq_error"] = float(abs(np.vdot(q, q) - 1))

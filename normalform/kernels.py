@@ -19,6 +19,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import sympy as sp
 
+from .errors import OptionError
+
 __all__ = ["compile_expressions", "Kernel", "SparseTensor", "SystemKernels", "system_kernels"]
 
 
@@ -101,7 +103,7 @@ class SparseTensor:
         import scipy.sparse as sps
 
         if len(self.shape) != 2:
-            raise ValueError("to_scipy is for matrices (order-1 derivative tensors).")
+            raise OptionError("to_scipy is for matrices (order-1 derivative tensors).")
         vals = self.values(*args) if self.nnz else np.zeros(0)
         return sps.csr_matrix((vals, (self.index[:, 0], self.index[:, 1])), shape=self.shape)
 

@@ -559,7 +559,9 @@ def refine_hopf(
     Raises
     ------
     NotAHopfPointError
-        Newton did not converge to a point with a simple imaginary pair.
+        No complex pair at the starting value, or a singular defining system (not a simple pair).
+    ConvergenceError
+        Newton did not converge (the same type as every Newton failure of the toolkit).
     """
     parameter = _resolve_parameter(system, parameter)
     if value is None:
@@ -639,7 +641,7 @@ def _refine_simple(system, parameter, p0, x0, omega0, *, parameter_values=None, 
             converged = True
             break
     if not converged:
-        raise NotAHopfPointError(
+        raise ConvergenceError(
             f"Newton on the Hopf defining system did not converge from {parameter} = {p0:.6g} "
             f"(|dz| history {['%.2e' % h for h in history[-5:]]}); the pair may be defective or not crossing."
         )

@@ -46,6 +46,7 @@ from .errors import (
     DefectivePairError,
     ModelError,
     NotAHopfPointError,
+    OptionError,
     ParameterError,
     ResonanceError,
 )
@@ -266,9 +267,10 @@ def _taylor(system, par, keep, gen_params, subs, x0, p0, order, mu_weight, field
                     val = complex(sp.N(c.xreplace({s: system.defaults[s.name] for s in keep}) if keep else c))
                     if abs(val) > 1e-10:
                         raise NotAHopfPointError(
-                            f"f({system.states[i].name}') = {val:.3g} at the Hopf point: x0 is not an equilibrium"
-                            + (" for all values of the symbolic parameters (they must not move the equilibrium)."
-                               if keep else ".")
+                            f"the symbolic parameter(s) {[s.name for s in keep]} move the equilibrium (d{system.states[i].name}/dt "
+                            "is not 0 at the Hopf point once they leave their default values), and the center manifold "
+                            "is expanded about one fixed equilibrium: keep them numeric (not symbolic)"
+                            if keep else f"f({system.states[i].name}') = {val:.3g} at the Hopf point: x0 is not an equilibrium."
                         )
                 continue
             if sum(alpha[:n]) == 1 and alpha[n] == 0:
@@ -511,13 +513,13 @@ def center_manifold(
     NonSmoothError, ParameterError, NotAHopfPointError
     """
     if style not in ("normal_form", "graph"):
-        raise ValueError(f"style must be 'normal_form' or 'graph', got {style!r}.")
+        raise OptionError(f"style must be 'normal_form' or 'graph', got {style!r}.")
     if mu_weight not in (1, 2):
-        raise ValueError(f"mu_weight must be 1 or 2, got {mu_weight!r}.")
+        raise OptionError(f"mu_weight must be 1 or 2, got {mu_weight!r}.")
     if not isinstance(order, (int, np.integer)) or order < 2:
-        raise ValueError(f"order must be an integer >= 2, got {order!r}.")
+        raise OptionError(f"order must be an integer >= 2, got {order!r}.")
     if order > 60:
-        raise ValueError("order above 60 is not supported (packed exponents).")
+        raise OptionError("order above 60 is not supported (packed exponents).")
     system.check_smooth()
     if hopf is None:
         hopf = hopf_point(system)

@@ -71,6 +71,8 @@ from .errors import (
     IllConditionedWarning,
     ModelError,
     NotAHopfPointError,
+    OptionError,
+    OptionTypeError,
     ParameterError,
     ResonanceError,
 )
@@ -201,7 +203,7 @@ class NumericModel:
         else:
             vec = np.asarray(params, dtype=float).reshape(-1)
             if vec.size != len(names):
-                raise ValueError(f"params has {vec.size} entries but {self.name!r} has {len(names)} parameters "
+                raise OptionError(f"params has {vec.size} entries but {self.name!r} has {len(names)} parameters "
                                  f"{names}; pass a mapping name -> value or one value per parameter.")
         bad = [names[i] for i in np.flatnonzero(~np.isfinite(vec))]
         if bad:
@@ -212,7 +214,7 @@ class NumericModel:
         """``f`` at ``x`` of shape ``(n,)`` or ``(n, m)``, shape-checked (columns one by one if not vectorised)."""
         x = np.asarray(x)
         if x.shape[0] != self.n:
-            raise ValueError(f"x must have {self.n} rows, got shape {x.shape}.")
+            raise OptionError(f"x must have {self.n} rows, got shape {x.shape}.")
         if x.ndim == 1 or self.vectorized:
             out = np.asarray(self.f(x, pvec))
         else:
@@ -295,7 +297,7 @@ def _scale_vector(model: NumericModel, x0: np.ndarray, scale) -> np.ndarray:
         return np.full(model.n, s)
     s = np.broadcast_to(np.asarray(scale, dtype=float), (model.n,)).copy()
     if not np.all(np.isfinite(s)) or np.any(s <= 0):
-        raise ValueError("scale must be positive and finite (a float or one value per state).")
+        raise OptionError("scale must be positive and finite (a float or one value per state).")
     return s
 
 
@@ -371,15 +373,15 @@ def _forms_at(model, x0, pvec, requests, scale, radii, points):
     for vecs in requests:
         k = len(vecs)
         if k < 1:
-            raise ValueError("a form needs at least one vector.")
+            raise OptionError("a form needs at least one vector.")
         if points <= k:
-            raise ValueError(f"points = {points} must exceed the order {k} of the form.")
+            raise OptionError(f"points = {points} must exceed the order {k} of the form.")
         vecs = [np.asarray(v, dtype=complex).reshape(-1) for v in vecs]
         for v in vecs:
             if v.size != model.n:
-                raise ValueError(f"form vectors must have {model.n} entries, got {v.size}.")
+                raise OptionError(f"form vectors must have {model.n} entries, got {v.size}.")
             if not np.all(np.isfinite(v)):
-                raise ValueError("form vectors must be finite.")
+                raise OptionError("form vectors must be finite.")
         norms = [float(np.max(np.abs(v) / scale)) for v in vecs]
         if min(norms) == 0:
             plan.append((k, 0.0, []))
@@ -417,9 +419,9 @@ def _evaluation(v1, v2, ro, size, k, radius, points, evaluations):
 def _point(model: NumericModel, x0) -> np.ndarray:
     x = np.asarray(x0, dtype=float).reshape(-1)
     if x.size != model.n:
-        raise ValueError(f"x0 has {x.size} entries but {model.name!r} has {model.n} states.")
+        raise OptionError(f"x0 has {x.size} entries but {model.name!r} has {model.n} states.")
     if not np.all(np.isfinite(x)):
-        raise ValueError("x0 must be finite.")
+        raise OptionError("x0 must be finite.")
     return x
 
 
@@ -459,9 +461,9 @@ def multilinear_form(
 def _check_circle(radius, points):
     radius = float(radius)
     if not np.isfinite(radius) or radius <= 0:
-        raise ValueError(f"radius must be positive, got {radius!r}.")
+        raise OptionError(f"radius must be positive, got {radius!r}.")
     if isinstance(points, bool) or int(points) != points or points < 4:
-        raise ValueError(f"points must be an integer >= 4, got {points!r}.")
+        raise OptionError(f"points must be an integer >= 4, got {points!r}.")
     return radius, int(points)
 
 
@@ -705,7 +707,7 @@ def numeric_lyapunov(
     t_start = time.perf_counter()
     say = progress or (lambda stage: None)
     if not isinstance(model, NumericModel):
-        raise TypeError(f"model must be a NumericModel (use NumericModel.from_system for a System), got {type(model).__name__}.")
+        raise OptionTypeError(f"model must be a NumericModel (use NumericModel.from_system for a System), got {type(model).__name__}.")
     radius, points = _check_circle(radius, points)
     n = model.n
     x0 = _point(model, x0)
@@ -713,7 +715,7 @@ def numeric_lyapunov(
     sc = _scale_vector(model, x0, scale)
     for name, v in (("omega", omega), ("omega_guess", omega_guess)):
         if v is not None and (not np.isfinite(float(v)) or float(v) <= 0):
-            raise ValueError(f"{name} must be a positive frequency (eigenvalues +-i omega, omega > 0), got {v!r}.")
+            raise OptionError(f"{name} must be a positive frequency (eigenvalues +-i omega, omega > 0), got {v!r}.")
     diag: dict[str, float] = {"radius": radius, "points": float(points)}
     timings: dict[str, float] = {}
 
@@ -734,7 +736,7 @@ def numeric_lyapunov(
         if omega is None:
             if omega_guess is None:
                 if n > _DENSE_MAX:
-                    raise ValueError("pass omega (the Hopf frequency) or omega_guess (for the shift-invert "
+                    raise OptionError("pass omega (the Hopf frequency) or omega_guess (for the shift-invert "
                                      f"eigenvalue search at i*omega_guess); n = {n} is too large for a dense search.")
                 lam = sla.eigvals(A.toarray())
                 up = lam[lam.imag > tol * max(1.0, normA)]
@@ -760,14 +762,14 @@ def numeric_lyapunov(
         if omega is None:
             qa = np.asarray(q, dtype=complex).reshape(-1)
             if qa.size != n:
-                raise ValueError(f"q must have {n} entries, got {qa.size}.")
+                raise OptionError(f"q must have {n} entries, got {qa.size}.")
             omega = float((np.vdot(qa, A @ qa) / np.vdot(qa, qa)).imag)
             if omega <= 0:
-                raise ValueError("with q, p given and no omega, q must belong to +i omega, omega > 0.")
+                raise OptionError("with q, p given and no omega, q must belong to +i omega, omega > 0.")
     for name, v in (("q", q), ("p", p)):
         v = np.asarray(v)
         if v.size != n:
-            raise ValueError(f"{name} must have {n} entries, got {v.size}.")
+            raise OptionError(f"{name} must have {n} entries, got {v.size}.")
     q = np.asarray(q, dtype=complex).reshape(n).copy()
     p = np.asarray(p, dtype=complex).reshape(n).copy()
     for name, v in (("q", q), ("p", p)):

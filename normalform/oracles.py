@@ -7,6 +7,7 @@ import random
 import numpy as np
 import sympy as sp
 
+from .errors import OptionError
 from .model import System
 
 __all__ = ["random_hopf_system", "brusselator_1d"]
@@ -21,7 +22,7 @@ def random_hopf_system(n: int, seed: int, cubic: bool = True, terms_per_equation
     the Hopf point is ``mu = 0`` with ``d Re lambda / d mu = 1``.
     """
     if n < 2:
-        raise ValueError("n >= 2")
+        raise OptionError(f"n must be >= 2 (a Hopf point needs two states), got {n}.")
     rnd = random.Random(seed)
     R = sp.Rational
     omega = R(rnd.randint(2, 7), rnd.randint(2, 4))

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import MissingDependencyError, OptionError
+
 __all__ = ["plot_eigenvalue_loci"]
 
 
@@ -15,7 +17,7 @@ def _pyplot():
     try:
         import matplotlib.pyplot as plt
     except ImportError as exc:  # pragma: no cover
-        raise ImportError("plots need matplotlib: pip install 'normalform[plots]'") from exc
+        raise MissingDependencyError('plots need matplotlib, which is not installed: pip install "normalform[plots]"') from exc
     return plt
 
 
@@ -66,4 +68,4 @@ def plot_eigenvalue_loci(loci, kind: str = "parameter", ax=None, upper_only: boo
         ax.set_ylabel("Im λ")
         ax.set_title(f"{loci.system_name}: eigenvalue paths")
         return fig
-    raise ValueError(f"kind must be 'parameter' or 'plane', got {kind!r}.")
+    raise OptionError(f"kind must be 'parameter' or 'plane', got {kind!r}.")

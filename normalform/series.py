@@ -24,6 +24,8 @@ from typing import Any, Sequence
 
 import sympy as sp
 
+from .errors import OptionError
+
 __all__ = ["Field", "FloatField", "DomainField", "SeriesRing", "Series"]
 
 _B = 64  # exponent base of the packed monomials (exponents must stay below 64)
@@ -336,7 +338,7 @@ class Series:
         for key, c in self.terms.items():
             e = ring.unpack(key)
             if any(e[:3]):
-                raise ValueError("param_expr needs a series in the parameters only (use coefficient()).")
+                raise OptionError("param_expr needs a series in the parameters only (use coefficient()).")
             mono = sp.Integer(1)
             for s, pe in zip(ring.params, e[3:]):
                 mono *= s ** pe

@@ -57,7 +57,7 @@ import numpy as np
 import sympy as sp
 
 from .manifold import CenterManifold, center_manifold
-from .errors import DegenerateError, ParameterError
+from .errors import DegenerateError, InternalError, OptionError, ParameterError
 from .kernels import compile_expressions
 from .linear import CONVENTION, HopfPoint
 from .model import System
@@ -121,7 +121,7 @@ def _scalar(S: Series, what: str):
     if set(terms) != {0}:
         raise DegenerateError(
             f"{what} depends on the symbolic parameters {[s.name for s in S.ring.params]}; the recursion divides by "
-            "it beyond the lowest order. Evaluate the parameters (symbolic=None), or use order 3 with closure=False."
+            "it beyond the lowest order. Keep these parameters numeric (not symbolic), or stop at order 3."
         )
     return terms[0]
 
@@ -302,7 +302,7 @@ def _to_sring(gA: Series, ring: SeriesRing, sring: SeriesRing, Fh: _F):
     for key, c in gA.terms.items():
         j, k, l = ring.jkl(key)
         if j != k + 1:
-            raise AssertionError("non-resonant term left by the Poincare stage")
+            raise InternalError("non-resonant term left by the Poincare stage")
         nk = sring.key(k, 0, l) + ring.param_part(key)
         re, im = Fh.re(c), Fh.im(c)
         if not sring.field.is_zero(re):
@@ -341,7 +341,7 @@ def _orbital(A: Series, B: Series, sring: SeriesRing, Nmax: int, Nint: int, angu
         r0 = res.coefficient(0, 0, N)
         if N == 1:
             if any(not f.is_zero(c) for c in r0.terms.values()):
-                raise AssertionError("the linear part is not sigma v at order 1")
+                raise InternalError("the linear part is not sigma v at order 1")
         else:
             P = P + _shift(r0.scale(one / sigma), sring.key(0, 0, N))
         if N == 1:
@@ -415,18 +415,18 @@ def simplest_from_series(
     import time
 
     if angular not in ("parameter", "yu"):
-        raise ValueError(f"angular must be 'parameter' or 'yu', got {angular!r}.")
+        raise OptionError(f"angular must be 'parameter' or 'yu', got {angular!r}.")
     if order < 3:
-        raise ValueError(f"the simplest normal form needs order >= 3, got {order}.")
+        raise OptionError(f"the simplest normal form needs order >= 3, got {order}.")
     K = order if order % 2 else order - 1
     rin = F.ring
     if rin.mu_weight != 2:
-        raise ValueError("the SNF recursion grades deg v = 2: build the series with mu_weight = 2.")
+        raise OptionError("the SNF recursion grades deg v = 2: build the series with mu_weight = 2.")
     Nmax = (K - 1) // 2
     Nint = Nmax + 1 if closure else Nmax
     Kint = 2 * Nint + 1
     if rin.order < Kint:
-        raise ValueError(f"the input series has order {rin.order}; order {K} needs {Kint}"
+        raise OptionError(f"the input series has order {rin.order}; order {K} needs {Kint}"
                          f"{' (closure)' if closure else ''}.")
     field_ = rin.field
     Fh = _F(field_)
@@ -437,7 +437,7 @@ def simplest_from_series(
     dev = lin.get(0, field_.zero) - Fh.i
     bad = (not field_.is_zero(dev)) if field_.exact else abs(dev) > 1e-12
     if bad or any(not field_.is_zero(c) for k, c in lin.items() if k):
-        raise ValueError("F must have linear part i z at mu = 0 (divide the reduced dynamics by omega).")
+        raise OptionError("F must have linear part i z at mu = 0 (divide the reduced dynamics by omega).")
     t0 = time.perf_counter()
     hA, gA = _poincare(F, ring, Kint, Fh, progress)
     t1 = time.perf_counter()
@@ -712,7 +712,7 @@ class SimplestNormalForm:
         elif what == "orbit":
             exprs, args = list(self._orbit(th).values()), [V, th]
         else:
-            raise ValueError("what must be 'amplitude', 'frequency', 'parameter' or 'orbit'.")
+            raise OptionError("what must be 'amplitude', 'frequency', 'parameter' or 'orbit'.")
         kern = compile_expressions(exprs, [*args, *syms], f"snf.{what}")
         names = [s.name for s in syms]
         defaults = {s.name: float(self.defaults[s]) for s in syms}
@@ -805,7 +805,7 @@ class SimplestNormalForm:
             f"  dR/dtau = {sp.sstr(dR, full_prec=False)}",
             f"  dtheta/dtau = {sp.sstr(dth, full_prec=False)}",
             f"  certificate residual {self.residual:.3g}",
-            f"  Convention: {CONVENTION}; {SNF_CONVENTION}",
+            f"  Convention: {CONVENTION.rstrip('.')}; {SNF_CONVENTION}",
         ])
 
 
@@ -844,7 +844,7 @@ def simplest_normal_form(
     >>> snf.polar_form()     # (sigma v R + (alpha k_a3 + beta k_a2^2) R^3, 1 + b0 R^2)
     """
     if not isinstance(order, (int, np.integer)) or order < 3:
-        raise ValueError(f"the simplest normal form needs an integer order >= 3, got {order!r}.")
+        raise OptionError(f"the simplest normal form needs an integer order >= 3, got {order!r}.")
     K = int(order) if order % 2 else int(order) - 1
     want = closure
     cm = center_manifold(system, K + 2 if want in (True, "auto") else K, symbolic=symbolic, hopf=hopf, style="graph",
@@ -943,7 +943,7 @@ def _entries(snf: SimplestNormalForm) -> dict:
         "lco": {"amplitude": _sstr(snf.amplitude_expr()), "side": None},
         "certificate": {"residual": snf.residual, "exact_zero": core.residual_exact_zero,
                         "meaning": "Phi_u g + Phi_ubar conj(g) - (1 + T) F(Phi, conj(Phi), P(v)) up to the order"},
-        "convention": f"{CONVENTION}; {SNF_CONVENTION}",
+        "convention": f"{CONVENTION.rstrip('.')}; {SNF_CONVENTION}",
     }
     try:
         sig, a = snf.evaluate(snf.sigma).real, snf.evaluate(snf.a).real

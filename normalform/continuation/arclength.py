@@ -40,7 +40,7 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from ..errors import ConvergenceError, ModelError, NotAHopfPointError
+from ..errors import ConvergenceError, ModelError, NotAHopfPointError, OptionTypeError
 from ..kernels import system_kernels
 from ..linear import HopfPoint, _index, _resolve_parameter, hopf_point, parameter_vector, refine_hopf
 from ..model import System
@@ -149,7 +149,7 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
     try:
         x0 = equilibrium(system, vals, guess)
     except ConvergenceError as exc:
-        raise NotAHopfPointError(f"no equilibrium found at {parameter} = {value:g} ({exc}).") from exc
+        raise ConvergenceError(f"no equilibrium found at {parameter} = {value:g} ({exc}).") from exc
     ev = np.linalg.eigvals(k.jacobian(x0, parameter_vector(system, vals)))
     up = ev[ev.imag > 1e-12 * max(1.0, np.abs(ev).max())]
     if up.size == 0:
@@ -387,7 +387,7 @@ def continue_from_hopf(
 
         bad = [k for k in options if k not in ContinuationSettings.__dataclass_fields__]
         if bad:
-            raise TypeError(f"unknown continuation option(s) {bad}; settings are "
+            raise OptionTypeError(f"unknown continuation option(s) {bad}; settings are "
                             f"{list(ContinuationSettings.__dataclass_fields__)}.")
         settings = replace(settings, **options)
     if parameter is None and isinstance(hopf, HopfPoint):

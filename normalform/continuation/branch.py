@@ -11,7 +11,9 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ConvergenceError
+from ..errors import OptionError, StateError
+# the continuation errors live in normalform.errors; re-exported here, where they used to be defined
+from ..errors import BranchLeftBracketError, ContinuationError, MaxStepsError  # noqa: F401
 
 __all__ = [
     "Orbit",
@@ -190,7 +192,7 @@ class Branch:
         try:
             return self.state_names.index(state)
         except ValueError:
-            raise KeyError(f"{state!r} is not a state; states are {list(self.state_names)}.") from None
+            raise StateError(f"{state!r} is not a state; states are {list(self.state_names)}.") from None
 
     def amplitude(self, state: str | int, kind: str = "half_peak_to_peak") -> np.ndarray:
         """Amplitude of one state along the branch: ``"half_peak_to_peak"`` or ``"harmonic"``."""
@@ -199,7 +201,7 @@ class Branch:
             return self.amplitudes[:, j]
         if kind in ("harmonic", "first_harmonic"):
             return self.harmonics[:, j]
-        raise ValueError(f"kind must be 'half_peak_to_peak' or 'harmonic', got {kind!r}.")
+        raise OptionError(f"kind must be 'half_peak_to_peak' or 'harmonic', got {kind!r}.")
 
     def special(self, kind: str) -> tuple[SpecialPoint, ...]:
         return tuple(s for s in self.special_points if s.kind == kind)
@@ -326,7 +328,7 @@ class Branch:
             ax.plot(xs, ys * scale, ":", color="C3", label="normal-form prediction")
         if annotate:
             for s in self.special_points:
-                if s.kind in ("LP", "PD", "NS", "HB"):
+                if s.kind in ("LP", "PD", "NS", "HB", "UZ"):
                     ax.plot([s.value], [y[s.index]], "o", color="k", ms=4)
                     ax.annotate(s.kind, (s.value, y[s.index]), textcoords="offset points", xytext=(4, 4), fontsize=8)
         ax.set_xlabel(self.parameter)
@@ -337,21 +339,3 @@ class Branch:
         del matplotlib, first
         return fig
 
-
-class ContinuationError(ConvergenceError):
-    """Continuation stopped before its target; ``.branch`` holds the part computed so far.
-
-    ``.branch.status`` says why (``"newton_failed"``, ``"left_bracket"``, ``"max_steps"``).
-    """
-
-    def __init__(self, message: str, branch: Branch | None = None):
-        super().__init__(message)
-        self.branch = branch
-
-
-class BranchLeftBracketError(ContinuationError):
-    """The branch left the parameter bracket before reaching the target value."""
-
-
-class MaxStepsError(ContinuationError):
-    """The step budget ran out before the target value was reached."""

@@ -17,7 +17,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import DataError
+from ..errors import DataError, OptionError
 
 __all__ = [
     "FreeDecayRecord",
@@ -236,7 +236,7 @@ def load_free_decay(path: str | Path, records: str | Path | None = None, *, segm
             raise DataError(f"{where}: no row has in_id_segment == 1.")
         t, y = t[sel], y[sel]
     elif segment is not None:
-        raise ValueError(f"segment must be 'id' or None, got {segment!r}.")
+        raise OptionError(f"segment must be 'id' or None, got {segment!r}.")
     return free_decay_record(t, y, outputs=tuple(columns.values()), Ts=Ts, wind_speed=wind,
                              name=path.stem, source=str(path), meta=meta)
 

@@ -34,7 +34,7 @@ import scipy.optimize as sopt
 import scipy.stats as sst
 import sympy as sp
 
-from ..errors import ConvergenceError, DataError, DegenerateError, ModelError, ParameterError
+from ..errors import ConvergenceError, DataError, DegenerateError, ModelError, OptionError, ParameterError
 from ..kernels import compile_expressions, system_kernels
 from ..linear import CONVENTION, hopf_point, parameter_vector
 from .data import FreeDecayRecord, free_decay_record
@@ -85,9 +85,9 @@ class GreyBoxParametrisation:
 
     def __post_init__(self):
         if not self.free:
-            raise ValueError("a grey-box parametrisation needs at least one free parameter.")
+            raise OptionError("a grey-box parametrisation needs at least one free parameter.")
         if len(set(self.free)) != len(self.free) or len(set(self.initial_state)) != len(self.initial_state):
-            raise ValueError("free parameters and estimated initial states must not repeat.")
+            raise OptionError("free parameters and estimated initial states must not repeat.")
 
 
 def _float_default(model, name):
