@@ -12,6 +12,8 @@ expressions written with plain ``sympy.Symbol("x")`` are accepted and re-bound.
 from __future__ import annotations
 
 import difflib
+import math
+import numbers
 import runpy
 import tomllib
 import types
@@ -81,6 +83,11 @@ def _validate_expr(expr: sp.Expr, known: set, where: str) -> None:
         raise ModelError(f"{where}: expected a scalar expression, got a matrix of shape {expr.shape}.")
     unknown = sorted(s.name for s in expr.free_symbols - known)
     undef = sorted({str(f.func) for f in expr.atoms(AppliedUndef)})
+    if undef:
+        raise UnknownSymbolError(
+            f"{where} calls {', '.join(repr(n) for n in undef)}, which {'is' if len(undef) == 1 else 'are'} not "
+            f"{'a known function' if len(undef) == 1 else 'known functions'}; use SymPy's names (sin, cos, exp, log, sqrt, tanh, Abs, ...) or fix the spelling."
+        )
     if unknown or undef:
         names = ", ".join(repr(n) for n in unknown + undef)
         hint = ""
@@ -100,6 +107,10 @@ def _validate_expr(expr: sp.Expr, known: set, where: str) -> None:
         )
     if expr.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
         raise ModelError(f"{where} contains nan or infinity: {expr}.")
+    huge = [a for a in expr.atoms(sp.Number) if not math.isfinite(float(a))]
+    if huge:
+        raise ModelError(f"{where} contains the number {sp.Float(huge[0], 4)}, beyond double precision (about 1.8e308); "
+                         "rescale the model.")
 
 
 @dataclass(frozen=True)
@@ -125,6 +136,9 @@ class HopfSpec:
 
     def __post_init__(self):
         if self.bracket is not None:
+            if isinstance(self.bracket, str) or not all(isinstance(v, numbers.Real) for v in self.bracket):
+                raise ModelError(f"bracket must be a list of two numbers [lo, hi] (e.g. bracket = [-1.0, 1.0]), "
+                                 f"got {self.bracket!r}.")
             b = tuple(float(v) for v in self.bracket)
             if len(b) != 2 or not b[0] < b[1]:
                 raise ModelError(f"hopf bracket must be [lo, hi] with lo < hi, got {list(self.bracket)}.")
@@ -614,7 +628,8 @@ def system_from_dict(data: Mapping[str, Any], where: str = "model") -> System:
         try:
             spec = HopfSpec(
                 parameter=str(hopf["parameter"]),
-                bracket=tuple(hopf["bracket"]) if "bracket" in hopf else None,
+                bracket=(tuple(hopf["bracket"]) if isinstance(hopf["bracket"], list) else hopf["bracket"])
+                if "bracket" in hopf else None,
                 guess=hopf.get("guess"),
                 equilibrium=hopf.get("equilibrium"),
             )

@@ -11,6 +11,7 @@ import json
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+from .errors import OptionError, OptionTypeError
 from .linear import CONVENTION, hopf_points
 from .model import System
 
@@ -72,7 +73,7 @@ def build_report(
     symbolic = options.pop("symbolic", None)
     kind = options.pop("normal_form", "classical")
     if kind not in ("classical", "simplest"):
-        raise ValueError(f"normal_form must be 'classical' or 'simplest', got {kind!r}.")
+        raise OptionError(f"normal_form must be 'classical' or 'simplest', got {kind!r}.")
     if order:
         doc.update(_normal_form_entries(system, points[0], int(order), symbolic))
         if kind == "simplest" and "status" not in doc["normal_form"]:
@@ -82,7 +83,7 @@ def build_report(
             doc.update(snf_report_entries(system, points[0], int(order), symbolic))
             doc["classical_normal_form"] = classical
     if options:
-        raise TypeError(f"unknown report option(s) {sorted(options)}.")
+        raise OptionTypeError(f"unknown report option(s) {sorted(options)}.")
     return Report(doc)
 
 
@@ -155,7 +156,7 @@ def render(doc: Mapping[str, Any], fmt: str = "md") -> str:
         return _render_md(doc)
     if fmt == "tex":
         return _render_tex(doc)
-    raise ValueError(f"unknown format {fmt!r}; use 'json', 'md' or 'tex'.")
+    raise OptionError(f"unknown format {fmt!r}; use 'json', 'md' or 'tex'.")
 
 
 def _render_md(doc: Mapping[str, Any]) -> str:

@@ -23,8 +23,9 @@ examples:
   normalform continue models/flutter_rig.py --to 20 -o flutter_branch.csv --plot branch.png --state h
   normalform continue models/van_der_pol.toml --to 1 --values 0.1 0.5 --format json -o vdp.json
   normalform continue models/flutter_rig.py --to 20 --set k_a2=750.67 --set k_a3=5007.38 --progress
-The branch is written even if the run stops early (Newton failure, bracket left); the exit
-status is then 2 and the error names the cause.
+The branch is written even if the run stops early (Newton failure, bracket left): the file
+is then a partial branch (its "status" says why), the exit status is 2 and the error line
+names the cause.
 """
 
 
@@ -81,44 +82,68 @@ def add_continue_command(subparsers) -> Any:
     return p
 
 
+def _branch_text(branch, fmt: str) -> str:
+    if fmt == "json":
+        return branch.to_json()
+    import csv
+    import io
+
+    rows = branch.rows()
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0].keys()), lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
 def _write(branch, args) -> None:
+    from ..cli_support import save_figure, write_text
+
     fmt = args.format
     if fmt is None:
         fmt = "json" if args.output and args.output.lower().endswith(".json") else "csv"
+    text = _branch_text(branch, fmt)
     if args.output:
-        if fmt == "json":
-            branch.to_json(args.output)
-        else:
-            branch.to_csv(args.output)
-        print(f"wrote {args.output} ({len(branch)} points, status {branch.status})", file=sys.stderr)
+        write_text(args.output, text)
+        partial = "" if branch.status == "complete" else " - a PARTIAL branch"
+        print(f"wrote {args.output} ({len(branch)} points, status {branch.status}{partial})", file=sys.stderr)
     else:
-        if fmt == "json":
-            sys.stdout.write(branch.to_json() + "\n")
-        else:
-            import csv
-
-            rows = branch.rows()
-            w = csv.DictWriter(sys.stdout, fieldnames=list(rows[0].keys()))
-            w.writeheader()
-            w.writerows(rows)
+        sys.stdout.write(text if text.endswith("\n") else text + "\n")
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
         fig = branch.plot(args.state)
-        fig.savefig(args.plot, dpi=150, bbox_inches="tight")
+        if branch.status != "complete":
+            fig.axes[0].set_title(f"partial branch (status {branch.status})", fontsize=9)
+        save_figure(fig, args.plot, dpi=150, bbox_inches="tight")
         print(f"wrote {args.plot}", file=sys.stderr)
     print(str(branch), file=sys.stderr)
+
+
+def _check_continue_options(args) -> None:
+    from ..errors import OptionError
+
+    for dest, lo in (("ntst", 2), ("ncol", 1), ("max_steps", 1)):
+        v = getattr(args, dest, None)
+        if v is not None and v < lo:
+            raise OptionError(f"--{dest.replace('_', '-')} {v}: must be at least {lo}.")
+    for dest in ("ds", "ds_max"):
+        v = getattr(args, dest, None)
+        if v is not None and not v > 0:
+            raise OptionError(f"--{dest.replace('_', '-')} {v}: the arclength step must be positive.")
 
 
 def run_continue(args) -> int | None:
     """Run ``normalform continue``; ``None`` if ``args`` is another command."""
     if getattr(args, "command", None) != "continue":
         return None
+    from ..cli_support import check_arguments, check_model_options, check_state
     from ..model import load_model
     from . import ContinuationError, continue_from_hopf
 
+    check_arguments(args)
+    _check_continue_options(args)
     system = load_model(args.model)
+    check_model_options(system, args, where=("hopf_bracket", "hopf"))
+    check_state(system, args.state)
     try:
         branch = continue_from_hopf(
             system, args.hopf, parameter=args.parameter, to=args.to, bracket=args.bracket,
@@ -129,7 +154,8 @@ def run_continue(args) -> int | None:
     except ContinuationError as exc:
         if exc.branch is not None and len(exc.branch):
             _write(exc.branch, args)
-            exc.args = (f"{exc.args[0]} (the {len(exc.branch)} points computed were written)",)
+            where = f" to {args.output}" if args.output else ""
+            exc.args = (f"{exc.args[0]} (partial branch: the {len(exc.branch)} points computed were written{where})",)
         raise
     _write(branch, args)
     return 0

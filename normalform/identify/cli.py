@@ -84,10 +84,11 @@ def add_identify_command(subparsers) -> Any:
 
 
 def _emit(doc, args):
+    from ..cli_support import write_text
+
     text = json.dumps(doc, indent=2, default=lambda o: None if isinstance(o, float) and not math.isfinite(o) else str(o))
     if args.output:
-        with open(args.output, "w") as fh:
-            fh.write(text + "\n")
+        write_text(args.output, text)
         print(f"wrote {args.output}", file=sys.stderr)
     else:
         sys.stdout.write(text + "\n")
@@ -101,11 +102,24 @@ def run_identify(args) -> int | None:
     """Run ``normalform identify``; ``None`` if ``args`` is another command."""
     if getattr(args, "command", None) != "identify":
         return None
+    from ..errors import OptionError, ParameterError
     from ..model import load_model
     from . import (authors_parametrisation, fit_free_decay, fit_lco_amplitudes, flutter_from_lcos, load_free_decay,
                    load_lco_measurements, paper_parametrisation, predict_branch)
 
+    from ..cli_support import check_arguments, check_assignments, save_figure
+
+    check_arguments(args)
+    if getattr(args, "w_a", None) is not None and not args.w_a > 0:
+        raise OptionError(f"--w-a {args.w_a}: the pitch frequency must be positive (rad/s).")
+    if getattr(args, "order", None) is not None and args.order < 3:
+        raise OptionError(f"--order {args.order}: the normal form starts at order 3; give --order 3, 5, ...")
+    if getattr(args, "plot", None) and args.identify_step == "nonlinear" and not args.branch:
+        raise OptionError("--plot draws the identified branch: add --branch.")
     model = load_model(args.model)
+    for name in check_assignments(args.set):
+        if name not in model.parameter_names:
+            raise ParameterError(str(model._unknown_parameter(name, "--set")))
     over = _set(args.set)
     if args.identify_step == "linear":
         if over:
@@ -127,10 +141,7 @@ def run_identify(args) -> int | None:
                                                               hp.frequency_std_hz)}
             print(repr(fl), file=sys.stderr)
         if args.plot:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            fit.plot().savefig(args.plot, dpi=120, bbox_inches="tight")
+            save_figure(fit.plot(), args.plot, dpi=120, bbox_inches="tight")
         _emit(doc, args)
         return 0
     meas = load_lco_measurements(args.lco, column=args.column)
@@ -156,9 +167,6 @@ def run_identify(args) -> int | None:
                          "stable": [_finite(v) for v in bp.stable]}
         print(repr(bp), file=sys.stderr)
         if args.plot:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            bp.plot().savefig(args.plot, dpi=120, bbox_inches="tight")
+            save_figure(bp.plot(), args.plot, dpi=120, bbox_inches="tight")
     _emit(doc, args)
     return 0

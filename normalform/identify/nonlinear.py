@@ -38,7 +38,8 @@ import scipy.optimize as sopt
 import scipy.stats as sst
 import sympy as sp
 
-from ..errors import ConvergenceError, DataError, DegenerateError, ModelError, ParameterError
+from ..errors import (ConvergenceError, DataError, DegenerateError, IdentificationError, ModelError, OptionError,
+                      ParameterError)
 from ..kernels import compile_expressions
 from ..linear import CONVENTION, hopf_point
 from .data import LCOMeasurements
@@ -106,7 +107,7 @@ class NormalFormForward:
             self.build_time = time.perf_counter() - t0
             return
         else:
-            raise ValueError(f"form must be 'classical' or 'simplest', got {form!r}.")
+            raise OptionError(f"form must be 'classical' or 'simplest', got {form!r}.")
         self.normal_form, self.lco = nf, lco
         if lco.side != "below" and lco.stable:
             pass
@@ -379,7 +380,7 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
         elif forward == "continuation":
             fwd = ContinuationForward(model, symbolic, meas.state, **forward_options)
         else:
-            raise ValueError(f"forward must be 'normal_form', 'simplest' or 'continuation', got {forward!r}.")
+            raise OptionError(f"forward must be 'normal_form', 'simplest' or 'continuation', got {forward!r}.")
     else:
         fwd = forward
     t0 = time.perf_counter()
@@ -396,6 +397,14 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
     if not l1_0 > 0:
         raise ParameterError(f"start ({s2n}, {s3n}) = ({k2_0:g}, {k3_0:g}) is supercritical (l1 = {l1_0:.3g}); "
                              f"the measured LCOs are unstable, start from a subcritical point (l1 > 0).")
+    hp = getattr(fwd, "hopf", None)
+    if hp is not None and getattr(hp, "transversality", None):
+        wrong = U >= hp.value if hp.transversality > 0 else U <= hp.value  # unstable LCOs live where Re lambda < 0
+        if np.any(wrong):
+            raise IdentificationError(
+                f"LCOs measured at {hp.parameter} = {sorted(set(np.round(U[wrong], 4).tolist()))}, on the unstable side "
+                f"of the model's flutter point {hp.parameter} = {hp.value:.5g}, where the model has no unstable LCO to "
+                "fit; check the linear model (normalform identify linear) or leave those points out.")
     m = fwd._l1
     nfev = [0]
 
@@ -548,8 +557,10 @@ class BranchPrediction:
         ax.plot(m.wind_speed, m.amplitude * 1e3, "o", mfc="none", mec="C3", label="measured unstable (CBC)")
         if measured_stable is not None:
             ax.plot(measured_stable[0], 1e3 * np.asarray(measured_stable[1]), "o", color="C3", label="measured stable")
-        ax.errorbar([self.fold_speed], [1e3 * self.fold_amplitude], xerr=[2 * self.fold_speed_std], fmt="s", color="C0",
-                    ms=4, label=f"fold {self.fold_speed:.2f} $\\pm$ {2 * self.fold_speed_std:.2f} m/s (2$\\sigma$)")
+        band = math.isfinite(self.fold_speed_std)  # no band when only l1 is identifiable
+        ax.errorbar([self.fold_speed], [1e3 * self.fold_amplitude], xerr=[2 * self.fold_speed_std] if band else None,
+                    fmt="s", color="C0", ms=4, label=f"fold {self.fold_speed:.2f} $\\pm$ {2 * self.fold_speed_std:.2f} m/s "
+                    "(2$\\sigma$)" if band else f"fold {self.fold_speed:.2f} m/s (no band: only l1 identifiable)")
         ax.set_xlabel("U (m/s)")
         ax.set_ylabel(state_label)
         ax.legend(fontsize=7)
