@@ -15,7 +15,7 @@ from .errors import OptionError, OptionTypeError
 from .linear import CONVENTION, hopf_points
 from .model import System
 
-__all__ = ["Report", "build_report", "render", "render_markdown_hopf"]
+__all__ = ["Report", "build_report", "render", "render_markdown_hopf", "tex_code", "TEX_PREAMBLE"]
 
 
 @dataclass(frozen=True)
@@ -182,8 +182,55 @@ def _render_md(doc: Mapping[str, Any]) -> str:
     return "\n".join(out) + "\n"
 
 
+_TEX_SPECIAL = {
+    "\\": r"\textbackslash{}", "{": r"\{", "}": r"\}", "$": r"\$", "&": r"\&", "#": r"\#", "%": r"\%",
+    "_": r"\_", "^": r"\^{}", "~": r"\~{}", "<": r"\ensuremath{<}", ">": r"\ensuremath{>}", "|": r"\ensuremath{|}",
+}
+
+
 def _tex_escape(s: str) -> str:
-    return s.replace("\\", r"\textbackslash{}").replace("_", r"\_").replace("&", r"\&").replace("%", r"\%").replace("#", r"\#")
+    """Plain text for LaTeX: every special character escaped, non-ASCII replaced by '?'."""
+    return "".join(_TEX_SPECIAL.get(ch, ch if ord(ch) < 128 else "?") for ch in str(s))
+
+
+def tex_code(s: str, chunk: int = 24) -> str:
+    """An expression as typewriter text that LaTeX may break across lines.
+
+    Breaks are allowed at spaces and after ``*``, ``/``, ``(`` and ``,`` (and inside any run
+    of ``chunk`` characters without one), so a long symbolic coefficient wraps inside its
+    table cell instead of running off the page.
+    """
+    out, run = [], 0
+    for ch in str(s):
+        out.append(_TEX_SPECIAL.get(ch, ch if ord(ch) < 128 else "?"))
+        run = 0 if ch == " " else run + 1
+        if ch in "*/(," or run >= chunk:
+            out.append(r"\allowbreak{}")
+            run = 0
+    return r"\texttt{" + "".join(out) + "}"
+
+
+def tex_expr(s: str, short: int = 48) -> str:
+    """A SymPy expression string for a LaTeX table cell: typeset as math when short, else :func:`tex_code`."""
+    if len(str(s)) <= short:
+        import sympy as sp
+
+        try:
+            return f"${sp.latex(sp.sympify(s))}$"
+        except (sp.SympifyError, TypeError, SyntaxError):
+            pass
+    return tex_code(s)
+
+
+#: The LaTeX preamble of every report: A4 with 2 cm margins (text width 17 cm), tables that
+#: break across pages (longtable) and columns of wrapped text (array).  Only packages of
+#: Debian's texlive-latex-base are used.
+TEX_PREAMBLE = (r"\documentclass[10pt]{article}", r"\usepackage[a4paper,margin=2cm]{geometry}", r"\usepackage{amsmath}",
+                r"\usepackage{array}", r"\usepackage{longtable}", r"\setlength{\parindent}{0pt}",
+                r"\setlength{\parskip}{0.5\baselineskip}")
+#: Column types of the coefficient tables (widths sum to less than the 17 cm text width).
+TEX_COLUMNS = r"@{}>{\raggedright\arraybackslash}p{2.3cm}>{\raggedright\arraybackslash}p{4.2cm}" \
+              r">{\raggedright\arraybackslash}p{9.5cm}@{}"
 
 
 def _tex_num(x: float, digits: int = 10) -> str:
@@ -194,12 +241,19 @@ def _tex_num(x: float, digits: int = 10) -> str:
     return s
 
 
+def _tex_cplx(pair: Sequence[float], digits: int = 8) -> str:
+    re, im = pair
+    if abs(im) < 1e-300:
+        return f"${_tex_num(re, digits)}$"
+    return f"${_tex_num(re, digits)} {'+' if im >= 0 else '-'} {_tex_num(abs(im), digits)}\\,i$"
+
+
 def _render_tex(doc: Mapping[str, Any]) -> str:
     h = doc["hopf"]
     out = [
-        r"\documentclass{article}", r"\usepackage{amsmath}", r"\begin{document}",
+        *TEX_PREAMBLE, r"\begin{document}", r"\raggedright",
         rf"\section*{{normalform report: {_tex_escape(doc['model'])}}}",
-        r"\paragraph{Convention.} " + _tex_escape(doc["convention"]),
+        r"\paragraph{Convention.} {\raggedright " + tex_code(doc["convention"]) + r"\par}",
         r"\subsection*{Hopf point}",
     ]
     par = _tex_escape(h["parameter"])
@@ -213,15 +267,22 @@ def _render_tex(doc: Mapping[str, Any]) -> str:
                 rf"\omega &= {_tex_num(h['omega'], 12)}, \\",
                 rf"\frac{{d\,\mathrm{{Re}}\,\lambda}}{{d{par}}} &= {_tex_num(h['transversality'], 8)}.",
                 r"\end{align*}"]
-    out += [r"\begin{tabular}{ll}", r"state & equilibrium \\ \hline"]
-    for s in doc["states"]:
-        out.append(rf"{_tex_escape(s)} & ${_tex_num(h['equilibrium'][s], 10)}$ \\")
-    out += [r"\end{tabular}", "", "Eigenvalues: $" + ",\\ ".join(_cplx(e, 8) for e in h["eigenvalues"]) + "$"]
+    q = h.get("q")
+    out += [r"\begin{longtable}{@{}lll@{}}", r"state & equilibrium & " + ("$q$ (right eigenvector)" if q else "")
+            + r" \\ \hline"]
+    for i, s in enumerate(doc["states"]):
+        out.append(rf"{_tex_escape(s)} & ${_tex_num(h['equilibrium'][s], 10)}$ & " + (_tex_cplx(q[i], 6) if q else "")
+                   + r" \\")
+    out += [r"\end{longtable}", "", "Eigenvalues: " + ", ".join(_tex_cplx(e, 8) for e in h["eigenvalues"]) + "."]
     if "normal_form" in doc:
         out += ["", *_render_normal_form_tex(doc)]
     if "continuation" in doc:
-        out += ["", r"\subsection*{Continuation}", r"\begin{verbatim}", *_md_continuation(doc["continuation"])[2:],
-                r"\end{verbatim}"]
+        lines = _md_continuation(doc["continuation"])[2:]
+        out += ["", r"\subsection*{Continuation}", _tex_escape(lines[0])]
+        items = [ln[2:] for ln in lines[1:] if ln.startswith("- ")]
+        out += [_tex_escape(ln) for ln in lines[1:] if not ln.startswith("- ")]
+        if items:
+            out += [r"\begin{itemize}", *(r"\item[--] " + _tex_escape(it) for it in items), r"\end{itemize}"]
     out.append(r"\end{document}")
     return "\n".join(out) + "\n"
 
@@ -298,14 +359,21 @@ def _render_normal_form_tex(doc: Mapping[str, Any]) -> list[str]:
     out = [r"\subsection*{Normal form}"]
     if "status" in nf:
         return out + [_tex_escape(nf["status"])]
+    sym = ", ".join(nf["symbolic"]) or "none"
     out += [r"\[ \dot w = \lambda(\mu)\, w + \sum_{j\ge 1} c_j(\mu)\, w|w|^{2j},\qquad \mu = "
             + _tex_escape(nf["mu"]) + r" \]",
-            r"\begin{tabular}{lll}", r"coefficient & expression & value \\ \hline"]
+            f"Classical Hopf normal form, order {nf['order']} ({'exact' if nf['exact'] else 'floating-point'} "
+            f"coefficients; symbolic parameters: {_tex_escape(sym)}). Expressions as in the JSON report "
+            r"(SymPy syntax, \texttt{I} = $\sqrt{-1}$).",
+            r"\begin{longtable}{" + TEX_COLUMNS + "}",
+            r"coefficient & value at defaults & expression \\ \hline \endhead"]
     rows = [(f"$\\lambda$, $\\mu^{{{e['mu_power']}}}$", e) for e in nf["eigenvalue"]]
     rows += [(f"$c_{{{e['j']}}}$, $\\mu^{{{e['mu_power']}}}$", e) for e in nf["coefficients"]]
     for name, e in rows:
-        out.append(f"{name} & \\verb|{e['expr']}| & {_tex_escape(_cval(e['value']))} \\\\")
+        v = e["value"]
+        val = _tex_cplx(v, 8) if isinstance(v, (list, tuple)) else f"${_tex_num(v, 8)}$"
+        out.append(f"{name} & {val} & {tex_expr(e['expr'])} \\\\[3pt]")
     for k, e in doc.get("lyapunov", {}).items():
-        out.append(f"$l_{{{k[1:]}}}$ & \\verb|{e['expr']}| & ${_tex_num(e['value'], 8)}$ \\\\")
-    out += [r"\end{tabular}", "", "Criticality: " + _tex_escape(doc.get("criticality_note", ""))]
+        out.append(f"$l_{{{k[1:]}}}$ & ${_tex_num(e['value'], 8)}$ & {tex_expr(e['expr'])} \\\\[3pt]")
+    out += [r"\end{longtable}", "", "Criticality: " + _tex_escape(doc.get("criticality_note", ""))]
     return out

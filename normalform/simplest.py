@@ -994,21 +994,24 @@ def render_snf_markdown(doc: Mapping[str, Any]) -> list[str]:
 
 
 def render_snf_tex(doc: Mapping[str, Any]) -> list[str]:
-    """LaTeX lines of the ``normal_form`` entry of kind ``"simplest"``."""
+    """LaTeX lines of the ``normal_form`` entry of kind ``"simplest"`` (long expressions wrap)."""
+    from .report import TEX_COLUMNS, _tex_escape, tex_code, tex_expr
+
     nf = doc["normal_form"]
-
-    def tex(s):
-        try:
-            return sp.latex(sp.sympify(s))
-        except (sp.SympifyError, TypeError):
-            return s.replace("_", r"\_")
-
+    rows = [(r"$dR/d\tau$", nf["polar_form"]["dR/dtau"]), (r"$d\theta/d\tau$", nf["polar_form"]["dtheta/dtau"]),
+            (r"$\mu$", nf["parameter_rescaling"]["expr"])]
     out = [r"\subsection*{Simplest normal form}",
-           f"Order {nf['order']}, $\\mu = {tex(nf['parameter_rescaling']['expr'])}$.",
-           r"\begin{align*}",
-           f"\\frac{{dR}}{{d\\tau}} &= {tex(nf['polar_form']['dR/dtau'])}, \\\\",
-           f"\\frac{{d\\theta}}{{d\\tau}} &= {tex(nf['polar_form']['dtheta/dtau'])}.",
-           r"\end{align*}",
-           f"Certificate residual ${nf['certificate']['residual']:.2g}$. "
-           + nf["convention"].replace("_", r"\_").replace("^", r"\^{}"), ""]
+           f"Order {nf['order']} ({'exact' if nf['exact'] else 'floating-point'}; symbolic: "
+           f"{_tex_escape(', '.join(nf['symbolic']) or 'none')}); {_tex_escape(nf['source'])}.",
+           r"\begin{longtable}{" + TEX_COLUMNS + "}",
+           r"quantity & value at defaults & expression \\ \hline \endhead"]
+    out += [f"{name} & & {tex_expr(expr)} \\\\[3pt]" for name, expr in rows]
+    coeffs = [(r"$\sigma$", nf["sigma"]), (r"$a = l_1$", nf["a"])]
+    coeffs += [(f"$b$, ${_tex_escape(nf['b_variable'])}^{{{e['power']}}}$", e) for e in nf["b"]]
+    coeffs += [(f"$p_{{{e['power']}}}$", e) for e in nf["parameter_rescaling"]["p"]]
+    for name, e in coeffs:
+        out.append(f"{name} & {_tex_escape(_val(e['value']))} & {tex_expr(e['expr'])} \\\\[3pt]")
+    out += [r"\end{longtable}",
+            f"Certificate residual ${nf['certificate']['residual']:.2g}$.", "",
+            r"{\raggedright Convention: " + tex_code(nf["convention"]) + r"\par}", ""]
     return out

@@ -543,7 +543,7 @@ class FreeDecayFit:
             ax.legend(fontsize=7, loc="upper right")
             w = self.whiteness[i]
             ax = axs[i, 1]
-            ax.stem(w.lags[1:], w.acf[1:], markerfmt=" ", basefmt=" ")
+            ax.plot(w.lags[1:], w.acf[1:], color="C0", lw=1)  # a curve: 200 stems would merge into a solid block
             ax.axhline(w.bound, color="r", lw=0.7)
             ax.axhline(-w.bound, color="r", lw=0.7)
             ax.set_title(f"residual ACF ({o}); Ljung-Box p = {w.p_value:.2g}", fontsize=8)
