@@ -145,7 +145,10 @@ def _missing_results(doc, args) -> list[str]:
     if nf is not None and "status" in nf:
         explicit = args.order is not None or args.symbolic or args.normal_form != "classical"
         if not nf["status"].startswith("not applicable") or explicit:
-            missing.append(f"the normal form was not computed: {nf['status'].removeprefix('not computed: ')}")
+            status = nf["status"]
+            missing.append(f"the normal form does not apply here ({status.removeprefix('not applicable: ')})"
+                           if status.startswith("not applicable") else
+                           f"the normal form was not computed: {status.removeprefix('not computed: ')}")
     cont = doc.get("continuation")
     if cont is not None and cont.get("status") != "complete":
         missing.append(f"the continuation stopped early (status {cont.get('status')}; the report shows the partial "

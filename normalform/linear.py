@@ -689,7 +689,7 @@ def _finish_simple(system, parameter, idx, pv, x, pp, om, v, cond, iterations, r
         if abs(lam.real) <= 1e-8 * scale:
             if abs(lam.imag) <= 1e-8 * scale:
                 resonances.append("zero eigenvalue (fold-Hopf / Gavrilov-Guckenheimer)")
-            else:
+            elif lam.imag > 0:  # one entry per pair
                 ratio = abs(lam.imag) / om
                 resonances.append(f"another imaginary pair +-{abs(lam.imag):.6g}i (double Hopf, ratio {ratio:.6g})")
     sep = float(np.min(np.abs(others - 1j * om))) if others.size else float("inf")

@@ -12,6 +12,7 @@ helpers :func:`add_report_arguments` (adds ``--continue-to``) and :func:`report_
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -136,6 +137,7 @@ def run_continue(args) -> int | None:
     if getattr(args, "command", None) != "continue":
         return None
     from ..cli_support import check_arguments, check_model_options, check_state
+    from ..errors import NotAHopfPointError
     from ..model import load_model
     from . import ContinuationError, continue_from_hopf
 
@@ -151,6 +153,11 @@ def run_continue(args) -> int | None:
             ntst=args.ntst, ncol=args.ncol, ds=min(args.ds, args.ds_max), ds_max=args.ds_max,
             max_steps=args.max_steps, adapt=0 if args.no_adapt else 3, progress=args.progress,
         )
+    except NotAHopfPointError as exc:  # the API's advice, in command-line terms
+        exc.args = (re.sub(r"Use normalform\.linear\.hopf_points\([^)]*\) to locate (the|a|one) Hopf point\.?",
+                           "Leave out --hopf to start at the model's Hopf point, or give --hopf-bracket LO HI to "
+                           "locate one.", str(exc)),)
+        raise
     except ContinuationError as exc:
         if exc.branch is not None and len(exc.branch):
             _write(exc.branch, args)

@@ -53,7 +53,7 @@ def add_identify_command(subparsers) -> Any:
                                                "stiffness from measured LCOs (paper 001, Section 5)",
                               description=__doc__.split("\n\n")[0], epilog=EXAMPLES,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="identify_step", required=True)
+    sub = p.add_subparsers(dest="identify_step", required=True, metavar="STEP")
     lin = sub.add_parser("linear", help="grey-box prediction-error fit of a zero-wind free decay (5.7)-(5.10)",
                          epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     lin.add_argument("model")
