@@ -2,7 +2,7 @@
 
 K.H. Lee, D.A.W. Barton, L. Renson, "Stabilizing limit cycle oscillation using control based
 continuation near Hopf bifurcation" (University of Bristol).  The printed (5.3)-(5.5) carry
-typos; this is the corrected model of ``shared/notes/flutter_rig.md`` (after Abdelkefi et al.,
+typos; this is the corrected model (after Abdelkefi et al.,
 Nonlinear Dyn. 71 (2013) 159-173, Jones' approximation of Wagner's function), which
 reproduces every printed linear number:
 

@@ -7,8 +7,8 @@ coefficient of the centre-manifold parametrisation, then projects on the adjoint
 eigenvector.  Dense (LAPACK) and sparse (SuperLU) linear algebra are supported, so that
 large discretised PDE models (n ~ 10^4) are cheap.
 
-Convention (pinned, identical to ``/work/shared/notes/theory.md``)
--------------------------------------------------------------------
+Convention (pinned, identical to ``normalform.CONVENTION``)
+-----------------------------------------------------------
 ``x' = f(x, mu)``, equilibrium ``x0``, ``A = f_x(x0)`` with eigenvalues ``+-i omega``,
 ``omega > 0``; ``A q = i omega q``, ``A^T p = -i omega p``, ``<q, q> = 1``,
 ``<p, q> = 1`` with ``<a, b> = conj(a) . b``.  ``B, C, D, E`` are the 2nd..5th derivative

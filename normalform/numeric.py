@@ -438,7 +438,7 @@ def multilinear_form(
     """``D^k f(x0)(v1, ..., vk)`` (``k = len(vectors)``; B for k = 2, C for k = 3) without derivatives.
 
     ``B(u, v)_i = sum_jk d^2 f_i/dx_j dx_k u_j v_k`` and so on (the convention of
-    ``/work/shared/notes/theory.md``).  Taylor coefficients of ``t -> f(x0 + t w)`` are read
+    :mod:`normalform.invariant`).  Taylor coefficients of ``t -> f(x0 + t w)`` are read
     off by the DFT of ``points`` samples on the circle ``|t| = radius`` (after scaling ``w`` to
     ``max_i |w_i| / scale_i = 1``); mixed forms by polarisation (module docstring).  Exact up
     to round-off ``~ eps |f| / radius^k`` for polynomial ``f`` of degree ``< points``;

@@ -15,8 +15,8 @@ such that, with ``' = d/dtau`` (the SNF, (3.9) and (3.10)),
     R' = sigma v R + a R^3,  theta' = 1 + b(v) R^2,            (u = R e^{i theta})
 
 where ``sigma = Re lambda'(0) / omega`` (paper: ``a_1101``), ``a = Re c1 / omega = l1`` and
-``b(v) = b_0 + b_1 v + ...`` is a functional modulus (``b(0) = Im c1/omega - Re c2/Re c1``;
-shared notes, theory.md).  The radial equation is *exactly* ``sigma v R + a R^3``: every higher
+``b(v) = b_0 + b_1 v + ...`` is a functional modulus (``b(0) = Im c1/omega - Re c2/Re c1``,
+checked against the classical normal form in tests/test_simplest.py).  The radial equation is *exactly* ``sigma v R + a R^3``: every higher
 real term is removed, so the LCO amplitude is ``R(v) = sqrt(-sigma v / a)`` in closed form.
 Alternatively ``angular="yu"`` keeps Yu-Leung's constant angular coefficients,
 ``theta' = 1 + sum_k b_k R^{2k}`` (the two are related on the cycle by
@@ -406,7 +406,7 @@ def simplest_from_series(
     order : int
         Odd SNF order ``K >= 3`` (an even order is rounded down).
     angular : {"parameter", "yu"}
-        ``theta' = 1 + b(v) R^2`` (theory.md) or ``1 + sum_k b_k R^{2k}`` (Yu-Leung, paper (3.9)).
+        ``theta' = 1 + b(v) R^2`` (the default) or ``1 + sum_k b_k R^{2k}`` (Yu-Leung, paper (3.9)).
     closure : bool
         Run the recursion two orders further (needs ``a`` numeric); otherwise the top angular
         coefficient is fixed by a vanishing time-rescaling coefficient.
@@ -680,7 +680,7 @@ class SimplestNormalForm:
 
     def floquet_log_expr(self) -> sp.Expr:
         """``ln m`` of the nontrivial Floquet multiplier predicted by the SNF:
-        ``2 pi (-2 sigma v) / (1 + b(v) R^2)`` (theory.md's orbital check)."""
+        ``2 pi (-2 sigma v) / (1 + b(v) R^2)`` (the orbital check of the SNF)."""
         return 2 * sp.pi * (-2 * self.sigma * V) / (1 + self._b_on_cycle(self._s_star()))
 
     def orbit_exprs(self) -> dict:

@@ -36,7 +36,7 @@ rig
 # ## 1. The model
 # $M\ddot p + D\dot p + K p + N(p) = 0$ with $p = [h, \alpha, w]$ (heave, pitch, aerodynamic lag
 # state) and $N = [0, k_{\alpha2}\alpha^2 + k_{\alpha3}\alpha^3, 0]$ — the corrected model of
-# `shared/notes/flutter_rig.md`.  The state is $z = [h, \dot h, \alpha, \dot\alpha, w, \dot w]$.
+# `models/flutter_rig.py` (its docstring lists the corrections to the printed (5.3)-(5.5)).  The state is $z = [h, \dot h, \alpha, \dot\alpha, w, \dot w]$.
 
 # %%
 rig.mechanical.D

@@ -9,6 +9,7 @@ import pytest
 from normalform.cli import main
 
 from conftest import MODELS, ROOT
+from reference import FLUTTER_RIG as RIG
 
 
 def run(capsys, *argv):
@@ -26,16 +27,16 @@ def test_report_json_keys_flutter_rig(capsys):
     h = doc["hopf"]
     assert set(["parameter", "value", "omega", "equilibrium", "eigenvalues", "transversality"]) <= set(h)
     assert h["parameter"] == "U"
-    assert h["value"] == pytest.approx(17.9543, rel=1e-4)
-    assert h["omega"] == pytest.approx(15.4786, rel=1e-4)
-    assert h["transversality"] == pytest.approx(0.13611, rel=1e-3)
+    assert h["value"] == pytest.approx(RIG["flutter_speed"], rel=1e-4)
+    assert h["omega"] == pytest.approx(RIG["flutter_omega"], rel=1e-4)
+    assert h["transversality"] == pytest.approx(RIG["eigenvalue_derivative"].real, rel=1e-3)
     assert set(h["equilibrium"]) == {"h", "h_dot", "alpha", "alpha_dot", "w", "w_dot"}
     assert len(h["eigenvalues"]) == 6 and all(len(e) == 2 for e in h["eigenvalues"])
 
 
 def test_report_set_override(capsys):
     code, out, _ = run(capsys, "report", str(MODELS / "flutter_rig.py"), "--format", "json", "--set", "k_a=54.1223")
-    assert json.loads(out)["hopf"]["value"] == pytest.approx(17.9602, abs=1e-4)
+    assert json.loads(out)["hopf"]["value"] == pytest.approx(RIG["flutter_speed_printed_digits"], abs=1e-4)
 
 
 def test_report_several_hopf_points(tmp_path, capsys):
@@ -106,8 +107,8 @@ def test_report_normal_form_keys(capsys):
     assert doc["criticality"] == "subcritical"
     l1 = doc["lyapunov"]["l1"]
     assert "k_a2**2" in l1["expr"] and "k_a3" in l1["expr"]
-    # value at the defaults k_a2 = 750.67, k_a3 = 5007.38 from the published polynomial
-    assert l1["value"] == pytest.approx(-4.5501e-5 * 5007.38 + 8.4150e-7 * 750.67**2, rel=2e-4)
+    # value at the defaults k_a2 = 750.67, k_a3 = 5007.38 from the independently recomputed polynomial
+    assert l1["value"] == pytest.approx(RIG["l1_k_a3"] * RIG["k_a3"] + RIG["l1_k_a2_squared"] * RIG["k_a2"] ** 2, rel=2e-4)
     assert "l2" in doc["lyapunov"]
     assert doc["lco"]["side"] == "below"
     assert set(doc["lco"]["amplitude_coefficient"]) == {"h", "h_dot", "alpha", "alpha_dot", "w", "w_dot"}
@@ -133,6 +134,6 @@ def test_report_includes_the_fold(capsys):
     """`report --continue-to` continues the LCO branch: the flutter rig folds near 14.68 m/s."""
     code, out, _ = run(capsys, "report", str(MODELS / "flutter_rig.py"), "--format", "json", "--continue-to", "20")
     folds = json.loads(out)["continuation"]["folds"]
-    assert len(folds) == 1 and folds[0]["value"] == pytest.approx(14.68, abs=0.05)
+    assert len(folds) == 1 and folds[0]["value"] == pytest.approx(RIG["fold_speed"], abs=0.05)
     code, out, _ = run(capsys, "report", str(MODELS / "flutter_rig.py"), "--continue-to", "20")
     assert "fold of cycles at U = 14.68" in out

@@ -3,7 +3,8 @@
 Expected values come from closed forms (the Hopf normal form, decoupled oscillators),
 long simulations with scipy's solve_ivp (rtol <= 1e-11), variational integration for
 Floquet multipliers, Liouville's formula, Kuznetsov's first Lyapunov coefficient computed
-here with numpy, and the verified flutter-rig numbers of shared/notes/flutter_rig.md.
+here with numpy, and the flutter-rig reference values of tests/reference/flutter_rig.json
+(independent recomputation, each with its source).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from normalform.continuation import (
 from normalform.errors import ConvergenceError, NotAHopfPointError
 from normalform.kernels import system_kernels
 from normalform.linear import hopf_point, hopf_points, parameter_vector
+from reference import FLUTTER_RIG as RIG
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 
@@ -76,7 +78,8 @@ def variational_multipliers(system, values, x0, period):
 
 
 def first_lyapunov(hp):
-    """Re c1 by Kuznetsov's formula (theory.md) from numeric multilinear forms."""
+    """Re c1 by Kuznetsov's formula (Elements of Applied Bifurcation Theory, 3rd ed., (3.20)) from numeric
+    multilinear forms."""
     s = hp.system
     k = system_kernels(s)
     pv = parameter_vector(s, hp.parameter_values)
@@ -210,7 +213,7 @@ def test_stable_cycles_match_long_simulation(model, par, to, values):
 
 
 def test_brusselator_near_hopf_period_slope():
-    # theory.md: (T/T0 - 1)/(B - Bc) -> (4A^4 - 7A^2 + 4)/(6A^2(A^2+2)) = 1/18 at A = 1
+    # closed form (tests/reference/README.md): (T/T0 - 1)/(B - Bc) -> (4A^4 - 7A^2 + 4)/(6A^2(A^2+2)) = 1/18 at A = 1
     s = nf.load_model(MODELS / "brusselator.toml")
     b = continue_from_hopf(s, to=2.01, values=[2.001, 2.004])
     slopes = [(p.period / (2 * np.pi) - 1) / (p.value - 2.0) for p in b.special("UZ")]
@@ -253,15 +256,15 @@ def test_flutter_fold_and_branches(flutter_branch):
     folds = b.folds
     assert len(folds) == 1
     lp = folds[0]
-    assert lp.value == pytest.approx(14.68, abs=0.05)
-    assert lp.amplitude["h"] * 1e3 == pytest.approx(18.5, abs=0.3)
+    assert lp.value == pytest.approx(RIG["fold_speed"], abs=0.05)
+    assert lp.amplitude["h"] == pytest.approx(RIG["fold_heave"], abs=3e-4)
     uz = [p for p in b.special("UZ") if abs(p.value - 16.4) < 1e-9]
     assert len(uz) == 2
     lower, upper = sorted(uz, key=lambda p: p.amplitude["h"])
-    assert upper.amplitude["h"] * 1e3 == pytest.approx(28.6, abs=0.2)
-    assert upper.amplitude["alpha"] == pytest.approx(0.084, abs=0.001)
-    assert 1 / upper.period == pytest.approx(2.42, abs=0.01)
-    assert lower.amplitude["h"] * 1e3 == pytest.approx(10.5, abs=0.3)
+    assert upper.amplitude["h"] == pytest.approx(RIG["stable_heave_at_16_4"], abs=2e-4)
+    assert upper.amplitude["alpha"] == pytest.approx(RIG["stable_pitch_at_16_4"], abs=0.001)
+    assert 1 / upper.period == pytest.approx(RIG["stable_frequency_at_16_4"], abs=0.01)
+    assert lower.amplitude["h"] == pytest.approx(RIG["unstable_heave_at_16_4"], abs=3e-4)
     assert not b.stable[lower.index] and b.stable[upper.index]
     # unstable from U_f to the fold (one multiplier > 1), stable after
     i = lp.index
@@ -299,8 +302,8 @@ def test_flutter_near_hopf_agrees_with_normal_form(flutter, flutter_branch):
     hp = b.hopf
     c1 = first_lyapunov(hp)
     l1 = c1.real / hp.omega
-    # cross-check with the verified value of the notes: l1 = -4.5501e-5 k_a3 + 8.4150e-7 k_a2^2
-    assert l1 == pytest.approx(-4.5501e-5 * 5007.38 + 8.4150e-7 * 750.67 ** 2, rel=1e-3)
+    # cross-check with the independently recomputed l1 = -4.5501e-5 k_a3 + 8.4150e-7 k_a2^2 (tests/reference)
+    assert l1 == pytest.approx(RIG["l1_k_a3"] * RIG["k_a3"] + RIG["l1_k_a2_squared"] * RIG["k_a2"] ** 2, rel=1e-3)
     assert l1 > 0  # subcritical
     dl = hp.eigenvalue_derivative.real
     errs = []
@@ -318,10 +321,11 @@ def test_flutter_near_hopf_agrees_with_normal_form(flutter, flutter_branch):
 
 
 def test_flutter_respects_other_parameters(flutter):
-    # with the (5.15) stiffnesses the rig folds at 12.54 m/s with LCOs of about 2 mm (notes)
-    b = continue_from_hopf(flutter, parameter_values={"k_a2": 2936.3, "k_a3": 795.3}, max_steps=60)
+    # with the printed (5.15) stiffnesses the rig folds at 12.54 m/s with LCOs of about 2 mm (tests/reference)
+    b = continue_from_hopf(flutter, parameter_values={"k_a2": RIG["printed_k_a2"], "k_a3": RIG["printed_k_a3"]},
+                           max_steps=60)
     assert b.status == "max_steps"
-    assert b.folds and b.folds[0].value == pytest.approx(12.54, abs=0.05)
+    assert b.folds and b.folds[0].value == pytest.approx(RIG["fold_speed_printed_stiffness"], abs=0.05)
     assert b.folds[0].amplitude["h"] * 1e3 < 3.0
 
 

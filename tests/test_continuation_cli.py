@@ -18,6 +18,7 @@ from normalform.continuation.cli import (
     report_continuation,
     run_continue,
 )
+from reference import FLUTTER_RIG as RIG
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 
@@ -42,7 +43,7 @@ def test_continue_writes_csv_and_plot(tmp_path, capsys):
     assert rows[0]["label"] == "HB" and rows[-1]["label"] == "EP"
     assert float(rows[-1]["mu"]) == pytest.approx(1.0)
     uz = [r for r in rows if r["label"] == "UZ"][0]
-    # x amplitude ~ 2 sqrt(mu) near the Hopf point (theory.md); at mu = 0.25 within 1 %
+    # x amplitude ~ 2 sqrt(mu) near the Hopf point (closed form, tests/reference/README.md); at mu = 0.25 within 1 %
     assert float(uz["amp_x"]) == pytest.approx(2 * np.sqrt(0.25), rel=1e-2)
     assert png.stat().st_size > 1000
     assert "status complete" in capsys.readouterr().err
@@ -55,7 +56,7 @@ def test_continue_flutter_json_has_the_fold(tmp_path):
     assert run_continue(args) == 0
     doc = json.loads(out.read_text())
     # the first crossing of 16.4 is on the unstable branch (about 10.5 mm heave), before the fold
-    assert doc["points"][-1]["amp_h"] * 1e3 == pytest.approx(10.5, abs=0.3)
+    assert doc["points"][-1]["amp_h"] == pytest.approx(RIG["unstable_heave_at_16_4"], abs=3e-4)
     assert not doc["points"][-1]["stable"]
     assert not [s for s in doc["special_points"] if s["kind"] == "LP"]
 
@@ -84,4 +85,4 @@ def test_other_commands_are_ignored_and_report_hook(tmp_path):
     assert report_continuation(nf.load_model(args.model), args) is None
     args = parse(["report", str(MODELS / "flutter_rig.py"), "--continue-to", "20"])
     summary = report_continuation(nf.load_model(args.model), args)
-    assert summary["folds"] and summary["folds"][0]["value"] == pytest.approx(14.68, abs=0.05)
+    assert summary["folds"] and summary["folds"][0]["value"] == pytest.approx(RIG["fold_speed"], abs=0.05)

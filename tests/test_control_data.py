@@ -1,5 +1,6 @@
 """(No tests here: data module.) Printed numbers of paper 000, Section 5 (Wang et al., OCAM 41 (2020)) and the verified reference values of
-/work/shared/notes/modal_control_paper.md.  Shared by the other tests/test_control_*.py; nothing here is computed by the code
+an independent recomputation (numpy/scipy, SymPy exact arithmetic, 50-digit mpmath; done outside this package),
+marked where used.  Shared by the other tests/test_control_*.py; nothing here is computed by the code
 under test.  Corrected typos are marked TYPO."""
 
 import runpy
@@ -13,9 +14,9 @@ MODEL = _ns["model"]
 P_CRITICAL_EXACT = _ns["p_critical"]
 B_INPUT = np.array(_ns["control_input"], dtype=float).ravel()
 
-P_C = 1.3256773153362045  # notes: exact p_c
+P_C = 1.3256773153362045  # exact p_c = sqrt((1275 - 25 sqrt 742)/338) (independent recomputation)
 P_PAPER = 1.32567735  # printed p_c (3.5e-8 too high); (88)-(116) were computed at this value
-LAMBDA_C = 0.6731888762584829  # notes
+LAMBDA_C = 0.6731888762584829  # independent recomputation (double root of the characteristic polynomial)
 EPS = 0.1
 
 Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
@@ -25,14 +26,14 @@ j = 1j
 # (88) at p = 1.32567735
 A_88 = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221], [1, 0, 0, 0], [0, 1, 0, 0]])
 
-# (92), first matrix (printed "V", it is U).  TYPO: U(2,1) printed 0.08995980j, corrected 0.08995909j (notes).
+# (92), first matrix (printed "V", it is U).  TYPO: U(2,1) printed 0.08995980j, corrected 0.08995909j (independent recomputation).
 U_92 = np.array([
     [0.10545750j, -0.24929491, -0.10545750j, -0.24929491],
     [0.08995909j, 0.51057428, -0.08995909j, 0.51057428],
     [0.15665366, 0.60302328j, 0.15665366, -0.60302328j],
     [0.13363127, -0.55993649j, 0.13363127, 0.55993649j],
 ])
-# (92), second matrix V.  TYPO: V(4,1) printed 1.79155103, corrected 1.79152518 (notes).
+# (92), second matrix V.  TYPO: V(4,1) printed 1.79155103, corrected 1.79152518 (independent recomputation).
 V_92 = np.array([
     [3.34714013j, -0.58973916, -3.34714013j, -0.58973916],
     [1.63428715j, 0.69134119, -1.63428715j, 0.69134119],
@@ -41,7 +42,7 @@ V_92 = np.array([
 ])
 U21_PRINTED, V41_PRINTED = 0.08995980j, 1.79155103
 
-# (93)/(94) and notes: first-order Puiseux terms and exact eigenvalues at p_c + 0.001
+# (93)/(94) and independent recomputation: first-order Puiseux terms and exact eigenvalues at p_c + 0.001
 PUISEUX_PRODUCT = 0.130094765
 PUISEUX_SPLIT = 0.0114059092
 EXACT_SPLIT_REAL, EXACT_SPLIT_IMAG = 0.01140763, 0.67299282
@@ -87,7 +88,7 @@ H1_101 = np.array([
 LAMBDA_102 = np.array([-1.08434335 + 0.66358309j, -0.31052487 + 0.62554888j, -1.08434335 - 0.66358309j, -0.31052487 - 0.62554888j])
 
 # (103): both printed as "V1"; the first is U1.
-# TYPO (found here, not in the notes): U1(2,4) is printed -0.016052670 + 0.06851185j; its conjugate-symmetric
+# TYPO (found by these tests): U1(2,4) is printed -0.016052670 + 0.06851185j; its conjugate-symmetric
 # partner U1(4,2) is printed -0.01605270 - 0.06851185j and the computation gives -0.01605270 (digits transposed).
 U1_24_PRINTED = -0.016052670 + 0.06851185j
 U1_103 = np.array([
@@ -135,15 +136,15 @@ EPS_C_116 = np.array([
     [0, 0, 0, 0],
 ])
 
-# notes: reference values at the exact p_c
-G0_CARE_NOTES = np.array([2.0650229, -0.70425395, -0.08056524, -1.13330572])
-K_NOTES = np.array([
+# independent recomputation at the exact p_c: scipy.linalg.solve_continuous_are(A, b, Q, R) gives G0; K to 10 decimals
+G0_CARE_REFERENCE = np.array([2.0650229, -0.70425395, -0.08056524, -1.13330572])
+K_REFERENCE = np.array([
     [9.3011689094, 1.4218447074, 2.0071597942, -1.9913377708],
     [1.4218447074, 0.6635722786, 0.5370372412, -0.0020131891],
     [2.0071597942, 0.5370372412, 2.2879870924, 0.3681836936],
     [-1.9913377708, -0.0020131891, 0.3681836936, 1.4891206368],
 ])
-G1_NOTES = np.array([21.28544428, 1.82136107, -0.76097328, -8.19039254])
+G1_REFERENCE = np.array([21.28544428, 1.82136107, -0.76097328, -8.19039254])
 
 
 def jacobian(p: float) -> np.ndarray:

@@ -56,7 +56,7 @@ def test_chains_satisfy_definitions():
 
 
 def test_numpy_eig_is_bad_at_pc_but_chains_are_fine():
-    # the reason the chains are never taken from numpy.linalg.eig (notes)
+    # the reason the chains are never taken from numpy.linalg.eig (it splits the double eigenvalue by ~1e-8)
     A = D.jacobian(D.P_C)
     w, X = np.linalg.eig(A)
     assert np.linalg.cond(X) > 1e6
@@ -114,7 +114,7 @@ def test_puiseux_terms_93():
     # the product does not depend on the chain normalisation
     B2 = B.transformed(admissible_transform(B, rng=np.random.default_rng(3)))
     assert puiseux_coefficient(B2, D.dA_dp(D.P_C)) == pytest.approx(c, rel=1e-12)
-    # independent check: true eigenvalues at p_c + 0.001 (notes) are within O(eps) of the first-order term
+    # independent check: true eigenvalues at p_c + 0.001 (independent recomputation) are within O(eps) of the first-order term
     ev = np.linalg.eigvals(D.jacobian(D.P_C + 0.001))
     top = ev[ev.imag > 0]
     np.testing.assert_allclose(sorted(top.real), [-D.EXACT_SPLIT_REAL, D.EXACT_SPLIT_REAL], atol=1e-8)

@@ -27,8 +27,8 @@ def own_residual(A, b, Q, R, K):
 
 def test_reference_K_and_G0_at_pc():
     L = modal_lqr(D.jacobian(D.P_C), D.B_INPUT, D.Q, D.R)
-    np.testing.assert_allclose(L.K, D.K_NOTES, atol=1e-10)  # notes, 10 decimals
-    np.testing.assert_allclose(L.G0, D.G0_CARE_NOTES, atol=1e-8)
+    np.testing.assert_allclose(L.K, D.K_REFERENCE, atol=1e-10)  # independent recomputation, 10 decimals
+    np.testing.assert_allclose(L.G0, D.G0_CARE_REFERENCE, atol=1e-8)
     np.testing.assert_allclose(L.K, L.K.T, atol=0)
     assert np.all(np.linalg.eigvalsh(L.K) > 0)
 
@@ -56,7 +56,7 @@ def test_modal_hamiltonian_50_not_97_as_printed():
     wrong[:n, n:] = D.Q
     w = np.linalg.eigvals(wrong)
     assert np.min(np.abs(w[:, None] - D.S_97[None, :]), axis=0).max() > 1e-2
-    # the all-Hermitian variant of (50) is equally valid (notes)
+    # the all-Hermitian variant of (50) is equally valid (its stable subspace gives the same K)
     b1 = L.b1
     herm = np.block([[L.basis.J.conj().T, U.conj().T @ D.Q @ U], [b1 @ b1.conj().T, -L.basis.J]])
     wh = np.linalg.eigvals(herm)

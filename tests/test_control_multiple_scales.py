@@ -57,9 +57,9 @@ def test_G1_g1_A1_c_114_116():
     # A1 is real and has the eigenvalues (102)
     w = np.linalg.eigvals(F.A1)
     assert np.min(np.abs(w[:, None] - D.LAMBDA_102[None, :]), axis=0).max() < 1e-7
-    # notes: G1 at the exact p_c
+    # independent recomputation: G1 at the exact p_c
     _, Fc, _ = design(D.P_C)
-    np.testing.assert_allclose(Fc.G1, D.G1_NOTES, atol=2e-8)
+    np.testing.assert_allclose(Fc.G1, D.G1_REFERENCE, atol=2e-8)
 
 
 def test_zero_order_solution_110_113():

@@ -47,7 +47,7 @@ def test_model_rhs_is_A_plus_cubic(design):
 
 
 def test_full_state_law_is_not_x0(design):
-    # notes: z = (G0 + eps G1)^T x differs from x0(t) by up to ~1.1 (eps G1 is not small next to G0)
+    # independent recomputation: z = (G0 + eps G1)^T x differs from x0(t) by up to ~1.1 (eps G1 is not small next to G0)
     A, L, F, S = design
     sim = simulate_closed_loop(D.MODEL, D.B_INPUT, state_feedback(F.gain(D.EPS)), [1, 0, 0, 0], (0, 30),
                                t_eval=T, parameters={"p": D.P_C})

@@ -9,6 +9,7 @@ from normalform import hopf_point, continue_from_hopf
 from normalform.errors import ModelError
 from normalform.forced import ForcedHopf, control_unfolding, controlled_system, forced_hopf_symbolic
 from normalform.linear import jacobian_at, equilibrium
+from reference import FLUTTER_RIG as RIG
 
 
 # ---------------------------------------------------------------------- symbolic
@@ -16,7 +17,7 @@ def test_symbolic_P_trace_det_against_hand_forms():
     s = forced_hopf_symbolic()
     a1, b1, a2, b2, w, eps, R = (s.symbols[k] for k in "a1 b1 a2 b2 w eps R".split())
     d = b1 - w
-    # theory.md's corrected forms, typed in by hand
+    # the corrected forms of paper 001 (3.19)-(3.26), typed in by hand (tests/reference/README.md)
     P = (a2**2 + b2**2) * R**6 + 2 * (a1 * a2 + b2 * d) * R**4 + (a1**2 + d**2) * R**2 - eps**2
     det = 3 * (a2**2 + b2**2) * R**4 + 4 * (a1 * a2 + b2 * d) * R**2 + a1**2 + d**2
     assert sp.expand(s.P - P) == 0
@@ -119,11 +120,11 @@ def unfolding(flutter_rig):
 
 def test_unfolding_matches_independent_numbers(unfolding, flutter_rig):
     cu = unfolding
-    assert cu.value == pytest.approx(17.9543, abs=1e-4) and cu.omega == pytest.approx(15.4786, abs=1e-4)
-    # d lambda/dU from flutter_rig.md
-    assert cu.lam["U"] == pytest.approx(0.13611 + 0.05698j, abs=2e-5)
-    # l1 = Re c1 / omega from the verified formula
-    l1 = -4.5501e-5 * 5007.38 + 8.4150e-7 * 750.67**2
+    assert cu.value == pytest.approx(RIG["flutter_speed"], abs=1e-4) and cu.omega == pytest.approx(RIG["flutter_omega"], abs=1e-4)
+    # d lambda/dU, independently recomputed (tests/reference/flutter_rig.json)
+    assert cu.lam["U"] == pytest.approx(RIG["eigenvalue_derivative"], abs=2e-5)
+    # l1 = Re c1 / omega from the independently recomputed formula
+    l1 = RIG["l1_k_a3"] * RIG["k_a3"] + RIG["l1_k_a2_squared"] * RIG["k_a2"] ** 2
     assert cu.c1.real / cu.omega == pytest.approx(l1, rel=1e-4)
     assert cu.c1_spread < 1e-9 * abs(cu.c1)  # same c1 from the three unfolding directions
     # gain derivatives against finite differences of the controlled Jacobian's eigenvalue
@@ -178,4 +179,4 @@ def test_controlled_system_errors(flutter_rig):
         controlled_system(flutter_rig, "h", gains=("U", "K_d"))
     c = controlled_system(flutter_rig, "h", input="acceleration")
     hp = hopf_point(c)
-    assert hp.value == pytest.approx(17.9543, abs=1e-4)
+    assert hp.value == pytest.approx(RIG["flutter_speed"], abs=1e-4)

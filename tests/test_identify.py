@@ -295,7 +295,7 @@ def test_continuation_forward_and_fit(flutter_rig, nf3):
     cf = ContinuationForward(flutter_rig, hopf=nf3.hopf, l1_map=nf3._l1)
     U = np.array([15.7, 16.4, 17.2])
     a = cf(U, 750.67, 5007.38)
-    assert abs(a[1] - 0.0105) < 0.0002  # shared/notes/flutter_rig.md: unstable LCO about 10.5 mm at 16.4 m/s
+    assert abs(a[1] - 0.0105) < 0.0002  # tests/reference/flutter_rig.json: unstable LCO about 10.5 mm at 16.4 m/s
     near = np.array([17.8])  # near the Hopf point the order-3 normal form and continuation agree
     assert abs(cf(near, 750.67, 5007.38)[0] / nf3(near, 750.67, 5007.38)[0] - 1) < 0.005
     # noise-free continuation data: the continuation fit recovers both parameters

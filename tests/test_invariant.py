@@ -1,6 +1,6 @@
 """Kuznetsov's invariant formulas (normalform.invariant) against closed-form oracles.
 
-Expected values come from /work/shared/notes/theory.md (exact closed forms) or from exact
+Expected values come from the exact closed forms of tests/reference/README.md or from exact
 transformation laws; none is produced by the code under test.  Tolerance 1e-10 relative
 unless stated.
 """
@@ -149,7 +149,7 @@ def test_stuart_landau_after_nonlinear_change_of_coordinates(c3, c5):
 
 
 def test_modified_van_der_pol():
-    """x'' - (mu - x^2) x' + x = 0.  theory.md: c1 = -1/4.  For <q,q> = 1 it is exactly -1/4
+    """x'' - (mu - x^2) x' + x = 0.  Closed form: c1 = -1/4.  For <q,q> = 1 it is exactly -1/4
     (Guckenheimer-Holmes a = -1/8, Re c1 = 2a; Im c1 = 0: with q = (1, i)/sqrt 2,
     C(q,q,qbar)_2 = -i/sqrt 2 and conj(p_2) = -i/sqrt 2, so c1 = (-1/2)/2); for
     q = (1, i) (<q,q> = 2) it is -1/2, consistent with Duffing-van der Pol at beta = 0."""
@@ -165,7 +165,7 @@ def test_modified_van_der_pol():
 def test_duffing_van_der_pol(beta):
     system = duffing_van_der_pol()
     b = float(beta)
-    # with q = (1, i), as stated in theory.md
+    # with q = (1, i), as the closed form is stated (tests/reference/README.md)
     res = invariant_coefficients(system, [0, 0], {"beta": beta}, 1.0, q=np.array([1, 1j]), normalize=False)
     assert_close(res.c1, -0.5 + 1.5j * b, what="c1 (q = (1, i))")
     assert_close(res.c2.real, b / 2, what="Re c2 (q = (1, i))")

@@ -19,6 +19,7 @@ from normalform.linear import (
 )
 
 from conftest import MODELS
+from reference import FLUTTER_RIG as RIG
 
 
 def exact_jacobian(system, point):
@@ -56,10 +57,10 @@ def finite_difference_derivative(system, point, h=1e-5):
 def test_flutter_rig_table2(flutter_rig):
     h = hopf_point(flutter_rig)
     assert isinstance(h, HopfPoint)
-    assert h.value == pytest.approx(17.9543, rel=1e-4)
-    assert h.omega == pytest.approx(15.4786, rel=1e-4)
-    assert h.transversality == pytest.approx(0.13611, rel=1e-3)
-    assert h.eigenvalue_derivative.imag == pytest.approx(0.05698, rel=1e-3)
+    assert h.value == pytest.approx(RIG["flutter_speed"], rel=1e-4)
+    assert h.omega == pytest.approx(RIG["flutter_omega"], rel=1e-4)
+    assert h.transversality == pytest.approx(RIG["eigenvalue_derivative"].real, rel=1e-3)
+    assert h.eigenvalue_derivative.imag == pytest.approx(RIG["eigenvalue_derivative"].imag, rel=1e-3)
     assert np.allclose(h.equilibrium, 0)
     check_eigenvectors(h)
     fd = finite_difference_derivative(flutter_rig, h)
@@ -106,7 +107,7 @@ def test_wang_airfoil_non_semi_simple(wang_airfoil):
     # rank(A - lam I) = n - 1 although lam is double: geometric multiplicity one
     s = np.linalg.svd(A - lam * np.eye(4), compute_uv=False)
     assert s[-1] < 1e-12 and s[-2] > 0.1
-    # Puiseux coefficient v2^H A_p u1 = 0.130094765 (shared/notes/modal_control_paper.md)
+    # Puiseux coefficient v2^H A_p u1 = 0.130094765 (independent recomputation; tests/test_control_data.py)
     assert h.puiseux_coefficient.real == pytest.approx(0.130094765, abs=1e-9)
     assert h.transversality is None
 
@@ -123,7 +124,7 @@ def test_wang_airfoil_state_matrix_88(wang_airfoil):
 
 
 def test_wang_airfoil_splitting_matches_puiseux(wang_airfoil):
-    """Eigenvalues at p_c + 0.001 (notes: +-0.01140763 +- 0.67299282 j) vs sqrt(c eps)."""
+    """Eigenvalues at p_c + 0.001 (independently recomputed: +-0.01140763 +- 0.67299282 j) vs sqrt(c eps)."""
     h = hopf_point(wang_airfoil)
     eps = 1e-3
     ev = np.linalg.eigvals(jacobian_at(wang_airfoil, np.zeros(4), {"p": h.value + eps}))

@@ -30,6 +30,7 @@ from normalform.kernels import system_kernels
 from normalform.oracles import random_hopf_system
 
 from conftest import MODELS
+from reference import FLUTTER_RIG as RIG
 
 R = sp.Rational
 
@@ -137,9 +138,9 @@ def test_flutter_rig_l1_symbolic(flutter_rig):
     nf = normal_form(flutter_rig, 3, symbolic="k_a2,k_a3")
     l1 = sp.Poly(sp.expand(nf.lyapunov(1)), sym("k_a2"), sym("k_a3"))
     assert set(l1.monoms()) == {(2, 0), (0, 1)}  # exactly a k_a2^2 + b k_a3
-    assert float(l1.coeff_monomial(sym("k_a3"))) == pytest.approx(-4.5501e-5, rel=1e-4)
-    assert float(l1.coeff_monomial(sym("k_a2") ** 2)) == pytest.approx(8.4150e-7, rel=1e-4)
-    assert nf.transversality == pytest.approx(0.13611, rel=1e-4)
+    assert float(l1.coeff_monomial(sym("k_a3"))) == pytest.approx(RIG["l1_k_a3"], rel=1e-4)
+    assert float(l1.coeff_monomial(sym("k_a2") ** 2)) == pytest.approx(RIG["l1_k_a2_squared"], rel=1e-4)
+    assert nf.transversality == pytest.approx(RIG["eigenvalue_derivative"].real, rel=1e-4)
     assert nf.criticality == "subcritical"
     assert nf.manifold.residual < 1e-12
 
@@ -172,11 +173,11 @@ def test_coefficient_kernels_vectorised(flutter_rig):
     k2 = np.linspace(500, 1000, 7)
     k3 = np.linspace(4000, 6000, 7)
     l1 = nf.kernel("l1")(k_a2=k2, k_a3=k3)
-    # the published polynomial, to its 5 printed digits
-    assert np.allclose(l1, -4.5501e-5 * k3 + 8.4150e-7 * k2**2, rtol=2e-4)
+    # the independently recomputed polynomial, to its 5 digits (tests/reference/flutter_rig.json)
+    assert np.allclose(l1, RIG["l1_k_a3"] * k3 + RIG["l1_k_a2_squared"] * k2**2, rtol=2e-4)
     l2 = nf.kernel("l2")(k_a2=k2, k_a3=k3)
     assert all(l2[i] == pytest.approx(nf.lyapunov_value(2, k_a2=k2[i], k_a3=k3[i]), rel=1e-12) for i in range(7))
-    assert nf.kernel("c1")().shape == () and nf.kernel("transversality")() == pytest.approx(0.13611, rel=1e-4)
+    assert nf.kernel("c1")().shape == () and nf.kernel("transversality")() == pytest.approx(RIG["eigenvalue_derivative"].real, rel=1e-4)
     with pytest.raises(ParameterError):
         nf.kernel("l1")(k_a4=1.0)
     with pytest.raises(ValueError, match="unknown coefficient"):

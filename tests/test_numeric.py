@@ -2,7 +2,7 @@
 
 References: the SymPy paths (``normal_form(...).lyapunov_value(1)``: centre-manifold
 recursion; ``invariant_coefficients``: Kuznetsov's formulas with symbolically
-differentiated, compiled tensors), closed forms of /work/shared/notes/theory.md, and
+differentiated, compiled tensors), the closed forms of tests/reference/README.md, and
 exact derivative tensors of normalform.kernels.  Nothing expected is produced by the
 code under test.  Tolerance 1e-10 relative unless stated.
 """
@@ -21,6 +21,7 @@ from normalform.linear import parameter_vector
 from normalform.numeric import NumericModel, multilinear_form, numeric_lyapunov
 
 from conftest import MODELS
+from reference import FLUTTER_RIG as RIG
 
 RTOL = 1e-10
 R = sp.Rational
@@ -99,12 +100,12 @@ def test_from_system_matches_sympy_paths(make):
 
 
 def test_flutter_rig_reference_value():
-    """l1 = -4.5501e-5 k_a3 + 8.4150e-7 k_a2^2 (shared/notes/flutter_rig.md, 5 digits) = 0.24635 at defaults."""
+    """l1 = -4.5501e-5 k_a3 + 8.4150e-7 k_a2^2 (tests/reference/flutter_rig.json, 5 digits) = 0.24635 at defaults."""
     m = _flutter()
     h = hopf_point(m)
-    assert h.value == pytest.approx(17.9543, abs=1e-4) and h.omega == pytest.approx(15.4786, abs=1e-4)
+    assert h.value == pytest.approx(RIG["flutter_speed"], abs=1e-4) and h.omega == pytest.approx(RIG["flutter_omega"], abs=1e-4)
     res = numeric_lyapunov(NumericModel.from_system(m), h.equilibrium, h.parameter_values, omega=h.omega)
-    expected = -4.5501e-5 * 5007.38 + 8.4150e-7 * 750.67**2
+    expected = RIG["l1_k_a3"] * RIG["k_a3"] + RIG["l1_k_a2_squared"] * RIG["k_a2"] ** 2
     assert res.l1 == pytest.approx(expected, rel=2e-4)
     assert res.criticality == "subcritical"
 
@@ -155,7 +156,7 @@ def brusselator_pde(N: int, A: float, Du: float = 1.0, Dv: float = 0.5, length: 
 @pytest.mark.parametrize("A", [1.0, 2.0])
 def test_sparse_brusselator_uniform_mode(N, A):
     """q = q0 (x) 1/sqrt(N) gives c1 = c1_ODE / N: N l1 = -(A^2+2)/(2A(2A^2+1)),
-    N Im c1 = -(4A^4 - 7A^2 + 4)/(6A(2A^2+1)) (theory.md)."""
+    N Im c1 = -(4A^4 - 7A^2 + 4)/(6A(2A^2+1)) (closed form, tests/reference/README.md)."""
     model, x0 = brusselator_pde(N, A)
     res = numeric_lyapunov(model, x0, omega_guess=0.97 * A)
     assert res.omega == pytest.approx(A, rel=1e-12)

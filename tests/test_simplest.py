@@ -1,8 +1,8 @@
 """Simplest normal form (paper 001 (3.5)-(3.10), Yu and Leung 2003): oracles and cross-checks.
 
 Independent references: a known SNF disguised by a random transformation (recovery), the
-classical normal form's LCO series, closed forms from the shared notes (theory.md), the
-published/verified flutter-rig numbers (flutter_rig.md) and periodic-orbit continuation.
+classical normal form's LCO series, the closed forms of tests/reference/README.md, the
+flutter-rig reference values (tests/reference/flutter_rig.json) and periodic-orbit continuation.
 """
 
 import random
@@ -17,6 +17,7 @@ from conftest import MODELS
 from normalform import System, continue_from_hopf, hopf_point, load_model, normal_form
 from normalform.errors import DegenerateError
 from normalform.series import DomainField, Series, SeriesRing
+from reference import FLUTTER_RIG as RIG
 from normalform.simplest import (
     render_snf_markdown,
     render_snf_tex,
@@ -153,7 +154,7 @@ def test_without_closure_top_b_is_the_raw_angular_coefficient():
     assert sp.nsimplify(core.a.param_expr()) == 2
 
 
-# ---------------------------------------------------------------------- 2. theory.md oracles
+# ---------------------------------------------------------------------- 2. closed-form oracles
 @pytest.fixture(scope="module")
 def dvdp():
     x, y, mu, beta = sp.symbols("x y mu beta")
@@ -162,7 +163,7 @@ def dvdp():
 
 
 def test_duffing_van_der_pol(dvdp):
-    """theory.md: c1 = -1/2 + 3 beta i/2, Re c2 = beta/2 for q = (1, i); SNF b = 5 beta/8 (planar
+    """closed form (tests/reference/README.md): c1 = -1/2 + 3 beta i/2, Re c2 = beta/2 for q = (1, i); SNF b = 5 beta/8 (planar
     normalisation x = R cos theta, i.e. q = (1, i)/2). With <q, q> = 1: a = -1/4, b = 5 beta/4."""
     beta = sp.Symbol("beta", real=True)
     snf = simplest_normal_form(dvdp, 5, symbolic="beta")
@@ -182,7 +183,7 @@ def test_brusselator_b0_over_a(A, ratio):
     snf = simplest_normal_form(m, 5, hopf=hp)
     assert snf.exact and snf.residual == 0.0
     assert snf.b[0] / snf.a == ratio
-    assert snf.a == -sp.Rational(A * A + 2, 2 * A * (2 * A * A + 1))  # l1 from theory.md
+    assert snf.a == -sp.Rational(A * A + 2, 2 * A * (2 * A * A + 1))  # l1, closed form (tests/reference/README.md)
     assert snf.sigma == sp.Rational(1, 2) / A  # Re lambda' / omega
 
 
@@ -226,7 +227,7 @@ def test_consistency_with_classical_normal_form_exact(K):
         amp2 = sp.expand(4 * rho * S * sp.conjugate(S))
         amp2 = sp.Add(*[amp2.coeff(MU, i) * MU**i for i in range(n + 1)])
         assert sp.expand(snf.harmonic_amplitude_squared_series(state, n) - amp2) == 0
-    # theory.md: x amplitude^2 = 4 A^2 (B - B_c)/(A^2 + 2) = 4 mu / 3 at A = 1
+    # closed form (tests/reference/README.md): x amplitude^2 = 4 A^2 (B - B_c)/(A^2 + 2) = 4 mu / 3 at A = 1
     assert snf.harmonic_amplitude_squared_series("x", 1) == sp.Rational(4, 3) * MU
 
 
@@ -248,7 +249,8 @@ def test_consistency_with_classical_normal_form_flutter(flutter_rig):
 # ---------------------------------------------------------------------- 4. flutter rig
 def test_flutter_rig_order3_structure(flutter_rig):
     """(5.11): a v R + (alpha k_a3 + beta k_a2^2) R^3 with a = Re(lambda')/omega = 0.0087944 at
-    k_a = 54.1162 and alpha, beta = the authors' corrected l1 (flutter_rig.md, <q,q> = 1, tau = omega t)."""
+    k_a = 54.1162 and alpha, beta = the authors' corrected l1 (tests/reference/flutter_rig.json, <q,q> = 1,
+    tau = omega t)."""
     m = flutter_rig.with_defaults(k_a="54.1162")
     snf = simplest_normal_form(m, 3, symbolic="k_a2,k_a3")
     ka2, ka3 = snf.symbolic
@@ -256,9 +258,9 @@ def test_flutter_rig_order3_structure(flutter_rig):
     dR, dth = snf.polar_form()
     dR = sp.expand(dR)
     assert len(sp.Add.make_args(dR)) == 3  # v R, k_a3 R^3, k_a2^2 R^3: the two-term structure
-    assert float(dR.coeff(V).coeff(R)) == pytest.approx(0.0087944, rel=2e-5)
-    assert float(dR.coeff(R, 3).coeff(ka3)) == pytest.approx(-4.55040566767517e-5, rel=1e-5)
-    assert float(dR.coeff(R, 3).coeff(ka2, 2)) == pytest.approx(8.41450867929661e-7, rel=1e-5)
+    assert float(dR.coeff(V).coeff(R)) == pytest.approx(RIG["authors_sigma_at_k_a_54_1162"], rel=2e-5)
+    assert float(dR.coeff(R, 3).coeff(ka3)) == pytest.approx(RIG["authors_l1_k_a3_at_k_a_54_1162"], rel=1e-5)
+    assert float(dR.coeff(R, 3).coeff(ka2, 2)) == pytest.approx(RIG["authors_l1_k_a2_squared_at_k_a_54_1162"], rel=1e-5)
     assert not snf.closure and snf.residual < 1e-12
     # angular term at order 3 (no closure): Im c1 / omega, compared with the classical normal form
     nf = normal_form(m, 3, symbolic="k_a2,k_a3")
@@ -292,7 +294,7 @@ def test_higher_order_pays_off(flutter_rig, flutter_branch):
     for U in (17.0, 16.4, 15.5):
         assert errs[7, U] < errs[5, U] < errs[3, U]
     assert errs[7, 17.0] < 1e-4 and errs[7, 16.4] < 2e-3 and errs[3, 16.4] > 5e-3
-    # 10.4 mm unstable heave LCO at 16.4 m/s (flutter_rig.md)
+    # 10.4 mm unstable heave LCO (first harmonic) at 16.4 m/s (tests/reference/flutter_rig.json)
     snf = simplest_normal_form(flutter_rig, 7)
     assert snf.lco([16.4])["amplitudes"]["h"][0] == pytest.approx(0.0104, abs=2e-4)
 
