@@ -54,7 +54,7 @@ assert abs(h.value - 17.9543) < 1e-4 * 17.9543 and abs(h.omega - 15.4786) < 1e-4
 
 # %%
 loci = nf.eigenvalue_loci(rig, "U", np.linspace(0, 22, 111))
-fig = loci.plot(upper_only=True)
+fig = loci.plot(upper_only=True, points=[h])  # one colour per eigenvalue branch; the flutter point marked
 fig
 
 # %% [markdown]
