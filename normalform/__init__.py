@@ -28,6 +28,7 @@ from .numeric import FormEvaluation, NumericLyapunov, NumericModel, multilinear_
 from .report import Report, build_report
 from .simplest import SimplestNormalForm, simplest_from_series, simplest_normal_form
 from .continuation import Branch, ContinuationSettings, continue_from_hopf
+from .equilibria import EquilibriumBranch, EquilibriumSettings, SpecialEquilibrium, continue_equilibria
 
 __version__ = "0.1.0"
 
@@ -75,5 +76,9 @@ __all__ = [
     "Branch",
     "ContinuationSettings",
     "continue_from_hopf",
+    "EquilibriumBranch",
+    "EquilibriumSettings",
+    "SpecialEquilibrium",
+    "continue_equilibria",
     *_errors_all,
 ]

@@ -24,6 +24,8 @@ __all__ = [
     "ControlDesignError",
     "UncontrollableError",
     "IllConditionedWarning",
+    "EquilibriumWarning",
+    "OptionError",
 ]
 
 
@@ -92,3 +94,11 @@ class UncontrollableError(ControlDesignError):
 
 class IllConditionedWarning(UserWarning):
     """A computation is ill-conditioned (e.g. eigenvectors near a defective eigenvalue)."""
+
+
+class EquilibriumWarning(UserWarning):
+    """The equilibrium branch folds, or is lost, inside the parameter window: results cover part of it."""
+
+
+class OptionError(NormalFormError, ValueError):
+    """An option or setting has an invalid value (the message names it and what is allowed)."""

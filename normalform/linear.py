@@ -249,26 +249,19 @@ def eigenvalue_loci(
 
 
 def _sweep(system, parameter, values, parameter_values, guess):
+    """Equilibria and sorted eigenvalues at ``values``, following the branch by continuation
+    from the model's value of the parameter (:func:`normalform.equilibria._loci_states`)."""
+    from .equilibria import _loci_states
+
     k = system_kernels(system)
     idx = _index(system, parameter)
     pv = parameter_vector(system, parameter_values)
-    origin = guess is None and (system.hopf is None or system.hopf.equilibrium is None) and _origin_is_equilibrium(system)
-    x = _initial_state(system, guess)
-    eqs = np.empty((len(values), system.n))
+    eqs = _loci_states(system, parameter, values, parameter_values, guess)
     eigs = np.empty((len(values), system.n), dtype=complex)
     for m, val in enumerate(values):
         pv = pv.copy()
         pv[idx] = val
-        if not origin:
-            try:
-                x = _newton_equilibrium(system, pv, x)
-            except ConvergenceError as exc:
-                raise ConvergenceError(
-                    f"lost the equilibrium at {parameter} = {val:.6g} while sweeping ({exc}); "
-                    "narrow the bracket or give an equilibrium guess."
-                ) from None
-        eqs[m] = x
-        eigs[m] = _sorted_eigs(k.jacobian(x, pv))
+        eigs[m] = _sorted_eigs(k.jacobian(eqs[m], pv))
     return eqs, eigs
 
 
@@ -442,9 +435,15 @@ def hopf_points(
 ) -> list:
     """All Hopf points of the equilibrium branch in ``bracket``, in increasing parameter order.
 
-    A coarse sweep finds the intervals where a complex pair crosses the imaginary axis;
-    each is refined to machine precision by Newton's method on the defining system
-    (module docstring).  A crossing where two imaginary eigenvalues collide and leave the
+    The equilibrium is followed across the bracket by pseudo-arclength continuation
+    (:mod:`normalform.equilibria`), started where the guess converges (the model's value of
+    the parameter, or the bracket end nearest it) and continued both ways, through folds;
+    the intervals between branch points where a complex pair crosses the imaginary axis (and
+    a pair exactly on the axis at either end) are refined to machine precision by Newton's
+    method on the defining system (module docstring).  A fold, or an equilibrium lost inside
+    the bracket, is reported by an :class:`~normalform.errors.EquilibriumWarning` (naming
+    where, and the interval covered), and the Hopf points of the covered part are returned.
+    ``samples`` sets the largest parameter step, ``(hi - lo) / (samples - 1)``.  A crossing where two imaginary eigenvalues collide and leave the
     axis is located as a :class:`DefectiveHopfPoint` (non-semi-simple pair).
 
     Returns
@@ -469,31 +468,19 @@ def hopf_points(
     lo, hi = (float(b) for b in bracket)
     if not lo < hi:
         raise ModelError(f"bracket must satisfy lo < hi, got ({lo}, {hi}).")
-    values = np.linspace(lo, hi, samples)
-    eqs, eigs = _sweep(system, parameter, values, parameter_values, guess)
-    scale = max(1.0, float(np.abs(eigs).max()))
-    tol = 1e-9 * scale
-    found = []
-    for m in range(len(values) - 1):
-        kind = _classify(eigs[m], eigs[m + 1], tol)
-        if kind is None:
-            continue
-        if kind == "simple":
-            seed = _simple_seed(values[m], values[m + 1], eqs[m], eqs[m + 1], eigs[m], eigs[m + 1], tol)
-            pt = _refine_simple(system, parameter, *seed, parameter_values=parameter_values)
-        else:
-            pt = _refine_defective(system, parameter, values[m], values[m + 1], eqs[m], eqs[m + 1],
-                                   parameter_values=parameter_values, tol=tol)
-        if not any(abs(pt.value - o.value) <= 1e-9 * (1 + abs(o.value)) and abs(pt.omega - o.omega) <= 1e-9 * (1 + o.omega) for o in found):
-            found.append(pt)
+    from .equilibria import _hopf_search
+
+    found, branch = _hopf_search(system, parameter, lo, hi, parameter_values, guess, samples)
     if not found:
-        maxre = eigs.real.max(axis=1)
+        maxre = branch.max_real_part
+        folds = [f"{s.type} at {s.value:.6g}" for s in branch.special_points if s.type in ("LP", "BT", "BP")]
+        cover = (f"; the equilibrium branch covers {parameter} in [{branch.interval[0]:g}, {branch.interval[1]:g}]"
+                 if branch.interval != (lo, hi) or folds else "")
         raise HopfNotFoundError(
             f"no complex pair crosses the imaginary axis for {parameter} in [{lo:g}, {hi:g}] "
-            f"(largest real part goes from {maxre[0]:.4g} to {maxre[-1]:.4g}); widen the bracket or "
-            "check the parameter."
+            f"(largest real part goes from {maxre[0]:.4g} to {maxre[-1]:.4g}{cover}"
+            f"{'; folds: ' + ', '.join(folds) if folds else ''}); widen the bracket or check the parameter."
         )
-    found.sort(key=lambda h: h.value)
     return found
 
 

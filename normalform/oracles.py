@@ -9,7 +9,7 @@ import sympy as sp
 
 from .model import System
 
-__all__ = ["random_hopf_system", "brusselator_1d"]
+__all__ = ["random_hopf_system", "brusselator_1d", "brusselator_1d_numeric"]
 
 
 def random_hopf_system(n: int, seed: int, cubic: bool = True, terms_per_equation: int = 3) -> System:
@@ -76,3 +76,57 @@ def brusselator_1d(N: int, a=2, du=1, dv=sp.Rational(1, 2), length=10):
                                    name=f"brusselator1d_{N}")
     x0 = np.r_[np.full(N, float(a)), np.full(N, float(b / a))]
     return system, x0, float(a)
+
+
+def brusselator_1d_numeric(N: int, a: float = 2.0, b: float | None = None, du: float = 1.0, dv: float = 0.5,
+                           length: float = 10.0, boundary: str = "neumann"):
+    """The 1-D Brusselator on N nodes as a :class:`~normalform.numeric.NumericModel` (NumPy f, sparse Jacobian).
+
+    ``u_i' = A - (B + 1) u_i + u_i^2 v_i + Du (L u)_i``, ``v_i' = B u_i - u_i^2 v_i + Dv (L v)_i``,
+    states ``[u_0..u_{N-1}, v_0..v_{N-1}]``, parameters ``A, B, Du, Dv`` (default ``B``: ``1 + a^2``).
+    ``boundary="neumann"``: mirror ghost nodes, ``h = length / (N - 1)`` (as :func:`brusselator_1d`);
+    the uniform mode is an exact eigenmode, so the first Hopf point is ``B = 1 + A^2``, ``omega = A``.
+    ``boundary="dirichlet"``: ``u = A``, ``v = B / A`` at the two ends (outside the N nodes),
+    ``h = length / (N + 1)``; the critical mode is ``sin(pi x / length)`` with
+    ``kappa_1 = (4 / h^2) sin^2(pi / (2 (N + 1)))``, so the Hopf point is
+    ``B = 1 + A^2 + (Du + Dv) kappa_1`` with ``omega^2 = B A^2 - (A^2 + Dv kappa_1)^2``.
+    The equilibrium is ``(A, B / A)`` on every node in both cases.
+    """
+    import scipy.sparse as sps
+
+    from .numeric import NumericModel
+
+    if boundary not in ("neumann", "dirichlet"):
+        raise ValueError(f"boundary must be 'neumann' or 'dirichlet', got {boundary!r}")
+    h = length / (N - 1) if boundary == "neumann" else length / (N + 1)
+    main = np.full(N, -2.0)
+    upper = np.ones(N - 1)
+    lower = np.ones(N - 1)
+    if boundary == "neumann":
+        upper[0] = 2.0
+        lower[-1] = 2.0
+    L = sps.diags([lower, main, upper], [-1, 0, 1], format="csr") / h**2
+    ends = np.zeros(N)
+    ends[0] = ends[-1] = 1.0 / h**2  # Dirichlet: the boundary values enter as a constant
+
+    def f(x, p):
+        A, B, Du, Dv = p
+        u, v = x[:N], x[N:]
+        u2v = u * u * v
+        fu = A - (B + 1) * u + u2v + Du * (L @ u)
+        fv = B * u - u2v + Dv * (L @ v)
+        if boundary == "dirichlet":
+            e = ends.reshape((N,) + (1,) * (x.ndim - 1))
+            fu = fu + Du * A * e
+            fv = fv + Dv * (B / A) * e
+        return np.concatenate([fu, fv], axis=0)
+
+    def jacobian(x, p):
+        A, B, Du, Dv = p
+        u, v = x[:N], x[N:]
+        return sps.bmat([[sps.diags(-(B + 1) + 2 * u * v) + Du * L, sps.diags(u * u)],
+                         [sps.diags(B - 2 * u * v), sps.diags(-u * u) + Dv * L]], format="csc")
+
+    b = 1 + a**2 if b is None else b
+    return NumericModel(f, jacobian, 2 * N, name=f"brusselator1d_{boundary}_{N}",
+                        parameters={"A": a, "B": b, "Du": du, "Dv": dv})

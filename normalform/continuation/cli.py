@@ -56,7 +56,7 @@ def add_continue_command(subparsers) -> Any:
         epilog=EXAMPLES,
     )
     p.add_argument("model", help="model file (.py defining `model`, or .toml)")
-    p.add_argument("--to", type=float, required=True, metavar="VALUE", help="stop when the parameter reaches VALUE")
+    p.add_argument("--to", type=float, metavar="VALUE", help="stop when the parameter reaches VALUE")
     p.add_argument("--parameter", help="continuation parameter (default: the model's [hopf] parameter)")
     p.add_argument("--hopf", type=float, metavar="VALUE", help="start at the Hopf point near this parameter value")
     p.add_argument("--hopf-bracket", nargs=2, type=float, metavar=("LO", "HI"),
@@ -78,6 +78,9 @@ def add_continue_command(subparsers) -> Any:
     p.add_argument("--plot", metavar="FILE", help="save the bifurcation diagram (png, pdf, svg)")
     p.add_argument("--state", help="state plotted (default: the first)")
     p.add_argument("--progress", action="store_true", help="print one line per point on stderr")
+    from ..equilibria_cli import add_equilibria_arguments
+
+    add_equilibria_arguments(p)
     return p
 
 
@@ -115,6 +118,12 @@ def run_continue(args) -> int | None:
     """Run ``normalform continue``; ``None`` if ``args`` is another command."""
     if getattr(args, "command", None) != "continue":
         return None
+    if getattr(args, "equilibria", False):
+        from ..equilibria_cli import run_equilibria
+
+        return run_equilibria(args)
+    if args.to is None:
+        raise SystemExit("normalform: continue: --to VALUE is required for periodic orbits (or use --equilibria)")
     from ..model import load_model
     from . import ContinuationError, continue_from_hopf
 

@@ -1,0 +1,151 @@
+"""``normalform continue MODEL --equilibria [--to VALUE | --window LO HI]``: the branch of equilibria.
+
+Hooked into the ``continue`` subcommand of :mod:`normalform.continuation.cli` by two calls::
+
+    add_equilibria_arguments(parser)      # in add_continue_command
+    if getattr(args, "equilibria", False):
+        return run_equilibria(args)       # at the top of run_continue
+
+The options shared with the periodic-orbit continuation (``--to``, ``--window``, ``--parameter``,
+``--set``, ``--format``, ``--output``, ``--plot``, ``--state``, ``--progress``, ``--max-steps``)
+keep their names and meaning; ``--window`` is added here only if the parser does not have it yet.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import OptionError
+
+__all__ = ["add_equilibria_arguments", "run_equilibria"]
+
+EXAMPLES = """\
+equilibria:
+  normalform continue models/cstr.toml --equilibria --window 0.05 0.2 -o cstr.csv --plot cstr.png
+  normalform continue models/lorenz.toml --equilibria --to 30 --format json
+"""
+
+_PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+
+
+def add_equilibria_arguments(parser) -> None:
+    """Add ``--equilibria`` (and ``--window LO HI``, ``--guess``) to the ``continue`` parser."""
+    g = parser.add_argument_group("equilibria (with --equilibria)")
+    g.add_argument("--equilibria", action="store_true",
+                   help="continue the branch of equilibria instead of periodic orbits: stability, folds (LP), "
+                        "Hopf (H), Bogdanov-Takens (BT) and zero-Hopf (ZH) points; from the model's value of the "
+                        "parameter to --to VALUE, or both ways across --window LO HI")
+    try:
+        g.add_argument("--window", nargs=2, type=float, metavar=("LO", "HI"),
+                       help="parameter window: continue both ways until the branch leaves [LO, HI]")
+    except argparse.ArgumentError:  # already added by the periodic-orbit options
+        pass
+    g.add_argument("--guess", action="append", metavar="STATE=VALUE",
+                   help="equilibrium guess at the start (repeatable; default the model's [hopf] equilibrium "
+                        "or the origin)")
+    if parser.epilog and "--equilibria" not in parser.epilog:
+        parser.epilog = parser.epilog + EXAMPLES
+
+
+def _pairs(items, flag) -> dict[str, float]:
+    import sympy as sp
+
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise OptionError(f"{flag} expects NAME=VALUE, got {item!r}.")
+        k, v = item.split("=", 1)
+        try:
+            out[k.strip()] = float(sp.sympify(v.strip()))
+        except (sp.SympifyError, TypeError, ValueError):
+            raise OptionError(f"{flag} {k.strip()}: {v.strip()!r} is not a number.") from None
+    return out
+
+
+def _check_path(path, flag, suffixes=None) -> None:
+    p = Path(path)
+    if str(p.parent) and not p.parent.exists():
+        raise OptionError(f"{flag} {path}: the directory {str(p.parent)!r} does not exist; create it or choose "
+                          "another path.")
+    if p.is_dir():
+        raise OptionError(f"{flag} {path} is a directory; give a file name.")
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise OptionError(f"{flag} {path}: the file name must end in one of {', '.join(suffixes)}.")
+
+
+def _validate(args, system):
+    """Check the options before computing; returns (window, start, guess, parameter values)."""
+    conflicts = [(flag, getattr(args, attr, None)) for flag, attr in
+                 (("--hopf", "hopf"), ("--hopf-bracket", "hopf_bracket"), ("--bracket", "bracket"))]
+    used = [flag for flag, v in conflicts if v not in (None, (), [])]
+    if getattr(args, "values", ()):
+        used.append("--values")
+    if used:
+        raise OptionError(f"{', '.join(used)} belong(s) to the periodic-orbit continuation; with --equilibria give "
+                          "the range with --to VALUE or --window LO HI.")
+    to, window = getattr(args, "to", None), getattr(args, "window", None)
+    if to is not None and window is not None:
+        raise OptionError("give --to VALUE or --window LO HI, not both.")
+    values = _pairs(getattr(args, "set", None), "--set")
+    guess = _pairs(getattr(args, "guess", None), "--guess") or None
+    if guess:
+        bad = [k for k in guess if k not in system.state_names]
+        if bad:
+            raise OptionError(f"--guess names {bad}, which are not states of {system.name!r} "
+                              f"({list(system.state_names)}).")
+    from .linear import _resolve_parameter, parameter_vector
+
+    parameter = _resolve_parameter(system, args.parameter)
+    start = float(parameter_vector(system, values)[system.parameter_names.index(parameter)])
+    if window is not None:
+        lo, hi = window
+        if not lo < hi:
+            raise OptionError(f"--window LO HI needs LO < HI, got {lo:g} {hi:g}.")
+    elif to is not None:
+        if to == start:
+            raise OptionError(f"--to {to:g} is the start value of {parameter}; give another value or --window LO HI.")
+        lo, hi = min(start, to), max(start, to)
+    elif system.hopf is not None and system.hopf.bracket is not None:
+        lo, hi = system.hopf.bracket
+    else:
+        raise OptionError("give the range: --to VALUE or --window LO HI (the model has no [hopf] bracket).")
+    if args.output:
+        _check_path(args.output, "--output")
+    if args.plot:
+        _check_path(args.plot, "--plot", _PLOT_SUFFIXES)
+    if args.format is None and args.output and not args.output.lower().endswith((".csv", ".json")):
+        raise OptionError(f"--output {args.output}: say --format csv or --format json (or use a .csv / .json name).")
+    if args.max_steps < 1:
+        raise OptionError(f"--max-steps must be positive, got {args.max_steps}.")
+    if args.state is not None and args.state not in system.state_names:
+        raise OptionError(f"--state {args.state!r} is not a state of {system.name!r} ({list(system.state_names)}).")
+    return parameter, (float(lo), float(hi)), start, guess, values
+
+
+def run_equilibria(args) -> int:
+    """Run ``normalform continue MODEL --equilibria ...``; returns the exit status."""
+    from .equilibria import continue_equilibria
+    from .model import load_model
+
+    system = load_model(args.model)
+    parameter, window, start, guess, values = _validate(args, system)
+    branch = continue_equilibria(system, parameter, window, start=start, guess=guess, parameter_values=values,
+                                 progress=bool(args.progress), max_steps=args.max_steps)
+    fmt = args.format or ("json" if args.output and args.output.lower().endswith(".json") else "csv")
+    text = branch.to_json() + "\n" if fmt == "json" else branch.to_csv()
+    if args.output:
+        Path(args.output).write_text(text)
+        print(f"wrote {args.output} ({len(branch)} points)", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        fig = branch.plot(args.state)
+        fig.savefig(args.plot, dpi=150, bbox_inches="tight")
+        print(f"wrote {args.plot}", file=sys.stderr)
+    print(str(branch), file=sys.stderr)
+    return 0
