@@ -617,6 +617,11 @@ class _Runner:
                 continue
             steps += 1
             pn = un[n]
+            # at the window end (to round-off): stop here
+            if abs(pn - hi) <= eps_p or abs(pn - lo) <= eps_p:
+                pts.append(_Point(un[:n].copy(), pn, tn, its, resid, det, h, label="EP"))
+                status, message = "window_end", f"reached the window end {pn:.10g}"
+                break
             # left the window: end exactly at the boundary
             if pn > hi + eps_p or pn < lo - eps_p:
                 bound = hi if pn > hi else lo
@@ -981,7 +986,7 @@ def _newton_done(hist, size) -> bool:
     return len(hist) >= 2 and h <= 1e-10 * size and h >= 0.2 * hist[-2]
 
 
-def _locate_fold(be, x0, p0, maxiter=30):
+def _locate_fold(be, x0, p0, fp_scale=0.0, maxiter=30):
     """Newton on the minimally augmented fold system (Govaerts 2000, Sec. 4.3): returns dict or None."""
     n = be.n
     rng = np.random.default_rng(12345)
@@ -1031,8 +1036,11 @@ def _locate_fold(be, x0, p0, maxiter=30):
     F = be.f(x, p)
     fp = be.fp(x, p)
     nv, nw = np.linalg.norm(v), np.linalg.norm(w)
+    # w.f_p relative to the size of f_p on the branch nearby: at a branch point of a symmetric
+    # branch (a pitchfork) f_p itself vanishes, so |f_p| at the point would make it 0/0
+    fscale = max(np.linalg.norm(fp), fp_scale, 1e-300)
     return dict(x=x, p=p, residual=float(max(np.abs(F).max(), abs(g))), iterations=it,
-                psi_BT=float(w @ v / (nv * nw)), transversality=float(w @ fp / (nw * max(np.linalg.norm(fp), 1e-300))),
+                psi_BT=float(w @ v / (nv * nw)), transversality=float(w @ fp / (nw * fscale)),
                 v=v / nv, w=w / nw)
 
 
@@ -1259,13 +1267,10 @@ def continue_equilibria(
     if not math.isfinite(start):
         raise OptionError(f"the start value of {parameter!r} is not finite ({start}); pass start= or a value.")
     p0 = min(max(start, lo), hi)
-    system = model if isinstance(model, System) else None
-    return _continue(be, parameter, lo, hi, x0, p0, settings, _progress_fn(progress), locate, system,
-                     parameter_values)
+    return _continue(be, parameter, lo, hi, x0, p0, settings, _progress_fn(progress), locate)
 
 
-def _continue(be, parameter, lo, hi, x0, p0, settings, progress, locate, system=None,
-              parameter_values=None) -> EquilibriumBranch:
+def _continue(be, parameter, lo, hi, x0, p0, settings, progress, locate, find_hopf=True) -> EquilibriumBranch:
     """Newton at the start, continuation both ways, then :func:`_analyse`."""
     t_start = time.perf_counter()
     runner = _Runner(be, settings, lo, hi, progress, parameter)
@@ -1288,12 +1293,13 @@ def _continue(be, parameter, lo, hi, x0, p0, settings, progress, locate, system=
         q.det_sign = -q.det_sign  # det [[A, f_p], [t^T]] is linear in t
     pts = back[::-1] + fwd[1:]
     return _analyse(be, parameter, lo, hi, pts, len(back) - 1, (st_b, msg_b), (st_f, msg_f), settings, locate,
-                    system, parameter_values, runner.n_factor, t_start, progress)
+                    runner.n_factor, t_start, progress, find_hopf)
 
 
-def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, system, parameter_values,
-             n_factor, t_start, progress=None) -> EquilibriumBranch:
+def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, n_factor, t_start, progress=None,
+             find_hopf=True) -> EquilibriumBranch:
     """Eigenvalues, stability and special points of a computed list of branch points."""
+    system = None if be.sparse else be.system
     (st_b, msg_b), (st_f, msg_f) = back, fwd
     K = len(pts)
     if progress:
@@ -1327,7 +1333,8 @@ def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, sy
         th = tp[i] / (tp[i] - tp[i + 1])  # where t_p = 0 on the secant
         xs = (1 - th) * states[i] + th * states[i + 1]
         ps = (1 - th) * values[i] + th * values[i + 1]
-        loc = _locate_fold(be, xs, ps) if locate else None
+        fp_scale = max(np.linalg.norm(be.fp(states[i], values[i])), np.linalg.norm(be.fp(states[i + 1], values[i + 1])))
+        loc = _locate_fold(be, xs, ps, fp_scale) if locate else None
         if loc is None:
             j = i if abs(tp[i]) <= abs(tp[i + 1]) else i + 1
             note = "detected, not located" + (" (Newton on the fold system failed)" if locate else "")
@@ -1373,10 +1380,9 @@ def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, sy
         if system is not None:
             try:
                 if kind == "simple":
-                    h = _refine_simple(system, parameter, *seed, parameter_values=parameter_values)
+                    h = _refine_simple(system, parameter, *seed, parameter_values=pvals(seed[0]))
                 else:
-                    h = _refine_defective(system, parameter, pa, pb, xa, xb, parameter_values=parameter_values,
-                                          tol=tol)
+                    h = _refine_defective(system, parameter, pa, pb, xa, xb, parameter_values=pvals(pa), tol=tol)
             except (NotAHopfPointError, ConvergenceError) as exc:
                 warns.append(f"a Hopf crossing between {parameter} = {pa:.10g} and {pb:.10g} could not be refined "
                              f"({exc}).")
@@ -1413,7 +1419,7 @@ def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, sy
                                         residual=float(info.get("residual", np.nan)), test_functions=tf,
                                         parameter_values=pvals(p), hopf=info.get("hopf"), note=note))
 
-    for i in range(K - 1):
+    for i in range(K - 1 if find_hopf else 0):
         kind = _classify(eig_list[i], eig_list[i + 1], tol)
         if kind is not None:
             info = locate_hopf(i, values[i], values[i + 1], states[i], states[i + 1], eig_list[i], eig_list[i + 1], kind)
@@ -1421,7 +1427,7 @@ def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, sy
                 add_hopf(i, info)
     # a pair exactly on the axis at an end of the branch (a Hopf point at a window end)
     # (a pair that stays on the axis at the neighbouring point, as in a conservative model, is not a crossing)
-    for i in sorted({0, K - 1}):
+    for i in sorted({0, K - 1}) if find_hopf else ():
         up = _upper(eig_list[i], tol)
         axis = up[np.abs(up.real) <= tol]
         if K > 1 and axis.size:
@@ -1446,12 +1452,16 @@ def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, sy
                                    note=f"the fold ({f.type}) and the Hopf point coincide")
         special.append(h)
     # a zero-Hopf point found as a fold is also a Hopf point: refine it as one (System)
-    if system is not None and locate:
+    if system is not None and locate and find_hopf:
         for k, f in enumerate(folds):
             if f.type == "ZH" and f.hopf is None:
                 try:
                     h = _refine_simple(system, parameter, f.value, np.asarray(f.state), f.omega,
-                                       parameter_values=parameter_values)
+                                       parameter_values=pvals(f.value))
+                except np.linalg.LinAlgError:
+                    warns.append(f"the zero-Hopf point at {parameter} = {f.value:.10g} is not a simple Hopf point "
+                                 f"in {parameter}: the branch folds there, so d(Re lambda)/d{parameter} is undefined.")
+                    continue
                 except (NotAHopfPointError, ConvergenceError) as exc:
                     warns.append(f"the zero-Hopf point at {parameter} = {f.value:.10g} could not be refined as a "
                                  f"Hopf point ({exc}).")
@@ -1474,6 +1484,9 @@ def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, sy
     interval = (float(min(values.min(), *located)) if located else float(values.min()),
                 float(max(values.max(), *located)) if located else float(values.max()))
     for s in special:
+        if s.type == "BP" and np.isfinite(s.residual):
+            warns.append(f"a branch point (BP) at {parameter} = {s.value:.10g}: another branch of equilibria crosses "
+                         "here (w.f_p = 0); the continuation followed one of them.")
         if s.type in ("LP", "BT") or (s.type == "ZH" and "psi_BT" in s.test_functions):
             warns.append(f"the equilibrium branch folds at {parameter} = {s.value:.10g} ({s.type}); it was followed "
                          f"through the fold (covered {parameter} in [{interval[0]:.10g}, {interval[1]:.10g}]).")
@@ -1541,11 +1554,10 @@ def _system_branch(system, parameter, lo, hi, parameter_values, guess, samples, 
     if origin:
         pts = _trivial_points(be, lo, hi, samples)
         done = ("window_end", f"reached the window end {lo:.10g}"), ("window_end", f"reached the window end {hi:.10g}")
-        return _analyse(be, parameter, lo, hi, pts, 0, done[0], done[1], settings, True, system, parameter_values,
-                        0, time.perf_counter())
+        return _analyse(be, parameter, lo, hi, pts, 0, done[0], done[1], settings, True, 0, time.perf_counter())
     p0 = min(max(float(pvec[idx]), lo), hi)
     return _continue(be, parameter, lo, hi, _initial_state(system, guess), p0, settings, _progress_fn(progress),
-                     True, system, parameter_values)
+                     True)
 
 
 def _hopf_search(system, parameter, lo, hi, parameter_values, guess, samples):
@@ -1586,7 +1598,7 @@ def _loci_states(system, parameter, values, parameter_values, guess):
         x, _ = runner.newton_fixed(_initial_state(system, guess), lo)
         return np.tile(x, (values.size, 1))
     branch = _continue(be, parameter, lo, hi, _initial_state(system, guess), p0,
-                       EquilibriumSettings(max_parameter_step=(hi - lo) / 20), None, True)
+                       EquilibriumSettings(max_parameter_step=(hi - lo) / 20), None, True, find_hopf=False)
     folds = [s for s in branch.special_points if s.type in ("LP", "BT", "BP") or
              (s.type == "ZH" and "psi_BT" in s.test_functions)]
     if folds:

@@ -473,7 +473,7 @@ def hopf_points(
     found, branch = _hopf_search(system, parameter, lo, hi, parameter_values, guess, samples)
     if not found:
         maxre = branch.max_real_part
-        folds = [f"{s.type} at {s.value:.6g}" for s in branch.special_points if s.type in ("LP", "BT", "BP")]
+        folds = [f"{s.type} at {s.value:.6g}" for s in branch.special_points if s.type in ("LP", "BT", "BP", "ZH")]
         cover = (f"; the equilibrium branch covers {parameter} in [{branch.interval[0]:g}, {branch.interval[1]:g}]"
                  if branch.interval != (lo, hi) or folds else "")
         raise HopfNotFoundError(
