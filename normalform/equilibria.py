@@ -65,6 +65,7 @@ import json
 import math
 import sys
 import time
+import types
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -262,8 +263,13 @@ class _SparseBackend:
             return np.asarray(self.model.evaluate(np.asarray(x, float), self.pv(p)), dtype=float).reshape(self.n)
 
     def fx(self, x, p):
+        last = getattr(self, "_last", None)
+        if last is not None and last[0] == p and np.array_equal(last[1], x):
+            return last[2]  # the same point again (tangent, then eigenvalues)
         with np.errstate(all="ignore"):
-            return self.model.jacobian_at(x, self.pv(p))
+            J = self.model.jacobian_at(x, self.pv(p))
+        self._last = (p, np.array(x, dtype=float), J)
+        return J
 
     def _dp(self, p):
         return 1e-6 * max(1.0, abs(p))
@@ -399,8 +405,18 @@ def _bmat(A, cols, rows, corner, sparse):
     cols = np.asarray(cols).reshape(A.shape[0], -1)
     rows = np.asarray(rows).reshape(-1, A.shape[1])
     corner = np.asarray(corner).reshape(rows.shape[0], cols.shape[1])
-    if sparse:
-        return sps.bmat([[A, sps.csc_matrix(cols)], [sps.csc_matrix(rows), sps.csc_matrix(corner)]], format="csc")
+    if sparse:  # direct COO assembly (sps.bmat's checks cost more than the LU for small n)
+        C = A.tocoo()
+        n, m = A.shape
+        k, j = rows.shape[0], cols.shape[1]
+        dtype = np.result_type(C.data, cols, rows, corner)
+        ri, ci = np.indices((n, j))
+        rr, cr = np.indices((k, m))
+        rc, cc = np.indices((k, j))
+        data = np.concatenate([C.data.astype(dtype), cols.ravel(), rows.ravel(), corner.ravel()])
+        r = np.concatenate([C.row, ri.ravel(), n + rr.ravel(), n + rc.ravel()])
+        c = np.concatenate([C.col, m + ci.ravel(), cr.ravel(), m + cc.ravel()])
+        return sps.csc_matrix((data, (r, c)), shape=(n + k, m + j))
     return np.block([[A, cols], [rows, corner]])
 
 
@@ -428,6 +444,7 @@ class _Runner:
         self.wx = 1.0 / be.n
         self.progress = progress
         self.n_factor = 0
+        self.t_eig = 0.0
 
     # W inner product on (x, p)
     def wdot(self, a, b):
@@ -636,6 +653,9 @@ class _Runner:
                 status, message = "window_end", f"reached the window end {bound:.10g}"
                 break
             pts.append(_Point(un[:n].copy(), pn, tn, its, resid, det, h))
+            t0 = time.perf_counter()
+            pts[-1].eigenvalues = be.eigenvalues(be.fx(un[:n], pn), s)
+            self.t_eig += time.perf_counter() - t0
             if self.progress:
                 self.progress(f"  point {len(pts) - 1}: {pn:.10g} (ds {h:.3g}, {its} Newton iterations)")
             # closed loop (isola): back at the start, heading the same way
@@ -694,6 +714,10 @@ class SpecialEquilibrium:
     parameter_values: Mapping[str, float] = field(default_factory=dict, repr=False)
     hopf: Any = field(default=None, repr=False)
     note: str = ""
+
+    def __post_init__(self):
+        for name in ("test_functions", "parameter_values"):
+            object.__setattr__(self, name, types.MappingProxyType(dict(getattr(self, name))))
 
     @property
     def description(self) -> str:
@@ -1293,18 +1317,22 @@ def _continue(be, parameter, lo, hi, x0, p0, settings, progress, locate, find_ho
         q.det_sign = -q.det_sign  # det [[A, f_p], [t^T]] is linear in t
     pts = back[::-1] + fwd[1:]
     return _analyse(be, parameter, lo, hi, pts, len(back) - 1, (st_b, msg_b), (st_f, msg_f), settings, locate,
-                    runner.n_factor, t_start, progress, find_hopf)
+                    runner.n_factor, t_start, progress, find_hopf, time.perf_counter() - t_start - runner.t_eig,
+                    runner.t_eig)
 
 
 def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, n_factor, t_start, progress=None,
-             find_hopf=True) -> EquilibriumBranch:
+             find_hopf=True, t_cont=0.0, t_eig_run=0.0) -> EquilibriumBranch:
     """Eigenvalues, stability and special points of a computed list of branch points."""
     system = None if be.sparse else be.system
     (st_b, msg_b), (st_f, msg_f) = back, fwd
     K = len(pts)
     if progress:
         progress(f"  eigenvalues at {K} points")
-    eig_list = [be.eigenvalues(be.fx(q.x, q.p), settings) for q in pts]
+    t0 = time.perf_counter()
+    eig_list = [q.eigenvalues if q.eigenvalues is not None else be.eigenvalues(be.fx(q.x, q.p), settings)
+                for q in pts]
+    t_eig = time.perf_counter() - t0
     m = max(ev.size for ev in eig_list)
     eigs = np.full((K, m), np.nan + 1j * np.nan, dtype=complex)
     for i, ev in enumerate(eig_list):
@@ -1504,6 +1532,9 @@ def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, n_
         "stability_threshold": thr,
         "hopf_threshold": tol,
         "time": time.perf_counter() - t_start,
+        "time_continuation": t_cont,
+        "time_eigenvalues": t_eig + t_eig_run,
+        "time_special_points": time.perf_counter() - t0 - t_eig,
         "messages": {"backward": msg_b, "forward": msg_f},
     }
     note = ("all eigenvalues (dense)" if not be.sparse else
@@ -1513,8 +1544,10 @@ def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, n_
         model=be.name, parameter=parameter, state_names=be.state_names, values=_freeze(values),
         states=_freeze(states), eigenvalues=_freeze(eigs), n_unstable=_freeze(n_unstable),
         stable=_freeze(n_unstable == 0), tangent_p=_freeze(tp), special_points=tuple(special),
-        window=(lo, hi), interval=interval, start=istart, status={"backward": st_b, "forward": st_f},
-        warnings=tuple(dict.fromkeys(warns)), eigenvalue_note=note, diagnostics=diag, labels=tuple(labels),
+        window=(lo, hi), interval=interval, start=istart,
+        status=types.MappingProxyType({"backward": st_b, "forward": st_f}),
+        warnings=tuple(dict.fromkeys(warns)), eigenvalue_note=note, diagnostics=types.MappingProxyType(diag),
+        labels=tuple(labels),
     )
 
 

@@ -121,11 +121,31 @@ def brusselator_1d_numeric(N: int, a: float = 2.0, b: float | None = None, du: f
             fv = fv + Dv * (B / A) * e
         return np.concatenate([fu, fv], axis=0)
 
+    # the Jacobian on a fixed sparsity pattern: [[diag(2uv - B - 1) + Du L, diag(u^2)],
+    # [diag(B - 2uv), diag(-u^2) + Dv L]], filled in place (no sparse assembly per call)
+    eye = sps.identity(N, format="csr")
+    pattern = sps.bmat([[eye + L, eye], [eye, eye + L]], format="csc")
+    pattern.sort_indices()
+    rows = pattern.indices
+    cols = np.repeat(np.arange(2 * N), np.diff(pattern.indptr))
+    Lfull = sps.bmat([[L, None], [None, L]], format="csc")
+    lap = np.asarray(Lfull[rows, cols]).ravel()
+    top, left = rows < N, cols < N
+    d11 = top & left & (rows == cols)
+    d12 = top & ~left & (cols == rows + N)
+    d21 = ~top & left & (rows == cols + N)
+    d22 = ~top & ~left & (rows == cols)
+    r11, r12, r21, r22 = rows[d11], rows[d12], rows[d21] - N, rows[d22] - N
+
     def jacobian(x, p):
         A, B, Du, Dv = p
         u, v = x[:N], x[N:]
-        return sps.bmat([[sps.diags(-(B + 1) + 2 * u * v) + Du * L, sps.diags(u * u)],
-                         [sps.diags(B - 2 * u * v), sps.diags(-u * u) + Dv * L]], format="csc")
+        data = lap * np.where(top, Du, Dv)
+        data[d11] += 2 * u[r11] * v[r11] - B - 1
+        data[d12] += u[r12] ** 2
+        data[d21] += B - 2 * u[r21] * v[r21]
+        data[d22] -= u[r22] ** 2
+        return sps.csc_matrix((data, pattern.indices, pattern.indptr), shape=pattern.shape)
 
     b = 1 + a**2 if b is None else b
     return NumericModel(f, jacobian, 2 * N, name=f"brusselator1d_{boundary}_{N}",
