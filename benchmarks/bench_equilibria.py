@@ -19,7 +19,8 @@
 4. **AUTO-07p** (optional, not a dependency): with ``--auto-python`` pointing at a Python that has the
    PyPI package ``bifpy`` (needs ``gfortran``: ``apt-get install -y gfortran``, then ``pip install bifpy``
    in a separate venv), the same Brusselator (N = 100 by default) is continued in AUTO from the same
-   start and its HB label timed, in the same run (see ``_auto_script``).
+   start (dsmax 0.05) to its first HB label, in the same run; code generation, gfortran and the AUTO
+   executable are timed separately (``_auto_script``); ``--auto-jacobian`` uses bifpy's analytic Jacobian.
 
 BLAS threads: unless already set, OPENBLAS_NUM_THREADS / OMP_NUM_THREADS / MKL_NUM_THREADS are set to 1
 before NumPy is imported (as in bench_sparse.py: ARPACK with threaded BLAS contends on 2 cores).
@@ -120,36 +121,58 @@ def bench_small(repeat: int) -> None:
         print(f"{label}: best {min(ts) * 1e3:7.1f} ms of {repeat}; {extra}")
 
 
-def _auto_script(N: int) -> str:
-    """AUTO-07p through bifpy: the same N-node Brusselator, from B = 4, until its first HB label."""
+def _auto_script(N: int, analytic_jacobian: bool) -> str:
+    """AUTO-07p through bifpy (transpiled to Fortran): the same N-node Brusselator, from B = 4, to its
+    first HB label; the time of the generated code's compilation, linking and of the AUTO executable
+    itself are reported separately (by timing bifpy's subprocess calls)."""
+    jac = "1" if analytic_jacobian else "0"
+    extra = ", jac=auto.AUTO_JACOBIAN" if analytic_jacobian else ""
     return textwrap.dedent(f"""
         import json, time
-        import numpy as np
-        import bifpy
+        from bifpy import auto
+        import bifpy.auto._process as _proc
+        phases = []
+        _run = _proc.subprocess.run
+        def timed(cmd, *a, **k):
+            t0 = time.perf_counter()
+            out = _run(cmd, *a, **k)
+            phases.append(("gfortran" if cmd[0] == "gfortran" else "auto", time.perf_counter() - t0))
+            return out
+        _proc.subprocess.run = timed
         N = {N}
         h = 10.0 / (N - 1)
         def rhs(u, par):
             A, B, Du, Dv = par[0], par[1], par[2], par[3]
-            x, y = u[:N], u[N:]
-            def lap(w, i):
-                left = w[i - 1] if i > 0 else w[1]
-                right = w[i + 1] if i < N - 1 else w[N - 2]
-                return (left - 2 * w[i] + right) / h**2
-            fu = [A - (B + 1) * x[i] + x[i] ** 2 * y[i] + Du * lap(x, i) for i in range(N)]
-            fv = [B * x[i] - x[i] ** 2 * y[i] + Dv * lap(y, i) for i in range(N)]
-            return fu + fv
+            out = [0.0] * (2 * N)
+            for i in range(N):
+                l = 1 if i == 0 else i - 1
+                r = N - 2 if i == N - 1 else i + 1
+                x, y = u[i], u[N + i]
+                out[i] = A - (B + 1) * x + x * x * y + Du * (u[l] - 2 * x + u[r]) / h**2
+                out[N + i] = B * x - x * x * y + Dv * (u[N + l] - 2 * y + u[N + r]) / h**2
+            return out
+        def stpnt(u, par, t):  # AUTO starts from a solution: the equilibrium u = 2, v = B/A = 2 at B = 4
+            for i in range(N):
+                u[i] = 2.0
+                u[N + i] = 2.0
+            par[0], par[1], par[2], par[3] = 2.0, 4.0, 1.0, 0.5
+        settings = dict(ips=auto.IPS_EQUILIBRIUM, ndim=2 * N, npar=4, nmx=400, ilp=1, isp=1, ds=0.02,
+                        dsmin=1e-6, dsmax=0.05, rl0=4.0, rl1=5.1, a0=-1e300, a1=1e300, epsl=1e-7, epsu=1e-7,
+                        epss=1e-5, jac={jac})
         t0 = time.perf_counter()
-        res = bifpy.continue_equilibria(rhs, u0=[2.0] * N + [2.0] * N, par0=[2.0, 4.0, 1.0, 0.5], icp=[2],
-                                        stop=("HB", 1), transpile=True)
+        res = auto.run(rhs, stpnt, settings, icu=[2], stop=["HB1"], transpile=True{extra})
         t = time.perf_counter() - t0
-        print(json.dumps({{"time": t, "hb": res}}))
+        hb = [p.parameters[0] for b in res.branches for p in b.points if p.point_type.name == "HOPF_BIFURCATION"]
+        print(json.dumps({{"time": t, "phases": phases, "hb": hb,
+                          "points": sum(len(b.points) for b in res.branches)}}))
     """)
 
 
-def bench_auto(python: str, N: int) -> None:
-    """Run AUTO-07p (bifpy) in another interpreter; prints its time, or why it could not run."""
+def bench_auto(python: str, N: int, analytic_jacobian: bool) -> None:
+    """Run AUTO-07p (bifpy) in another interpreter; prints its times, or why it could not run."""
     try:
-        out = subprocess.run([python, "-c", _auto_script(N)], capture_output=True, text=True, timeout=1200)
+        out = subprocess.run([python, "-c", _auto_script(N, analytic_jacobian)], capture_output=True, text=True,
+                             timeout=3600)
     except (OSError, subprocess.TimeoutExpired) as exc:
         print(f"AUTO-07p (bifpy) did not run: {exc}")
         return
@@ -157,7 +180,12 @@ def bench_auto(python: str, N: int) -> None:
         print("AUTO-07p (bifpy) did not run:", (out.stderr or out.stdout).strip().splitlines()[-1:])
         return
     doc = json.loads(out.stdout.strip().splitlines()[-1])
-    print(f"AUTO-07p (bifpy, transpiled) N = {N}: first HB in {doc['time']:.3f} s -> {doc['hb']}")
+    comp = sum(t for k, t in doc["phases"] if k == "gfortran")
+    run = sum(t for k, t in doc["phases"] if k == "auto")
+    jac = "analytic (AUTO_JACOBIAN)" if analytic_jacobian else "finite differences (JAC = 0)"
+    print(f"AUTO-07p (bifpy, transpiled, Jacobian {jac}) N = {N}: HB at B = {doc['hb']} after {doc['points']} "
+          f"points; total {doc['time']:.2f} s = code generation {doc['time'] - comp - run:.2f} + gfortran "
+          f"{comp:.2f} + AUTO executable {run:.2f} s")
 
 
 def main(argv=None):
@@ -167,6 +195,7 @@ def main(argv=None):
     ap.add_argument("--system-nodes", type=int, default=100, help="N of the SymPy-System run (0 skips it)")
     ap.add_argument("--auto-python", help="a Python with bifpy installed: run AUTO-07p side by side")
     ap.add_argument("--auto-nodes", type=int, default=100)
+    ap.add_argument("--auto-jacobian", action="store_true", help="AUTO with bifpy's analytic AUTO_JACOBIAN")
     args = ap.parse_args(argv)
     print("Hopf point of the 1-D Brusselator located by equilibrium continuation from B = 4 "
           f"(OPENBLAS_NUM_THREADS = {os.environ.get('OPENBLAS_NUM_THREADS', 'unset')})")
@@ -178,7 +207,7 @@ def main(argv=None):
         bench_system(args.system_nodes)
     bench_small(max(args.repeat, 3))
     if args.auto_python:
-        bench_auto(args.auto_python, args.auto_nodes)
+        bench_auto(args.auto_python, args.auto_nodes, args.auto_jacobian)
 
 
 if __name__ == "__main__":

@@ -588,7 +588,7 @@ class _Runner:
         return None, f"no convergence in {self.s.newton_maxiter} iterations"
 
     # ------------------------------------------------------------------ one direction
-    def run(self, x0, p0, direction, start_point=None):
+    def run(self, x0, p0, direction):
         be, s, n = self.be, self.s, self.n
         lo, hi = self.lo, self.hi
         width = hi - lo
