@@ -443,8 +443,9 @@ def hopf_points(
     method on the defining system (module docstring).  A fold, or an equilibrium lost inside
     the bracket, is reported by an :class:`~normalform.errors.EquilibriumWarning` (naming
     where, and the interval covered), and the Hopf points of the covered part are returned.
-    ``samples`` sets the largest parameter step, ``(hi - lo) / (samples - 1)``.  A crossing where two imaginary eigenvalues collide and leave the
-    axis is located as a :class:`DefectiveHopfPoint` (non-semi-simple pair).
+    ``samples`` sets the largest parameter step, ``(hi - lo) / (samples - 1)``.  A crossing
+    where two imaginary eigenvalues collide and leave the axis is located as a
+    :class:`DefectiveHopfPoint` (non-semi-simple pair).
 
     Returns
     -------
@@ -479,7 +480,7 @@ def hopf_points(
         raise HopfNotFoundError(
             f"no complex pair crosses the imaginary axis for {parameter} in [{lo:g}, {hi:g}] "
             f"(largest real part goes from {maxre[0]:.4g} to {maxre[-1]:.4g}{cover}"
-            f"{'; folds: ' + ', '.join(folds) if folds else ''}); widen the bracket or check the parameter."
+            f"{'; special points: ' + ', '.join(folds) if folds else ''}); widen the bracket or check the parameter."
         )
     return found
 

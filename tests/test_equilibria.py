@@ -269,7 +269,7 @@ def test_zero_hopf_flagged():
     assert not br.of_type("LP", "H", "BT")
     # the Hopf search names it instead of returning a simple Hopf point (the branch turns there)
     with pytest.warns(EquilibriumWarning) as rec:
-        with pytest.raises(HopfNotFoundError, match=r"folds: ZH at [-0-9.e]+"):
+        with pytest.raises(HopfNotFoundError, match=r"special points: ZH at [-0-9.e]+"):
             nf.hopf_points(m, guess=guess)
     assert any("zero-Hopf point at b1 = " in str(w.message) and "not a simple Hopf point" in str(w.message)
                for w in rec)
