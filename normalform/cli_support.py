@@ -93,6 +93,16 @@ def check_output(path: str | os.PathLike | None, option: str = "--output", *,
                 raise OutputPathError(f"{option} {text}: cannot write there ({exc.strerror}).") from None
     elif not os.access(parent, os.W_OK | os.X_OK):
         raise OutputPathError(f"{option} {text}: permission denied (the directory {str(parent)!r} is not writable).")
+    if not p.exists() or p.is_file():
+        # The file is written through a temporary file beside it (see _write_bytes): probe exactly that,
+        # which also catches what os.access cannot see (root on a read-only directory, a read-only mount).
+        try:
+            fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=str(parent))
+        except OSError as exc:
+            raise OutputPathError(f"{option} {text}: cannot write in {str(parent)!r} "
+                                  f"({(exc.strerror or str(exc)).lower()}); choose another path.") from None
+        os.close(fd)
+        os.unlink(probe)
     return p
 
 

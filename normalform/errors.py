@@ -40,6 +40,7 @@ __all__ = [
     "UncontrollableError",
     "InternalError",
     "IllConditionedWarning",
+    "EquilibriumWarning",
 ]
 
 
@@ -158,3 +159,7 @@ class InternalError(NormalFormError, RuntimeError):
 
 class IllConditionedWarning(UserWarning):
     """A computation is ill-conditioned (e.g. eigenvectors near a defective eigenvalue)."""
+
+
+class EquilibriumWarning(UserWarning):
+    """The equilibrium branch folds, or is lost, inside the parameter window: results cover part of it."""

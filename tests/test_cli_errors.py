@@ -256,13 +256,17 @@ def test_internal_error_exits_1_with_a_debug_hint(workdir, capsys, monkeypatch):
 
 
 def test_unwritable_directory(workdir, capsys):
-    if os.geteuid() == 0:
-        pytest.skip("root may write anywhere: no unwritable directory to test with")
-    ro = workdir / "ro"
-    ro.mkdir()
-    ro.chmod(0o555)
-    code = main(["report", VDP, "-o", "ro/x.md"])
+    if os.geteuid() != 0:
+        ro = workdir / "ro"
+        ro.mkdir()
+        ro.chmod(0o555)
+        target = "ro/x.md"
+    else:  # root may write in any ordinary directory; sysfs refuses new files even to root
+        assert Path("/sys/kernel").is_dir(), "no unwritable directory for root on this machine"
+        target = "/sys/kernel/x.md"
+    code = main(["report", VDP, "-o", target])
     assert code == 2 and "permission denied" in check_one_line(capsys.readouterr().err, code)
+    assert not Path(target).exists()
 
 
 # ---------------------------------------------------------------------- as a user runs it
