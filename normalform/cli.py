@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 from . import __version__
 from .errors import NormalFormError
@@ -21,12 +21,14 @@ model files:
     states = ["u1", "u2"]
     [parameters]          # name -> default value ("3/2" strings are exact)
     r = 0.0
-    [equations]           # state -> SymPy expression of d(state)/dt
+    [equations]           # state -> expression of d(state)/dt (parsed as data, never run)
     u1 = "r*u1 - u2 - (u1**2 + u2**2)*u1"
     u2 = "r*u2 + u1 - (u1**2 + u2**2)*u2"
     [hopf]                # optional
     parameter = "r"
     bracket = [-1.0, 1.0] # or: guess = 0.0
+  TOML files and option values are data: they are parsed, never executed. A .py model
+  file is executed as Python: run only files you trust.
 examples:
   normalform report models/flutter_rig.py
   normalform report models/brusselator.toml --format json --output bruss.json
@@ -34,14 +36,28 @@ examples:
 """
 
 
-def _parse_set(items: Sequence[str] | None) -> dict[str, str]:
+def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
+    """``--set NAME=VALUE`` options: a plain name and a number, parsed as data (never evaluated)."""
+    from .expressions import parse_name, parse_number
+
     out = {}
     for item in items or []:
         if "=" not in item:
             raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
         k, v = item.split("=", 1)
-        out[k.strip()] = v.strip()
+        name = parse_name(k, where=f"--set {item!r}")
+        out[name] = parse_number(v, where=f"--set {name}")
     return out
+
+
+def _parse_symbolic(text: str | None) -> str | None:
+    """``--symbolic P1,P2``: plain parameter names (checked against the model later)."""
+    from .expressions import parse_name
+
+    if text is None:
+        return None
+    names = [parse_name(n, where=f"--symbolic {text!r}") for n in text.split(",") if n.strip()]
+    return ",".join(names) or None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -107,14 +123,16 @@ def _run_report(args) -> int:
     from .model import load_model
     from .report import build_report
 
+    values = _parse_set(args.set)  # options first: nothing is computed before they are checked
+    options = _report_options(args)
     system = load_model(args.model)
     from .continuation.cli import report_continuation
 
     report = build_report(
-        system, parameter=args.parameter, bracket=args.bracket, parameter_values=_parse_set(args.set),
-        samples=args.samples, **_report_options(args),
+        system, parameter=args.parameter, bracket=args.bracket, parameter_values=values,
+        samples=args.samples, **options,
     )
-    branch = report_continuation(system.with_defaults(**_parse_set(args.set)), args)
+    branch = report_continuation(system.with_defaults(**values), args)
     if branch is not None:
         report = type(report)({**report.document, "continuation": branch})
     text = {"md": report.to_markdown, "json": report.to_json, "tex": report.to_latex}[args.format]()
@@ -127,7 +145,7 @@ def _run_report(args) -> int:
 
 
 def _report_options(args) -> dict:
-    return {"order": args.order, "symbolic": args.symbolic, "normal_form": args.normal_form}
+    return {"order": args.order, "symbolic": _parse_symbolic(args.symbolic), "normal_form": args.normal_form}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -12,6 +12,7 @@ __all__ = [
     "ModelError",
     "ModelFileError",
     "UnknownSymbolError",
+    "UnknownNameError",
     "ParameterError",
     "NonSmoothError",
     "HopfNotFoundError",
@@ -41,6 +42,10 @@ class ModelFileError(ModelError):
 
 class UnknownSymbolError(ModelError):
     """An expression uses a symbol that is neither a state nor a parameter of the model."""
+
+
+class UnknownNameError(UnknownSymbolError, ModelFileError):
+    """Text (a model file's expression, an option value) uses a name the expression language does not know."""
 
 
 class ParameterError(ModelError, KeyError):

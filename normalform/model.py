@@ -22,8 +22,6 @@ from typing import Any, Mapping, Sequence
 
 import sympy as sp
 from sympy.core.function import AppliedUndef
-from sympy.parsing.sympy_parser import parse_expr, standard_transformations
-
 from .errors import (
     ModelError,
     ModelFileError,
@@ -31,6 +29,7 @@ from .errors import (
     ParameterError,
     UnknownSymbolError,
 )
+from .expressions import parse_expression, parse_name, parse_number
 
 __all__ = ["System", "HopfSpec", "MechanicalForm", "load_model", "TIME"]
 
@@ -57,15 +56,12 @@ def _check_name(name: Any, what: str) -> str:
 
 
 def _to_expr(value: Any, symbols: Mapping[str, sp.Symbol], where: str) -> sp.Expr:
-    """Parse a string or re-bind a SymPy expression onto the model's symbols."""
+    """Parse a string (never evaluated as Python) or re-bind a SymPy expression onto the model's symbols."""
     if isinstance(value, str):
-        try:
-            expr = parse_expr(value, local_dict=dict(symbols), transformations=standard_transformations)
-        except Exception as exc:  # SyntaxError, TokenError, TypeError, ...
-            raise ModelFileError(f"{where}: cannot parse {value!r} as a SymPy expression ({exc}).") from exc
+        expr = parse_expression(value, symbols, where=where)
     else:
-        try:
-            expr = sp.sympify(value)
+        try:  # strict: no fall-back to parsing str(value) (sympify would evaluate it)
+            expr = sp.sympify(value, strict=True)
         except (sp.SympifyError, TypeError) as exc:
             raise ModelError(f"{where}: {value!r} is not a SymPy expression ({exc}).") from exc
     if not isinstance(expr, sp.Basic):
@@ -520,27 +516,28 @@ def _no_duplicates(state_names: list[str], par_names: list[str]) -> None:
 
 
 def _parse_value(name: str, v: Any) -> sp.Expr | None:
-    """A parameter value: a number, or a string read exactly ("0.15" -> 3/20, "sqrt(2)")."""
+    """A parameter value: a number, or a string read exactly ("0.15" -> 3/20, "sqrt(2)"), never evaluated."""
     if v is None:
         return None
     if isinstance(v, bool):
         raise ModelError(f"parameter {name!r}: {v!r} is not a number.")
     if isinstance(v, float) and v != v:
         raise ModelError(f"parameter {name!r} has value NaN; give a number.")
-    if isinstance(v, str):
-        try:  # decimal and fraction strings are read exactly: "0.15" -> 3/20
-            e = sp.Rational(v.strip())
-        except (TypeError, ValueError):
-            e = _to_expr(v, {}, f"value of parameter {name!r}")
+    if isinstance(v, str):  # decimal and fraction strings are read exactly: "0.15" -> 3/20
+        e = parse_number(v, where=f"value of parameter {name!r}")
     else:
-        try:
-            e = sp.sympify(v)
+        try:  # strict: no fall-back to parsing str(v), nor into the items of a list
+            e = sp.sympify(v, strict=True)
         except (sp.SympifyError, TypeError):
             raise ModelError(f"parameter {name!r}: {v!r} is not a number.") from None
+        if not isinstance(e, sp.Expr):
+            raise ModelError(f"parameter {name!r}: {v!r} is not a number.")
     if e.free_symbols:
         raise ModelError(f"the value of parameter {name!r} must be a number, got {v!r}.")
     if not e.is_number or e.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
         raise ModelError(f"the value of parameter {name!r} must be a finite number, got {v!r}.")
+    if e.has(sp.I) or e.is_extended_real is False:
+        raise ModelError(f"the value of parameter {name!r} must be a real number, got {v!r}.")
     return e
 
 
@@ -551,6 +548,12 @@ def _parse_defaults(parameters: Mapping[Any, Any], symbols: Mapping[str, sp.Symb
 # ---------------------------------------------------------------------- files
 def load_model(source: str | Path | System) -> System:
     """Load a model from a Python file (defining ``model``), a TOML file, or pass a System through.
+
+    A ``.py`` model file is **executed** as Python (it is code by nature): load only files
+    you trust, as you would run any script.  A ``.toml`` model file is **data**: its
+    expressions and values are parsed by :mod:`normalform.expressions`, which never
+    evaluates Python, so loading a TOML file from anywhere runs no code; at worst it is
+    refused with a :class:`ModelFileError` that names the construct.
 
     Raises
     ------
@@ -583,11 +586,18 @@ def load_model(source: str | Path | System) -> System:
 
 
 def system_from_dict(data: Mapping[str, Any], where: str = "model") -> System:
-    """Build a :class:`System` from the TOML schema (see the README)."""
-    allowed = {"name", "description", "states", "parameters", "equations", "hopf"}
+    """Build a :class:`System` from the TOML schema (see the README).
+
+    Every expression and value is parsed without evaluating Python.  An optional
+    ``[identification]`` table (written with identified models: method, parameters,
+    values, stderr, covariance, data) is accepted and not interpreted here.
+    """
+    allowed = {"name", "description", "states", "parameters", "equations", "hopf", "identification"}
     extra = sorted(set(data) - allowed)
     if extra:
         raise ModelFileError(f"{where}: unknown key(s) {extra}; allowed: {sorted(allowed)}.")
+    if "identification" in data and not isinstance(data["identification"], Mapping):
+        raise ModelFileError(f"{where}: [identification] must be a table.")
     for key in ("states", "equations"):
         if key not in data:
             raise ModelFileError(f"{where}: missing required key {key!r}.")
@@ -611,13 +621,19 @@ def system_from_dict(data: Mapping[str, Any], where: str = "model") -> System:
         bad = sorted(set(hopf) - {"parameter", "bracket", "guess", "equilibrium"})
         if bad:
             raise ModelFileError(f"{where}: unknown key(s) {bad} in [hopf].")
+        bracket, equilibrium = hopf.get("bracket"), hopf.get("equilibrium")
+        if bracket is not None and not isinstance(bracket, list):
+            raise ModelFileError(f"{where}: [hopf] bracket must be [lo, hi], got {bracket!r}.")
+        if equilibrium is not None and not isinstance(equilibrium, Mapping):
+            raise ModelFileError(f"{where}: [hopf] equilibrium must be a table {{ state = value }}, got {equilibrium!r}.")
+        parameter = parse_name(hopf["parameter"], where=f"{where}: [hopf] parameter")
+        if bracket is not None:
+            bracket = tuple(_hopf_number(v, f"{where}: [hopf] bracket") for v in bracket)
+        guess = _hopf_number(hopf["guess"], f"{where}: [hopf] guess") if "guess" in hopf else None
+        if equilibrium is not None:
+            equilibrium = {str(k): _hopf_number(v, f"{where}: [hopf] equilibrium {k}") for k, v in equilibrium.items()}
         try:
-            spec = HopfSpec(
-                parameter=str(hopf["parameter"]),
-                bracket=tuple(hopf["bracket"]) if "bracket" in hopf else None,
-                guess=hopf.get("guess"),
-                equilibrium=hopf.get("equilibrium"),
-            )
+            spec = HopfSpec(parameter=parameter, bracket=bracket, guess=guess, equilibrium=equilibrium)
         except (ModelError, TypeError, ValueError) as exc:
             raise ModelFileError(f"{where}: [hopf]: {exc}") from None
     try:
@@ -629,3 +645,18 @@ def system_from_dict(data: Mapping[str, Any], where: str = "model") -> System:
         if isinstance(exc, (ModelFileError, ParameterError, UnknownSymbolError)):
             raise type(exc)(f"{where}: {exc}") from None
         raise ModelFileError(f"{where}: {exc}") from None
+
+
+def _hopf_number(v: Any, where: str) -> float:
+    """A finite real number of the [hopf] table: a TOML number, or a string parsed as data."""
+    if isinstance(v, bool) or not isinstance(v, (int, float, str)):
+        raise ModelFileError(f"{where}: {v!r} is not a number.")
+    try:
+        x = float(parse_number(v, where=where) if isinstance(v, str) else v)
+    except TypeError:
+        raise ModelFileError(f"{where}: {v!r} is not a real number.") from None
+    except OverflowError:
+        raise ModelFileError(f"{where}: {v!r} is not a finite number.") from None
+    if x != x or x in (float("inf"), float("-inf")):
+        raise ModelFileError(f"{where}: {v!r} is not a finite number.")
+    return x

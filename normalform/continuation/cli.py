@@ -29,17 +29,18 @@ status is then 2 and the error names the cause.
 
 
 def _values(items) -> dict[str, float]:
-    import sympy as sp
+    from ..expressions import parse_name, parse_number  # data, never evaluated as Python
 
     out = {}
     for item in items or []:
         if "=" not in item:
             raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
         k, v = item.split("=", 1)
+        name = parse_name(k, where=f"--set {item!r}")
         try:
-            out[k.strip()] = float(sp.sympify(v.strip()))
-        except (sp.SympifyError, TypeError) as exc:
-            raise SystemExit(f"normalform: --set {k.strip()}: {v!r} is not a number ({exc})") from None
+            out[name] = float(parse_number(v, where=f"--set {name}"))
+        except (TypeError, OverflowError) as exc:
+            raise SystemExit(f"normalform: --set {name}: {v!r} is not a real number ({exc})") from None
     return out
 
 
@@ -118,11 +119,12 @@ def run_continue(args) -> int | None:
     from ..model import load_model
     from . import ContinuationError, continue_from_hopf
 
+    values = _values(args.set)  # checked before the model is loaded
     system = load_model(args.model)
     try:
         branch = continue_from_hopf(
             system, args.hopf, parameter=args.parameter, to=args.to, bracket=args.bracket,
-            parameter_values=_values(args.set), hopf_bracket=args.hopf_bracket, values=args.values,
+            parameter_values=values, hopf_bracket=args.hopf_bracket, values=args.values,
             ntst=args.ntst, ncol=args.ncol, ds=min(args.ds, args.ds_max), ds_max=args.ds_max,
             max_steps=args.max_steps, adapt=0 if args.no_adapt else 3, progress=args.progress,
         )

@@ -34,14 +34,18 @@ frequency_cbc_hz (SI units; other units are rejected).
 
 
 def _set(items) -> dict[str, float]:
-    import sympy as sp
+    from ..expressions import parse_name, parse_number  # data, never evaluated as Python
 
     out = {}
     for item in items or []:
         if "=" not in item:
             raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
         k, v = item.split("=", 1)
-        out[k.strip()] = float(sp.sympify(v.strip()))
+        name = parse_name(k, where=f"--set {item!r}")
+        try:
+            out[name] = float(parse_number(v, where=f"--set {name}"))
+        except (TypeError, OverflowError) as exc:
+            raise SystemExit(f"normalform: --set {name}: {v!r} is not a real number ({exc})") from None
     return out
 
 
@@ -105,8 +109,8 @@ def run_identify(args) -> int | None:
     from . import (authors_parametrisation, fit_free_decay, fit_lco_amplitudes, flutter_from_lcos, load_free_decay,
                    load_lco_measurements, paper_parametrisation, predict_branch)
 
+    over = _set(args.set)  # checked before the model is loaded
     model = load_model(args.model)
-    over = _set(args.set)
     if args.identify_step == "linear":
         if over:
             model = model.with_defaults(**over)
