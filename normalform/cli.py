@@ -45,7 +45,7 @@ def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
         if "=" not in item:
             raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
         k, v = item.split("=", 1)
-        name = parse_name(k, where=f"--set {item!r}")
+        name = parse_name(k, where="--set")
         out[name] = parse_number(v, where=f"--set {name}")
     return out
 
@@ -56,7 +56,7 @@ def _parse_symbolic(text: str | None) -> str | None:
 
     if text is None:
         return None
-    names = [parse_name(n, where=f"--symbolic {text!r}") for n in text.split(",") if n.strip()]
+    names = [parse_name(n, where="--symbolic") for n in text.split(",") if n.strip()]
     return ",".join(names) or None
 
 

@@ -127,10 +127,6 @@ _LANGUAGE = ("An expression may use numbers, the model's names, pi, E, I, + - * 
              "of " + ", ".join(sorted(FUNCTIONS, key=str.lower)))
 
 
-class _Problems(Exception):
-    pass
-
-
 def _excerpt(text: str, limit: int = 100) -> str:
     return repr(text) if len(text) <= limit else repr(text[:limit]) + f" (+{len(text) - limit} characters)"
 
@@ -140,18 +136,22 @@ class _Parser:
 
     def __init__(self, text: str, names: Mapping[str, Any], where: str, kind: str):
         self.text, self.names, self.where, self.kind = text, names, where, kind
-        self.lead = len(text) - len(text.lstrip())
-        self.src = text.strip()
+        self.lead = len(text) - len(text.lstrip()) if isinstance(text, str) else 0
+        self.src = text.strip().replace("\r\n", "\n").replace("\r", "\n") if isinstance(text, str) else ""
         self.lines = self.src.split("\n")
+        self.blines = [line.encode("utf-8") for line in self.lines]  # ast offsets count UTF-8 bytes
 
     # ------------------------------------------------------------------ positions and errors
     def position(self, node: ast.AST) -> str:
         line = getattr(node, "lineno", 1)
-        raw = self.lines[line - 1].encode("utf-8")[: getattr(node, "col_offset", 0)]
+        raw = self.blines[line - 1][: getattr(node, "col_offset", 0)]
         col = len(raw.decode("utf-8", errors="replace")) + 1 + (self.lead if line == 1 else 0)
         return f"column {col}" if len(self.lines) == 1 else f"line {line}, column {col}"
 
     def segment(self, node: ast.AST) -> str:
+        """The text of a node as written (before Python's NFKC folding of names)."""
+        if node.lineno == node.end_lineno:
+            return self.blines[node.lineno - 1][node.col_offset:node.end_col_offset].decode("utf-8", "replace")
         return ast.get_source_segment(self.src, node) or ""
 
     def fail(self, message: str, cls=ModelFileError):
@@ -179,7 +179,7 @@ class _Parser:
             return self.build(tree.body)
         except ModelFileError:
             raise
-        except (TypeError, ValueError, ArithmeticError, AttributeError, IndexError) as exc:
+        except (TypeError, ValueError, ArithmeticError, AttributeError, IndexError, NotImplementedError) as exc:
             raise ModelFileError(f"{self.where}: cannot parse {_excerpt(self.text)} as a SymPy expression "
                                  f"({type(exc).__name__}: {exc}).") from None
 
@@ -191,8 +191,11 @@ class _Parser:
         count = 0
 
         def bad(node, what):
+            inner = node.value if isinstance(node, ast.Subscript) else node.func if isinstance(node, ast.Call) else None
             if isinstance(node, ast.Attribute) and getattr(node, "end_col_offset", None) is not None:
                 node = ast.Name(id="", lineno=node.end_lineno, col_offset=node.end_col_offset - len(node.attr) - 1)
+            elif inner is not None and getattr(inner, "end_col_offset", None) is not None:  # at '[' or '('
+                node = ast.Name(id="", lineno=inner.end_lineno, col_offset=inner.end_col_offset)
             problems.append(((getattr(node, "lineno", 1), getattr(node, "col_offset", 0), -depth),
                              f"{what} ({self.position(node)})"))
 
@@ -280,11 +283,15 @@ class _Parser:
                 bad(node, what)
                 if isinstance(node, (ast.Attribute, ast.Subscript)):
                     stack.append((node.value, depth + 1, "expr"))
-        if problems:
+        if problems:  # the constructs and unknown functions first (sorted by position), then unknown names
             depth = 0
             for _, name, node in unknown:
-                bad(node, f"the {'function' if self.is_called(node) else 'name'} {name!r}, unknown to the language")
+                if self.is_called(node):
+                    bad(node, f"the function {name!r}, unknown to the language")
             problems.sort(key=lambda p: p[0])
+            for _, name, node in unknown:
+                if not self.is_called(node):
+                    bad(node, f"the name {name!r}, unknown to the language")
             more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
             listing = "; ".join(p for _, p in problems[:3])
             self.fail(f"not allowed in an expression: {listing}{more}. {_LANGUAGE}")
@@ -448,8 +455,8 @@ class _Parser:
         if abs(exp) > MAX_EXPONENT:
             self.fail(f"the exponent {_short(exp)} ({self.position(node)}) exceeds the limit {MAX_EXPONENT}")
         if exp.is_Rational:
-            digits = sum(max(int(r.p).bit_length(), int(r.q).bit_length()) for r in base.atoms(sp.Rational))
-            digits *= math.log10(2) * float(abs(exp))
+            sizes = (max(abs(int(r.p)), int(r.q)) for r in base.atoms(sp.Rational))
+            digits = sum(math.log10(n) for n in sizes if n > 1) * float(abs(exp))
             if digits > MAX_DIGITS:
                 self.fail(f"the power ({self.position(node)}) would have about {digits:.0f} digits, more than "
                           f"the limit of {MAX_DIGITS}")

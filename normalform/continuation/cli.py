@@ -36,7 +36,7 @@ def _values(items) -> dict[str, float]:
         if "=" not in item:
             raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
         k, v = item.split("=", 1)
-        name = parse_name(k, where=f"--set {item!r}")
+        name = parse_name(k, where="--set")
         try:
             out[name] = float(parse_number(v, where=f"--set {name}"))
         except (TypeError, OverflowError) as exc:
