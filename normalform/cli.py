@@ -38,16 +38,9 @@ examples:
 
 def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
     """``--set NAME=VALUE`` options: a plain name and a number, parsed as data (never evaluated)."""
-    from .expressions import parse_name, parse_number
+    from .expressions import parse_assignment
 
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
-        k, v = item.split("=", 1)
-        name = parse_name(k, where="--set")
-        out[name] = parse_number(v, where=f"--set {name}")
-    return out
+    return dict(parse_assignment(item) for item in items or [])
 
 
 def _parse_symbolic(text: str | None) -> str | None:

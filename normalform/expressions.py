@@ -67,7 +67,7 @@ import sympy as sp
 
 from .errors import ModelFileError, UnknownNameError
 
-__all__ = ["parse_expression", "parse_number", "parse_name", "FUNCTIONS", "CONSTANTS", "LIMITS"]
+__all__ = ["parse_expression", "parse_number", "parse_name", "parse_assignment", "FUNCTIONS", "CONSTANTS", "LIMITS"]
 
 #: Longest text accepted (characters).
 MAX_LENGTH = 20_000
@@ -573,3 +573,18 @@ def parse_name(text: Any, *, where: str = "name") -> str:
         raise ModelFileError(f"{where}: {text!r} is not a plain name (letters, digits and '_', not beginning "
                              "with '__').")
     return name
+
+
+def parse_assignment(item: str, *, option: str = "--set") -> tuple[str, sp.Expr]:
+    """A command-line ``NAME=VALUE``: a plain name and a number (:func:`parse_number`), both as data.
+
+    Examples
+    --------
+    >>> parse_assignment("k_a=54.1223")
+    ('k_a', 541223/10000)
+    """
+    if not isinstance(item, str) or "=" not in item:
+        raise ModelFileError(f"{option} expects NAME=VALUE, got {item!r}.")
+    name, value = item.split("=", 1)
+    name = parse_name(name, where=option)
+    return name, parse_number(value, where=f"{option} {name}")

@@ -34,18 +34,16 @@ frequency_cbc_hz (SI units; other units are rejected).
 
 
 def _set(items) -> dict[str, float]:
-    from ..expressions import parse_name, parse_number  # data, never evaluated as Python
+    from ..errors import ModelFileError
+    from ..expressions import parse_assignment  # data, never evaluated as Python
 
     out = {}
     for item in items or []:
-        if "=" not in item:
-            raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
-        k, v = item.split("=", 1)
-        name = parse_name(k, where="--set")
+        name, value = parse_assignment(item)
         try:
-            out[name] = float(parse_number(v, where=f"--set {name}"))
-        except (TypeError, OverflowError) as exc:
-            raise SystemExit(f"normalform: --set {name}: {v!r} is not a real number ({exc})") from None
+            out[name] = float(value)
+        except (TypeError, OverflowError):
+            raise ModelFileError(f"--set {name}: {value} is not a finite real number.") from None
     return out
 
 
