@@ -67,7 +67,8 @@ import sympy as sp
 
 from .errors import ModelFileError, UnknownNameError
 
-__all__ = ["parse_expression", "parse_number", "parse_name", "parse_assignment", "FUNCTIONS", "CONSTANTS", "LIMITS"]
+__all__ = ["parse_expression", "parse_number", "parse_name", "parse_assignment", "names_in", "FUNCTIONS", "CONSTANTS",
+           "LIMITS"]
 
 #: Longest text accepted (characters).
 MAX_LENGTH = 20_000
@@ -588,3 +589,25 @@ def parse_assignment(item: str, *, option: str = "--set") -> tuple[str, sp.Expr]
     name, value = item.split("=", 1)
     name = parse_name(name, where=option)
     return name, parse_number(value, where=f"{option} {name}")
+
+
+def names_in(text: str) -> dict[str, sp.Symbol]:
+    """The plain names a text uses as values (not the language's functions or constants), as plain Symbols.
+
+    For text whose names are not known in advance (an expression read back from a JSON
+    report); nothing is evaluated, and :func:`parse_expression` still checks everything.
+
+    Examples
+    --------
+    >>> sorted(names_in("k_a2**2*sin(R) - pi"))
+    ['R', 'k_a2']
+    """
+    if not isinstance(text, str) or len(text) > MAX_LENGTH:
+        return {}
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except (SyntaxError, ValueError, RecursionError, MemoryError):
+        return {}
+    called = {id(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
+    return {n.id: sp.Symbol(n.id) for n in ast.walk(tree) if isinstance(n, ast.Name) and id(n) not in called
+            and n.id not in FUNCTIONS and n.id not in CONSTANTS and not n.id.startswith("__")}

@@ -997,10 +997,13 @@ def render_snf_tex(doc: Mapping[str, Any]) -> list[str]:
     """LaTeX lines of the ``normal_form`` entry of kind ``"simplest"``."""
     nf = doc["normal_form"]
 
-    def tex(s):
+    def tex(s):  # the document may come from a JSON file: parse it as data, never evaluate it
+        from .expressions import names_in, parse_expression
+        from .errors import ModelFileError
+
         try:
-            return sp.latex(sp.sympify(s))
-        except (sp.SympifyError, TypeError):
+            return sp.latex(parse_expression(s, names_in(s)))
+        except ModelFileError:
             return s.replace("_", r"\_")
 
     out = [r"\subsection*{Simplest normal form}",

@@ -295,6 +295,19 @@ def test_identification_table_is_tolerated_and_not_evaluated(tmp_path, marker):
         load_model(tmp_path / "bad.toml")
 
 
+def test_report_documents_are_rendered_without_evaluating_them(marker):
+    """render_snf_tex may be given a JSON document from anywhere: same LaTeX as before, payloads stay text."""
+    from normalform.simplest import render_snf_tex, snf_report_entries
+
+    doc = snf_report_entries(load_model(MODELS / "brusselator.toml"), None, 3)
+    polar = doc["normal_form"]["polar_form"]
+    assert any(sp.latex(sp.sympify(polar["dR/dtau"])) in line for line in render_snf_tex(doc))
+    polar["dR/dtau"] = f"R + __import__('os').system('touch {M}')"
+    with nothing_runs(marker):
+        tex = "\n".join(render_snf_tex(doc))
+    assert "\\_\\_import" in tex
+
+
 def test_markers_fire_on_the_old_parser(marker):
     """Negative control: sympy's parse_expr, as model.py used it, runs the payload; both markers go off."""
     with pytest.raises(AssertionError, match="Python ran"):
