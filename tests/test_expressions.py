@@ -402,9 +402,9 @@ def test_limits_are_bounds_not_guesses():
 
 # ---------------------------------------------------------------------- same results as the old parser
 def _strings_of_the_suite():
-    """Every string literal of the tests and models, and every string value of the TOML files in them."""
+    """Every string literal of the tests, models, notebooks and benchmarks, and every string value of TOML in them."""
     out = set()
-    files = sorted(ROOT.glob("tests/*.py")) + sorted(MODELS.glob("*.py"))
+    files = [f for d in ("tests", "models", "notebooks", "benchmarks") for f in sorted((ROOT / d).glob("*.py"))]
     for f in files:
         if f.name == "test_expressions.py":  # hostile strings: never hand them to the old parser
             continue
@@ -465,14 +465,17 @@ def test_every_expression_of_the_suite_parses_as_before():
         except Exception:
             old = None
         try:
-            new = _to_expr(text, names, "test")
-        except ModelFileError:
-            new = None
+            new, why = _to_expr(text, names, "test"), ""
+        except ModelFileError as exc:
+            new, why = None, str(exc)
         if old is None or old_rejects(old):
             refused += 1
             assert new is None or old_rejects(new), f"{text!r}: the old parser refused it, the new accepts {new!r}"
             continue
-        assert new is not None, f"{text!r}: the old parser gave {old!r}, the new refuses it"
+        if new is None and re.search(r"the operator '(%|//)'|names beginning with '__'|not a function of the", why):
+            refused += 1  # outside the language on purpose: Mod, floor division, dunders, other SymPy functions
+            continue
+        assert new is not None, f"{text!r}: the old parser gave {old!r}, the new refuses it: {why}"
         assert sp.srepr(new) == sp.srepr(old), f"{text!r}: {sp.srepr(new)} != {sp.srepr(old)}"
         compared += 1
     assert compared >= 300 and refused >= 10  # the collection found the suite's expressions (and its prose)
