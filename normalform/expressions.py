@@ -32,7 +32,8 @@ say what it means.
 
 Limits against resource exhaustion (:data:`LIMITS`): at most ``MAX_LENGTH`` characters,
 ``MAX_NODES`` syntax nodes and ``MAX_DEPTH`` levels of nesting (a chain ``a + b - c`` or
-``a*b/c`` is one level); a numeric exponent (in ``**`` or in ``e`` notation) of at most
+``a*b/c`` is one level); at most ``MAX_CHOICES`` arguments in all the ``Max``, ``Min`` and
+``Piecewise`` calls (SymPy compares them pairwise); a numeric exponent (in ``**`` or in ``e`` notation) of at most
 ``MAX_EXPONENT`` in magnitude; every number, including every one SymPy computes while the
 expression is built (``10**10**10``), below ``10**MAX_DIGITS`` in magnitude (and a
 non-zero float above ``10**-MAX_DIGITS``).  Integer powers are checked before SymPy
@@ -71,9 +72,11 @@ __all__ = ["parse_expression", "parse_number", "parse_name", "parse_assignment",
            "LIMITS"]
 
 #: Longest text accepted (characters).
-MAX_LENGTH = 20_000
+MAX_LENGTH = 10_000
 #: Most syntax nodes (numbers, names, operators, calls) in one expression.
-MAX_NODES = 10_000
+MAX_NODES = 5_000
+#: Most arguments of all the Max, Min and Piecewise calls of one expression (SymPy compares them pairwise).
+MAX_CHOICES = 8
 #: Deepest nesting of parentheses, calls, powers and unary signs (a chain of + - or * / is one level).
 MAX_DEPTH = 60
 #: Largest magnitude of a numeric exponent, in ``a**b`` and in e-notation (``1e-300``).
@@ -82,9 +85,10 @@ MAX_EXPONENT = 1000
 MAX_DIGITS = 1000
 
 LIMITS = types.MappingProxyType({
-    "MAX_LENGTH": MAX_LENGTH, "MAX_NODES": MAX_NODES, "MAX_DEPTH": MAX_DEPTH,
+    "MAX_LENGTH": MAX_LENGTH, "MAX_NODES": MAX_NODES, "MAX_DEPTH": MAX_DEPTH, "MAX_CHOICES": MAX_CHOICES,
     "MAX_EXPONENT": MAX_EXPONENT, "MAX_DIGITS": MAX_DIGITS,
 })
+_CHOICE_FUNCTIONS = ("Max", "Min", "max", "min", "Piecewise")
 
 _INT_BOUND = 10**MAX_DIGITS
 _NUM = r"(?P<m{0}>\d+\.?\d*|\.\d+)(?:[eE](?P<e{0}>[+-]?\d+))?"
@@ -190,6 +194,7 @@ class _Parser:
         unknown: list[tuple[tuple[int, int], str, ast.AST]] = []
         stack = [(root, 1, "expr")]
         count = 0
+        self.choices = 0
 
         def bad(node, what):
             inner = node.value if isinstance(node, ast.Subscript) else node.func if isinstance(node, ast.Call) else None
@@ -357,6 +362,11 @@ class _Parser:
         elif name not in FUNCTIONS:
             func._called = True
             unknown.append(((func.lineno, func.col_offset), name, func))
+        if name in _CHOICE_FUNCTIONS and name not in self.names:
+            self.choices += len(node.args)
+            if self.choices > MAX_CHOICES:
+                self.fail(f"the Max, Min and Piecewise calls have more than {MAX_CHOICES} arguments in all "
+                          f"({self.position(node)}), the limit; SymPy compares them pairwise")
         ctx = "pair" if name == "Piecewise" else "expr"
         stack += [(a, depth + 1, ctx) for a in args]
 

@@ -22,6 +22,7 @@ from typing import Any, Mapping, Sequence
 
 import sympy as sp
 from sympy.core.function import AppliedUndef
+
 from .errors import (
     ModelError,
     ModelFileError,

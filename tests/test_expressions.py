@@ -34,7 +34,15 @@ import normalform.expressions as expressions
 from normalform import load_model
 from normalform.cli import main
 from normalform.errors import ModelError, ModelFileError, UnknownNameError, UnknownSymbolError
-from normalform.expressions import FUNCTIONS, CONSTANTS, MAX_DEPTH, MAX_EXPONENT, parse_expression, parse_number
+from normalform.expressions import (
+    CONSTANTS,
+    FUNCTIONS,
+    MAX_CHOICES,
+    MAX_DEPTH,
+    MAX_EXPONENT,
+    parse_expression,
+    parse_number,
+)
 from normalform.model import _to_expr
 
 from conftest import MODELS, ROOT
@@ -181,6 +189,7 @@ HOSTILE = [
     ("parentheses", "(" * 300 + "x" + ")" * 300, "cannot parse"),
     ("long", "x+" * 15000 + "x", "characters"),
     ("huge-int", "1" * 1200, "digits"),
+    ("many-choices", "Max(" + ", ".join(f"sin(x)*{i} + x**2*cos(x)" for i in range(40)) + ")", "Max, Min and Piecewise"),
 ]
 
 
@@ -398,6 +407,10 @@ def test_limits_are_bounds_not_guesses():
         parse_expression("(10**600)**2", NAMES)
     with pytest.raises(ModelFileError, match="exceeds the limit"):
         parse_expression("(10**600)*(10**600)", NAMES)
+    choices = ", ".join(f"{i}*x - y" for i in range(MAX_CHOICES - 2))
+    assert parse_expression(f"Piecewise((Max({choices}), x > 0), (0, True))", NAMES).has(sp.Max)
+    with pytest.raises(ModelFileError, match="Max, Min and Piecewise"):
+        parse_expression(f"Piecewise((Max({choices}, y), x > 0), (0, True))", NAMES)
 
 
 # ---------------------------------------------------------------------- same results as the old parser
@@ -439,10 +452,15 @@ def _arithmetic(text):
     except (SyntaxError, ValueError):
         return None
     nodes = list(ast.walk(tree))
-    if all(isinstance(n, _ARITHMETIC) for n in nodes) and not any(
+    if not all(isinstance(n, _ARITHMETIC) for n in nodes) or any(
             isinstance(n, ast.Constant) and not isinstance(n.value, (int, float, complex)) for n in nodes):
-        return tree
-    return None
+        return None
+    for n in nodes:  # no power towers or big exponents: the old parser would compute 10**10**10 for hours
+        if isinstance(n, ast.BinOp) and isinstance(n.op, ast.Pow) and any(
+                isinstance(m, ast.BinOp) and isinstance(m.op, ast.Pow)
+                or isinstance(m, ast.Constant) and abs(m.value) > 100 for m in ast.walk(n.right)):
+            return None
+    return tree
 
 
 def _model_names(tree):
@@ -461,13 +479,16 @@ def test_every_expression_of_the_suite_parses_as_before():
             continue
         names = _model_names(tree)
         try:
-            old = old_to_expr(text, names)
-        except Exception:
-            old = None
-        try:
             new, why = _to_expr(text, names, "test"), ""
         except ModelFileError as exc:
             new, why = None, str(exc)
+        if "limit" in why:  # e.g. "10**10**10" in a benchmark: the old parser would compute it for hours
+            refused += 1
+            continue
+        try:
+            old = old_to_expr(text, names)
+        except Exception:
+            old = None
         if old is None or old_rejects(old):
             refused += 1
             assert new is None or old_rejects(new), f"{text!r}: the old parser refused it, the new accepts {new!r}"
@@ -489,6 +510,11 @@ def test_every_value_of_the_suite_parses_as_before():
     plain = {s for s in strings if re.fullmatch(r"\s*[-+0-9./eE ]+\s*", s)}
     compared = 0
     for text in sorted(plain | {s for s in strings if _arithmetic(s) is not None}):
+        try:
+            parse_number(text)
+        except ModelFileError as exc:
+            if "limit" in str(exc):  # never hand the old parser what the limits refuse
+                continue
         try:
             old = old_parse_value(text)
         except Exception:
