@@ -537,6 +537,16 @@ def parse_expression(text: str, names: Mapping[str, Any] | None = None, *, where
     UnknownNameError
         The text uses a name that is neither in ``names`` nor a constant or function of the
         language (a :class:`ModelFileError` and an :class:`UnknownSymbolError`).
+
+    Examples
+    --------
+    >>> r = sp.Symbol("r", real=True)
+    >>> parse_expression("r*(2 - r) - 0.5*Abs(r)", {"r": r})
+    r*(2 - r) - 0.5*Abs(r)
+    >>> parse_expression("r.__class__", {"r": r})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    normalform.errors.ModelFileError: expression: not allowed in an expression: attribute access '.__class__' (column 2). ...
     """
     return _Parser(text, dict(names or {}), where, "model").parse()
 
@@ -576,7 +586,13 @@ def parse_number(text: str, *, where: str = "value") -> sp.Expr:
 
 
 def parse_name(text: Any, *, where: str = "name") -> str:
-    """A plain name (a state or parameter name given as text), checked like the names of expressions."""
+    """A plain name (a state or parameter name given as text), checked like the names of expressions.
+
+    Examples
+    --------
+    >>> parse_name(" k_a2 ")
+    'k_a2'
+    """
     if not isinstance(text, str):
         raise ModelFileError(f"{where}: expected a name, got {text!r}.")
     name = text.strip()
