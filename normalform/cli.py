@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Sequence
+from typing import Any, Sequence
 
 from . import __version__
 from .cli_support import check_arguments, check_model_options, one_line, write_text
@@ -27,12 +27,14 @@ model files:
     states = ["u1", "u2"]
     [parameters]          # name -> default value ("3/2" strings are exact)
     r = 0.0
-    [equations]           # state -> SymPy expression of d(state)/dt
+    [equations]           # state -> expression of d(state)/dt (parsed as data, never run)
     u1 = "r*u1 - u2 - (u1**2 + u2**2)*u1"
     u2 = "r*u2 + u1 - (u1**2 + u2**2)*u2"
     [hopf]                # optional
     parameter = "r"
     bracket = [-1.0, 1.0] # or: guess = 0.0
+  TOML files and option values are data: they are parsed, never executed. A .py model
+  file is executed as Python: run only files you trust.
 examples:
   normalform report models/flutter_rig.py
   normalform report models/brusselator.toml --format json --output bruss.json
@@ -40,14 +42,21 @@ examples:
 """
 
 
-def _parse_set(items: Sequence[str] | None) -> dict[str, str]:
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
-        k, v = item.split("=", 1)
-        out[k.strip()] = v.strip()
-    return out
+def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
+    """``--set NAME=VALUE`` options: a plain name and a number, parsed as data (never evaluated)."""
+    from .expressions import parse_assignment
+
+    return dict(parse_assignment(item) for item in items or [])
+
+
+def _parse_symbolic(text: str | None) -> str | None:
+    """``--symbolic P1,P2``: plain parameter names (checked against the model later)."""
+    from .expressions import parse_name
+
+    if text is None:
+        return None
+    names = [parse_name(n, where="--symbolic") for n in text.split(",") if n.strip()]
+    return ",".join(names) or None
 
 
 class _Parser(argparse.ArgumentParser):
@@ -162,15 +171,17 @@ def _run_report(args) -> int:
 
     check_arguments(args)
     _check_report_options(args)
+    values = _parse_set(args.set)  # options first: nothing is computed before they are checked
+    options = _report_options(args)
     system = load_model(args.model)
     check_model_options(system, args, where=("bracket",))
     from .continuation.cli import report_continuation
 
     report = build_report(
-        system, parameter=args.parameter, bracket=args.bracket, parameter_values=_parse_set(args.set),
-        samples=args.samples, **_report_options(args),
+        system, parameter=args.parameter, bracket=args.bracket, parameter_values=values,
+        samples=args.samples, **options,
     )
-    branch = report_continuation(system.with_defaults(**_parse_set(args.set)), args)
+    branch = report_continuation(system.with_defaults(**values), args)
     if branch is not None:
         report = type(report)({**report.document, "continuation": branch})
     text = {"md": report.to_markdown, "json": report.to_json, "tex": report.to_latex}[args.format]()
@@ -188,7 +199,7 @@ def _run_report(args) -> int:
 
 
 def _report_options(args) -> dict:
-    return {"order": 3 if args.order is None else args.order, "symbolic": args.symbolic,
+    return {"order": 3 if args.order is None else args.order, "symbolic": _parse_symbolic(args.symbolic),
             "normal_form": args.normal_form}
 
 

@@ -50,17 +50,13 @@ def add_equilibria_arguments(parser) -> None:
 
 
 def _pairs(items, flag) -> dict[str, float]:
-    import sympy as sp
+    """``NAME=VALUE`` items parsed as data (never evaluated), as floats."""
+    from .expressions import parse_assignment
 
     out = {}
     for item in items or []:
-        if "=" not in item:
-            raise OptionError(f"{flag} expects NAME=VALUE, got {item!r}.")
-        k, v = item.split("=", 1)
-        try:
-            out[k.strip()] = float(sp.sympify(v.strip()))
-        except (sp.SympifyError, TypeError, ValueError):
-            raise OptionError(f"{flag} {k.strip()}: {v.strip()!r} is not a number.") from None
+        name, value = parse_assignment(item, option=flag)
+        out[name] = float(value)
     return out
 
 

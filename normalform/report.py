@@ -11,7 +11,7 @@ import json
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
-from .errors import OptionError, OptionTypeError
+from .errors import NormalFormError, OptionError, OptionTypeError
 from .linear import CONVENTION, hopf_points
 from .model import System
 
@@ -215,9 +215,11 @@ def tex_expr(s: str, short: int = 48) -> str:
     if len(str(s)) <= short:
         import sympy as sp
 
-        try:
-            return f"${sp.latex(sp.sympify(s))}$"
-        except (sp.SympifyError, TypeError, SyntaxError):
+        from .expressions import names_in, parse_expression
+
+        try:  # the document may come from a JSON file: parse it as data, never evaluate it
+            return f"${sp.latex(parse_expression(str(s), names_in(str(s))))}$"
+        except NormalFormError:
             pass
     return tex_code(s)
 

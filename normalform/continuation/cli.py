@@ -31,17 +31,16 @@ names the cause.
 
 
 def _values(items) -> dict[str, float]:
-    import sympy as sp
+    from ..errors import ModelFileError
+    from ..expressions import parse_assignment  # data, never evaluated as Python
 
     out = {}
     for item in items or []:
-        if "=" not in item:
-            raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
-        k, v = item.split("=", 1)
+        name, value = parse_assignment(item)
         try:
-            out[k.strip()] = float(sp.sympify(v.strip()))
-        except (sp.SympifyError, TypeError) as exc:
-            raise SystemExit(f"normalform: --set {k.strip()}: {v!r} is not a number ({exc})") from None
+            out[name] = float(value)
+        except (TypeError, OverflowError):
+            raise ModelFileError(f"--set {name}: {value} is not a finite real number.") from None
     return out
 
 
@@ -154,13 +153,14 @@ def run_continue(args) -> int | None:
 
     check_arguments(args)
     _check_continue_options(args)
+    values = _values(args.set)  # checked before the model is loaded
     system = load_model(args.model)
     check_model_options(system, args, where=("hopf_bracket", "hopf"))
     check_state(system, args.state)
     try:
         branch = continue_from_hopf(
             system, args.hopf, parameter=args.parameter, to=args.to, bracket=args.bracket,
-            parameter_values=_values(args.set), hopf_bracket=args.hopf_bracket, values=args.values,
+            parameter_values=values, hopf_bracket=args.hopf_bracket, values=args.values,
             ntst=args.ntst, ncol=args.ncol, ds=min(args.ds, args.ds_max), ds_max=args.ds_max,
             max_steps=args.max_steps, adapt=0 if args.no_adapt else 3, progress=args.progress,
         )

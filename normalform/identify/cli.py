@@ -34,14 +34,16 @@ frequency_cbc_hz (SI units; other units are rejected).
 
 
 def _set(items) -> dict[str, float]:
-    import sympy as sp
+    from ..errors import ModelFileError
+    from ..expressions import parse_assignment  # data, never evaluated as Python
 
     out = {}
     for item in items or []:
-        if "=" not in item:
-            raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
-        k, v = item.split("=", 1)
-        out[k.strip()] = float(sp.sympify(v.strip()))
+        name, value = parse_assignment(item)
+        try:
+            out[name] = float(value)
+        except (TypeError, OverflowError):
+            raise ModelFileError(f"--set {name}: {value} is not a finite real number.") from None
     return out
 
 
@@ -116,11 +118,11 @@ def run_identify(args) -> int | None:
         raise OptionError(f"--order {args.order}: the normal form starts at order 3; give --order 3, 5, ...")
     if getattr(args, "plot", None) and args.identify_step == "nonlinear" and not args.branch:
         raise OptionError("--plot draws the identified branch: add --branch.")
+    over = _set(args.set)  # checked before the model is loaded
     model = load_model(args.model)
     for name in check_assignments(args.set):
         if name not in model.parameter_names:
             raise ParameterError(str(model._unknown_parameter(name, "--set")))
-    over = _set(args.set)
     if args.identify_step == "linear":
         if over:
             model = model.with_defaults(**over)
