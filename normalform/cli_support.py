@@ -137,25 +137,24 @@ def check_plot(path: str | os.PathLike | None, option: str = "--plot", *,
 
 # ---------------------------------------------------------------------- other options
 def check_assignments(items: Sequence[str] | None, option: str = "--set") -> dict[str, str]:
-    """``NAME=VALUE`` items: a valid name and a finite number each (read as the model reads values).
+    """``NAME=VALUE`` items: a valid name and a finite number each, parsed as data (never evaluated).
 
-    Returns ``{name: value string}``; the subcommand's own parsing then applies them.
+    Returns ``{name: value string}``; the subcommand's own parsing then applies them.  A value
+    the expression parser refuses keeps the parser's message (it names the offending construct).
     """
-    from .model import _parse_value  # the one reader of parameter values
+    from .expressions import parse_assignment
 
     out: dict[str, str] = {}
     for item in items or []:
         if "=" not in item:
             raise OptionError(f"{option} expects NAME=VALUE (e.g. {option} k_a=54.11), got {item!r}.")
         name, value = (s.strip() for s in item.split("=", 1))
-        if not name.isidentifier():
-            raise OptionError(f"{option} {item}: {name!r} is not a parameter name.")
         if not value:
             raise OptionError(f"{option} {item}: no value after '='.")
+        _, v = parse_assignment(item, option=option)
         try:
-            v = _parse_value(name, value)
-            ok = v is not None and math.isfinite(float(v))
-        except Exception:  # noqa: BLE001 - any failure to read the value is the user's to fix
+            ok = math.isfinite(float(v))
+        except (TypeError, ValueError, OverflowError):
             ok = False
         if not ok:
             raise OptionError(f"{option} {item}: {value!r} is not a finite number (give e.g. {option} {name}=1.5).")
