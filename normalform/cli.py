@@ -96,6 +96,7 @@ def _identify_extension():
 
 # (add_parser(sub), run(args)) pairs of further subcommands
 _EXTENSIONS = [_continuation_extension(), _identify_extension()]
+_EXTENSIONS.append(__import__("normalform.sweep.cli", fromlist=["EXTENSION"]).EXTENSION)  # normalform sweep
 
 
 def _add_extensions(sub) -> None:

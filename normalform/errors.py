@@ -24,6 +24,10 @@ __all__ = [
     "ControlDesignError",
     "UncontrollableError",
     "IllConditionedWarning",
+    "OptionError",
+    "OutputError",
+    "MissingDependencyError",
+    "ClusterError",
 ]
 
 
@@ -92,3 +96,19 @@ class UncontrollableError(ControlDesignError):
 
 class IllConditionedWarning(UserWarning):
     """A computation is ill-conditioned (e.g. eigenvectors near a defective eigenvalue)."""
+
+
+class OptionError(NormalFormError, ValueError):
+    """An option (command-line flag or keyword argument) is malformed: bad syntax, range or combination."""
+
+
+class OutputError(NormalFormError, OSError):
+    """An output path cannot be used: not writable, not a directory, or holding another run's results."""
+
+
+class MissingDependencyError(NormalFormError, ImportError):
+    """An optional dependency is not installed; the message names the extra to install."""
+
+
+class ClusterError(NormalFormError, ConnectionError):
+    """A Dask cluster cannot be reached or started (wrong scheduler address, no workers)."""

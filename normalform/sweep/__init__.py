@@ -1,0 +1,33 @@
+"""Parameter sweeps and flutter-margin uncertainty on Dask (``normalform sweep``).
+
+* :func:`sweep` -- Hopf speed and frequency, Lyapunov coefficients, criticality, fold-of-cycles
+  speed and LCO amplitude over a grid (``over``), a sample file (``samples``) or draws from an
+  identification's covariance (``distribution``); returns a pandas DataFrame (one row per
+  sample, an ``error`` column) and writes chunks to Parquet/CSV as they finish (``resume``).
+* :func:`margin_distribution` -- the flutter margin's quantiles, the probability of
+  subcriticality and the fold speed exceeded with 95 % probability, sampled and by the
+  delta method, from an identified model file (:func:`read_identified_model`).
+* :func:`criticality_map`, :func:`flutter_boundary_map`, :func:`margin_histogram` -- figures.
+
+Each quantity is computed the cheapest correct way (:mod:`.compute`): compiled normal-form
+kernels vectorised over all samples for parameters of the nonlinear terms; the engine per
+sample (Newton from the neighbouring sample's Hopf point, then the normal form) for
+parameters of the linear part; one continuation per sample for the fold.  Engine work runs
+on a local Dask cluster by default or on ``scheduler="tcp://HOST:PORT"``.
+
+Needs the ``sweep`` extra: ``pip install 'normalform[sweep]'`` (dask, distributed, pyarrow,
+pandas, tqdm, bokeh for the dashboard).
+"""
+
+from .compute import CRITICALITY, KernelQuantities, fold_speed, linear_part_parameters
+from .plots import criticality_map, flutter_boundary_map, margin_histogram
+from .run import executor, sweep
+from .spec import Axis, Quantity, SampleSet, parse_over, parse_quantities
+from .store import read_sweep
+from .uncertainty import IdentifiedModel, MarginDistribution, margin_distribution, read_identified_model
+
+__all__ = [
+    "sweep", "read_sweep", "margin_distribution", "MarginDistribution", "IdentifiedModel", "read_identified_model",
+    "criticality_map", "flutter_boundary_map", "margin_histogram", "parse_over", "parse_quantities", "Axis",
+    "Quantity", "SampleSet", "executor", "linear_part_parameters", "KernelQuantities", "fold_speed", "CRITICALITY",
+]

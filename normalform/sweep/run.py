@@ -1,0 +1,581 @@
+"""Running a sweep: planning, the Dask executor, chunked output and resume.
+
+:func:`sweep` validates every input before any work starts (:mod:`.spec`, :mod:`.store`),
+computes the kernel quantities of all samples in one vectorised call, sends the engine work
+(per-sample Hopf points and normal forms when the linear part changes, fold speeds always)
+to Dask in chunks, and writes each chunk as soon as it finishes.
+
+Executors: ``scheduler=None`` starts a local ``distributed.LocalCluster`` (worker processes,
+one thread each, ``workers`` of them, default one per core); ``"tcp://HOST:PORT"`` connects
+to a running cluster; a ``distributed.Client`` is used as it is; ``"synchronous"`` runs
+everything in this process.  A sweep whose quantities all come from one compiled kernel
+needs no cluster: it runs in this process whatever the scheduler (the vectorised call takes
+less time than starting workers).  Dask re-runs the tasks of a worker that dies.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import (ClusterError, HopfNotFoundError, MissingDependencyError, ModelError, NormalFormError,
+                      OptionError, OutputError)
+from .compute import CRITICALITY, ChunkJob, KernelQuantities, linear_part_parameters, register_system, run_chunk
+from .spec import (Interface, SampleSet, digest, file_samples, grid_samples, model_identity, parse_over,
+                   parse_quantities, parse_scheduler, check_parameters)
+from .store import FORMATS, SweepStore
+
+__all__ = ["sweep", "finish_frame", "Executor", "executor", "LazyExecutor", "DEFAULT_QUANTITIES"]
+
+DEFAULT_QUANTITIES = "hopf,omega,l1,criticality"
+EXTRA_HINT = "install the sweep extra: pip install 'normalform[sweep]'"
+
+
+def require(*modules: str) -> None:
+    """Import-check optional dependencies; :class:`MissingDependencyError` names the extra to install."""
+    import importlib.util
+
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise MissingDependencyError(f"sweeps need {', '.join(missing)}; {EXTRA_HINT}.")
+
+
+# ---------------------------------------------------------------------- executors
+@dataclass
+class Executor:
+    """Where engine tasks run: ``client`` (distributed) or ``None`` (this process)."""
+
+    client: Any = None
+    kind: str = "in-process"
+    dashboard: str | None = None
+    workers: int = 1
+
+
+@contextmanager
+def executor(scheduler: Any = None, workers: int | None = None, *, ui: Interface = Interface()):
+    """A context yielding an :class:`Executor`; a local cluster it started is shut down on exit.
+
+    ``scheduler``: ``None`` (local cluster of ``workers`` processes, default one per core),
+    ``"synchronous"`` (this process), ``"tcp://HOST:PORT"`` (a running cluster) or a
+    ``distributed.Client``.
+    """
+    scheduler = parse_scheduler(scheduler, ui)
+    if scheduler == "synchronous":
+        yield Executor()
+        return
+    require("dask", "distributed")
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler is None or scheduler == "local":
+        n = int(workers or os.cpu_count() or 1)
+        try:
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                   silence_logs=logging.ERROR)
+        except Exception as exc:  # port, fork or resource failures of the cluster start-up
+            raise ClusterError(f"could not start a local Dask cluster of {n} workers: {exc}") from exc
+        client = Client(cluster)
+        try:
+            yield Executor(client, "local cluster", client.dashboard_link, n)
+        finally:
+            client.close()
+            cluster.close()
+        return
+    if isinstance(scheduler, str):
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise ClusterError(
+                f"cannot reach the Dask scheduler at {scheduler} ({exc}). Start one with `dask scheduler` and "
+                f"workers with `dask worker {scheduler}`, or omit {ui.opt('scheduler')} for a local cluster."
+            ) from None
+        try:
+            yield Executor(client, f"cluster at {scheduler}", client.dashboard_link,
+                           len(client.scheduler_info().get("workers", {})))
+        finally:
+            client.close()
+        return
+    yield Executor(scheduler, "given client", getattr(scheduler, "dashboard_link", None),
+                   len(scheduler.scheduler_info().get("workers", {})))
+
+
+class LazyExecutor:
+    """An :func:`executor` started on first use and shared by several sweeps (closed on exit)."""
+
+    def __init__(self, scheduler: Any = None, workers: int | None = None, ui: Interface = Interface()):
+        self.scheduler, self.workers, self.ui = parse_scheduler(scheduler, ui), workers, ui
+        self._cm = None
+        self._ex = None
+
+    def get(self) -> Executor:
+        if self._ex is None:
+            self._cm = executor(self.scheduler, self.workers, ui=self.ui)
+            self._ex = self._cm.__enter__()
+        return self._ex
+
+    def __enter__(self) -> "LazyExecutor":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._cm is not None:
+            self._cm.__exit__(*exc)
+            self._cm = self._ex = None
+
+
+# ---------------------------------------------------------------------- frames
+def finish_frame(df):
+    """Index ``sample``, the criticality column categorical (sub/super/degenerate)."""
+    import pandas as pd
+
+    if "criticality" in df.columns and not isinstance(df["criticality"].dtype, pd.CategoricalDtype):
+        df["criticality"] = pd.Categorical(df["criticality"].where(df["criticality"].isin(CRITICALITY)),
+                                           categories=CRITICALITY)
+    if "error" in df.columns:
+        df["error"] = df["error"].fillna("").astype(str)
+    if "sample" in df.columns:
+        df = df.set_index("sample")
+    return df
+
+
+def _chunk_frame(samples: SampleSet, start: int, stop: int, columns: Sequence[str], data: Mapping[str, np.ndarray],
+                 errors: Sequence[str]):
+    import pandas as pd
+
+    out = {"sample": np.arange(start, stop, dtype=np.int64)}
+    for k, name in enumerate(samples.names):
+        out[name] = samples.values[start:stop, k]
+    for c in columns:
+        v = data[c]
+        if c == "criticality":
+            v = pd.Categorical.from_codes(np.asarray(v, dtype=np.int8), categories=CRITICALITY)
+        out[c] = v
+    out["error"] = np.asarray(errors, dtype=object)
+    return pd.DataFrame(out)
+
+
+# ---------------------------------------------------------------------- the sweep
+def _resolve_samples(system, over, samples, distribution, n, seed, ui):
+    given = [x is not None for x in (over, samples, distribution)]
+    if sum(given) != 1:
+        raise OptionError(f"give exactly one of {ui.opt('over')}, {ui.opt('samples')} or {ui.opt('distribution')}.")
+    dist = None
+    if over is not None:
+        axes = parse_over(over, ui)
+        if not axes:
+            raise OptionError(f"{ui.opt('over')}: name at least one parameter range NAME=LO:HI:N.")
+        s = grid_samples(axes)
+    elif samples is not None:
+        if isinstance(samples, (str, Path)):
+            s = file_samples(samples, ui)
+        else:
+            import pandas as pd
+
+            df = pd.DataFrame(samples)
+            if df.shape[0] == 0:
+                raise OptionError(f"{ui.opt('samples')}: no samples given.")
+            vals = df.to_numpy(dtype=float)
+            if not np.all(np.isfinite(vals)):
+                raise OptionError(f"{ui.opt('samples')}: every value must be finite.")
+            s = SampleSet("table", tuple(map(str, df.columns)), vals,
+                          {"kind": "table", "sha256": digest(vals.tolist())})
+    else:
+        from .uncertainty import IdentifiedModel, read_identified_model
+
+        dist = distribution if isinstance(distribution, IdentifiedModel) else read_identified_model(distribution)
+        if n is None or not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
+            raise OptionError(f"{ui.opt('distribution')} needs the number of samples {ui.opt('n')} (an integer >= 1).")
+        seed = 0 if seed is None else seed
+        if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+            raise OptionError(f"{ui.opt('seed')} must be a non-negative integer, got {seed!r}.")
+        s = SampleSet("distribution", dist.parameters, dist.sample(int(n), int(seed)),
+                      {"kind": "distribution", "path": dist.path, "sha256": dist.sha256, "n": int(n),
+                       "seed": int(seed)})
+    if n is not None and distribution is None:
+        raise OptionError(f"{ui.opt('n')} and {ui.opt('seed')} apply to {ui.opt('distribution')} only.")
+    return s, dist
+
+
+def sweep(
+    model: Any,
+    over: Any = None,
+    *,
+    samples: Any = None,
+    distribution: Any = None,
+    n: int | None = None,
+    seed: int | None = None,
+    quantities: str | Sequence[str] = DEFAULT_QUANTITIES,
+    order: int | None = None,
+    state: str | None = None,
+    parameter: str | None = None,
+    bracket: Sequence[float] | None = None,
+    scheduler: Any = None,
+    workers: int | None = None,
+    output: str | Path | None = None,
+    resume: bool = False,
+    format: str = "parquet",
+    chunk_size: int | None = None,
+    vectorise: bool = True,
+    continuation: Mapping[str, Any] | None = None,
+    fold_window: float | None = None,
+    progress: bool | None = None,
+    on_chunk: Callable[[dict], None] | None = None,
+    _ui: Interface = Interface("python"),
+):
+    """Compute Hopf, normal-form and fold quantities over many parameter samples (on Dask).
+
+    Parameters
+    ----------
+    model : model file path or System
+    over : grid axes, ``"NAME=LO:HI:N"`` strings or ``{name: (lo, hi, n)}`` (Cartesian product,
+        the first axis varying slowest)
+    samples : CSV/Parquet path, DataFrame or mapping of columns (one row per sample)
+    distribution, n, seed : an identified model file (:func:`read_identified_model`) and the
+        number of normal samples of its parameters to draw (seeded; default seed 0)
+    quantities : ``"hopf,omega,l1,l2,criticality,fold,amplitude@U"`` (any subset, or a list)
+    order : normal-form order (default: the smallest the quantities need: 3, or 5 for l2)
+    state : the state whose LCO amplitude ``amplitude@U`` reports (default: the first state)
+    parameter, bracket : the bifurcation parameter and the bracket scanned for a Hopf point
+        (defaults: the model's ``[hopf]`` table)
+    scheduler, workers : see :func:`executor`; ``workers`` sizes the local cluster only
+    output, resume, format : write each chunk into directory ``output`` as Parquet (inputs
+        and toolkit version in the metadata) or CSV as it finishes; ``resume`` keeps the
+        chunks already there and computes only the missing ones
+    chunk_size : samples per chunk (one Dask task and one output file per chunk)
+    vectorise : ``False`` sends every sample through the engine even when kernels would do
+        (for cross-checks and benchmarks)
+    continuation : :class:`normalform.ContinuationSettings` fields for the fold continuation
+    fold_window : the fold run continues until ``hopf + fold_window`` (default 2 % of the
+        Hopf speed); the branch is confined to ``(bracket lo, hopf + 2 fold_window)``
+    progress : a tqdm bar on stderr (``None``: only when stderr is a terminal); the Dask
+        dashboard link is printed when a cluster is used
+    on_chunk : called with a dict (index, rows, path, worker, ...) after each chunk is written
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per sample (index ``sample``): the swept parameters, the quantities and
+        ``error`` (empty when the sample succeeded; failed samples keep NaN values and their
+        error).  ``attrs["normalform"]`` holds the inputs, version, executor, dashboard link,
+        chunk counts (``computed``, ``skipped``) and timings.
+
+    Raises
+    ------
+    OptionError, ParameterError, DataError, OutputError, ModelFileError
+        Bad inputs, detected before any work starts.
+    ClusterError
+        The scheduler cannot be reached.
+
+    Examples
+    --------
+    >>> from normalform.sweep import sweep
+    >>> df = sweep("models/flutter_rig.py", ["k_a2=0:1500:4", "k_a3=0:6000:3"], quantities="l1,criticality")
+    >>> df.shape
+    (12, 5)
+    >>> str(df.loc[0, "criticality"])
+    'degenerate'
+    """
+    t_start = time.perf_counter()
+    ui = _ui
+    require("pandas")
+    from .. import __version__
+    from ..continuation import ContinuationSettings
+    from ..linear import CONVENTION, _resolve_parameter, hopf_point
+    from ..model import load_model
+
+    if format not in FORMATS:
+        raise OptionError(f"{ui.opt('format')} must be one of {', '.join(FORMATS)}, got {format!r}.")
+    if format == "parquet" and output is not None:
+        require("pyarrow")
+    system = load_model(model)
+    parameter = _resolve_parameter(system, parameter)
+    qs = parse_quantities(quantities, ui)
+    need = max((q.min_order for q in qs if q.needs_normal_form), default=3)
+    if order is None:
+        order = need
+    elif not isinstance(order, (int, np.integer)) or isinstance(order, bool) or order < 3:
+        raise OptionError(f"{ui.opt('order')} must be an integer >= 3, got {order!r}.")
+    elif order < need:
+        bad = [q.column for q in qs if q.min_order > order]
+        raise OptionError(f"{', '.join(bad)} need{'s' if len(bad) == 1 else ''} {ui.opt('order')} {need} or more "
+                          f"(got {order}).")
+    state = state or system.state_names[0]
+    if state not in system.state_names:
+        raise OptionError(f"{ui.opt('state')} {state!r} is not a state of {system.name!r}; states are "
+                          f"{list(system.state_names)}.")
+    if bracket is None and system.hopf is not None and system.hopf.bracket is not None:
+        bracket = system.hopf.bracket
+    if bracket is not None:
+        try:
+            lo, hi = (float(b) for b in bracket)
+        except (TypeError, ValueError):
+            raise OptionError(f"{ui.opt('bracket')} expects two numbers LO HI, got {bracket!r}.") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise OptionError(f"{ui.opt('bracket')} must satisfy LO < HI (finite), got {bracket!r}.")
+        bracket = (lo, hi)
+    samples_set, dist = _resolve_samples(system, over, samples, distribution, n, seed, ui)
+    check_parameters(system, samples_set.names, parameter,
+                     ui, ui.opt("distribution") if dist else ui.opt("samples" if over is None else "over"))
+    sched = parse_scheduler(scheduler, ui)
+    if workers is not None:
+        if not isinstance(workers, (int, np.integer)) or isinstance(workers, bool) or workers < 1:
+            raise OptionError(f"{ui.opt('workers')} must be an integer >= 1, got {workers!r}.")
+        if sched is not None and sched != "local" and not isinstance(sched, LazyExecutor):
+            raise OptionError(f"{ui.opt('workers')} sizes the local cluster; an existing cluster has its own "
+                              f"workers (start more with `dask worker`), so drop {ui.opt('workers')} or "
+                              f"{ui.opt('scheduler')}.")
+    if chunk_size is not None and (not isinstance(chunk_size, (int, np.integer)) or isinstance(chunk_size, bool)
+                                   or chunk_size < 1):
+        raise OptionError(f"{ui.opt('chunk_size')} must be an integer >= 1, got {chunk_size!r}.")
+    if resume and output is None:
+        raise OptionError(f"{ui.opt('resume')} continues a sweep written to {ui.opt('output')} DIR; give the "
+                          "directory.")
+    want_fold = any(q.kind == "fold" for q in qs)
+    cont = dict(continuation or {})
+    if want_fold:
+        bad = [k for k in cont if k not in ContinuationSettings.__dataclass_fields__]
+        if bad:
+            raise OptionError(f"unknown continuation setting(s) {bad}; settings are "
+                              f"{list(ContinuationSettings.__dataclass_fields__)}.")
+        ContinuationSettings(**cont)  # validates (ModelError)
+    if fold_window is not None and not (isinstance(fold_window, (int, float)) and fold_window > 0):
+        raise OptionError(f"{ui.opt('fold_window')} must be a positive number, got {fold_window!r}.")
+    if output is not None:
+        _check_output_dir(Path(output), ui)
+
+    # ---- the Hopf point at the reference values (the start of every Newton run)
+    ref_values = dict(zip(dist.parameters, map(float, dist.values))) if dist is not None else {}
+    try:
+        hp0 = hopf_point(system, parameter, bracket, parameter_values=ref_values or None)
+        if hp0.kind != "simple":
+            hp0 = None
+    except NormalFormError:
+        hp0 = None
+    names = samples_set.names
+    probes = [dict(zip(names, samples_set.values[i])) for i in {0, samples_set.n - 1}]
+    linear = linear_part_parameters(system, names, hp0, ref_values, probes) if vectorise else names
+    if not linear and hp0 is None:
+        raise HopfNotFoundError(
+            f"no simple Hopf point of {system.name!r} in {parameter} at the reference values"
+            f"{' in ' + str(bracket) if bracket else ''}; the swept parameters {list(names)} do not change the "
+            f"linear part, so no sample has one. Check {ui.opt('bracket')} or the model defaults.")
+    kernel_qs = tuple(q for q in qs if not linear and q.kind != "fold")
+    engine_qs = tuple(q for q in qs if linear or q.kind == "fold")
+    n_total = samples_set.n
+    n_workers = (workers or os.cpu_count() or 1) if sched in (None, "local") else 2
+    if chunk_size is None:
+        chunk_size = _default_chunk_size(samples_set, linear, engine_qs, want_fold, n_workers)
+    n_chunks = math.ceil(n_total / chunk_size)
+    window = float(fold_window) if fold_window is not None else (
+        max(0.02 * abs(hp0.value), 1e-3) if hp0 is not None else 0.5)
+    fold_lo = bracket[0] if bracket is not None else (
+        hp0.value - max(abs(hp0.value), 1.0) if hp0 is not None else -math.inf)
+    columns = [q.column for q in qs]
+    inputs = {
+        "model": model_identity(system, model), "parameter": parameter, "bracket": bracket,
+        "samples": dict(samples_set.spec), "parameters": list(names), "quantities": columns, "order": int(order),
+        "state": state, "chunk_size": int(chunk_size), "vectorise": bool(vectorise),
+        "continuation": cont if want_fold else None, "fold_window": window if want_fold else None,
+    }
+    # the plan is what the results depend on: contents, not file locations
+    plan = digest({**inputs, "model": inputs["model"]["sha256"],
+                   "samples": {k: v for k, v in inputs["samples"].items() if k != "path"}})
+    manifest = {"toolkit": "normalform", "version": __version__, "convention": CONVENTION, "plan": plan,
+                "inputs": inputs, "chunks": n_chunks, "n_samples": n_total, "format": format,
+                "columns": ["sample", *names, *columns, "error"],
+                "linear_part_parameters": list(linear), "kernel_quantities": [q.column for q in kernel_qs]}
+    store = SweepStore(output, format, manifest, resume=resume, ui=ui) if output is not None else None
+    finished = store.finished() if (store is not None and resume) else set()
+
+    # ---- kernel quantities: every sample at once
+    t_kernel = time.perf_counter()
+    kernel_cols: dict[str, np.ndarray] = {}
+    if kernel_qs:
+        if hp0 is None:  # pragma: no cover - excluded above
+            raise HopfNotFoundError("no Hopf point at the reference values.")
+        for q in kernel_qs:
+            if q.kind == "hopf":
+                kernel_cols["hopf"] = np.full(n_total, hp0.value)
+            elif q.kind == "omega":
+                kernel_cols["omega"] = np.full(n_total, hp0.omega)
+        nfq = [q for q in kernel_qs if q.needs_normal_form]
+        if nfq:
+            ref_sys = system.with_defaults(**ref_values) if ref_values else system
+            kq = KernelQuantities(ref_sys, hp0, int(order), names, nfq, state)
+            kernel_cols.update(kq({nm: samples_set.column(nm) for nm in names}, n_total))
+    t_kernel = time.perf_counter() - t_kernel
+
+    # ---- engine jobs
+    import cloudpickle
+
+    blob = cloudpickle.dumps(system)
+    token = digest(inputs["model"]["sha256"]) + "-" + str(len(blob))
+    register_system(token, system)
+    base = (hp0.value, hp0.omega, tuple(map(float, hp0.equilibrium))) if hp0 is not None else None
+    fold = ({"window": window, "lo": fold_lo, "settings": cont} if want_fold else None)
+    todo = [i for i in range(n_chunks) if i not in finished]
+
+    def job(i):
+        a, b = i * chunk_size, min(n_total, (i + 1) * chunk_size)
+        return ChunkJob(index=i, start=a, token=token, system_blob=blob, parameter=parameter, bracket=bracket,
+                        base=base, names=names, values=samples_set.values[a:b], linear=linear,
+                        quantities=engine_qs, order=int(order), state=state, fold=fold)
+
+    frames: dict[int, Any] = {}
+    failed: dict[int, str] = {}
+    where: dict[int, dict] = {}
+    bar = _progress_bar(progress, n_total, sum(_rows(i, chunk_size, n_total) for i in finished))
+
+    def emit(i, result):
+        a, b = i * chunk_size, min(n_total, (i + 1) * chunk_size)
+        data = {c: v[a:b] for c, v in kernel_cols.items()}
+        errors = [""] * (b - a)
+        meta = {"pid": os.getpid(), "worker": None, "seconds": 0.0}
+        if result is not None:
+            data.update(result["columns"])
+            errors = result["error"]
+            meta = result["meta"]
+        df = _chunk_frame(samples_set, a, b, columns, data, errors)
+        path = None
+        if store is not None:
+            path = store.write(i, df, {"chunk": i, "rows": [a, b], "computed_by": meta})
+        frames[i] = df
+        where[i] = meta
+        bar.update(b - a)
+        if on_chunk is not None:
+            on_chunk({"index": i, "rows": (a, b), "path": path, **meta})
+
+    ex_info = {"kind": "in-process", "dashboard": None}
+
+    def dispatch(ex):
+        ex_info.update(kind=ex.kind, dashboard=ex.dashboard)
+        if ex.client is None:
+            for i in todo:
+                emit(i, run_chunk(job(i)))
+            return
+        if ex.dashboard and (bar.disable is False or (progress is None and sys.stderr.isatty())):
+            bar.write(f"Dask dashboard: {ex.dashboard}", file=sys.stderr)
+        _run_distributed(ex.client, todo, job, emit, failed, plan)
+
+    try:
+        if engine_qs and todo:
+            if isinstance(sched, LazyExecutor):
+                dispatch(sched.get())
+            else:
+                with executor(sched, workers, ui=ui) as ex:
+                    dispatch(ex)
+        else:
+            for i in todo:
+                emit(i, None)
+    finally:
+        bar.close()
+
+    # ---- assemble
+    import pandas as pd
+
+    for i in finished:
+        frames[i] = store.read(i)
+    for i, msg in failed.items():
+        a, b = i * chunk_size, min(n_total, (i + 1) * chunk_size)
+        data = {c: (np.full(b - a, -1, np.int8) if c == "criticality" else np.full(b - a, np.nan)) for c in columns}
+        data.update({c: v[a:b] for c, v in kernel_cols.items()})
+        frames[i] = _chunk_frame(samples_set, a, b, columns, data, [f"task failed: {msg}"] * (b - a))
+    df = pd.concat([frames[i] for i in sorted(frames)], ignore_index=True) if frames else pd.DataFrame()
+    df = finish_frame(df)
+    df.attrs["normalform"] = {
+        **manifest, "executor": ex_info["kind"], "dashboard": ex_info["dashboard"],
+        "chunks_computed": len(todo) - len(failed), "chunks_skipped": len(finished), "chunks_failed": sorted(failed),
+        "computed_by": {int(i): m for i, m in where.items()},
+        "seconds": {"total": time.perf_counter() - t_start, "kernels": t_kernel},
+        "output": str(output) if output is not None else None,
+        "hopf_reference": None if hp0 is None else {"value": hp0.value, "omega": hp0.omega},
+    }
+    return df
+
+
+def _default_chunk_size(samples: SampleSet, linear, engine_qs, want_fold: bool, n_workers: int) -> int:
+    """Kernel-only: 10^5 rows per file.  Engine: about four chunks per worker, at most 8 samples
+    with folds (continuations balance better in small tasks) or 256 without; without folds a grid
+    chunk holds whole runs of samples that share their linear-part values (one normal form each)."""
+    n = samples.n
+    if not engine_qs:
+        return 100_000
+    target = max(1, math.ceil(n / (4 * n_workers)))
+    if want_fold:
+        return min(8, target)
+    target = min(256, target)
+    if samples.kind == "grid" and linear:
+        last = max(samples.names.index(p) for p in linear)
+        run = int(np.prod(samples.shape[last + 1:], dtype=np.int64)) if last + 1 < len(samples.shape) else 1
+        return run * max(1, round(target / run))
+    return target
+
+
+def _rows(i, chunk_size, n_total):
+    return min(n_total, (i + 1) * chunk_size) - i * chunk_size
+
+
+def _progress_bar(progress, total, initial):
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is part of the sweep extra
+        progress = False
+
+        class _Null:
+            disable = True
+
+            def update(self, *_):
+                pass
+
+            def close(self):
+                pass
+
+            def write(self, *a, **k):
+                pass
+
+        return _Null()
+    disable = None if progress is None else (not progress)
+    return tqdm(total=total, initial=initial, unit="sample", desc="sweep", disable=disable, file=sys.stderr,
+                dynamic_ncols=True)
+
+
+def _run_distributed(client, todo, job, emit, failed, plan):
+    from distributed import as_completed
+
+    futures = {}
+    for i in todo:
+        f = client.submit(run_chunk, job(i), key=f"normalform-chunk-{plan[:12]}-{i}", pure=False)
+        futures[f] = i
+    for f in as_completed(list(futures)):
+        i = futures[f]
+        try:
+            result = f.result()
+        except Exception as exc:  # the task itself failed (e.g. KilledWorker): its samples keep the error
+            failed[i] = " ".join(f"{type(exc).__name__}: {exc}".split())
+            continue
+        emit(i, result)
+
+
+def _check_output_dir(path: Path, ui: Interface) -> None:
+    """Create the output directory and probe that a file can be written there (before any work)."""
+    import tempfile
+
+    out = ui.opt("output")
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{out} {str(path)!r} is a file; give a directory for the chunk files.")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".probe-", dir=path)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OutputError(f"{out} {str(path)!r} cannot be written ({exc.strerror or exc}); choose a directory "
+                          "you can write to.") from None

@@ -1,0 +1,374 @@
+"""Uncertainty of the flutter margin from an identification: sampled and delta-method bands.
+
+An *identified model file* is a TOML model file (:func:`normalform.load_model` schema) with
+one more table, written by ``normalform identify ... --output-model FILE``::
+
+    [identification]
+    method = "..."                      # how the parameters were identified
+    parameters = ["k_a", "c_a", ...]    # identified names, the order of the covariance rows
+    values = [..]                       # the fitted values (also the [parameters] defaults)
+    stderr = [..]                       # sqrt(diag(covariance))
+    covariance = [[..], ..]             # symmetric positive semi-definite
+    data = ["...csv", ...]              # the measurements used
+
+:func:`margin_distribution` draws ``theta ~ N(values, covariance)`` (a semi-definite
+covariance is sampled through its eigen-decomposition, so tied parameters move together),
+sweeps the samples (:func:`normalform.sweep.sweep`), and compares the sampled quantiles with
+the linearised band ``Q(theta0) +- z sd``, ``sd^2 = g^T C g``, ``g = dQ/dtheta`` by central
+differences with steps ``delta_step * stderr`` (the delta method).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ModelFileError, OptionError
+from .spec import Interface
+
+__all__ = ["IdentifiedModel", "read_identified_model", "MarginDistribution", "margin_distribution"]
+
+
+@dataclass(frozen=True)
+class IdentifiedModel:
+    """A model with the identified parameters' estimates and covariance.
+
+    Attributes
+    ----------
+    system : System (the model, defaults = the fitted values)
+    method : str
+    parameters : tuple of str (the covariance's row order)
+    values, stderr : ndarray (p,)
+    covariance : ndarray (p, p), symmetric positive semi-definite
+    data : tuple of str
+    path, sha256 : where it was read from, and its content hash
+    """
+
+    system: Any = field(repr=False)
+    method: str
+    parameters: tuple[str, ...]
+    values: np.ndarray
+    stderr: np.ndarray
+    covariance: np.ndarray = field(repr=False)
+    data: tuple[str, ...] = ()
+    path: str | None = None
+    sha256: str = ""
+
+    def __post_init__(self):
+        for name in ("values", "stderr", "covariance"):
+            a = np.array(getattr(self, name), dtype=float, copy=True)
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
+
+    def sample(self, n: int, seed: int = 0) -> np.ndarray:
+        """``n`` draws of ``N(values, covariance)`` as an ``(n, p)`` array (reproducible from ``seed``).
+
+        ``theta = values + V sqrt(Lambda) z`` with ``C = V Lambda V^T`` (negative round-off
+        eigenvalues set to zero), so a rank-deficient covariance is sampled exactly.
+        """
+        lam, V = np.linalg.eigh(self.covariance)
+        L = V * np.sqrt(np.clip(lam, 0.0, None))
+        z = np.random.default_rng(seed).standard_normal((int(n), len(self.parameters)))
+        return self.values + z @ L.T
+
+
+def _fail(where: str, msg: str) -> ModelFileError:
+    return ModelFileError(f"{where}: [identification] {msg}")
+
+
+def read_identified_model(path: str | Path) -> IdentifiedModel:
+    """Read an identified model file (module docstring) and check its [identification] table.
+
+    Raises
+    ------
+    ModelFileError
+        Not a model file, no ``[identification]`` table, or an inconsistent one: unknown
+        parameter names, lengths that differ, a covariance that is not symmetric positive
+        semi-definite, ``stderr`` not ``sqrt(diag(covariance))``, ``values`` not the defaults.
+    """
+    from ..model import system_from_dict
+
+    p = Path(path)
+    where = str(p)
+    if not p.is_file():
+        raise ModelFileError(f"identified model file {where!r} does not exist.")
+    raw = p.read_bytes()
+    try:
+        data = tomllib.loads(raw.decode())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ModelFileError(f"{where} is not valid TOML: {exc}") from None
+    ident = data.pop("identification", None)
+    if not isinstance(ident, Mapping):
+        raise ModelFileError(f"{where} has no [identification] table; write one with "
+                             "`normalform identify ... --output-model FILE`.")
+    system = system_from_dict(data, where=where)
+    names = ident.get("parameters")
+    if not isinstance(names, list) or not names or not all(isinstance(s, str) for s in names):
+        raise _fail(where, "parameters must be a non-empty list of parameter names.")
+    if len(set(names)) != len(names):
+        raise _fail(where, f"parameters {names} repeat a name.")
+    unknown = [s for s in names if s not in system.parameter_names]
+    if unknown:
+        raise _fail(where, f"parameters {unknown} are not parameters of the model {list(system.parameter_names)}.")
+    m = len(names)
+
+    def vector(key):
+        v = ident.get(key)
+        try:
+            a = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            raise _fail(where, f"{key} must be a list of {m} numbers.") from None
+        if a.shape != (m,) or not np.all(np.isfinite(a)):
+            raise _fail(where, f"{key} must be a list of {m} finite numbers (one per parameter), got {v!r}.")
+        return a
+
+    values, stderr = vector("values"), vector("stderr")
+    try:
+        C = np.asarray(ident.get("covariance"), dtype=float)
+    except (TypeError, ValueError):
+        raise _fail(where, f"covariance must be a {m} x {m} table of numbers.") from None
+    if C.shape != (m, m) or not np.all(np.isfinite(C)):
+        raise _fail(where, f"covariance must be a {m} x {m} table of finite numbers.")
+    scale = max(float(np.abs(C).max()), 1e-300)
+    if np.abs(C - C.T).max() > 1e-10 * scale:
+        raise _fail(where, "covariance is not symmetric.")
+    lam = np.linalg.eigvalsh(0.5 * (C + C.T))
+    if lam.min() < -1e-9 * max(lam.max(), 1e-300):
+        raise _fail(where, f"covariance is not positive semi-definite (eigenvalue {lam.min():.3g}).")
+    if np.any(stderr < 0) or not np.allclose(stderr, np.sqrt(np.clip(np.diag(C), 0, None)), rtol=1e-6, atol=0):
+        raise _fail(where, "stderr must equal sqrt(diag(covariance)) (standard errors, not variances).")
+    defaults = np.array([float(system.defaults[s]) for s in names])
+    if not np.allclose(values, defaults, rtol=1e-12, atol=0):
+        raise _fail(where, f"values {values.tolist()} differ from the [parameters] defaults {defaults.tolist()}; "
+                           "the defaults must be the fitted values.")
+    method = ident.get("method", "")
+    files = ident.get("data", [])
+    if not isinstance(method, str) or not isinstance(files, list):
+        raise _fail(where, "method must be a string and data a list of file names.")
+    return IdentifiedModel(system=system, method=method, parameters=tuple(names), values=values, stderr=stderr,
+                           covariance=0.5 * (C + C.T), data=tuple(map(str, files)), path=where,
+                           sha256=hashlib.sha256(raw).hexdigest())
+
+
+# ---------------------------------------------------------------------- the margin
+def _normal_cdf(x: float) -> float:
+    return 0.5 * math.erfc(-x / math.sqrt(2.0))
+
+
+def _normal_ppf(p: float) -> float:
+    from scipy.stats import norm
+
+    return float(norm.ppf(p))
+
+
+@dataclass(frozen=True)
+class MarginDistribution:
+    """The flutter margin's distribution: sampled quantiles beside the delta-method band.
+
+    Attributes
+    ----------
+    identification : IdentifiedModel
+    samples : DataFrame (one row per draw: parameters, quantities, error)
+    delta_samples : DataFrame (theta0 and theta0 +- h_i e_i, the finite-difference points)
+    level : float (two-sided band, e.g. 0.9: the 5 % and 95 % quantiles)
+    stats : dict quantity -> {"sampled": {n, mean, sd, lo, median, hi}, "delta": {value, sd, gradient, lo, hi}}
+    p_subcritical : {"sampled", "delta", "n"}  (P(l1 > 0))
+    fold_exceeded : {"probability", "sampled", "delta"}: the speed the LCO onset (fold, or the
+        Hopf speed where no fold lies below it) exceeds with that probability
+    n_failed : samples with an error (left out of the statistics)
+    """
+
+    identification: IdentifiedModel = field(repr=False)
+    samples: Any = field(repr=False)
+    delta_samples: Any = field(repr=False)
+    level: float
+    stats: Mapping[str, Mapping[str, Any]]
+    p_subcritical: Mapping[str, Any]
+    fold_exceeded: Mapping[str, Any]
+    n_failed: int
+    seed: int
+
+    @property
+    def quantiles(self) -> tuple[float, float]:
+        a = (1 - self.level) / 2
+        return a, 1 - a
+
+    def band(self, quantity: str, kind: str = "sampled") -> tuple[float, float]:
+        """The ``(lo, hi)`` band of a quantity, ``kind`` ``"sampled"`` or ``"delta"``."""
+        s = self.stats[quantity][kind]
+        return s["lo"], s["hi"]
+
+    def to_dict(self) -> dict:
+        from ..linear import CONVENTION
+
+        ident = self.identification
+        return {
+            "model": ident.system.name, "identification": {
+                "method": ident.method, "parameters": list(ident.parameters), "values": ident.values.tolist(),
+                "stderr": ident.stderr.tolist(), "path": ident.path, "sha256": ident.sha256},
+            "n_samples": int(len(self.samples)), "seed": self.seed, "n_failed": self.n_failed, "level": self.level,
+            "quantiles": list(self.quantiles), "stats": _jsonable(self.stats),
+            "p_subcritical": _jsonable(self.p_subcritical), "fold_exceeded": _jsonable(self.fold_exceeded),
+            "convention": CONVENTION,
+        }
+
+    def __str__(self) -> str:
+        from ..linear import CONVENTION
+
+        a, b = (100 * q for q in self.quantiles)
+        ident = self.identification
+        lines = [f"Flutter margin of {ident.system.name} from the identification ({ident.method or 'unnamed'}; "
+                 f"{', '.join(ident.parameters)}): {len(self.samples)} samples (seed {self.seed}), "
+                 f"{self.n_failed} failed",
+                 f"{'':12} {'sampled ' + f'{a:g}%':>12} {'median':>11} {f'{b:g}%':>11} {'sd':>10}   |"
+                 f" {'delta value':>11} {'sd':>10} {f'{a:g}%':>11} {f'{b:g}%':>11}"]
+        for q, s in self.stats.items():
+            sa, de = s["sampled"], s["delta"]
+            lines.append(f"{q:12} {sa['lo']:12.6g} {sa['median']:11.6g} {sa['hi']:11.6g} {sa['sd']:10.3g}   |"
+                         f" {de['value']:11.6g} {de['sd']:10.3g} {de['lo']:11.6g} {de['hi']:11.6g}")
+        if self.p_subcritical:
+            ps = self.p_subcritical
+            lines.append(f"P(subcritical, l1 > 0): sampled {ps['sampled']:.4f} ({ps['count']}/{ps['n']}), "
+                         f"delta {ps['delta']:.4f}")
+        if self.fold_exceeded:
+            fe = self.fold_exceeded
+            lines.append(f"LCO onset (fold) speed exceeded with {100 * fe['probability']:g} % probability: "
+                         f"sampled {fe['sampled']:.6g}, delta {fe['delta']:.6g}")
+        lines.append(f"Convention: {CONVENTION}")
+        return "\n".join(lines)
+
+    def plot(self, quantity: str = "fold", ax=None):
+        """The margin histogram of ``quantity`` (:func:`normalform.sweep.margin_histogram`)."""
+        from .plots import margin_histogram
+
+        return margin_histogram(self, quantity, ax=ax)
+
+
+def _jsonable(obj):
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    return obj
+
+
+def margin_distribution(
+    model: Any,
+    distribution: Any,
+    n: int,
+    *,
+    seed: int = 0,
+    quantities: str | Sequence[str] = "hopf,l1,fold",
+    level: float = 0.90,
+    delta_step: float = 0.01,
+    scheduler: Any = None,
+    workers: int | None = None,
+    output: str | Path | None = None,
+    resume: bool = False,
+    progress: bool | None = None,
+    _ui: Interface = Interface("python"),
+    **options,
+) -> MarginDistribution:
+    """Distribution of the flutter speed, l1 and fold speed given an identification's covariance.
+
+    Parameters
+    ----------
+    model : model file or System, or ``None`` to use the identified model file itself
+    distribution : identified model file (or :class:`IdentifiedModel`)
+    n, seed : number of draws of ``N(values, covariance)`` and the random seed
+    quantities : as :func:`normalform.sweep.sweep` (default ``"hopf,l1,fold"``)
+    level : the two-sided band compared (0.9: 5 % and 95 % quantiles)
+    delta_step : finite-difference step of the delta method, in standard errors
+    scheduler, workers, output, resume, progress, options : passed to :func:`sweep` (the
+        draws go to ``output``, the delta-method points to ``output/delta``)
+
+    Returns
+    -------
+    MarginDistribution
+
+    Examples
+    --------
+    >>> md = margin_distribution(None, "identified.toml", 200, quantities="hopf,l1")   # doctest: +SKIP
+    >>> print(md)                                                                      # doctest: +SKIP
+    """
+    import pandas as pd
+
+    from .run import LazyExecutor, sweep
+
+    ui = _ui
+    if not 0 < level < 1:
+        raise OptionError(f"level must lie in (0, 1), got {level!r}.")
+    if not delta_step > 0:
+        raise OptionError(f"delta_step must be positive, got {delta_step!r}.")
+    ident = distribution if isinstance(distribution, IdentifiedModel) else read_identified_model(distribution)
+    model = ident.system if model is None else model
+    out = Path(output) if output is not None else None
+    with LazyExecutor(scheduler, workers, ui) as ex:
+        df = sweep(model, distribution=ident, n=n, seed=seed, quantities=quantities, scheduler=ex, output=out,
+                   resume=resume, progress=progress, _ui=ui, **options)
+        sd = ident.stderr
+        moved = [i for i in range(len(sd)) if sd[i] > 0]
+        rows = [ident.values.copy()]
+        for i in moved:
+            for sign in (1, -1):
+                r = ident.values.copy()
+                r[i] += sign * delta_step * sd[i]
+                rows.append(r)
+        pts = pd.DataFrame(np.array(rows), columns=list(ident.parameters))
+        dd = sweep(model, samples=pts, quantities=quantities, scheduler=ex,
+                   output=None if out is None else out / "delta", resume=resume, progress=progress, _ui=ui,
+                   **options)
+    ok = df["error"] == ""
+    numeric = [c for c in df.columns if c not in (*ident.parameters, "error", "criticality")]
+    a, b = (1 - level) / 2, (1 + level) / 2
+    z = _normal_ppf(b)
+    stats: dict[str, dict] = {}
+    for q in numeric:
+        v = df.loc[ok, q].to_numpy(dtype=float)
+        v = v[np.isfinite(v)]
+        sampled = {"n": int(v.size), "mean": float(v.mean()) if v.size else math.nan,
+                   "sd": float(v.std(ddof=1)) if v.size > 1 else math.nan,
+                   "lo": float(np.quantile(v, a)) if v.size else math.nan,
+                   "median": float(np.median(v)) if v.size else math.nan,
+                   "hi": float(np.quantile(v, b)) if v.size else math.nan}
+        val = dd[q].to_numpy(dtype=float)
+        g = np.zeros(len(sd))
+        for k, i in enumerate(moved):
+            g[i] = (val[1 + 2 * k] - val[2 + 2 * k]) / (2 * delta_step * sd[i])
+        s = float(math.sqrt(max(0.0, g @ ident.covariance @ g))) if np.all(np.isfinite(g)) else math.nan
+        stats[q] = {"sampled": sampled, "delta": {"value": float(val[0]), "sd": s, "gradient": g.tolist(),
+                                                  "lo": float(val[0] - z * s), "hi": float(val[0] + z * s)}}
+    p_sub = {}
+    if "l1" in df.columns:
+        l1 = df.loc[ok, "l1"].to_numpy(dtype=float)
+        l1 = l1[np.isfinite(l1)]
+        d = stats["l1"]["delta"]
+        p_sub = {"sampled": float(np.mean(l1 > 0)) if l1.size else math.nan, "count": int(np.sum(l1 > 0)),
+                 "n": int(l1.size),
+                 "delta": (_normal_cdf(d["value"] / d["sd"]) if d["sd"] > 0 else float(d["value"] > 0))}
+    fold_ex = {}
+    if "fold" in df.columns and "hopf" in df.columns:
+        hopf = df.loc[ok, "hopf"].to_numpy(dtype=float)
+        fold = df.loc[ok, "fold"].to_numpy(dtype=float)
+        onset = np.where(np.isfinite(fold), np.fmin(fold, hopf), hopf)
+        onset = onset[np.isfinite(onset)]
+        d = stats["fold"]["delta"]
+        fold_ex = {"probability": 0.95, "sampled": float(np.quantile(onset, 0.05)) if onset.size else math.nan,
+                   "delta": float(d["value"] - _normal_ppf(0.95) * d["sd"]), "n": int(onset.size)}
+    result = MarginDistribution(identification=ident, samples=df, delta_samples=dd, level=level, stats=stats,
+                                p_subcritical=p_sub, fold_exceeded=fold_ex, n_failed=int((~ok).sum()),
+                                seed=int(seed))
+    if out is not None:
+        (out / "margin.json").write_text(json.dumps(result.to_dict(), indent=1) + "\n")
+    return result
