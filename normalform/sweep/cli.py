@@ -60,6 +60,8 @@ def add_sweep_command(subparsers) -> Any:
                    help="Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: start a local cluster)")
     p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--chunk-size", type=int, help="samples per task and per output file")
+    p.add_argument("--continuation", action="append", metavar="NAME=VALUE",
+                   help="a ContinuationSettings field of the fold continuation, e.g. ntst=20 (repeatable)")
     p.add_argument("--output", "-o", metavar="DIR", help="write chunk files into DIR (default: CSV to stdout)")
     p.add_argument("--resume", action="store_true", help="keep the chunks already in --output DIR")
     p.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="chunk file format (default parquet)")
@@ -69,6 +71,23 @@ def add_sweep_command(subparsers) -> Any:
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bar on stderr (default: when stderr is a terminal)")
     return p
+
+
+def _settings(items) -> dict[str, float | int]:
+    """``NAME=VALUE`` pairs with numeric values (``int`` when written as one, else ``float``)."""
+    import re
+
+    out: dict[str, float | int] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        name, value = name.strip(), value.strip()
+        if not sep or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+            raise OptionError(f"--continuation expects NAME=VALUE (e.g. ntst=20), got {item!r}.")
+        try:
+            out[name] = int(value) if re.fullmatch(r"[+-]?[0-9]+", value) else float(value)
+        except ValueError:
+            raise OptionError(f"--continuation {item!r}: {value!r} is not a number.") from None
+    return out
 
 
 def _check_plot(path: str | None, ui: Interface) -> None:
@@ -92,11 +111,21 @@ def _check_plot(path: str | None, ui: Interface) -> None:
 def run_sweep(args) -> int | None:
     if getattr(args, "command", None) != "sweep":
         return None
+    try:
+        return _run(args)
+    except KeyboardInterrupt:
+        where = (f"the chunks finished so far are in {args.output}; run the same command with --resume to "
+                 "compute only the missing ones") if args.output else "nothing was written (no --output)"
+        print(f"normalform sweep: interrupted; {where}.", file=sys.stderr)
+        return 130
+
+
+def _run(args) -> int:
     from .run import sweep
 
     ui = Interface("cli")
     _check_plot(args.plot, ui)
-    common = dict(order=args.order, state=args.state, parameter=args.parameter, bracket=args.bracket,
+    common = dict(continuation=_settings(args.continuation), order=args.order, state=args.state, parameter=args.parameter, bracket=args.bracket,
                   scheduler=args.scheduler, workers=args.workers, chunk_size=args.chunk_size, progress=args.progress,
                   _ui=ui)
     if args.distribution is not None:

@@ -19,6 +19,7 @@ import math
 import os
 import sys
 import time
+import weakref
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +37,9 @@ from .store import FORMATS, SweepStore
 __all__ = ["sweep", "finish_frame", "Executor", "executor", "LazyExecutor", "DEFAULT_QUANTITIES"]
 
 DEFAULT_QUANTITIES = "hopf,omega,l1,criticality"
+
+# per System: reference Hopf points and compiled kernel sets, reused by later sweeps of the same model
+_CACHE: "weakref.WeakKeyDictionary[Any, dict]" = weakref.WeakKeyDictionary()
 EXTRA_HINT = "install the sweep extra: pip install 'normalform[sweep]'"
 
 
@@ -289,13 +293,13 @@ def sweep(
     from .. import __version__
     from ..continuation import ContinuationSettings
     from ..linear import CONVENTION, _resolve_parameter, hopf_point
-    from ..model import load_model
+    from .uncertainty import load_sweep_model
 
     if format not in FORMATS:
         raise OptionError(f"{ui.opt('format')} must be one of {', '.join(FORMATS)}, got {format!r}.")
     if format == "parquet" and output is not None:
         require("pyarrow")
-    system = load_model(model)
+    system = load_sweep_model(model)
     parameter = _resolve_parameter(system, parameter)
     qs = parse_quantities(quantities, ui)
     need = max((q.min_order for q in qs if q.needs_normal_form), default=3)
@@ -353,12 +357,18 @@ def sweep(
 
     # ---- the Hopf point at the reference values (the start of every Newton run)
     ref_values = dict(zip(dist.parameters, map(float, dist.values))) if dist is not None else {}
-    try:
-        hp0 = hopf_point(system, parameter, bracket, parameter_values=ref_values or None)
-        if hp0.kind != "simple":
+    cache = _CACHE.setdefault(system, {})
+    ref_key = ("hopf", parameter, bracket, tuple(sorted(ref_values.items())))
+    if ref_key in cache:
+        hp0 = cache[ref_key]
+    else:
+        try:
+            hp0 = hopf_point(system, parameter, bracket, parameter_values=ref_values or None)
+            if hp0.kind != "simple":
+                hp0 = None
+        except NormalFormError:
             hp0 = None
-    except NormalFormError:
-        hp0 = None
+        cache[ref_key] = hp0
     names = samples_set.names
     probes = [dict(zip(names, samples_set.values[i])) for i in {0, samples_set.n - 1}]
     linear = linear_part_parameters(system, names, hp0, ref_values, probes) if vectorise else names
@@ -408,8 +418,11 @@ def sweep(
                 kernel_cols["omega"] = np.full(n_total, hp0.omega)
         nfq = [q for q in kernel_qs if q.needs_normal_form]
         if nfq:
-            ref_sys = system.with_defaults(**ref_values) if ref_values else system
-            kq = KernelQuantities(ref_sys, hp0, int(order), names, nfq, state)
+            kq_key = ("kernels", ref_key, int(order), names, tuple(nfq), state)
+            kq = cache.get(kq_key)
+            if kq is None:
+                ref_sys = system.with_defaults(**ref_values) if ref_values else system
+                kq = cache[kq_key] = KernelQuantities(ref_sys, hp0, int(order), names, nfq, state)
             kernel_cols.update(kq({nm: samples_set.column(nm) for nm in names}, n_total))
     t_kernel = time.perf_counter() - t_kernel
 

@@ -33,7 +33,8 @@ import numpy as np
 from ..errors import ModelFileError, OptionError
 from .spec import Interface
 
-__all__ = ["IdentifiedModel", "read_identified_model", "MarginDistribution", "margin_distribution"]
+__all__ = ["IdentifiedModel", "read_identified_model", "load_sweep_model", "MarginDistribution",
+           "margin_distribution"]
 
 
 @dataclass(frozen=True)
@@ -155,6 +156,47 @@ def read_identified_model(path: str | Path) -> IdentifiedModel:
     return IdentifiedModel(system=system, method=method, parameters=tuple(names), values=values, stderr=stderr,
                            covariance=0.5 * (C + C.T), data=tuple(map(str, files)), path=where,
                            sha256=hashlib.sha256(raw).hexdigest())
+
+
+_MODELS: dict[str, tuple[str, Any]] = {}
+
+
+def load_sweep_model(source: Any):
+    """:func:`normalform.load_model`, also accepting an identified model file (its model part).
+
+    A file loaded before (same path and content) gives the same System object, whose compiled
+    kernels are then reused.
+    """
+    from ..model import load_model
+
+    if not isinstance(source, (str, Path)) or not Path(source).is_file():
+        return load_model(source)
+    key = str(Path(source).resolve())
+    sha = hashlib.sha256(Path(source).read_bytes()).hexdigest()
+    hit = _MODELS.get(key)
+    if hit is not None and hit[0] == sha:
+        return hit[1]
+    system = _load_file(source)
+    if len(_MODELS) > 16:
+        _MODELS.clear()
+    _MODELS[key] = (sha, system)
+    return system
+
+
+def _load_file(source):
+    from ..model import load_model
+
+    try:
+        return load_model(source)
+    except ModelFileError:
+        if isinstance(source, (str, Path)) and Path(source).suffix == ".toml" and Path(source).is_file():
+            try:
+                has_table = "identification" in tomllib.loads(Path(source).read_text())
+            except (tomllib.TOMLDecodeError, UnicodeDecodeError):
+                has_table = False
+            if has_table:
+                return read_identified_model(source).system
+        raise
 
 
 # ---------------------------------------------------------------------- the margin
