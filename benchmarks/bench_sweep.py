@@ -75,35 +75,42 @@ def kernels(n_side: int):
           f"{'met' if t_k * 1e6 / N < 1 else 'NOT met'} (kernel), {'met' if t_s1 * 1e6 / N < 1 else 'NOT met'} (sweep)")
 
 
-def folds(n_samples: int):
+def folds(n_samples: int, repeat: int):
     from distributed import Client, LocalCluster
 
     grid = ["k_a2=600:900:2", f"k_a3=4000:5500:{max(1, n_samples // 2)}"]
     n = 2 * max(1, n_samples // 2)
     kw = dict(quantities="fold", chunk_size=1)
-    res = {}
+    clients, start = {}, {}
     for w in (1, 2):
         t0 = time.perf_counter()
         cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True, dashboard_address=":0")
-        client = Client(cluster)
-        t_start = time.perf_counter() - t0
-        sweep(RIG, ["k_a2=700:800:2"], scheduler=client, **kw)  # warm-up: imports and kernels in each worker
-        t0 = time.perf_counter()
-        df = sweep(RIG, grid, scheduler=client, **kw)
-        res[w] = (time.perf_counter() - t0, t_start, df)
-        client.close()
-        cluster.close()
-    t0 = time.perf_counter()
-    here = sweep(RIG, grid, scheduler="synchronous", **kw)
-    t_here = time.perf_counter() - t0
-    assert np.allclose(res[1][2]["fold"], here["fold"], rtol=1e-12) and np.allclose(res[2][2]["fold"], here["fold"])
-    print(f"\n2. fold speeds by continuation (NTST 40), {n} samples, one task each")
-    print(f"   {'executor':28s} {'seconds':>8s} {'samples/s':>10s} {'cluster start-up':>17s}")
-    print(f"   {'this process (loop)':28s} {t_here:8.2f} {n / t_here:10.3f} {'-':>17s}")
+        clients[w] = Client(cluster)
+        start[w] = time.perf_counter() - t0
+        sweep(RIG, ["k_a2=700:800:2"], scheduler=clients[w], **kw)  # warm-up: imports and kernels in each worker
+    runs = {"here": [], 1: [], 2: []}
+    frames = {}
+    for _ in range(repeat):  # interleaved, so that a change of the machine's load hits every executor
+        for key in ("here", 1, 2):
+            t0 = time.perf_counter()
+            df = sweep(RIG, grid, scheduler="synchronous" if key == "here" else clients[key], **kw)
+            runs[key].append(time.perf_counter() - t0)
+            frames[key] = df
     for w in (1, 2):
-        t, ts, _ = res[w]
-        print(f"   {f'local cluster, {w} worker' + ('s' if w > 1 else ''):28s} {t:8.2f} {n / t:10.3f} {ts:16.2f}s")
-    print(f"   speed-up 2 workers / 1 worker = {res[1][0] / res[2][0]:.2f} (ideal 2; the machine has 2 cores)")
+        clients[w].close()
+        clients[w].cluster.close()
+    for key in (1, 2):
+        assert np.allclose(frames[key]["fold"], frames["here"]["fold"], rtol=1e-12)
+    busy = {k: sum(m["seconds"] for m in f.attrs["normalform"]["computed_by"].values()) for k, f in frames.items()}
+    print(f"\n2. fold speeds by continuation (NTST 40), {n} samples, one task each (best of {repeat}, interleaved)")
+    print(f"   {'executor':28s} {'seconds':>8s} {'samples/s':>10s} {'in tasks':>9s} {'cluster start-up':>17s}")
+    t = min(runs["here"])
+    print(f"   {'this process (loop)':28s} {t:8.2f} {n / t:10.3f} {busy['here']:8.2f}s {'-':>17s}")
+    for w in (1, 2):
+        t = min(runs[w])
+        print(f"   {f'local cluster, {w} worker' + ('s' if w > 1 else ''):28s} {t:8.2f} {n / t:10.3f} "
+              f"{busy[w]:8.2f}s {start[w]:16.2f}s")
+    print(f"   speed-up 2 workers / 1 worker = {min(runs[1]) / min(runs[2]):.2f} (ideal 2; the machine has 2 cores)")
 
 
 def overhead(n: int):
@@ -123,21 +130,30 @@ def overhead(n: int):
             prev = hp
         return out
 
-    plain()
-    t_plain, ref = best(plain, 2)
-    t_sync, df = best(lambda: sweep(RIG, grid, quantities="hopf,l1", scheduler="synchronous"), 2)
-    assert np.allclose(df["l1"], [r[1] for r in ref], rtol=1e-10)
     cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0")
     client = Client(cluster)
+    ref = plain()
     sweep(RIG, grid, quantities="hopf,l1", scheduler=client)  # warm-up
-    t_dask, _ = best(lambda: sweep(RIG, grid, quantities="hopf,l1", scheduler=client), 2)
-    t_dask1, _ = best(lambda: sweep(RIG, grid, quantities="hopf,l1", scheduler=client, chunk_size=1), 2)
+    cases = {"plain loop (same calls)": plain,
+             "sweep in this process": lambda: sweep(RIG, grid, quantities="hopf,l1", scheduler="synchronous"),
+             "sweep on Dask, 1 worker, default chunks": lambda: sweep(RIG, grid, quantities="hopf,l1", scheduler=client),
+             "sweep on Dask, 1 worker, 1 sample/task":
+                 lambda: sweep(RIG, grid, quantities="hopf,l1", scheduler=client, chunk_size=1)}
+    times = {k: [] for k in cases}
+    for _ in range(3):  # interleaved best of 3
+        for k, f in cases.items():
+            t0 = time.perf_counter()
+            out = f()
+            times[k].append(time.perf_counter() - t0)
+            if k == "sweep in this process":
+                assert np.allclose(out["l1"], [r[1] for r in ref], rtol=1e-10)
     client.close()
     cluster.close()
+    t_plain = min(times["plain loop (same calls)"])
     print(f"\n3. overhead on {n} samples over k_a (engine path: Newton from the neighbour + order-3 normal form)")
     print(f"   {'what':46s} {'seconds':>8s} {'ms/sample':>10s} {'overhead':>9s}")
-    for label, t in (("plain loop (same calls)", t_plain), ("sweep in this process", t_sync),
-                     ("sweep on Dask, 1 worker, default chunks", t_dask), ("sweep on Dask, 1 worker, 1 sample/task", t_dask1)):
+    for label, ts in times.items():
+        t = min(ts)
         print(f"   {label:46s} {t:8.3f} {1e3 * t / n:10.2f} {t / t_plain:8.2f}x")
 
 
@@ -146,7 +162,7 @@ def main():
     ap.add_argument("--quick", action="store_true", help="smaller sizes")
     a = ap.parse_args()
     kernels(300 if a.quick else 1000)
-    folds(4 if a.quick else 8)
+    folds(4 if a.quick else 8, 1 if a.quick else 2)
     overhead(30 if a.quick else 100)
 
 

@@ -27,7 +27,7 @@ from conftest import MODELS
 pytest.importorskip("pyarrow")
 
 RIG = str(MODELS / "flutter_rig.py")
-A2, B3 = 8.41498836514642e-7, 4.5500633998122e-5  # l1 = A2 k_a2^2 - B3 k_a3 (README, notes: -4.5501e-5, 8.4150e-7)
+A2, B3 = 8.41498836514642e-7, 4.5500633998122e-5  # l1 = A2 k_a2^2 - B3 k_a3 on the rig (issue 15, README)
 GRID = ["k_a2=0:1500:61", "k_a3=-2000:8000:51"]
 
 

@@ -51,6 +51,20 @@ def _figure(ax):
     return ax.figure, ax
 
 
+def _map_axes(df, column, x, y, ax, what):
+    """Grid values of ``column``, and axes labelled with the two parameters (grey = failed samples)."""
+    names = _names(df)
+    x = x or (names[0] if len(names) > 0 else None)
+    y = y or (names[1] if len(names) > 1 else None)
+    xs, ys, Z = grid_of(df, column, x, y)
+    fig, ax = _figure(ax)
+    ax.set_facecolor("0.8")
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.set_title(_title(df, what))
+    return xs, ys, Z, fig, ax
+
+
 def _title(df, what: str) -> str:
     model = ((df.attrs.get("normalform") or {}).get("inputs", {}).get("model") or {}).get("name")
     return f"{what} of {model}" if model else what
@@ -71,10 +85,7 @@ def criticality_map(df, x: str | None = None, y: str | None = None, *, ax=None):
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    xs, ys, Z = grid_of(df, "l1", x, y)
-    x, y = x or _names(df)[0], y or _names(df)[1]
-    fig, ax = _figure(ax)
-    ax.set_facecolor("0.8")
+    xs, ys, Z, fig, ax = _map_axes(df, "l1", x, y, ax, "Criticality map")
     finite = Z[np.isfinite(Z)]
     m = float(np.abs(finite).max()) if finite.size and np.abs(finite).max() > 0 else 1.0
     mesh = ax.pcolormesh(xs, ys, np.ma.masked_invalid(Z), cmap="RdBu_r", norm=TwoSlopeNorm(0.0, -m, m),
@@ -88,9 +99,6 @@ def criticality_map(df, x: str | None = None, y: str | None = None, *, ax=None):
     if np.isnan(Z).any():
         handles.append(Patch(color="0.8", label="failed sample"))
     ax.legend(handles=handles, loc="best", fontsize=8, framealpha=0.9)
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
-    ax.set_title(_title(df, "Criticality map"))
     return fig
 
 
@@ -107,10 +115,7 @@ def flutter_boundary_map(df, x: str | None = None, y: str | None = None, *, spee
     """
     from matplotlib.lines import Line2D
 
-    xs, ys, Z = grid_of(df, "hopf", x, y)
-    x, y = x or _names(df)[0], y or _names(df)[1]
-    fig, ax = _figure(ax)
-    ax.set_facecolor("0.8")
+    xs, ys, Z, fig, ax = _map_axes(df, "hopf", x, y, ax, "Flutter-boundary map")
     cf = ax.contourf(xs, ys, np.ma.masked_invalid(Z), levels=12, cmap="viridis")
     cb = fig.colorbar(cf, ax=ax)
     cb.set_label("flutter speed (hopf)")
@@ -123,16 +128,13 @@ def flutter_boundary_map(df, x: str | None = None, y: str | None = None, *, spee
             ax.contour(xs, ys, Z, levels=[speed], colors="r", linewidths=2.5)
         handles.append(Line2D([], [], color="r", lw=2.5, label=f"flutter boundary at {speed:g}"))
         if "fold" in df.columns:
-            _, _, F = grid_of(df, "fold", x, y)
+            _, _, F = grid_of(df, "fold", ax.get_xlabel(), ax.get_ylabel())
             ff = F[np.isfinite(F)]
             if ff.size and ff.min() < speed < ff.max():
                 ax.contour(xs, ys, F, levels=[speed], colors="r", linewidths=1.5, linestyles="--")
                 handles.append(Line2D([], [], color="r", lw=1.5, ls="--", label=f"fold of cycles at {speed:g}"))
     if handles:
         ax.legend(handles=handles, loc="best", fontsize=8, framealpha=0.9)
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
-    ax.set_title(_title(df, "Flutter-boundary map"))
     return fig
 
 

@@ -27,7 +27,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import (ClusterError, HopfNotFoundError, MissingDependencyError, ModelError, NormalFormError,
+from ..errors import (ClusterError, HopfNotFoundError, MissingDependencyError, NormalFormError,
                       OptionError, OutputError)
 from .compute import CRITICALITY, ChunkJob, KernelQuantities, linear_part_parameters, register_system, run_chunk
 from .spec import (Interface, SampleSet, digest, file_samples, grid_samples, model_identity, parse_over,
