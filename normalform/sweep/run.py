@@ -15,6 +15,7 @@ less time than starting workers).  Dask re-runs the tasks of a worker that dies.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import sys
@@ -200,9 +201,10 @@ def _resolve_samples(system, over, samples, distribution, n, seed, ui):
         seed = 0 if seed is None else seed
         if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
             raise OptionError(f"{ui.opt('seed')} must be a non-negative integer, got {seed!r}.")
-        s = SampleSet("distribution", dist.parameters, dist.sample(int(n), int(seed)),
+        draws = dist.sample(int(n), int(seed))
+        s = SampleSet("distribution", dist.parameters, draws,
                       {"kind": "distribution", "path": dist.path, "sha256": dist.sha256, "n": int(n),
-                       "seed": int(seed)})
+                       "seed": int(seed), "draws_sha256": hashlib.sha256(draws.tobytes()).hexdigest()})
     if n is not None and distribution is None:
         raise OptionError(f"{ui.opt('n')} and {ui.opt('seed')} apply to {ui.opt('distribution')} only.")
     return s, dist
@@ -380,9 +382,10 @@ def sweep(
     kernel_qs = tuple(q for q in qs if not linear and q.kind != "fold")
     engine_qs = tuple(q for q in qs if linear or q.kind == "fold")
     n_total = samples_set.n
-    n_workers = (workers or os.cpu_count() or 1) if sched in (None, "local") else 2
+    if chunk_size is None and resume:  # keep the chunking of the run being resumed
+        chunk_size = _previous_chunk_size(Path(output))
     if chunk_size is None:
-        chunk_size = _default_chunk_size(samples_set, linear, engine_qs, want_fold, n_workers)
+        chunk_size = _default_chunk_size(samples_set, linear, engine_qs, want_fold)
     n_chunks = math.ceil(n_total / chunk_size)
     window = float(fold_window) if fold_window is not None else (
         max(0.02 * abs(hp0.value), 1e-3) if hp0 is not None else 0.5)
@@ -514,14 +517,15 @@ def sweep(
     return df
 
 
-def _default_chunk_size(samples: SampleSet, linear, engine_qs, want_fold: bool, n_workers: int) -> int:
-    """Kernel-only: 10^5 rows per file.  Engine: about four chunks per worker, at most 8 samples
-    with folds (continuations balance better in small tasks) or 256 without; without folds a grid
-    chunk holds whole runs of samples that share their linear-part values (one normal form each)."""
+def _default_chunk_size(samples: SampleSet, linear, engine_qs, want_fold: bool) -> int:
+    """Kernel-only: 10^5 rows per file.  Engine: about 16 chunks (whatever the machine, so that a
+    sweep can be resumed elsewhere), at most 8 samples with folds (continuations balance better in
+    small tasks) or 256 without; without folds a grid chunk holds whole runs of samples that share
+    their linear-part values (one normal form each)."""
     n = samples.n
     if not engine_qs:
         return 100_000
-    target = max(1, math.ceil(n / (4 * n_workers)))
+    target = max(1, math.ceil(n / 16))
     if want_fold:
         return min(8, target)
     target = min(256, target)
@@ -530,6 +534,17 @@ def _default_chunk_size(samples: SampleSet, linear, engine_qs, want_fold: bool, 
         run = int(np.prod(samples.shape[last + 1:], dtype=np.int64)) if last + 1 < len(samples.shape) else 1
         return run * max(1, round(target / run))
     return target
+
+
+def _previous_chunk_size(directory: Path) -> int | None:
+    import json
+
+    from .store import MANIFEST
+
+    try:
+        return int(json.loads((directory / MANIFEST).read_text())["inputs"]["chunk_size"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 def _rows(i, chunk_size, n_total):
