@@ -10,12 +10,15 @@ Run: ``python benchmarks/bench_sweep.py`` (``--quick`` for smaller sizes).  Prin
 3. the overhead of the sweep/Dask layers against a plain loop of the same per-sample work
    (Newton from the neighbour + normal form) on 100 samples over k_a (the engine path).
 
-The machine is shared and noisy: compare ratios measured in one run.
+The machine is shared and noisy: compare ratios measured in one run.  Dask workers run with
+OMP/OPENBLAS_NUM_THREADS=1, which on a loaded 2-core machine makes the many small dense solves of
+the engine path faster than in a process with threaded BLAS (seen in section 3).
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import tempfile
 import time
@@ -84,7 +87,8 @@ def folds(n_samples: int, repeat: int):
     clients, start = {}, {}
     for w in (1, 2):
         t0 = time.perf_counter()
-        cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True, dashboard_address=":0")
+        cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR)
         clients[w] = Client(cluster)
         start[w] = time.perf_counter() - t0
         sweep(RIG, ["k_a2=700:800:2"], scheduler=clients[w], **kw)  # warm-up: imports and kernels in each worker
@@ -130,13 +134,15 @@ def overhead(n: int):
             prev = hp
         return out
 
-    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0")
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0",
+                           silence_logs=logging.ERROR)
     client = Client(cluster)
     ref = plain()
     sweep(RIG, grid, quantities="hopf,l1", scheduler=client)  # warm-up
     cases = {"plain loop (same calls)": plain,
              "sweep in this process": lambda: sweep(RIG, grid, quantities="hopf,l1", scheduler="synchronous"),
-             "sweep on Dask, 1 worker, default chunks": lambda: sweep(RIG, grid, quantities="hopf,l1", scheduler=client),
+             "sweep on Dask, 1 worker, default chunks":
+                 lambda: sweep(RIG, grid, quantities="hopf,l1", scheduler=client),
              "sweep on Dask, 1 worker, 1 sample/task":
                  lambda: sweep(RIG, grid, quantities="hopf,l1", scheduler=client, chunk_size=1)}
     times = {k: [] for k in cases}

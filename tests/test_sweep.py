@@ -68,7 +68,8 @@ def test_kernel_grid_l1_closed_form_and_criticality_curve(grid, flutter_rig):
     assert np.all(crit[off & (k3 < curve)] == "subcritical")
     assert np.all(crit[off & (k3 > curve)] == "supercritical")
     assert crit[(k2 == 0) & (k3 == 0)][0] == "degenerate"  # l1 = 0 exactly at the origin
-    per_column = df.assign(sub=crit == "subcritical").groupby("k_a2")["sub"].apply(lambda s: int(np.sum(np.diff(s) != 0)))
+    switches = lambda s: int(np.sum(np.diff(s.to_numpy()) != 0))  # noqa: E731
+    per_column = df.assign(sub=crit == "subcritical").groupby("k_a2")["sub"].apply(switches)
     assert set(per_column[per_column.index > 20].tolist()) <= {0, 1}
     assert per_column.sum() > 20  # the curve crosses the grid in many columns
 

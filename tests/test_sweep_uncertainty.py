@@ -79,8 +79,7 @@ def test_identified_model_file_is_checked(tmp_path, flutter_rig, k3_file):
         (["k_a3"], [5007.38], [[1.0, 0.0]], [1.0], "covariance must be a 1 x 1 table"),
     ]
     for names, vals, C, se, msg in bad:
-        p = write_identified_model(tmp_path / "bad.toml", flutter_rig, names, vals, np.array(C, dtype=object)
-                                   if len(C[0]) != len(names) else C, stderr=se)
+        p = write_identified_model(tmp_path / "bad.toml", flutter_rig, names, vals, C, stderr=se)
         with pytest.raises(ModelFileError, match=msg):
             read_identified_model(p)
     p = write_identified_model(tmp_path / "u.toml", flutter_rig, ["k_a3"], [5007.38], [[1.0]])
@@ -218,7 +217,8 @@ def test_margin_distribution_on_the_model1_identification(model1, tmp_path):
         assert 0.4 < s["sd"] / d["sd"] < 2.0, q
     assert (df["fold"] < df["hopf"]).all() and md.p_subcritical["sampled"] == 1.0 and md.p_subcritical["delta"] > 0.99
     fe = md.fold_exceeded
-    assert fe["sampled"] == pytest.approx(np.quantile(df["fold"], 0.05)) and fe["sampled"] < md.stats["fold"]["sampled"]["median"]
+    assert fe["sampled"] == pytest.approx(np.quantile(df["fold"], 0.05))
+    assert fe["sampled"] < md.stats["fold"]["sampled"]["median"]
     assert fe["delta"] == pytest.approx(md.stats["fold"]["delta"]["value"] - 1.6448536269514722
                                         * md.stats["fold"]["delta"]["sd"])
     doc = json.loads((out / "margin.json").read_text())

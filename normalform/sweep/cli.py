@@ -64,7 +64,8 @@ def add_sweep_command(subparsers) -> Any:
                    help="a ContinuationSettings field of the fold continuation, e.g. ntst=20 (repeatable)")
     p.add_argument("--output", "-o", metavar="DIR", help="write chunk files into DIR (default: CSV to stdout)")
     p.add_argument("--resume", action="store_true", help="keep the chunks already in --output DIR")
-    p.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="chunk file format (default parquet)")
+    p.add_argument("--format", choices=("parquet", "csv"), default="parquet",
+                   help="chunk file format (default parquet)")
     p.add_argument("--plot", metavar="FILE", help="save a figure: criticality map (l1 over two parameters), "
                                                   "flutter-boundary map (hopf), or the margin histogram")
     p.add_argument("--speed", type=float, help="operating speed drawn as the flutter boundary in the --plot map")
@@ -125,7 +126,8 @@ def _run(args) -> int:
 
     ui = Interface("cli")
     _check_plot(args.plot, ui)
-    common = dict(continuation=_settings(args.continuation), order=args.order, state=args.state, parameter=args.parameter, bracket=args.bracket,
+    common = dict(continuation=_settings(args.continuation), order=args.order, state=args.state,
+                  parameter=args.parameter, bracket=args.bracket,
                   scheduler=args.scheduler, workers=args.workers, chunk_size=args.chunk_size, progress=args.progress,
                   _ui=ui)
     if args.distribution is not None:

@@ -92,7 +92,8 @@ def criticality_map(df, x: str | None = None, y: str | None = None, *, ax=None):
                          shading="nearest")
     cb = fig.colorbar(mesh, ax=ax)
     cb.set_label("first Lyapunov coefficient l1")
-    handles = [Patch(color="#b2182b", label="subcritical (l1 > 0)"), Patch(color="#2166ac", label="supercritical (l1 < 0)")]
+    handles = [Patch(color="#b2182b", label="subcritical (l1 > 0)"),
+               Patch(color="#2166ac", label="supercritical (l1 < 0)")]
     if finite.size and finite.min() < 0 < finite.max():
         ax.contour(xs, ys, Z, levels=[0.0], colors="k", linewidths=2.0)
         handles.insert(0, Line2D([], [], color="k", lw=2.0, label="l1 = 0"))
