@@ -6,7 +6,8 @@ Run: ``python benchmarks/bench_sweep.py`` (``--quick`` for smaller sizes).  Prin
    random points beside the hand-written numpy closed form (the floor for any evaluator), and
    the whole ``sweep`` of a 1000 x 1000 grid (planning, kernels, DataFrame; with Parquet output);
 2. fold speeds (one continuation per sample) on a local cluster of 1 and of 2 workers (warmed
-   up; cluster start-up reported apart), their ratio, and the same samples in one process;
+   up; cluster start-up reported apart), their ratio, the same samples in one process, and in a
+   plain process pool of 1 and 2 processes (what the machine gives two processes right now);
 3. the overhead of the sweep/Dask layers against a plain loop of the same per-sample work
    (Newton from the neighbour + normal form) on 100 samples over k_a (the engine path).
 
@@ -78,6 +79,18 @@ def kernels(n_side: int):
           f"{'met' if t_k * 1e6 / N < 1 else 'NOT met'} (kernel), {'met' if t_s1 * 1e6 / N < 1 else 'NOT met'} (sweep)")
 
 
+def _plain_fold(k23):
+    """One fold continuation in a plain process (the reference for what two processes can gain)."""
+    from normalform.continuation import ContinuationSettings
+    from normalform.sweep.compute import fold_speed
+
+    rig = _plain_fold.__dict__.setdefault("rig", load_model(RIG))
+    hp = _plain_fold.__dict__.setdefault("hp", hopf_point(rig))
+    hp = refine_hopf(rig, "U", hp.value, parameter_values={"k_a2": k23[0], "k_a3": k23[1]}, guess=hp.equilibrium,
+                     omega=hp.omega)
+    return fold_speed(rig, hp, window=max(0.02 * hp.value, 1e-3), lo=5.0, settings=ContinuationSettings())
+
+
 def folds(n_samples: int, repeat: int):
     from distributed import Client, LocalCluster
 
@@ -92,14 +105,26 @@ def folds(n_samples: int, repeat: int):
         clients[w] = Client(cluster)
         start[w] = time.perf_counter() - t0
         sweep(RIG, ["k_a2=700:800:2"], scheduler=clients[w], **kw)  # warm-up: imports and kernels in each worker
-    runs = {"here": [], 1: [], 2: []}
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    samples = [(k2, k3) for k2 in (600.0, 900.0) for k3 in np.linspace(4000, 5500, n // 2)]
+    pools = {w: ProcessPoolExecutor(max_workers=w, mp_context=multiprocessing.get_context("spawn")) for w in (1, 2)}
+    for w, pool in pools.items():
+        list(pool.map(_plain_fold, samples[:w]))  # warm-up
+    runs = {"here": [], 1: [], 2: [], "p1": [], "p2": []}
     frames = {}
     for _ in range(repeat):  # interleaved, so that a change of the machine's load hits every executor
-        for key in ("here", 1, 2):
+        for key in ("here", 1, 2, "p1", "p2"):
             t0 = time.perf_counter()
-            df = sweep(RIG, grid, scheduler="synchronous" if key == "here" else clients[key], **kw)
+            if key in ("p1", "p2"):
+                plain = list(pools[int(key[1])].map(_plain_fold, samples))
+            else:
+                frames[key] = sweep(RIG, grid, scheduler="synchronous" if key == "here" else clients[key], **kw)
             runs[key].append(time.perf_counter() - t0)
-            frames[key] = df
+    for pool in pools.values():
+        pool.shutdown()
+    assert np.allclose(plain, frames["here"]["fold"], rtol=1e-12)
     for w in (1, 2):
         clients[w].close()
         clients[w].cluster.close()
@@ -114,7 +139,11 @@ def folds(n_samples: int, repeat: int):
         t = min(runs[w])
         print(f"   {f'local cluster, {w} worker' + ('s' if w > 1 else ''):28s} {t:8.2f} {n / t:10.3f} "
               f"{busy[w]:8.2f}s {start[w]:16.2f}s")
-    print(f"   speed-up 2 workers / 1 worker = {min(runs[1]) / min(runs[2]):.2f} (ideal 2; the machine has 2 cores)")
+    for w in (1, 2):
+        t = min(runs[f"p{w}"])
+        print(f"   {f'plain process pool, {w} proc.':28s} {t:8.2f} {n / t:10.3f} {'-':>9s} {'-':>17s}")
+    print(f"   speed-up 2 workers / 1 worker = {min(runs[1]) / min(runs[2]):.2f}; the machine gave two plain "
+          f"processes {min(runs['p1']) / min(runs['p2']):.2f} (ideal 2 on 2 idle cores)")
 
 
 def overhead(n: int):
@@ -164,6 +193,7 @@ def overhead(n: int):
 
 
 def main():
+    logging.getLogger("distributed").setLevel(logging.ERROR)
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes")
     a = ap.parse_args()
