@@ -77,9 +77,10 @@ class Cluster:
                 p.terminate()
         for p in [*self.workers.values(), self.scheduler]:
             try:
-                p.wait(timeout=20)
+                p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 p.kill()
+                p.wait(timeout=10)
         self.log.close()
 
 
@@ -159,4 +160,3 @@ def test_worker_killed_mid_sweep_its_tasks_rerun(cluster, resumed):
     # the same numbers as the interrupted-and-resumed run of the previous test
     if "frame" in resumed:
         pd.testing.assert_frame_equal(df, resumed["frame"], check_exact=False, rtol=1e-10)
-    cluster.start_worker(killed["name"])  # leave two workers for anything that follows
