@@ -42,6 +42,7 @@ __all__ = [
     "InternalError",
     "IllConditionedWarning",
     "EquilibriumWarning",
+    "ClusterError",
 ]
 
 
@@ -168,3 +169,7 @@ class IllConditionedWarning(UserWarning):
 
 class EquilibriumWarning(UserWarning):
     """The equilibrium branch folds, or is lost, inside the parameter window: results cover part of it."""
+
+
+class ClusterError(NormalFormError, ConnectionError):
+    """A Dask cluster cannot be reached or started (wrong scheduler address, no workers)."""
