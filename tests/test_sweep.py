@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from normalform import (OptionError, OutputError, ParameterError, continue_from_hopf, hopf_point,
+from normalform import (OptionError, OutputPathError, ParameterError, continue_from_hopf, hopf_point,
                         invariant_coefficients)
 from normalform.cli import main
 from normalform.sweep import criticality_map, flutter_boundary_map, read_sweep, sweep
@@ -211,16 +211,16 @@ def test_unwritable_output_directory_before_any_work(tmp_path, capsys, no_work):
     assert code == 2 and "--output" in err and "cannot be written" in err
     assert main(["sweep", RIG, "--over", "k_a2=0:1:3", "--output", str(blocker)]) == 2
     assert "is a file" in capsys.readouterr().err
-    with pytest.raises(OutputError, match="output="):
+    with pytest.raises(OutputPathError, match="output="):
         sweep(RIG, ["k_a2=0:1:3"], output=blocker / "out")
 
 
 def test_output_directory_of_another_sweep_is_refused(tmp_path, capsys):
     out = tmp_path / "o"
     sweep(RIG, ["k_a2=0:1500:5"], quantities="l1", output=out)
-    with pytest.raises(OutputError, match="already holds this sweep .* pass resume=True"):
+    with pytest.raises(OutputPathError, match="already holds this sweep .* pass resume=True"):
         sweep(RIG, ["k_a2=0:1500:5"], quantities="l1", output=out)
-    with pytest.raises(OutputError, match="holds a different sweep"):
+    with pytest.raises(OutputPathError, match="holds a different sweep"):
         sweep(RIG, ["k_a2=0:1500:6"], quantities="l1", output=out, resume=True)
     assert main(["sweep", RIG, "--over", "k_a2=0:1500:5", "--quantities", "l1", "--output", str(out)]) == 2
     assert "pass --resume to compute only the missing chunks" in capsys.readouterr().err
