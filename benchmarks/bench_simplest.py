@@ -47,7 +47,7 @@ def main():
 
     print("\nFlutter rig: heave amplitude error |A_SNF / A_cont - 1| on the unstable branch")
     t = time.perf_counter()
-    br = continue_from_hopf(flutter, hp_f, to=20.0)
+    br = continue_from_hopf(flutter, hp_f, window=(14.0, 20.0))
     print(f"  (continuation: {time.perf_counter() - t:.2f} s, fold at {br.folds[0].value:.4f} m/s)")
     ifold = br.folds[0].index
     idx = np.unique(np.linspace(1, ifold, 14).astype(int))

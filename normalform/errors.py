@@ -92,3 +92,25 @@ class UncontrollableError(ControlDesignError):
 
 class IllConditionedWarning(UserWarning):
     """A computation is ill-conditioned (e.g. eigenvectors near a defective eigenvalue)."""
+
+
+class WrongSideError(NormalFormError, ValueError):
+    """The requested parameter window lies on the side of a bifurcation point where no branch is born.
+
+    ``.branch`` holds what was computed (the start point only).
+    """
+
+    def __init__(self, message: str, branch=None):
+        super().__init__(message)
+        self.branch = branch
+
+
+class CurveError(ConvergenceError):
+    """A two-parameter curve (Hopf, fold of cycles) stopped before its target.
+
+    ``.curve`` holds the part computed so far; ``.curve.status`` says why.
+    """
+
+    def __init__(self, message: str, curve=None):
+        super().__init__(message)
+        self.curve = curve

@@ -68,7 +68,7 @@ print("printed (3.26) minus derived P:", fs.paper_P - fs.P)
 cu = control_unfolding(rig_model)
 print(cu)
 U_speeds = [14.9, 15.3, 15.6, 16.0, 16.4, 16.5, 17.0, 17.5]
-branch = continue_from_hopf(rig_model, to=18.5, values=U_speeds)
+branch = continue_from_hopf(rig_model, window=(14.0, 18.5), values=U_speeds)  # down through the fold, back up
 jh = branch.state_names.index("h")
 
 

@@ -131,8 +131,8 @@ def test_report_defective_has_no_normal_form(capsys):
 
 def test_report_includes_the_fold(capsys):
     """`report --continue-to` continues the LCO branch: the flutter rig folds near 14.68 m/s."""
-    code, out, _ = run(capsys, "report", str(MODELS / "flutter_rig.py"), "--format", "json", "--continue-to", "20")
+    code, out, _ = run(capsys, "report", str(MODELS / "flutter_rig.py"), "--format", "json", "--continue-to", "14")
     folds = json.loads(out)["continuation"]["folds"]
     assert len(folds) == 1 and folds[0]["value"] == pytest.approx(14.68, abs=0.05)
-    code, out, _ = run(capsys, "report", str(MODELS / "flutter_rig.py"), "--continue-to", "20")
+    code, out, _ = run(capsys, "report", str(MODELS / "flutter_rig.py"), "--continue-to", "14")
     assert "fold of cycles at U = 14.68" in out

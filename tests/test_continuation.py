@@ -121,7 +121,7 @@ def flutter():
 def flutter_branch(flutter):
     hp = hopf_point(flutter)
     near = [hp.value - d for d in (0.4, 0.2, 0.1, 0.05)]
-    return continue_from_hopf(flutter, hp, to=20.0, values=[16.4, 15.0, *near])
+    return continue_from_hopf(flutter, hp, window=(14.0, 20.0), values=[16.4, 15.0, *near])
 
 
 # ---------------------------------------------------------------------- closed forms
@@ -369,8 +369,13 @@ def test_newton_failure_keeps_branch():
     assert b.status == "newton_failed" and len(b) > 10
     # the computed part is correct: mu = r^2 + sqrt 2 - sqrt(2 - r^2), ending at 2 + sqrt 2
     r2 = b.amplitudes[1:, 0] ** 2
-    # (written without the ill-conditioned sqrt(2 - r^2) near the end)
-    np.testing.assert_allclose((b.values[1:] - r2 - np.sqrt(2)) ** 2, 2 - r2, atol=1e-9)
+    # (written without the ill-conditioned sqrt(2 - r^2) near the end; within 1e-4 of the end
+    # the vector field is nearly singular (sqrt(2 - r^2)): allow the larger collocation error there)
+    lhs = (b.values[1:] - r2 - np.sqrt(2)) ** 2
+    far = 2 - r2 > 1e-4
+    assert far.sum() > 10
+    np.testing.assert_allclose(lhs[far], (2 - r2)[far], atol=1e-9)
+    np.testing.assert_allclose(lhs, 2 - r2, atol=1e-8)
     assert np.all(b.values[1:] - r2 - np.sqrt(2) <= 1e-9)
     assert b.values.max() == pytest.approx(2 + np.sqrt(2), abs=1e-3)
 

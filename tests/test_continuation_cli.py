@@ -63,7 +63,7 @@ def test_continue_flutter_json_has_the_fold(tmp_path):
 def test_continue_failure_still_writes_partial_branch(tmp_path):
     out = tmp_path / "part.csv"
     # the flutter branch folds at 14.68 m/s, below the bracket: it leaves at 15
-    args = parse(["continue", str(MODELS / "flutter_rig.py"), "--to", "20", "--bracket", "15", "25",
+    args = parse(["continue", str(MODELS / "flutter_rig.py"), "--window", "10", "20", "--bracket", "15", "25",
                   "-o", str(out)])
     with pytest.raises(ContinuationError, match="left the bracket.*written") as exc:
         run_continue(args)
@@ -82,6 +82,6 @@ def test_other_commands_are_ignored_and_report_hook(tmp_path):
     args = parse(["report", str(MODELS / "flutter_rig.py")])
     assert run_continue(args) is None
     assert report_continuation(nf.load_model(args.model), args) is None
-    args = parse(["report", str(MODELS / "flutter_rig.py"), "--continue-to", "20"])
+    args = parse(["report", str(MODELS / "flutter_rig.py"), "--continue-to", "14"])
     summary = report_continuation(nf.load_model(args.model), args)
     assert summary["folds"] and summary["folds"][0]["value"] == pytest.approx(14.68, abs=0.05)

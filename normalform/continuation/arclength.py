@@ -1,4 +1,4 @@
-"""Pseudo-arclength continuation of periodic orbits from a Hopf point.
+"""Pseudo-arclength continuation of periodic orbits from a Hopf point (or a period doubling).
 
 Method (Keller 1977, in *Applications of Bifurcation Theory*; Doedel, Keller & Kernevez 1991,
 Int. J. Bifurcation Chaos 1, 745-772; the AUTO-07P manual):
@@ -7,25 +7,43 @@ Int. J. Bifurcation Chaos 1, 745-772; the AUTO-07P manual):
   (:mod:`.collocation`), with the phase condition taken relative to the previous orbit.
 * **Weighted inner product** ``<u, v>_W = theta_x int_0^1 x.y dtau + theta_T T_u T_v +
   theta_p p_u p_v`` (``weights=``); tangents are unit vectors in this norm.
-* **Predictor** ``u + ds t``; **corrector**: Newton on ``F(u) = 0, <t, u - u_pred>_W = 0``
-  with the sparse Jacobian factorised by SuperLU.
-* **Step control**: the step grows by ``growth`` after an easy corrector (<= 3 iterations)
-  and shrinks after a hard one; a failed corrector, or an angle between consecutive
-  tangents above ``max_angle``, halves the step and retries.  Below ``ds_min`` the run
-  stops with a :class:`~.branch.ContinuationError` carrying the computed branch.
+* **Predictor** ``u + ds t``; **corrector**: Newton on ``F(u) = 0, <t, u - u_pred>_W = 0``.
+  The bordered Jacobian is factorised by condensation of parameters
+  (:mod:`.condensation`, as AUTO) or, for large models, by SuperLU on a fixed sparsity
+  pattern (``solver=``).  The factorisation made at an accepted point serves its tangent,
+  its Floquet multipliers and, as a chord (simplified Newton) Jacobian, the corrector of
+  the next step; the border rows of that step (new phase reference, new tangent) enter
+  through a rank-2 Sherman-Morrison-Woodbury update.  When the chord iteration contracts
+  by less than ``chord_contraction`` per step, the Jacobian is refactorised at the iterate.
+* **Step control**: the step grows by ``growth`` after an easy corrector (first update
+  at most ``easy_correction``) and shrinks after a hard one; a failed corrector, or an angle
+  between consecutive tangents above ``max_angle``, halves the step and retries.  Below
+  ``ds_min`` the run stops with a :class:`~.branch.ContinuationError` carrying the branch.
+* **Parameter window** (AUTO's ``RL0``/``RL1``): the run stops, complete, where the branch
+  reaches either end of the window (located exactly, ``EP``).  ``to=VALUE`` means the
+  window between the start value and ``VALUE``; folds inside it are passed and reported.
+  If the branch is born outside the window (the side of the Hopf point where there are no
+  cycles) the run stops at once with :class:`~normalform.errors.WrongSideError`.
 * **Start at a Hopf point** (as AUTO): the zero-amplitude orbit ``x0`` with period
   ``2 pi / omega``; the first orbit is corrected from the linear predictor
   ``x0 + 2 Re(eps q e^(2 pi i tau))`` (or a user ``initial_guess``) on the hyperplane
   through the predictor orthogonal to the secant from the Hopf point, which fixes the
-  amplitude and excludes the equilibrium.
+  amplitude and excludes the equilibrium.  The start at a period doubling
+  (:mod:`.switching`) is the same construction with the doubled orbit and the
+  period-doubling eigenfunction.
 * **Mesh adaptation** every ``adapt`` steps by equidistribution of
   ``|x^(NCOL+1)|^(1/(NCOL+1))`` (de Boor 1973; Russell & Christiansen 1978), as AUTO's
-  IAD; ``adapt=0`` keeps the uniform mesh.  The local error indicator is kept per point.
+  IAD; ``adapt=0`` keeps the uniform mesh.
 * **Special points** are detected by sign changes of test functions between accepted
   points and located by the Illinois (modified regula falsi) iteration on the arclength
   step: folds by the parameter component of the tangent, period doubling by a real
   multiplier crossing -1, Neimark-Sacker by a complex pair crossing ``|m| = 1``
   (Kuznetsov 2004, Sec. 10.3.2; Doedel's AUTO notes).
+
+The run is split as BifurcationKit.jl splits its iterator: :class:`_Problem` (what is
+continued: engine, start, window, targets; immutable), :class:`_State` (where the
+iteration is: point, tangent, factorisation, step; mutable), :class:`_Record` (what was
+computed) and :func:`_step` (one accepted step, events included).
 """
 
 from __future__ import annotations
@@ -33,16 +51,15 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from ..errors import ConvergenceError, ModelError, NotAHopfPointError
+from ..errors import ConvergenceError, DefectivePairError, ModelError, NotAHopfPointError, WrongSideError
 from ..kernels import system_kernels
-from ..linear import HopfPoint, _index, _resolve_parameter, hopf_point, parameter_vector, refine_hopf
+from ..linear import DefectiveHopfPoint, HopfPoint, _index, _resolve_parameter, hopf_point, parameter_vector, refine_hopf
 from ..model import System
 from .branch import (
     Branch,
@@ -54,7 +71,11 @@ from .branch import (
 )
 from .collocation import Collocation
 
-__all__ = ["continue_from_hopf", "continue_orbit", "ContinuationSettings", "resolve_hopf"]
+__all__ = ["continue_from_hopf", "continue_orbit", "ContinuationSettings", "resolve_hopf", "parameter_window",
+           "wrong_side_message"]
+
+#: Models with more states than this use the sparse (SuperLU) solver by default.
+CONDENSED_MAX_STATES = 40
 
 
 @dataclass(frozen=True)
@@ -70,10 +91,19 @@ class ContinuationSettings:
     growth : step growth factor after an easy corrector
     newton_tol : relative tolerance on the Newton update (max-norm)
     newton_maxiter : corrector iterations before the step is rejected
+    easy_correction, hard_correction : the step grows when the first corrector update is
+        at most ``easy_correction`` (relative, max-norm; the predictor was good) and shrinks
+        when it exceeds ``hard_correction`` or the corrector needed nearly ``newton_maxiter``
+        iterations
+    reuse_jacobian : start the corrector with the factorisation made at the last point
+        (a chord step); otherwise factorise at the predictor
+    chord_contraction : refactorise the Jacobian when a chord iteration contracts by less
     adapt : adapt the mesh every ``adapt`` accepted steps (0: never)
     weights : (theta_x, theta_T, theta_p) of the weighted inner product
     stability_tol : a multiplier is outside the unit circle if ``|m| > 1 + stability_tol``
     locate_tol : tolerance of the special-point locator (on the test function, relative)
+    solver : ``"condensed"`` (condensation of parameters), ``"sparse"`` (SuperLU on the
+        full system) or ``"auto"`` (condensed up to :data:`CONDENSED_MAX_STATES` states)
     """
 
     ntst: int = 40
@@ -85,11 +115,16 @@ class ContinuationSettings:
     max_angle: float = 0.2
     growth: float = 1.4
     newton_tol: float = 1e-10
-    newton_maxiter: int = 10
+    newton_maxiter: int = 12
+    easy_correction: float = 1e-3
+    hard_correction: float = 3e-2
+    reuse_jacobian: bool = True
+    chord_contraction: float = 0.5
     adapt: int = 3
     weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
     stability_tol: float = 1e-6
     locate_tol: float = 1e-10
+    solver: str = "auto"
 
     def __post_init__(self):
         if self.ntst < 2 or self.ncol < 1:
@@ -98,6 +133,57 @@ class ContinuationSettings:
             raise ModelError(f"need 0 < ds_min <= ds <= ds_max, got {self.ds_min}, {self.ds}, {self.ds_max}.")
         if len(self.weights) != 3 or min(self.weights) < 0 or self.weights[0] <= 0:
             raise ModelError(f"weights must be (theta_x > 0, theta_T >= 0, theta_p >= 0), got {self.weights}.")
+        if self.max_steps < 1 or self.newton_maxiter < 1:
+            raise ModelError(f"need max_steps >= 1 and newton_maxiter >= 1, got {self.max_steps}, "
+                             f"{self.newton_maxiter}.")
+        if self.solver not in ("auto", "condensed", "sparse"):
+            raise ModelError(f"solver must be 'auto', 'condensed' or 'sparse', got {self.solver!r}.")
+        if not 0 < self.chord_contraction < 1:
+            raise ModelError(f"chord_contraction must be in (0, 1), got {self.chord_contraction}.")
+
+
+def _settings(settings: ContinuationSettings | None, options: Mapping[str, Any]) -> ContinuationSettings:
+    settings = settings or ContinuationSettings()
+    if options:
+        bad = [k for k in options if k not in ContinuationSettings.__dataclass_fields__]
+        if bad:
+            raise TypeError(f"unknown continuation option(s) {bad}; settings are "
+                            f"{list(ContinuationSettings.__dataclass_fields__)}.")
+        settings = replace(settings, **options)
+    return settings
+
+
+def parameter_window(start: float, to: float | None = None, window: Sequence[float] | None = None,
+                     name: str = "parameter") -> tuple[float, float] | None:
+    """The window ``[lo, hi]`` a branch from ``start`` is continued in (AUTO's RL0, RL1).
+
+    ``to`` gives ``[min(start, to), max(start, to)]``; ``window`` is taken as given and must
+    contain ``start``.  Neither: ``None`` (no window).
+
+    Raises
+    ------
+    ModelError
+        Both are given, ``to`` equals ``start``, or ``start`` is outside ``window``.
+    """
+    if to is not None and window is not None:
+        raise ModelError("give a target (to) or a window, not both: the target is one end of the window "
+                         "whose other end is the start value.")
+    if window is not None:
+        lo, hi = (float(w) for w in window)
+        if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+            raise ModelError(f"the window must be two finite values LO < HI, got {tuple(window)}.")
+        if not lo <= start <= hi:
+            raise ModelError(f"the start {name} = {start:.10g} is outside the window [{lo:g}, {hi:g}]; "
+                             "choose a window that contains it.")
+        return lo, hi
+    if to is None:
+        return None
+    to = float(to)
+    if not np.isfinite(to):
+        raise ModelError(f"the target must be a finite number, got {to}.")
+    if abs(to - start) <= 1e-12 * (1 + abs(start)):
+        raise ModelError(f"the target {name} = {to:g} is the start value itself; give a value on one side of it.")
+    return (min(start, to), max(start, to))
 
 
 # ---------------------------------------------------------------------- Hopf start
@@ -113,11 +199,15 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
     ------
     NotAHopfPointError
         The linearisation at the given point has no complex pair on (or next to) the
-        imaginary axis, or ``hopf`` is a defective (non-semi-simple) point.
+        imaginary axis.
+    DefectivePairError
+        The point is a defective (non-semi-simple) imaginary pair.
     """
     k = system_kernels(system)
     if hopf is None:
-        return hopf_point(system, parameter, bracket, parameter_values=parameter_values)
+        hp = hopf_point(system, parameter, bracket, parameter_values=parameter_values)
+        _check_simple(hp)
+        return hp
     if isinstance(hopf, HopfPoint):
         pv = parameter_vector(system, hopf.parameter_values)
         A = k.jacobian(np.asarray(hopf.equilibrium, float), pv)
@@ -131,9 +221,7 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
                 f"distance of i*omega from the spectrum = {gap:.3g}. Was it computed for another model or "
                 "other parameter values?")
         return hopf
-    if getattr(hopf, "kind", None) == "defective":
-        raise NotAHopfPointError(
-            "a non-semi-simple (defective) Hopf pair cannot start a simple periodic-orbit branch.")
+    _check_simple(hopf)
     try:
         value = float(hopf)
     except (TypeError, ValueError):
@@ -165,18 +253,85 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
     return refine_hopf(system, parameter, value, parameter_values=parameter_values, guess=x0, omega=float(lam.imag))
 
 
-# ---------------------------------------------------------------------- the engine
+def _check_simple(hp) -> None:
+    """A defective pair cannot start a branch: say what applies instead."""
+    if isinstance(hp, DefectiveHopfPoint):
+        raise DefectivePairError(
+            f"the imaginary pair at {hp.parameter} = {hp.value:.10g} is non-semi-simple (a Jordan block: the "
+            "eigenvalues split like the square root of the parameter distance), not a simple Hopf point, so the "
+            "Hopf theorem does not apply and no single branch of periodic orbits is born there. What applies "
+            "instead is the unfolding of this 1:1 resonance (a double imaginary pair with one Jordan block, as in "
+            "the reversible or Hamiltonian Hopf bifurcation); `normalform report` gives its Jordan-chain data and "
+            "Puiseux coefficient. To continue cycles, start from a simple Hopf point (--hopf VALUE or "
+            "--hopf-bracket LO HI, or --set other parameters so that the pair is simple).")
+
+
+# ---------------------------------------------------------------------- linear algebra
+class _Linearization:
+    """The bordered Jacobian at one point, factorised; solves with other border rows too.
+
+    ``J = [[F_u], [border]]`` with ``k`` border rows.  For border rows ``B'`` the matrix is
+    ``J + E (B' - B)`` (``E`` selects the last ``k`` rows), solved by the
+    Sherman-Morrison-Woodbury formula with ``k`` extra solves (cached).
+    """
+
+    def __init__(self, solve: Callable, border: np.ndarray, monodromy: Callable):
+        self.base = solve
+        self.border = np.array(border, float)
+        self._monodromy = monodromy
+        self._Z = None
+
+    @property
+    def monodromy(self) -> np.ndarray:
+        if callable(self._monodromy):
+            self._monodromy = self._monodromy()
+        return self._monodromy
+
+    def solver(self, border: np.ndarray) -> Callable | None:
+        dB = border - self.border
+        if not np.any(dB):
+            return self.base
+        k, size = self.border.shape
+        if self._Z is None:
+            E = np.zeros(size)
+            Z = np.empty((size, k))
+            for i in range(k):
+                E[:] = 0.0
+                E[size - k + i] = 1.0
+                Z[:, i] = self.base(E)
+            self._Z = Z
+        Z = self._Z
+        S = np.eye(k) + dB @ Z
+        if not np.all(np.isfinite(S)) or np.linalg.cond(S) > 1e8:
+            return None
+        Si = np.linalg.inv(S)
+
+        def solve(r):
+            x = self.base(r)
+            return x - Z @ (Si @ (dB @ x))
+
+        return solve
+
+
 class _Engine:
-    def __init__(self, system: System, parameter: str, pvec: np.ndarray, settings: ContinuationSettings):
+    """The numerics of one continuation: collocation, corrector, tangent, multipliers."""
+
+    def __init__(self, system: System, parameter: str, pvec: np.ndarray, settings: ContinuationSettings,
+                 mesh: np.ndarray | None = None):
         self.system = system
         self.kernels = system_kernels(system)
         self.pindex = _index(system, parameter)
+        self.parameter = system.parameter_names[self.pindex]
         self.pvec = np.array(pvec, float)
         self.s = settings
-        self.coll = Collocation(self.kernels, self.pvec, self.pindex, np.linspace(0.0, 1.0, settings.ntst + 1),
-                                settings.ncol)
+        mesh = np.linspace(0.0, 1.0, settings.ntst + 1) if mesh is None else np.asarray(mesh, float)
+        self.coll = Collocation(self.kernels, self.pvec, self.pindex, mesh, settings.ncol)
+        solver = settings.solver
+        if solver == "auto":
+            solver = "condensed" if system.n <= CONDENSED_MAX_STATES else "sparse"
+        self.solver = solver
         self.n_lu = 0
-        self.last_lu = None
+        self.n_residuals = 0
 
     # weighted inner product
     def wdot(self, a: np.ndarray, b: np.ndarray) -> float:
@@ -200,90 +355,101 @@ class _Engine:
         g = self.coll.phase_gradient(Xref)
         return g, float(g @ uref[:-2])
 
-    def _factor(self, J):
+    # linearisation
+    def linearize(self, u: np.ndarray, border: np.ndarray) -> _Linearization:
+        """Factorise the Jacobian at ``u`` bordered by ``border`` (2 rows)."""
         self.n_lu += 1
-        return spla.splu(sps.csc_matrix(J), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1)
+        c = self.coll
+        if self.solver == "condensed":
+            _, lu = c.condensed(u, border)
+            return _Linearization(lu.solve, border, lambda: lu.monodromy)
+        X, T, p = c.split(u)
+        _, C, G = c.blocks(X, T, c.params(p), (self.pindex,))
+        cols = np.zeros((c.size - 2, 2))
+        cols[:G.shape[0] * G.shape[1]] = G.reshape(-1, 2)
+        J = c.bordered_pattern(2, 2).matrix(c.core_values(C), cols, border)
+        lu = spla.splu(J, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1)
+        return _Linearization(lu.solve, border, lambda: c.monodromy(u))
 
-    def extended(self, u, pg, row):
-        J = self.coll.jacobian(u, pg)
-        return sps.vstack([J, sps.csr_matrix(row[None, :])], format="csc")
+    def residual(self, u, pg, pref, row, c0) -> np.ndarray:
+        self.n_residuals += 1
+        return np.append(self.coll.residual(u, pg, pref), row @ u - c0)
 
-    def correct(self, upred, direction, uref):
-        """Newton on F(u) = 0, <direction, u - upred>_W = 0. Returns (u, iterations, residual) or None."""
+    def correct(self, upred, direction, uref, lin: _Linearization | None = None):
+        """Newton on F(u) = 0, <direction, u - upred>_W = 0 with phase reference ``uref``.
+
+        Returns ``(u, iterations, residual, linearization at u)`` or ``None``.  ``lin`` (the
+        factorisation at a nearby point) is used as a chord Jacobian while it contracts.
+        """
         with np.errstate(all="ignore"):
-            return self._correct(upred, direction, uref)
+            try:
+                return self._correct(upred, direction, uref, lin)
+            except (RuntimeError, ValueError, np.linalg.LinAlgError):
+                return None
 
-    def _correct(self, upred, direction, uref):
+    def _correct(self, upred, direction, uref, lin):
         pg, pref = self.phase(uref)
         row = self.wgrad(direction)
         c0 = float(row @ upred)
+        border = np.vstack([np.append(pg, [0.0, 0.0]), row])
         u = upred.copy()
+        solve = lin.solver(border) if lin is not None else None
+        fresh = solve is None
+        if fresh:
+            solve = self.linearize(u, border).base
         last = np.inf
-        for it in range(1, self.s.newton_maxiter + 1):
-            F = np.append(self.coll.residual(u, pg, pref), row @ u - c0)
+        s = self.s
+        self.first_correction = np.inf
+        for it in range(1, s.newton_maxiter + 1):
+            F = self.residual(u, pg, pref, row, c0)
             if not np.all(np.isfinite(F)):
                 return None
-            try:
-                lu = self._factor(self.extended(u, pg, row))
-                du = lu.solve(-F)
-            except (RuntimeError, ValueError):
-                return None
+            du = solve(-F)
             if not np.all(np.isfinite(du)):
                 return None
             u = u + du
             step = np.abs(du).max()
-            if step <= self.s.newton_tol * (1.0 + np.abs(u).max()):
-                Fend = np.append(self.coll.residual(u, pg, pref), row @ u - c0)
+            if it == 1:
+                self.first_correction = step / (1.0 + np.abs(u).max())
+            if step <= s.newton_tol * (1.0 + np.abs(u).max()):
+                Fend = self.residual(u, pg, pref, row, c0)
                 if not np.all(np.isfinite(Fend)):
                     return None
-                # the factorisation at the last iterate (|du| <= tol away) serves the tangent
-                self.last_lu = (lu, direction, uref)
-                return u, it, float(np.abs(Fend).max())
-            if it >= 3 and step > 2 * last:
-                return None  # diverging
+                return u, it, float(np.abs(Fend).max()), self.linearize(u, border)
+            ratio = step / last
+            if ratio > 1.0 and fresh and it >= 3:
+                return None  # diverging even with a fresh Jacobian
+            if ratio > s.chord_contraction:
+                solve = self.linearize(u, border).base  # Newton step from here
+                fresh = True
             last = step
         return None
 
-    def tangent(self, u, t_old, uref):
-        """Unit tangent (weighted norm) at ``u``, oriented along ``t_old``.
-
-        Reuses the corrector's last factorisation when it was built with the same bordering
-        row and phase reference (it is then the Jacobian at an iterate within the Newton
-        tolerance of ``u``).
-        """
-        last = self.last_lu
-        if last is not None and last[1] is t_old and last[2] is uref:
-            lu = last[0]
-        else:
-            pg, _ = self.phase(uref)
-            row = self.wgrad(t_old)
-            try:
-                lu = self._factor(self.extended(u, pg, row))
-            except RuntimeError:
-                return None
+    def tangent(self, u, lin: _Linearization, t_old):
+        """Unit tangent (weighted norm) at ``u``, oriented along ``t_old``: ``J t = e_last``."""
         rhs = np.zeros(u.size)
         rhs[-1] = 1.0
-        t = lu.solve(rhs)
+        t = lin.base(rhs)
+        if not np.all(np.isfinite(t)):
+            return None
         t = t / self.wnorm(t)
         if self.wdot(t, t_old) < 0:
             t = -t
         return t
 
     # point data
-    def describe(self, u):
-        c = self.coll
-        X, T, p = c.split(u)
-        mx, mn = c.extrema(X)
-        M = c.monodromy(u)
-        mult = np.linalg.eigvals(M)
+    def multipliers(self, lin: _Linearization) -> dict:
+        mult = np.linalg.eigvals(lin.monodromy)
+        return self.classify(mult)
+
+    def classify(self, mult) -> dict:
+        mult = np.asarray(mult, complex)
         mult = mult[np.argsort(-np.abs(mult), kind="stable")]
         itriv = int(np.argmin(np.abs(mult - 1.0)))
         nontriv = np.delete(mult, itriv)
         tol = self.s.stability_tol
-        nun = int(np.sum(np.abs(nontriv) > 1 + tol))
-        return dict(value=p, period=T, amp=0.5 * (mx - mn), harm=c.first_harmonic(X), mean=c.mean(X),
-                    mult=mult, itriv=itriv, n_unstable=nun, triv_err=float(abs(mult[itriv] - 1.0)),
-                    mesh_error=float(c.error_monitor(X).max()), nodes=X.copy(), mesh=c.mesh.copy())
+        return dict(mult=mult, itriv=itriv, n_unstable=int(np.sum(np.abs(nontriv) > 1 + tol)),
+                    triv_err=float(abs(mult[itriv] - 1.0)))
 
     def counts(self, d):
         """(#real > +1, #real < -1, #complex outside) among non-trivial multipliers."""
@@ -314,6 +480,375 @@ def _test_ns(d):
     return float(a[np.argmin(np.abs(a - 1))] - 1.0)
 
 
+def _tests(u, t, d):
+    return {"LP": float(t[-1]), "PD": _test_pd(d), "NS": _test_ns(d)}
+
+
+# ---------------------------------------------------------------------- iterator: problem, state, record
+@dataclass(frozen=True)
+class _Start:
+    """Where a branch starts: the bifurcation point as a (degenerate) orbit and a predictor off it."""
+
+    label: str  # "HB" or "PD"
+    u0: np.ndarray  # the start point on the engine's mesh (zero amplitude orbit, or doubled orbit)
+    guess: np.ndarray  # predictor of the first orbit of the new branch
+    multipliers: np.ndarray  # at the start point
+    hopf: Any = None
+    parent: Any = None
+    what: str = "Hopf point"
+
+
+@dataclass(frozen=True)
+class _Problem:
+    engine: _Engine
+    start: _Start
+    window: tuple[float, float] | None
+    bracket: tuple[float, float] | None
+    values: tuple[float, ...]
+    progress: Any
+    request: str  # how the user asked for the window (for messages)
+
+
+@dataclass
+class _Point:
+    u: np.ndarray
+    coll: Collocation
+    mult: dict
+    step: float
+    iterations: int
+    residual: float
+
+
+@dataclass
+class _Record:
+    """The points computed so far and the labels of special points."""
+
+    points: list = field(default_factory=list)
+    special: list = field(default_factory=list)  # (kind, index, test value)
+    t_start: float = field(default_factory=time.perf_counter)
+
+    def add(self, problem: _Problem, u, d, ds_used, it, res, label=None, test=0.0):
+        eng = problem.engine
+        self.points.append(_Point(u.copy(), eng.coll, d, ds_used, it, res))
+        if label:
+            self.special.append((label, len(self.points) - 1, test))
+        if problem.progress:
+            self._progress(problem, label)
+
+    def _progress(self, problem, label):
+        eng = problem.engine
+        pt = self.points[-1]
+        X, T, p = pt.coll.split(pt.u)
+        mx, mn = pt.coll.extrema(X)
+        amp = 0.5 * (mx - mn)
+        info = dict(point=len(self.points) - 1, value=p, period=T, amplitude=amp, stable=pt.mult["n_unstable"] == 0,
+                    label=label or "", ds=pt.step, elapsed=time.perf_counter() - self.t_start)
+        if callable(problem.progress):
+            problem.progress(info)
+        else:
+            j = int(np.argmax(amp))
+            print(f"[continue] {info['point']:4d} {label or '':2s} {eng.parameter} = {p:.8g}  T = {T:.8g}  "
+                  f"amp({eng.system.state_names[j]}) = {amp[j]:.6g}  "
+                  f"{'stable' if info['stable'] else 'unstable'}  ds = {pt.step:.3g}  "
+                  f"{info['elapsed']:.1f}s", file=sys.stderr, flush=True)
+
+    def build(self, problem: _Problem, status: str, message: str) -> Branch:
+        eng = problem.engine
+        s = eng.s
+        sysm = eng.system
+        rows = []
+        for pt in self.points:
+            c = pt.coll
+            X, T, p = c.split(pt.u)
+            mx, mn = c.extrema(X)
+            rows.append(dict(value=p, period=T, amp=0.5 * (mx - mn), harm=c.first_harmonic(X), mean=c.mean(X),
+                             mesh_error=float(c.error_monitor(X).max()), nodes=X.copy(), mesh=c.mesh.copy()))
+        P = self.points
+        return Branch(
+            parameter=eng.parameter,
+            state_names=tuple(sysm.state_names),
+            values=np.array([r["value"] for r in rows]),
+            periods=np.array([r["period"] for r in rows]),
+            amplitudes=np.array([r["amp"] for r in rows]),
+            harmonics=np.array([r["harm"] for r in rows]),
+            means=np.array([r["mean"] for r in rows]),
+            multipliers=np.array([pt.mult["mult"] for pt in P]),
+            stable=np.array([pt.mult["n_unstable"] == 0 for pt in P]),
+            n_unstable=np.array([pt.mult["n_unstable"] for pt in P], dtype=int),
+            special_points=tuple(
+                SpecialPoint(kind, i, rows[i]["value"], rows[i]["period"],
+                             dict(zip(sysm.state_names, map(float, rows[i]["amp"]))), P[i].mult["mult"], test)
+                for kind, i, test in self.special),
+            orbits=tuple(Orbit(r["value"], r["period"], r["mesh"], s.ncol, r["nodes"]) for r in rows),
+            status=status,
+            message=message,
+            ntst=s.ntst,
+            ncol=s.ncol,
+            diagnostics=dict(
+                newton_iterations=np.array([pt.iterations for pt in P]), residual=np.array([pt.residual for pt in P]),
+                mesh_error=np.array([r["mesh_error"] for r in rows]),
+                trivial_multiplier_error=np.array([pt.mult["triv_err"] for pt in P]),
+                step=np.array([pt.step for pt in P]), factorizations=eng.n_lu, residual_evaluations=eng.n_residuals,
+                solver=eng.solver, window=None if problem.window is None else list(problem.window),
+                elapsed_seconds=time.perf_counter() - self.t_start,
+                settings={k: getattr(s, k) for k in s.__dataclass_fields__},
+            ),
+            hopf=problem.start.hopf,
+            system=sysm,
+            parent=problem.start.parent,
+        )
+
+
+@dataclass
+class _State:
+    """Mutable iterator state: the last accepted point and what is needed to step from it."""
+
+    u: np.ndarray
+    t: np.ndarray
+    d: dict
+    lin: _Linearization | None
+    tests: dict
+    ds: float
+    steps: int = 1
+
+
+class _Stop(Exception):
+    def __init__(self, status: str, message: str, error=None, info=None):
+        super().__init__(message)
+        self.status, self.message, self.error, self.info = status, message, error, info
+
+
+def _first_orbit(problem: _Problem, rec: _Record) -> _State:
+    """Record the start point, correct the first orbit of the new branch, check the window."""
+    eng, st = problem.engine, problem.start
+    s = eng.s
+    d0 = eng.classify(st.multipliers)
+    rec.add(problem, st.u0, d0, 0.0, 0, 0.0, st.label)
+    secant = st.guess - st.u0
+    sn = eng.wnorm(secant)
+    if not sn > 0:
+        raise ModelError("the initial guess coincides with the start point; give a nonzero amplitude.")
+    d_dir = secant / sn
+    out = eng.correct(st.guess, d_dir, st.guess)
+    if out is None:
+        raise _Stop("newton_failed", f"the corrector did not converge from the start predictor at the {st.what}; "
+                    "try a smaller ds/amplitude0 or a better initial_guess.")
+    u, it, res, lin = out
+    if eng.wnorm(u - st.u0) < 1e-3 * sn:
+        raise _Stop("newton_failed", "the first orbit collapsed onto the start point.")
+    t = eng.tangent(u, lin, d_dir)
+    if t is None:
+        raise _Stop("newton_failed", "singular Jacobian at the first orbit.")
+    d = eng.multipliers(lin)
+    p0, p1 = float(st.u0[-1]), float(u[-1])
+    if problem.window is not None:
+        lo, hi = problem.window
+        tol = 1e-12 * (1.0 + abs(p0))
+        if not lo - tol <= p1 <= hi + tol:
+            info = dict(parameter=eng.parameter, start=p0, first=p1, side=">" if p1 > p0 else "<",
+                        window=(lo, hi), what=st.what)
+            raise _Stop("wrong_side", wrong_side_message(info, "a target `to` on that side, or a `window` "
+                        "reaching over it"), WrongSideError, info)
+    rec.add(problem, u, d, sn, it, res)
+    return _State(u=u, t=t, d=d, lin=lin, tests=_tests(u, t, d), ds=s.ds)
+
+
+def wrong_side_message(info: Mapping[str, Any], advice: str) -> str:
+    """Why a branch was not continued: it is born on the other side of its start."""
+    par, p0, side = info["parameter"], info["start"], info["side"]
+    other = "<" if side == ">" else ">"
+    lo, hi = info["window"]
+    return (f"no periodic orbits are born on the side {par} {other} {p0:.10g} of the {info['what']}: the branch "
+            f"starting there goes to {par} {side} {p0:.10g} (first orbit at {par} = {info['first']:.8g}), outside "
+            f"the window [{lo:.8g}, {hi:.8g}]. Continue towards {par} {side} {p0:.6g} ({advice} to follow the "
+            "branch through a fold).")
+
+
+def _step(problem: _Problem, state: _State, rec: _Record) -> None:
+    """One accepted step from ``state`` (updated in place); raises :class:`_Stop` at the end."""
+    eng = problem.engine
+    s = eng.s
+    if state.steps >= s.max_steps:
+        msg = f"step budget max_steps={s.max_steps} used up at {eng.parameter} = {state.u[-1]:.6g}"
+        if problem.window is None:
+            raise _Stop("max_steps", msg)
+        raise _Stop("max_steps", msg + f" inside the window [{problem.window[0]:g}, {problem.window[1]:g}]",
+                    MaxStepsError)
+    u, t, d = state.u, state.t, state.d
+    while True:
+        ds = state.ds
+        out = eng.correct(u + ds * t, t, u, state.lin if s.reuse_jacobian else None)
+        tn = None
+        if out is not None:
+            un, it, res, lin_n = out
+            tn = eng.tangent(un, lin_n, t)
+            if tn is not None:
+                cosang = np.clip(eng.wdot(t, tn), -1.0, 1.0)
+                if math.acos(cosang) > s.max_angle and ds > s.ds_min * 1.0001:
+                    tn = None
+        if out is not None and tn is not None:
+            break
+        state.ds *= 0.5
+        if state.ds < s.ds_min:
+            raise _Stop("newton_failed", f"the corrector failed at the smallest step ds_min={s.ds_min:g} near "
+                        f"{eng.parameter} = {u[-1]:.8g} (period {u[-2]:.6g}); the branch may end "
+                        "(infinite period, singular model) or need a finer mesh or smaller ds_max",
+                        ContinuationError)
+    state.steps += 1
+    dn = eng.multipliers(lin_n)
+    tests_n = _tests(un, tn, dn)
+    events = _events(problem, state, un, tn, dn, tests_n)
+    located = []
+    for kind, fn, *target in events:
+        loc = _locate(eng, state, fn, ds, un, tn, dn)
+        if target:
+            loc = _pin(eng, loc, u, target[0]) or loc
+        located.append((loc[0], kind, loc))
+    located.sort(key=lambda r: (r[0], r[1] == "EP"))
+    for sval, kind, (_, uu, tt, dd, it2, res2, test) in located:
+        if kind == "BR":
+            rec.add(problem, uu, dd, sval, it2, res2, "EP", test)
+            b = problem.bracket
+            raise _Stop("left_bracket", f"the branch left the bracket [{b[0]:g}, {b[1]:g}] at "
+                        f"{eng.parameter} = {uu[-1]:.8g}", BranchLeftBracketError)
+        same = (kind == "EP" and rec.special and rec.special[-1][0] == "UZ"
+                and rec.points[rec.special[-1][1]].u[-1] == uu[-1])
+        if same:
+            rec.special.append(("EP", rec.special[-1][1], test))  # the same orbit, two labels
+        else:
+            rec.add(problem, uu, dd, sval, it2, res2, kind, test)
+        if kind == "EP":
+            raise _Stop("complete", f"reached the end {uu[-1]:.10g} of the window")
+    rec.add(problem, un, dn, ds, it, res)
+    state.u, state.t, state.d, state.lin, state.tests = un, tn, dn, lin_n, tests_n
+    # step control
+    e0 = eng.first_correction
+    if e0 <= s.easy_correction:
+        state.ds = min(ds * s.growth, s.ds_max)
+    elif e0 > s.hard_correction or it >= s.newton_maxiter - 3:
+        state.ds = max(ds * 0.7, s.ds_min)
+    if s.adapt and state.steps % s.adapt == 0:
+        _adapt(eng, state)
+
+
+def _events(problem, state, un, tn, dn, tests_n):
+    """Special points between the state and the new point: (kind, test function[, target])."""
+    eng = problem.engine
+    u, d, tests = state.u, state.d, state.tests
+    events = []
+    ca, cb = eng.counts(d), eng.counts(dn)
+    if np.sign(tests["LP"]) != np.sign(tests_n["LP"]) and tests["LP"] != 0:
+        events.append(("LP", lambda uu, tt, dd: tt[-1]))
+    if ca[1] != cb[1] and np.isfinite(tests["PD"]) and np.isfinite(tests_n["PD"]):
+        events.append(("PD", lambda uu, tt, dd: _test_pd(dd)))
+    if ca[2] != cb[2] and np.isfinite(tests["NS"]) and np.isfinite(tests_n["NS"]):
+        events.append(("NS", lambda uu, tt, dd: _test_ns(dd)))
+
+    def crossing(val):
+        return (u[-1] - val) * (un[-1] - val) <= 0 and un[-1] != u[-1] and u[-1] != val
+
+    def at(v):
+        return lambda uu, tt, dd: uu[-1] - v
+
+    for v in problem.values:
+        if crossing(v):
+            events.append(("UZ", at(v), v))
+    if problem.window is not None:
+        for edge in problem.window:
+            if crossing(edge):
+                events.append(("EP", at(edge), edge))
+    if problem.bracket is not None and not problem.bracket[0] <= un[-1] <= problem.bracket[1]:
+        edge = problem.bracket[0] if un[-1] < problem.bracket[0] else problem.bracket[1]
+        events.append(("BR", at(edge), edge))
+    return events
+
+
+def _run(problem: _Problem) -> Branch:
+    rec = _Record()
+    try:
+        state = _first_orbit(problem, rec)
+        while True:
+            _step(problem, state, rec)
+    except _Stop as stop:
+        branch = rec.build(problem, stop.status, stop.message)
+        if stop.error is None:
+            return branch
+        exc = stop.error(stop.message, branch)
+        exc.info = stop.info
+        raise exc from None
+
+
+def _locate(eng: _Engine, state: _State, fn, ds, ub, tb, db):
+    """Illinois iteration on the arclength step for a zero of fn(u, t, d) between the state and ub."""
+    ua, ta, da = state.u, state.t, state.d
+    fa = fn(ua, ta, da)
+    fb = fn(ub, tb, db)
+    sa, sb = 0.0, ds
+    best = (sb, ub, tb, db, 0, 0.0, fb)
+    scale = max(abs(fa), abs(fb), 1e-300)
+    for _ in range(40):
+        if fb == fa:
+            break
+        sc = sb - fb * (sb - sa) / (fb - fa)
+        if not (min(sa, sb) < sc < max(sa, sb)):
+            sc = 0.5 * (sa + sb)
+        out = eng.correct(ua + sc * ta, ta, ua, state.lin)
+        if out is None:
+            sc = 0.5 * (sa + sb)
+            out = eng.correct(ua + sc * ta, ta, ua, state.lin)
+            if out is None:
+                break
+        uc, it, res, lin_c = out
+        tc = eng.tangent(uc, lin_c, ta)
+        if tc is None:
+            break
+        dc = eng.multipliers(lin_c)
+        fc = fn(uc, tc, dc)
+        best = (sc, uc, tc, dc, it, res, fc)
+        if not np.isfinite(fc) or abs(fc) <= eng.s.locate_tol * max(1.0, scale) or abs(sb - sa) <= 1e-13 * ds:
+            break
+        if np.sign(fc) != np.sign(fb):
+            sa, fa = sb, fb
+        else:
+            fa *= 0.5  # Illinois modification
+        sb, fb = sc, fc
+    sc, uc, tc, dc, it, res, fc = best
+    return sc, uc, tc, dc, it, res, float(fc)
+
+
+def _pin(eng: _Engine, loc, uref, value):
+    """Re-correct a located point with the parameter pinned to ``value`` exactly."""
+    sc, uc, tc, dc, it, res, fc = loc
+    if fc == 0.0 or eng.s.weights[2] == 0:
+        return None
+    up = uc.copy()
+    up[-1] = value
+    e = np.zeros(uc.size)
+    e[-1] = 1.0
+    out = eng.correct(up, e, uref)
+    if out is None:
+        return None
+    un, it2, res2, lin = out
+    return sc, un, tc, eng.multipliers(lin), it2, res2, float(un[-1] - value)
+
+
+def _adapt(eng: _Engine, state: _State) -> None:
+    c = eng.coll
+    X, T, p = c.split(state.u)
+    new_mesh = c.adapted_mesh(X)
+    if np.max(np.abs(new_mesh - c.mesh)) < 1e-3 / c.ntst:
+        return
+    nc = c.remesh(X, new_mesh)
+    Xt, tT, tp = c.split(state.t)
+    Xn = c.interpolate_to(X, nc)
+    Xtn = c.interpolate_to(Xt, nc)
+    eng.coll = nc
+    state.u = nc.join(Xn, T, p)
+    tn = nc.join(Xtn, tT, tp)
+    state.t = tn / eng.wnorm(tn)
+    state.lin = None  # another discretisation: refactorise at the next step
+
+
 # ---------------------------------------------------------------------- public driver
 def continue_from_hopf(
     system: System,
@@ -321,6 +856,7 @@ def continue_from_hopf(
     *,
     parameter: str | None = None,
     to: float | None = None,
+    window: Sequence[float] | None = None,
     bracket: Sequence[float] | None = None,
     parameter_values: Mapping[str, Any] | None = None,
     hopf_bracket: Sequence[float] | None = None,
@@ -342,12 +878,16 @@ def continue_from_hopf(
     parameter : str, optional
         Continuation parameter (default: the model's Hopf parameter).
     to : float, optional
-        Stop when the branch first reaches this parameter value (located exactly, labelled
-        ``EP``).  Without it the run ends after ``max_steps`` (status ``"max_steps"``).
+        One end of the parameter window; the other is the Hopf value (AUTO's RL0/RL1).  The
+        branch stops, ``status "complete"``, where it first reaches either end (located
+        exactly, ``EP``); a fold inside the window is reported (``LP``) and passed.
+    window : (lo, hi), optional
+        The window itself (instead of ``to``); it must contain the Hopf value.  Without
+        ``to`` and ``window`` the run ends after ``max_steps`` (status ``"max_steps"``).
     bracket : (lo, hi), optional
-        The parameter region the branch must stay in; leaving it raises
+        A region the branch must not leave; leaving it raises
         :class:`BranchLeftBracketError` (``.branch`` holds the part inside, ending at the exit
-        point).
+        point).  Use ``window`` for a normal stop.
     parameter_values : mapping, optional
         Values of the other parameters.
     initial_guess : callable or tuple, optional
@@ -360,7 +900,7 @@ def continue_from_hopf(
         ``eps`` of the linear predictor (default: such that the first step has weighted
         length ``ds``).
     values : sequence of float
-        Parameter values at which to locate and label orbits (``UZ``).
+        Parameter values at which to locate and label orbits (``UZ``); inside the window.
     settings : ContinuationSettings, optional; keyword ``options`` override its fields.
     progress : bool or callable
         ``True`` prints one line per accepted point to stderr; a callable receives a dict.
@@ -368,34 +908,41 @@ def continue_from_hopf(
     Returns
     -------
     Branch
-        ``status == "complete"`` when ``to`` was reached, else ``"max_steps"``.
+        ``status == "complete"`` when an end of the window was reached, else ``"max_steps"``.
 
     Raises
     ------
     NotAHopfPointError
-        ``hopf`` is not a Hopf point.
+        ``hopf`` is not a Hopf point (:class:`~normalform.errors.DefectivePairError` for a
+        non-semi-simple pair).
+    WrongSideError
+        The window lies on the side of the Hopf point where no cycles are born.
     ContinuationError
         The corrector failed at the smallest step (``status "newton_failed"``), or the step
-        budget ran out before ``to`` (:class:`MaxStepsError`); ``.branch`` holds the points
-        computed so far.
+        budget ran out inside the window (:class:`MaxStepsError`); ``.branch`` holds the
+        points computed so far.
     BranchLeftBracketError
         The branch left ``bracket``.
-    """
-    settings = settings or ContinuationSettings()
-    if options:
-        from dataclasses import replace
 
-        bad = [k for k in options if k not in ContinuationSettings.__dataclass_fields__]
-        if bad:
-            raise TypeError(f"unknown continuation option(s) {bad}; settings are "
-                            f"{list(ContinuationSettings.__dataclass_fields__)}.")
-        settings = replace(settings, **options)
+    Examples
+    --------
+    >>> rig = load_model("models/flutter_rig.py")
+    >>> b = continue_from_hopf(rig, to=14.0)   # down to the fold at 14.68, back up to U_f
+    >>> b.folds[0].value                        # 14.68215...
+    """
+    settings = _settings(settings, options)
     if parameter is None and isinstance(hopf, HopfPoint):
         parameter = hopf.parameter
     parameter = _resolve_parameter(system, parameter)
     hp = resolve_hopf(system, hopf, parameter, bracket=hopf_bracket, parameter_values=parameter_values)
     if hp.parameter != parameter:
         raise ModelError(f"the Hopf point is in {hp.parameter!r}, the continuation parameter is {parameter!r}.")
+    win = parameter_window(hp.value, to, window, parameter)
+    values = tuple(float(v) for v in values)
+    if win is not None:
+        bad = [v for v in values if not win[0] <= v <= win[1]]
+        if bad:
+            raise ModelError(f"values {bad} are outside the window [{win[0]:g}, {win[1]:g}].")
     if bracket is not None:
         lo, hi = (float(b) for b in bracket)
         if not lo < hi:
@@ -407,8 +954,10 @@ def continue_from_hopf(
         bracket = (lo, hi)
     pvec = parameter_vector(system, hp.parameter_values)
     eng = _Engine(system, parameter, pvec, settings)
-    return _run(eng, hp, to=to, bracket=bracket, initial_guess=initial_guess, amplitude0=amplitude0,
-                values=tuple(float(v) for v in values), progress=progress)
+    start = _hopf_start(eng, hp, initial_guess, amplitude0)
+    request = (f"to = {to:g}" if to is not None else
+               f"window [{win[0]:g}, {win[1]:g}]" if win is not None else "no window")
+    return _run(_Problem(eng, start, win, bracket, values, progress, request))
 
 
 def continue_orbit(*args, **kwargs) -> Branch:  # pragma: no cover - alias
@@ -416,19 +965,20 @@ def continue_orbit(*args, **kwargs) -> Branch:  # pragma: no cover - alias
     return continue_from_hopf(*args, **kwargs)
 
 
-def _start_guess(eng: _Engine, hp: HopfPoint, initial_guess, amplitude0):
+def _hopf_start(eng: _Engine, hp: HopfPoint, initial_guess, amplitude0) -> _Start:
     c = eng.coll
     tau = c.node_times
     x0 = np.asarray(hp.equilibrium, float)
     T0 = 2 * math.pi / hp.omega
     uH = c.join(np.repeat(x0[:, None], tau.size, axis=1), T0, hp.value)
+    mult = np.exp(np.asarray(hp.eigenvalues) * T0)  # exact multipliers of the equilibrium
     if initial_guess is None:
         phi = 2.0 * np.real(np.asarray(hp.q)[:, None] * np.exp(2j * math.pi * tau)[None, :])
         if amplitude0 is None:
             nphi = math.sqrt(eng.s.weights[0] * c.inner(phi, phi))
             amplitude0 = eng.s.ds / nphi
         X = x0[:, None] + amplitude0 * phi
-        return uH, c.join(X, T0, hp.value)
+        return _Start("HB", uH, c.join(X, T0, hp.value), mult, hp)
     if callable(initial_guess):
         X, T, p = initial_guess(tau)
     else:
@@ -442,265 +992,4 @@ def _start_guess(eng: _Engine, hp: HopfPoint, initial_guess, amplitude0):
     if X.shape != (c.n, tau.size):
         raise ModelError(f"initial_guess must give X of shape {(c.n, tau.size)}, got {X.shape}.")
     X[:, -1] = X[:, 0]
-    return uH, c.join(X, float(T), float(p))
-
-
-def _run(eng: _Engine, hp: HopfPoint, *, to, bracket, initial_guess, amplitude0, values, progress):
-    s = eng.s
-    sysm = eng.system
-    t_start = time.perf_counter()
-    rec = dict(d=[], step=[], it=[], res=[], label=[])
-    special: list[tuple[str, int, float]] = []
-
-    def record(u, d, ds_used, it, res, label=None, test=0.0):
-        rec["d"].append(d)
-        rec["step"].append(ds_used)
-        rec["it"].append(it)
-        rec["res"].append(res)
-        if label:
-            special.append((label, len(rec["d"]) - 1, test))
-        if progress:
-            info = dict(point=len(rec["d"]) - 1, value=d["value"], period=d["period"], amplitude=d["amp"],
-                        stable=d["n_unstable"] == 0, label=label or "", ds=ds_used,
-                        elapsed=time.perf_counter() - t_start)
-            if callable(progress):
-                progress(info)
-            else:
-                j = int(np.argmax(d["amp"]))
-                print(f"[continue] {info['point']:4d} {label or '':2s} {eng.system.parameter_names[eng.pindex]} = "
-                      f"{d['value']:.8g}  T = {d['period']:.8g}  amp({sysm.state_names[j]}) = {d['amp'][j]:.6g}  "
-                      f"{'stable' if info['stable'] else 'unstable'}  ds = {ds_used:.3g}  "
-                      f"{info['elapsed']:.1f}s", file=sys.stderr, flush=True)
-
-    def build(status, message):
-        D = rec["d"]
-        return Branch(
-            parameter=sysm.parameter_names[eng.pindex],
-            state_names=tuple(sysm.state_names),
-            values=np.array([d["value"] for d in D]),
-            periods=np.array([d["period"] for d in D]),
-            amplitudes=np.array([d["amp"] for d in D]),
-            harmonics=np.array([d["harm"] for d in D]),
-            means=np.array([d["mean"] for d in D]),
-            multipliers=np.array([d["mult"] for d in D]),
-            stable=np.array([d["n_unstable"] == 0 for d in D]),
-            n_unstable=np.array([d["n_unstable"] for d in D], dtype=int),
-            special_points=tuple(
-                SpecialPoint(kind, i, D[i]["value"], D[i]["period"],
-                             dict(zip(sysm.state_names, map(float, D[i]["amp"]))), D[i]["mult"], test)
-                for kind, i, test in special),
-            orbits=tuple(Orbit(d["value"], d["period"], d["mesh"], s.ncol, d["nodes"]) for d in D),
-            status=status,
-            message=message,
-            ntst=s.ntst,
-            ncol=s.ncol,
-            diagnostics=dict(
-                newton_iterations=np.array(rec["it"]), residual=np.array(rec["res"]),
-                mesh_error=np.array([d["mesh_error"] for d in D]),
-                trivial_multiplier_error=np.array([d["triv_err"] for d in D]),
-                step=np.array(rec["step"]), factorizations=eng.n_lu,
-                elapsed_seconds=time.perf_counter() - t_start,
-                settings={k: getattr(s, k) for k in s.__dataclass_fields__},
-            ),
-            hopf=hp,
-            system=sysm,
-        )
-
-    # ---- the Hopf point itself
-    uH, ug = _start_guess(eng, hp, initial_guess, amplitude0)
-    c = eng.coll
-    dH = eng.describe(uH)
-    # exact multipliers of the equilibrium: exp(lambda T)
-    T0 = 2 * math.pi / hp.omega
-    mH = np.exp(np.asarray(hp.eigenvalues) * T0)
-    dH["mult"] = mH[np.argsort(-np.abs(mH), kind="stable")]
-    dH["itriv"] = int(np.argmin(np.abs(dH["mult"] - 1)))
-    dH["n_unstable"] = int(np.sum(np.abs(np.delete(dH["mult"], dH["itriv"])) > 1 + s.stability_tol))
-    dH["triv_err"] = float(abs(dH["mult"][dH["itriv"]] - 1))
-    record(uH, dH, 0.0, 0, 0.0, "HB")
-
-    # ---- first orbit
-    secant = ug - uH
-    sn = eng.wnorm(secant)
-    if not sn > 0:
-        raise ModelError("the initial guess coincides with the Hopf equilibrium; give a nonzero amplitude.")
-    d0 = secant / sn
-    out = eng.correct(ug, d0, ug)
-    if out is None:
-        raise ContinuationError(
-            "the corrector did not converge from the start predictor at the Hopf point; try a smaller "
-            "ds/amplitude0 or a better initial_guess.", build("newton_failed", "no convergence at the start"))
-    u, it, res = out
-    if eng.wnorm(u - uH) < 1e-3 * sn:
-        raise ContinuationError("the first orbit collapsed onto the equilibrium.", build("newton_failed", "collapse"))
-    t = eng.tangent(u, d0, ug)
-    d = eng.describe(u)
-    record(u, d, sn, it, res)
-    uprev_ref = u
-    ds = s.ds
-    tests = _tests(eng, u, t, d)
-    target_tests = []
-    if to is not None:
-        target_tests.append(("EP", float(to)))
-    for v in values:
-        target_tests.append(("UZ", float(v)))
-
-    def fail(kind, msg, exc=ContinuationError):
-        raise exc(msg, build(kind, msg))
-
-    steps = 1
-    while True:
-        if steps >= s.max_steps:
-            msg = f"step budget max_steps={s.max_steps} used up at {sysm.parameter_names[eng.pindex]} = {u[-1]:.6g}"
-            if to is None:
-                return build("max_steps", msg)
-            fail("max_steps", msg + f" before reaching {to:g}", MaxStepsError)
-        upred = u + ds * t
-        out = eng.correct(upred, t, u)
-        tn = None
-        if out is not None:
-            un, it, res = out
-            tn = eng.tangent(un, t, u)
-            if tn is not None:
-                cosang = np.clip(eng.wdot(t, tn), -1.0, 1.0)
-                if math.acos(cosang) > s.max_angle and ds > s.ds_min * 1.0001:
-                    tn = None
-        if out is None or tn is None:
-            ds *= 0.5
-            if ds < s.ds_min:
-                fail("newton_failed", f"the corrector failed at the smallest step ds_min={s.ds_min:g} near "
-                     f"{sysm.parameter_names[eng.pindex]} = {u[-1]:.8g} (period {u[-2]:.6g}); the branch may end "
-                     "(infinite period, singular model) or need a finer mesh or smaller ds_max")
-            continue
-        steps += 1
-        dn = eng.describe(un)
-        # -- special points between u and un (in order of arclength)
-        events = []
-        tests_n = _tests(eng, un, tn, dn)
-        ca, cb = eng.counts(d), eng.counts(dn)
-        if np.sign(tests["LP"]) != np.sign(tests_n["LP"]) and tests["LP"] != 0:
-            events.append(("LP", lambda uu, tt, dd: tt[-1]))
-        if ca[1] != cb[1] and np.isfinite(tests["PD"]) and np.isfinite(tests_n["PD"]):
-            events.append(("PD", lambda uu, tt, dd: _test_pd(dd)))
-        if ca[2] != cb[2] and np.isfinite(tests["NS"]) and np.isfinite(tests_n["NS"]):
-            events.append(("NS", lambda uu, tt, dd: _test_ns(dd)))
-        for kind, val in target_tests:
-            if (u[-1] - val) * (un[-1] - val) <= 0 and un[-1] != u[-1] and u[-1] != val:
-                events.append((kind, (lambda v: (lambda uu, tt, dd: uu[-1] - v))(val), val))
-        if bracket is not None and not bracket[0] <= un[-1] <= bracket[1]:
-            edge = bracket[0] if un[-1] < bracket[0] else bracket[1]
-            events.append(("BR", (lambda v: (lambda uu, tt, dd: uu[-1] - v))(edge), edge))
-        located = []
-        for kind, fn, *target in events:
-            loc = _locate(eng, u, t, d, ds, fn, un, tn, dn)
-            if target:
-                loc = _pin(eng, loc, u, target[0]) or loc
-            located.append((loc[0], kind, loc))
-        located.sort(key=lambda r: (r[0], r[1] == "EP"))
-        stop = None
-        for sval, kind, (_, uu, tt, dd, it2, res2, test) in located:
-            if kind == "BR":
-                record(uu, dd, sval, it2, res2, "EP", test)
-                stop = ("left_bracket", f"the branch left the bracket [{bracket[0]:g}, {bracket[1]:g}] at "
-                        f"{sysm.parameter_names[eng.pindex]} = {uu[-1]:.8g}")
-                break
-            if kind == "EP" and special and special[-1][0] == "UZ" and rec["d"][special[-1][1]]["value"] == uu[-1]:
-                special.append(("EP", special[-1][1], test))  # the same orbit, two labels
-            else:
-                record(uu, dd, sval, it2, res2, kind, test)
-            if kind == "EP":
-                stop = ("complete", f"reached {to:g}")
-                break
-        if stop is not None:
-            if stop[0] == "complete":
-                return build(*stop)
-            fail(stop[0], stop[1], BranchLeftBracketError)
-        record(un, dn, ds, it, res)
-        u, t, d, tests = un, tn, dn, tests_n
-        # -- step control
-        if it <= 3:
-            ds = min(ds * s.growth, s.ds_max)
-        elif it >= 6:
-            ds = max(ds * 0.7, s.ds_min)
-        # -- mesh adaptation
-        if s.adapt and steps % s.adapt == 0:
-            u, t = _adapt(eng, u, t)
-
-
-def _tests(eng, u, t, d):
-    return {"LP": float(t[-1]), "PD": _test_pd(d), "NS": _test_ns(d)}
-
-
-def _locate(eng: _Engine, ua, ta, da, ds, fn, ub, tb, db):
-    """Illinois iteration on the arclength step for a zero of fn(u, t, d) between ua and ub."""
-    fa = fn(ua, ta, da)
-    fb = fn(ub, tb, db)
-    sa, sb = 0.0, ds
-    best = (sb, ub, tb, db, 0, 0.0, fb)
-    scale = max(abs(fa), abs(fb), 1e-300)
-    for _ in range(40):
-        if fb == fa:
-            break
-        sc = sb - fb * (sb - sa) / (fb - fa)
-        if not (min(sa, sb) < sc < max(sa, sb)):
-            sc = 0.5 * (sa + sb)
-        out = eng.correct(ua + sc * ta, ta, ua)
-        if out is None:
-            sc = 0.5 * (sa + sb)
-            out = eng.correct(ua + sc * ta, ta, ua)
-            if out is None:
-                break
-        uc, it, res = out
-        tc = eng.tangent(uc, ta, ua)
-        if tc is None:
-            break
-        dc = eng.describe(uc)
-        fc = fn(uc, tc, dc)
-        best = (sc, uc, tc, dc, it, res, fc)
-        if not np.isfinite(fc) or abs(fc) <= eng.s.locate_tol * max(1.0, scale) or abs(sb - sa) <= 1e-13 * ds:
-            break
-        if np.sign(fc) != np.sign(fb):
-            sa, fa = sb, fb
-        else:
-            fa *= 0.5  # Illinois modification
-        sb, fb = sc, fc
-    sc, uc, tc, dc, it, res, fc = best
-    return sc, uc, tc, dc, it, res, float(fc)
-
-
-def _pin(eng: _Engine, loc, uref, value):
-    """Re-correct a located point with the parameter pinned to ``value`` exactly."""
-    sc, uc, tc, dc, it, res, fc = loc
-    if fc == 0.0:
-        return None
-    up = uc.copy()
-    up[-1] = value
-    e = np.zeros(uc.size)
-    e[-1] = 1.0
-    if eng.s.weights[2] == 0:
-        return None
-    out = eng.correct(up, e, uref)
-    if out is None:
-        return None
-    un, it2, res2 = out
-    tn = eng.tangent(un, tc, uref)
-    if tn is None:
-        return None
-    return sc, un, tn, eng.describe(un), it2, res2, float(un[-1] - value)
-
-
-def _adapt(eng: _Engine, u, t):
-    c = eng.coll
-    X, T, p = c.split(u)
-    new_mesh = c.adapted_mesh(X)
-    if np.max(np.abs(new_mesh - c.mesh)) < 1e-3 / c.ntst:
-        return u, t
-    nc = c.remesh(X, new_mesh)
-    Xt, tT, tp = c.split(t)
-    Xn = c.interpolate_to(X, nc)
-    Xtn = c.interpolate_to(Xt, nc)
-    eng.coll = nc
-    un = nc.join(Xn, T, p)
-    tn = nc.join(Xtn, tT, tp)
-    tn = tn / eng.wnorm(tn)
-    return un, tn
+    return _Start("HB", uH, c.join(X, float(T), float(p)), mult, hp)

@@ -158,6 +158,10 @@ class Branch:
         (largest local error indicator ``h^(m+1) |x^(m+1)|``), ``trivial_multiplier_error``,
         ``step`` (arclength step used to reach each point), and run settings.
     hopf : HopfPoint
+        The Hopf point the branch starts at (``None`` for a branch switched at a period
+        doubling).
+    parent : SpecialPoint or None
+        For a switched branch, the special point of the parent branch it starts at.
     """
 
     parameter: str
@@ -179,6 +183,7 @@ class Branch:
     diagnostics: Mapping[str, Any] = field(default_factory=dict, repr=False)
     hopf: Any = field(default=None, repr=False)
     system: Any = field(default=None, repr=False)
+    parent: Any = field(default=None, repr=False)
 
     # ------------------------------------------------------------------ access
     def __len__(self) -> int:

@@ -16,13 +16,19 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["add_continue_command", "run_continue", "add_report_arguments", "report_continuation", "branch_summary"]
+__all__ = ["add_continue_command", "run_continue", "add_report_arguments", "report_continuation", "branch_summary",
+           "cli_wrong_side"]
 
 EXAMPLES = """\
 examples:
-  normalform continue models/flutter_rig.py --to 20 -o flutter_branch.csv --plot branch.png --state h
+  normalform continue models/flutter_rig.py --to 14 -o flutter_branch.csv --plot branch.png --state h
+  normalform continue models/flutter_rig.py --window 14 20 --values 16.4 --progress
   normalform continue models/van_der_pol.toml --to 1 --values 0.1 0.5 --format json -o vdp.json
-  normalform continue models/flutter_rig.py --to 20 --set k_a2=750.67 --set k_a3=5007.38 --progress
+The run stops where the branch reaches either end of the parameter window (AUTO's RL0/RL1):
+--to VALUE means the window between the Hopf value and VALUE, --window LO HI gives it.  A fold
+of cycles inside the window is reported and passed (the subcritical rig: --to 14 goes down to
+the fold at 14.68 m/s and back up to the flutter speed).  If the cycles are born on the other
+side of the Hopf point the run stops at once with an error saying so.
 The branch is written even if the run stops early (Newton failure, bracket left); the exit
 status is then 2 and the error names the cause.
 """
@@ -56,13 +62,19 @@ def add_continue_command(subparsers) -> Any:
         epilog=EXAMPLES,
     )
     p.add_argument("model", help="model file (.py defining `model`, or .toml)")
-    p.add_argument("--to", type=float, required=True, metavar="VALUE", help="stop when the parameter reaches VALUE")
+    end = p.add_mutually_exclusive_group(required=True)
+    end.add_argument("--to", type=float, metavar="VALUE",
+                     help="continue in the window between the Hopf value and VALUE; stop at either end")
+    end.add_argument("--window", nargs=2, type=float, metavar=("LO", "HI"),
+                     help="continue in the parameter window [LO, HI] (it must contain the Hopf value); "
+                          "stop at either end")
     p.add_argument("--parameter", help="continuation parameter (default: the model's [hopf] parameter)")
     p.add_argument("--hopf", type=float, metavar="VALUE", help="start at the Hopf point near this parameter value")
     p.add_argument("--hopf-bracket", nargs=2, type=float, metavar=("LO", "HI"),
                    help="interval in which to locate the Hopf point (default: the model's)")
     p.add_argument("--bracket", nargs=2, type=float, metavar=("LO", "HI"),
-                   help="parameter region the branch must stay in (leaving it is an error)")
+                   help="parameter region the branch must stay in (leaving it is an error; --window stops there "
+                        "normally)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter default (repeatable)")
     p.add_argument("--values", nargs="+", type=float, default=(), metavar="V",
                    help="also locate and label the orbits at these parameter values (UZ)")
@@ -115,17 +127,20 @@ def run_continue(args) -> int | None:
     """Run ``normalform continue``; ``None`` if ``args`` is another command."""
     if getattr(args, "command", None) != "continue":
         return None
+    from ..errors import WrongSideError
     from ..model import load_model
     from . import ContinuationError, continue_from_hopf
 
     system = load_model(args.model)
     try:
         branch = continue_from_hopf(
-            system, args.hopf, parameter=args.parameter, to=args.to, bracket=args.bracket,
+            system, args.hopf, parameter=args.parameter, to=args.to, window=args.window, bracket=args.bracket,
             parameter_values=_values(args.set), hopf_bracket=args.hopf_bracket, values=args.values,
             ntst=args.ntst, ncol=args.ncol, ds=min(args.ds, args.ds_max), ds_max=args.ds_max,
             max_steps=args.max_steps, adapt=0 if args.no_adapt else 3, progress=args.progress,
         )
+    except WrongSideError as exc:
+        raise WrongSideError(cli_wrong_side(exc, "--to", "--window"), exc.branch) from None
     except ContinuationError as exc:
         if exc.branch is not None and len(exc.branch):
             _write(exc.branch, args)
@@ -133,6 +148,17 @@ def run_continue(args) -> int | None:
         raise
     _write(branch, args)
     return 0
+
+
+def cli_wrong_side(exc, to_flag: str, window_flag: str) -> str:
+    """The wrong-side message of the API, with the advice in command-line terms."""
+    from .arclength import wrong_side_message
+
+    info = getattr(exc, "info", None)
+    if not info:
+        return str(exc)
+    return wrong_side_message(info, f"{to_flag} on that side, or {window_flag} LO HI reaching over it") + \
+        " Nothing was written."
 
 
 def branch_summary(branch) -> dict:
@@ -151,7 +177,8 @@ def branch_summary(branch) -> dict:
 def add_report_arguments(report_parser) -> None:
     """Add ``--continue-to VALUE`` to the ``report`` parser (the report then includes the fold)."""
     report_parser.add_argument("--continue-to", type=float, metavar="VALUE",
-                               help="also continue the LCO branch to VALUE and report its folds")
+                               help="also continue the LCO branch in the window between the Hopf value and VALUE "
+                                    "(stopping at either end) and report its folds")
 
 
 def report_continuation(system, args) -> dict | None:
@@ -159,12 +186,16 @@ def report_continuation(system, args) -> dict | None:
     to = getattr(args, "continue_to", None)
     if to is None:
         return None
+    from ..errors import WrongSideError
     from . import ContinuationError, continue_from_hopf
 
     try:
         b = continue_from_hopf(system, parameter=getattr(args, "parameter", None), to=to,
                                hopf_bracket=getattr(args, "bracket", None),
                                parameter_values=_values(getattr(args, "set", None)))
+    except WrongSideError as exc:
+        raise WrongSideError(cli_wrong_side(exc, "--continue-to", "`normalform continue --window`"),
+                             exc.branch) from None
     except ContinuationError as exc:
         if exc.branch is None:
             raise

@@ -36,7 +36,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sps
 
-__all__ = ["Collocation", "lagrange_matrices", "gauss_legendre01"]
+__all__ = ["Collocation", "BorderedPattern", "lagrange_matrices", "gauss_legendre01"]
 
 
 def gauss_legendre01(m: int) -> tuple[np.ndarray, np.ndarray]:
@@ -45,27 +45,28 @@ def gauss_legendre01(m: int) -> tuple[np.ndarray, np.ndarray]:
     return (z + 1.0) / 2.0, w / 2.0
 
 
-def lagrange_matrices(nodes: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def lagrange_matrices(nodes: np.ndarray, points: np.ndarray, derivative: bool = True):
     """Values ``L[k, i] = L_i(points_k)`` and derivatives ``D[k, i] = L_i'(points_k)``.
 
-    ``L_i`` is the Lagrange basis polynomial of ``nodes`` that is 1 at ``nodes_i``.
+    ``L_i`` is the Lagrange basis polynomial of ``nodes`` that is 1 at ``nodes_i``.  With
+    ``derivative=False`` only ``L`` is computed (``D`` is ``None``).
     """
     nodes = np.asarray(nodes, float)
     points = np.asarray(points, float)
     m1 = nodes.size
+    diff = points[:, None] - nodes[None, :]  # (K, m1)
     L = np.ones((points.size, m1))
-    D = np.zeros((points.size, m1))
+    D = np.zeros((points.size, m1)) if derivative else None
     for i in range(m1):
         others = [r for r in range(m1) if r != i]
         denom = np.prod(nodes[i] - nodes[others])
-        # value
-        L[:, i] = np.prod(points[:, None] - nodes[others][None, :], axis=1) / denom
-        # derivative: sum over the dropped factor
-        acc = np.zeros(points.size)
-        for r in others:
-            rest = [s for s in others if s != r]
-            acc += np.prod(points[:, None] - nodes[rest][None, :], axis=1) if rest else 1.0
-        D[:, i] = acc / denom
+        L[:, i] = np.prod(diff[:, others], axis=1) / denom
+        if derivative:
+            acc = np.zeros(points.size)
+            for r in others:
+                rest = [q for q in others if q != r]
+                acc += np.prod(diff[:, rest], axis=1) if rest else 1.0
+            D[:, i] = acc / denom
     return L, D
 
 
@@ -75,6 +76,43 @@ def _broadcast_rows(vals: np.ndarray, rows: int, npts: int) -> np.ndarray:
     if vals.ndim == 1:
         vals = np.broadcast_to(vals[:, None], (rows, npts))
     return vals
+
+
+class BorderedPattern:
+    """A fixed CSC sparsity pattern ``[[core, dense columns], [dense rows]]``, filled in place.
+
+    ``core`` is given by its (row, col) entries on an ``n_rows x n_cols`` block; ``extra_cols``
+    dense columns span the core rows, ``extra_rows`` dense rows span all columns.  The index
+    arithmetic (COO -> CSC) is done once; :meth:`matrix` only scatters the values.
+    """
+
+    def __init__(self, rows, cols, n_rows: int, n_cols: int, extra_cols: int, extra_rows: int):
+        ec, er = extra_cols, extra_rows
+        R = [np.asarray(rows), (np.arange(n_rows)[:, None] + 0 * np.arange(ec)[None, :]).ravel(),
+             (n_rows + np.arange(er)[:, None] + 0 * np.arange(n_cols + ec)[None, :]).ravel()]
+        Cc = [np.asarray(cols), (n_cols + np.arange(ec)[None, :] + 0 * np.arange(n_rows)[:, None]).ravel(),
+              (np.arange(n_cols + ec)[None, :] + 0 * np.arange(er)[:, None]).ravel()]
+        R, Cc = np.concatenate(R), np.concatenate(Cc)
+        self.shape = (n_rows + er, n_cols + ec)
+        order = np.lexsort((R, Cc))
+        self.indices = R[order].astype(np.int32)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(Cc, minlength=self.shape[1]))]).astype(np.int32)
+        self.where = np.empty(R.size, dtype=np.intp)
+        self.where[order] = np.arange(R.size)
+        self.nnz = R.size
+        self._ncore = len(rows)
+
+    def matrix(self, core_vals, col_vals, row_vals) -> sps.csc_matrix:
+        """``col_vals`` (n_rows, extra_cols) and ``row_vals`` (extra_rows, n_cols + extra_cols).
+
+        A new matrix object each call (callers may keep it), sharing the index arrays.
+        """
+        data = np.empty(self.nnz)
+        data[self.where] = np.concatenate([np.ravel(core_vals), np.ravel(col_vals), np.ravel(row_vals)])
+        M = sps.csc_matrix(self.shape)
+        M.data, M.indices, M.indptr = data, self.indices, self.indptr
+        M.has_canonical_format = True
+        return M
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,9 +219,27 @@ class Collocation:
         pv[self.pindex] = p
         return pv
 
+    def _apply(self, B: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """Interval-wise ``B`` (m, m+1) on node values (n, nnodes) -> (n, N m) (dense, vectorised)."""
+        n = X.shape[0]
+        return np.einsum("ki,nji->njk", B, X[:, self._interval_nodes]).reshape(n, -1)
+
+    def _apply_T(self, B: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """Transpose of :meth:`_apply`: (n, N m) -> (n, nnodes)."""
+        n, m = Y.shape[0], self.ncol
+        W = np.einsum("ki,njk->nji", B, Y.reshape(n, self.ntst, m))
+        G = np.zeros((n, self.nnodes))
+        G[:, :-1] = W[:, :, :m].reshape(n, -1)
+        G[:, m::m] += W[:, :, m]
+        return G
+
     def at_colloc(self, X: np.ndarray) -> np.ndarray:
         """Node values (n, nnodes) -> values at the collocation points (n, NTST NCOL)."""
-        return (self.Q @ X.T).T
+        return self._apply(self._basis[3], X)
+
+    def d_colloc(self, X: np.ndarray) -> np.ndarray:
+        """Node values -> d/ds (local, no 1/h) at the collocation points (n, NTST NCOL)."""
+        return self._apply(self._basis[4], X)
 
     def inner(self, X: np.ndarray, Y: np.ndarray) -> float:
         """``int_0^1 <x, y> dtau`` by Gauss quadrature."""
@@ -191,85 +247,133 @@ class Collocation:
 
     def inner_gradient(self, Y: np.ndarray) -> np.ndarray:
         """Gradient wrt the node values of ``int <x, y>``, as a flat (node-major) vector."""
-        G = (self.Q.T @ (self.at_colloc(Y) * self.quad_weights).T)  # (nnodes, n)
-        return G.ravel()
+        return self._apply_T(self._basis[3], self.at_colloc(Y) * self.quad_weights).T.ravel()
 
     def phase_gradient(self, Xref: np.ndarray) -> np.ndarray:
         """Gradient of ``int <x, x_ref'> dtau`` (the phase condition is linear in ``x``)."""
-        dref = (self.Dm @ Xref.T).T  # d/ds at colloc points; h cancels against dtau = h ds
-        w = self._basis[1]
-        wq = np.tile(w, self.ntst)
-        return (self.Q.T @ (dref * wq).T).ravel()
+        dref = self.d_colloc(Xref)  # d/ds at colloc points; h cancels against dtau = h ds
+        wq = np.tile(self._basis[1], self.ntst)
+        return self._apply_T(self._basis[3], dref * wq).T.ravel()
 
     # ---------------------------------------------------------------- residual / Jacobian
+    def colloc_residual(self, X: np.ndarray, T: float, pv: np.ndarray) -> np.ndarray:
+        """Collocation residuals ``D x - h T f(x)`` at every collocation point, (N m n,) point-major."""
+        Xc = self.at_colloc(X)
+        F = _broadcast_rows(self.kernels.f(Xc, pv), self.n, Xc.shape[1])
+        R = self.d_colloc(X) - T * self._hc[None, :] * F
+        return R.T.ravel()
+
     def residual(self, u: np.ndarray, phase_grad: np.ndarray, phase_ref: float) -> np.ndarray:
         """Collocation, periodicity and phase residuals (length ``size - 1``)."""
         X, T, p = self.split(u)
-        pv = self.params(p)
-        Xc = self.at_colloc(X)
-        F = _broadcast_rows(self.kernels.f(Xc, pv), self.n, Xc.shape[1])
-        hc = np.repeat(self.h, self.ncol)
-        R = (self.Dm @ X.T).T - T * hc[None, :] * F  # (n, N m)
         per = X[:, -1] - X[:, 0]
         ph = float(phase_grad @ u[:-2]) - phase_ref
-        return np.concatenate([R.T.ravel(), per, [ph]])
+        return np.concatenate([self.colloc_residual(X, T, self.params(p)), per, [ph]])
 
     @cached_property
-    def _pattern(self):
-        """Index arrays of the collocation block entries (fixed for a mesh)."""
-        n, m, N = self.n, self.ncol, self.ntst
-        nc = N * m
-        jidx = self.kernels.jac.index
-        c = np.arange(nc)  # collocation point
-        j = c // m
-        k = c % m
-        i = np.arange(m + 1)
-        g = j[:, None] * m + i[None, :]  # (nc, m+1) node index
-        # identity part
-        a = np.arange(n)
-        rows_I = (c[:, None, None] * n + a[None, None, :]) * np.ones((1, m + 1, 1), int)
-        cols_I = g[:, :, None] * n + a[None, None, :]
-        # Jacobian part
-        rows_J = (c[:, None, None] * n + jidx[None, None, :, 0]) * np.ones((1, m + 1, 1), int)
-        cols_J = g[:, :, None] * n + jidx[None, None, :, 1]
-        return dict(k=k, j=j, g=g, rows_I=rows_I.ravel(), cols_I=cols_I.ravel(),
-                    rows_J=rows_J.ravel(), cols_J=cols_J.ravel())
+    def _hc(self) -> np.ndarray:
+        return np.repeat(self.h, self.ncol)
 
-    def jacobian(self, u: np.ndarray, phase_grad: np.ndarray) -> sps.spmatrix:
-        """Sparse Jacobian (``size - 1`` rows, ``size`` columns) of :meth:`residual`."""
+    def dense_jacobians(self, Xc: np.ndarray, pv: np.ndarray) -> np.ndarray:
+        """``f_x`` at the collocation points as a dense (N m, n, n) array (one vectorised call)."""
+        n, nc = self.n, Xc.shape[1]
+        jk = self.kernels.jac
+        Jd = np.zeros((nc, n * n))
+        if jk.nnz:
+            Jv = _broadcast_rows(jk.values(Xc, pv), jk.nnz, nc)
+            Jd[:, jk.index[:, 0] * n + jk.index[:, 1]] = Jv.T
+        return Jd.reshape(nc, n, n)
+
+    def blocks(self, X: np.ndarray, T: float, pv: np.ndarray, dp: tuple[int, ...] = ()):
+        """Dense collocation blocks of interval ``j``, vectorised over the mesh.
+
+        Returns ``R`` (N m n,) residuals, ``C`` (N, m n, (m+1) n) the derivative with respect
+        to the ``m + 1`` nodes of each interval (node-major), and ``G`` (N, m n, 1 + len(dp)),
+        the derivatives with respect to ``T`` and to the parameters of index ``dp``::
+
+            C[j, k a, i b] = D[k, i] delta_ab - h_j T L[k, i] f_x(x(z_jk))[a, b]
+            G[j, k a, 0]   = -h_j f_a(x(z_jk)),   G[j, k a, 1 + r] = -h_j T df_a/dp_r
+        """
         n, m, N = self.n, self.ncol, self.ntst
         nc = N * m
-        X, T, p = self.split(u)
-        pv = self.params(p)
         Xc = self.at_colloc(X)
         _, _, _, L, D = self._basis
-        P = self._pattern
-        hc = self.h[P["j"]]  # (nc,)
-        jk = self.kernels.jac
-        Jv = _broadcast_rows(jk.values(Xc, pv), jk.nnz, nc) if jk.nnz else np.zeros((0, nc))
-        Dk = D[P["k"]]  # (nc, m+1)
-        Lk = L[P["k"]]
-        vals_I = np.broadcast_to(Dk[:, :, None], (nc, m + 1, n)).ravel()
-        vals_J = (-T * hc[:, None, None] * Lk[:, :, None] * Jv.T[:, None, :]).ravel()
         F = _broadcast_rows(self.kernels.f(Xc, pv), n, nc)
-        Fp = _broadcast_rows(self.kernels.dfdp(self.pindex)(Xc, pv), n, nc)
-        colT = self.size - 2
-        rowsc = np.arange(nc * n)
-        vals_T = (-hc[None, :] * F).T.ravel()
-        vals_p = (-T * hc[None, :] * Fp).T.ravel()
-        # periodicity
-        R0 = nc * n
+        R = (self.d_colloc(X) - T * self._hc[None, :] * F).T.ravel()
+        Jd = self.dense_jacobians(Xc, pv).reshape(N, m, n, n)
+        hT = (T * self.h)[:, None, None, None, None]
+        C = (self._DI[None] - hT * L[None, :, None, :, None] * Jd[:, :, :, None, :]).reshape(N, m * n, (m + 1) * n)
+        cols = [(-self._hc[None, :] * F).T.reshape(N, m * n)]
+        for r in dp:
+            Fp = _broadcast_rows(self.kernels.dfdp(r)(Xc, pv), n, nc)
+            cols.append((-T * self._hc[None, :] * Fp).T.reshape(N, m * n))
+        G = np.stack(cols, axis=2)
+        return R, C, G
+
+    @cached_property
+    def _DI(self) -> np.ndarray:
+        """``D[k, i] delta_ab`` as an (m, n, m + 1, n) array."""
+        D = self._basis[4]
+        n = self.n
+        return D[:, None, :, None] * np.eye(n)[None, :, None, :]
+
+    @cached_property
+    def _core_pattern(self):
+        """Row/column indices of the collocation + periodicity block on the node columns.
+
+        Entries: the dense interval blocks ``C`` (N, m n, (m+1) n) in C order, then the
+        periodicity ``+I`` on the last node and ``-I`` on the first.
+        """
+        n, m, N = self.n, self.ncol, self.ntst
+        r = np.arange(m * n)
+        c = np.arange((m + 1) * n)
+        j = np.arange(N)[:, None, None]
+        rows = (j * m * n + r[None, :, None] + 0 * c[None, None, :]).ravel()
+        cols = (j * m * n + c[None, None, :] + 0 * r[None, :, None]).ravel()
         a = np.arange(n)
-        rows_per = np.concatenate([R0 + a, R0 + a])
-        cols_per = np.concatenate([(self.nnodes - 1) * n + a, a])
-        vals_per = np.concatenate([np.ones(n), -np.ones(n)])
-        # phase
-        nzp = np.flatnonzero(phase_grad)
-        rows = np.concatenate([P["rows_I"], P["rows_J"], rowsc, rowsc, rows_per, np.full(nzp.size, R0 + n)])
-        cols = np.concatenate([P["cols_I"], P["cols_J"], np.full(rowsc.size, colT), np.full(rowsc.size, colT + 1),
-                               cols_per, nzp])
-        vals = np.concatenate([vals_I, vals_J, vals_T, vals_p, vals_per, phase_grad[nzp]])
-        return sps.csc_matrix((vals, (rows, cols)), shape=(self.size - 1, self.size))
+        R0 = N * m * n
+        rows = np.concatenate([rows, R0 + a, R0 + a])
+        cols = np.concatenate([cols, (self.nnodes - 1) * n + a, a])
+        return rows, cols
+
+    def core_values(self, C: np.ndarray) -> np.ndarray:
+        """Values for :attr:`_core_pattern` from the interval blocks."""
+        return np.concatenate([C.ravel(), np.ones(self.n), -np.ones(self.n)])
+
+    def bordered_pattern(self, extra_cols: int, extra_rows: int) -> "BorderedPattern":
+        """A fixed CSC pattern ``[[core, dense columns], [dense rows]]`` for this mesh (cached)."""
+        key = (extra_cols, extra_rows)
+        cache = self.__dict__.setdefault("_bordered_cache", {})
+        if key not in cache:
+            rows, cols = self._core_pattern
+            cache[key] = BorderedPattern(rows, cols, self.n * self.ntst * self.ncol + self.n, self.n * self.nnodes,
+                                         extra_cols, extra_rows)
+        return cache[key]
+
+    def jacobian(self, u: np.ndarray, phase_grad: np.ndarray) -> sps.spmatrix:
+        """Sparse Jacobian (``size - 1`` rows, ``size`` columns) of :meth:`residual`.
+
+        Filled into a fixed CSC pattern (:class:`BorderedPattern`) built once per mesh.
+        """
+        X, T, p = self.split(u)
+        _, C, G = self.blocks(X, T, self.params(p), (self.pindex,))
+        cols = np.zeros((self.size - 2, 2))
+        cols[:G.shape[0] * G.shape[1]] = G.reshape(-1, 2)
+        rows = np.concatenate([phase_grad, [0.0, 0.0]])[None, :]
+        return self.bordered_pattern(2, 1).matrix(self.core_values(C), cols, rows)
+
+    def condensed(self, u: np.ndarray, border: np.ndarray):
+        """Residual of the collocation + periodicity rows and a :class:`~.condensation.CondensedLU`
+        of the Jacobian bordered by ``border`` (2 rows over all unknowns)."""
+        from .condensation import CondensedLU
+
+        X, T, p = self.split(u)
+        R, C, G = self.blocks(X, T, self.params(p), (self.pindex,))
+        n = self.n
+        pat = self.__dict__.get("_reduced_pattern")
+        lu = CondensedLU(C[:, :, :n], C[:, :, n:], G, border, pat)
+        self.__dict__["_reduced_pattern"] = lu.pattern
+        return np.concatenate([R, X[:, -1] - X[:, 0]]), lu
 
     # ---------------------------------------------------------------- Floquet
     def monodromy(self, u: np.ndarray) -> np.ndarray:
@@ -284,79 +388,74 @@ class Collocation:
         collocation accuracy.  Multipliers far smaller than the largest are computed with
         absolute (not relative) accuracy, since the plain matrix product is used.
         """
-        n, m, N = self.n, self.ncol, self.ntst
-        nc = N * m
+        n = self.n
         X, T, p = self.split(u)
-        pv = self.params(p)
-        Xc = self.at_colloc(X)
-        _, _, _, L, D = self._basis
-        jk = self.kernels.jac
-        Jd = np.zeros((nc, n, n))
-        if jk.nnz:
-            Jv = _broadcast_rows(jk.values(Xc, pv), jk.nnz, nc)
-            np.add.at(Jd, (slice(None), jk.index[:, 0], jk.index[:, 1]), Jv.T)
-        Jd = Jd.reshape(N, m, n, n)
-        eye = np.eye(n)
-        # block[j, k, a, i, b] = D[k,i] delta_ab - h_j T L[k,i] J[j,k,a,b]
-        B = (D[None, :, None, :, None] * eye[None, None, :, None, :]
-             - T * self.h[:, None, None, None, None] * L[None, :, None, :, None] * Jd[:, :, :, None, :])
-        B = B.reshape(N, m * n, (m + 1) * n)
-        C0 = B[:, :, :n]
-        C1 = B[:, :, n:]
-        V = -np.linalg.solve(C1, C0)  # (N, m n, n)
-        Mj = V[:, -n:, :]
+        _, C, _ = self.blocks(X, T, self.params(p))
+        V = -np.linalg.solve(C[:, :, n:], C[:, :, :n])  # (N, m n, n)
         M = np.eye(n)
-        for j in range(N):
-            M = Mj[j] @ M
+        for j in range(self.ntst):
+            M = V[j, -n:, :] @ M
         return M
 
     # ---------------------------------------------------------------- evaluation
+    @cached_property
+    def _vander_inv(self) -> np.ndarray:
+        s = self._basis[2]
+        return np.linalg.inv(np.vander(s, self.ncol + 1, increasing=True))
+
+    @cached_property
+    def _interval_nodes(self) -> np.ndarray:
+        return np.arange(self.ntst)[:, None] * self.ncol + np.arange(self.ncol + 1)[None, :]
+
     def interval_coefficients(self, X: np.ndarray) -> np.ndarray:
         """Monomial coefficients in local ``s`` of every interval: (n, NTST, NCOL + 1), low first."""
-        m, N = self.ncol, self.ntst
-        s = self._basis[2]
-        V = np.vander(s, m + 1, increasing=True)
-        idx = np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]
-        Xn = X[:, idx]  # (n, N, m+1)
-        return np.linalg.solve(V, Xn.transpose(2, 0, 1).reshape(m + 1, -1)).reshape(m + 1, X.shape[0], N).transpose(1, 2, 0)
+        return np.einsum("ci,nji->njc", self._vander_inv, X[:, self._interval_nodes])
 
     def evaluate(self, X: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """The piecewise polynomial at times ``tau`` (taken modulo 1): shape (n, len(tau))."""
         tau = np.mod(np.asarray(tau, float), 1.0)
         j = np.clip(np.searchsorted(self.mesh, tau, side="right") - 1, 0, self.ntst - 1)
         s = (tau - self.mesh[j]) / self.h[j]
-        L, _ = lagrange_matrices(self._basis[2], s)  # (len, m+1)
+        L, _ = lagrange_matrices(self._basis[2], s, derivative=False)  # (len, m+1)
         idx = j[:, None] * self.ncol + np.arange(self.ncol + 1)[None, :]
         return np.einsum("ti,nti->nt", L, X[:, idx])
 
     def extrema(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Exact maximum and minimum over the orbit of every state (roots of the derivative)."""
-        C = self.interval_coefficients(X)  # (n, N, m+1)
-        n = X.shape[0]
-        mx = X.max(axis=1).copy()
-        mn = X.min(axis=1).copy()
-        imax = np.argmax(X, axis=1)
-        imin = np.argmin(X, axis=1)
-        for a in range(n):
-            for gidx, sign in ((imax[a], 1.0), (imin[a], -1.0)):
-                jj = {min(max(gidx // self.ncol, 0), self.ntst - 1), min(max((gidx - 1) // self.ncol, 0), self.ntst - 1)}
-                if gidx in (0, self.nnodes - 1):
-                    jj |= {0, self.ntst - 1}
-                for j in jj:
-                    c = C[a, j]
-                    dc = np.polynomial.polynomial.polyder(c)
-                    if np.all(dc == 0):
-                        continue
-                    r = np.polynomial.polynomial.polyroots(dc)
-                    r = r[np.abs(r.imag) < 1e-12].real
-                    r = r[(r >= 0) & (r <= 1)]
-                    if r.size:
-                        v = np.polynomial.polynomial.polyval(r, c)
-                        if sign > 0:
-                            mx[a] = max(mx[a], v.max())
-                        else:
-                            mn[a] = min(mn[a], v.min())
-        return mx, mn
+        """Exact maximum and minimum over the orbit of every state (roots of the derivative).
+
+        In the intervals next to the node of the largest (smallest) value, the critical points
+        of the interval polynomials are the eigenvalues of the companion matrices of their
+        derivatives (all states in one batched call); the extrema are the largest and
+        smallest values there and at the nodes.
+        """
+        n, m = X.shape[0], self.ncol
+        mx = X.max(axis=1)
+        mn = X.min(axis=1)
+        if m < 2:
+            return mx, mn
+        N = self.ntst
+        # candidate intervals: the two touching the node of the largest / smallest value
+        g = np.stack([np.argmax(X, axis=1), np.argmin(X, axis=1)], axis=1)  # (n, 2)
+        J = np.stack([np.minimum(g // m, N - 1), (g - 1) // m % N], axis=2).reshape(n, 4)
+        C = np.einsum("ci,nji->njc", self._vander_inv, X[np.arange(n)[:, None, None], self._interval_nodes[J]])
+        dc = C[:, :, 1:] * np.arange(1, m + 1)  # derivative, degree m-1, (n, 4, m)
+        scale = np.abs(dc).max(axis=2, keepdims=True) + 1e-300
+        lead = dc[:, :, -1:]
+        lead = np.where(np.abs(lead) < 1e-13 * scale, np.copysign(1e-13, lead) * scale, lead)
+        d = m - 1
+        if d == 1:
+            roots = (-dc[:, :, :1] / lead).astype(complex)
+        else:
+            comp = np.zeros(dc.shape[:2] + (d, d))
+            comp[..., 1:, :-1] = np.eye(d - 1)
+            comp[..., :, -1] = -dc[:, :, :d] / lead
+            roots = np.linalg.eigvals(comp)  # (n, N, d)
+        ok = (np.abs(roots.imag) < 1e-10) & (roots.real >= 0) & (roots.real <= 1)
+        r = np.where(ok, roots.real, 0.0)
+        vals = np.einsum("njrc,njc->njr", r[..., None] ** np.arange(m + 1), C)  # p(r) per root
+        big = np.where(ok, vals, -np.inf).reshape(n, -1).max(axis=1)
+        small = np.where(ok, vals, np.inf).reshape(n, -1).min(axis=1)
+        return np.maximum(mx, big), np.minimum(mn, small)
 
     def first_harmonic(self, X: np.ndarray) -> np.ndarray:
         """``2 |int_0^1 x(tau) exp(-2 pi i tau) dtau|`` per state (Gauss quadrature)."""
