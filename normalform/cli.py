@@ -96,6 +96,7 @@ def _identify_extension():
 
 # (add_parser(sub), run(args)) pairs of further subcommands
 _EXTENSIONS = [_continuation_extension(), _identify_extension()]
+_EXTENSIONS.append(__import__("normalform.continuation.curve_cli", fromlist=["EXTENSION"]).EXTENSION)
 
 
 def _add_extensions(sub) -> None:

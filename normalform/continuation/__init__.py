@@ -1,13 +1,19 @@
-"""Periodic-orbit continuation from Hopf points.
+"""Continuation: periodic orbits from Hopf points, and two-parameter curves.
 
-Orthogonal collocation (:mod:`.collocation`), pseudo-arclength continuation with step-size,
-angle control and mesh adaptation (:mod:`.arclength`), Floquet multipliers from the
-collocation blocks, detection and location of folds (LP), period doubling (PD) and
-Neimark-Sacker (NS) points, and branch results with plot and CSV/JSON export
-(:mod:`.branch`).  Entry point: :func:`continue_from_hopf`.
+* One parameter: orthogonal collocation (:mod:`.collocation`), condensation of parameters
+  (:mod:`.condensation`), pseudo-arclength continuation in a parameter window with step-size,
+  angle control and mesh adaptation (:mod:`.arclength`), Floquet multipliers from the
+  collocation blocks, detection and location of folds (LP), period doubling (PD) and
+  Neimark-Sacker (NS) points, branch results with plot and CSV/JSON export (:mod:`.branch`);
+  branch switching at period doubling (:mod:`.switching`).  Entry point:
+  :func:`continue_from_hopf`.
+* Two parameters (:mod:`.curves`): Hopf curves with Bautin, Bogdanov-Takens, zero-Hopf and
+  double-Hopf points (:mod:`.hopf_curve`, :func:`continue_hopf_curve`) and curves of folds of
+  cycles from a fold or a Bautin point (:mod:`.lpc`, :func:`continue_fold_of_cycles`).
 """
 
-from .arclength import ContinuationSettings, continue_from_hopf, resolve_hopf
+from ..errors import CurveError, WrongSideError
+from .arclength import ContinuationSettings, continue_from_hopf, parameter_window, resolve_hopf
 from .branch import (
     SPECIAL_KINDS,
     Branch,
@@ -18,6 +24,10 @@ from .branch import (
     SpecialPoint,
 )
 from .collocation import Collocation
+from .curves import CURVE_POINT_KINDS, Curve, CurvePoint, plot_curves
+from .hopf_curve import CurveSettings, continue_hopf_curve
+from .lpc import FoldCurveSettings, continue_fold_of_cycles
+from .switching import continue_from_period_doubling
 
 __all__ = [
     "continue_from_hopf",
@@ -31,4 +41,16 @@ __all__ = [
     "BranchLeftBracketError",
     "MaxStepsError",
     "Collocation",
+    "parameter_window",
+    "WrongSideError",
+    "continue_from_period_doubling",
+    "Curve",
+    "CurvePoint",
+    "CURVE_POINT_KINDS",
+    "plot_curves",
+    "CurveSettings",
+    "continue_hopf_curve",
+    "FoldCurveSettings",
+    "continue_fold_of_cycles",
+    "CurveError",
 ]

@@ -590,6 +590,7 @@ class _Record:
                 trivial_multiplier_error=np.array([pt.mult["triv_err"] for pt in P]),
                 step=np.array([pt.step for pt in P]), factorizations=eng.n_lu, residual_evaluations=eng.n_residuals,
                 solver=eng.solver, window=None if problem.window is None else list(problem.window),
+                parameter_values={name: float(v) for name, v in zip(sysm.parameter_names, eng.pvec)},
                 elapsed_seconds=time.perf_counter() - self.t_start,
                 settings={k: getattr(s, k) for k in s.__dataclass_fields__},
             ),
