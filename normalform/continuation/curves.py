@@ -262,13 +262,21 @@ MARKERS = {"GH": "o", "BT": "s", "ZH": "D", "HH": "^", "UZ": "x", "EP": "|", "LP
 
 
 def _segments(curve: Curve):
-    """Runs of equal criticality (a run shares its first point with the previous run)."""
+    """Runs of equal criticality: they meet at the located Bautin points (l1 = 0); where the sign
+    of l1 changes without a located point the two runs share the point after the change."""
     crit = curve.criticality
-    start = 0
-    for k in range(1, len(curve) + 1):
-        if k == len(curve) or crit[k] != crit[start]:
-            yield crit[start], slice(max(start - 1, 0), k)
-            start = k
+    K = len(curve)
+    gh = {s.index for s in curve.special_points if s.kind == "GH"}
+    cuts = [0]
+    for k in range(1, K):
+        if k in gh or (k - 1 not in gh and crit[k] != crit[k - 1]):
+            cuts.append(k)
+    cuts.append(K - 1)
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        if b <= a:
+            continue
+        inner = [crit[i] for i in range(a, b + 1) if i not in gh]
+        yield (max(set(inner), key=inner.count) if inner else crit[a]), slice(a, b + 1)
 
 
 def plot_curves(curves: Sequence[Curve], ax=None, *, annotate: bool = True, title: str | None = None):
