@@ -10,11 +10,13 @@ Int. J. Bifurcation Chaos 1, 745-772; the AUTO-07P manual):
 * **Predictor** ``u + ds t``; **corrector**: Newton on ``F(u) = 0, <t, u - u_pred>_W = 0``.
   The bordered Jacobian is factorised by condensation of parameters
   (:mod:`.condensation`, as AUTO) or, for large models, by SuperLU on a fixed sparsity
-  pattern (``solver=``).  The factorisation made at an accepted point serves its tangent,
-  its Floquet multipliers and, as a chord (simplified Newton) Jacobian, the corrector of
-  the next step; the border rows of that step (new phase reference, new tangent) enter
-  through a rank-2 Sherman-Morrison-Woodbury update.  When the chord iteration contracts
-  by less than ``chord_contraction`` per step, the Jacobian is refactorised at the iterate.
+  pattern (``solver=``).  The corrector factorises at the predictor and then takes chord
+  (simplified Newton) steps with that factorisation, refactorising only when a step
+  contracts by less than ``chord_contraction``; it stops when the update is below
+  ``newton_tol``.  The factorisation
+  made at the accepted point serves its tangent and its Floquet multipliers, and the
+  special-point locator's trial corrections from it (their border rows, a new tangent,
+  enter through a rank-2 Sherman-Morrison-Woodbury update).
 * **Step control**: the step grows by ``growth`` after an easy corrector (first update
   at most ``easy_correction``) and shrinks after a hard one; a failed corrector, or an angle
   between consecutive tangents above ``max_angle``, halves the step and retries.  Below
@@ -95,9 +97,12 @@ class ContinuationSettings:
         at most ``easy_correction`` (relative, max-norm; the predictor was good) and shrinks
         when it exceeds ``hard_correction`` or the corrector needed nearly ``newton_maxiter``
         iterations
-    reuse_jacobian : start the corrector with the factorisation made at the last point
-        (a chord step); otherwise factorise at the predictor
+    reuse_jacobian : start the corrector of a step with the factorisation made at the last
+        point (chord steps); by default the corrector factorises at the predictor (the chord
+        from the last point contracts slowly at the large steps the step control reaches).
+        The locator of special points always reuses it (its trial steps are short)
     chord_contraction : refactorise the Jacobian when a chord iteration contracts by less
+        (or when the contraction seen would need more than three further iterations)
     adapt : adapt the mesh every ``adapt`` accepted steps (0: never)
     weights : (theta_x, theta_T, theta_p) of the weighted inner product
     stability_tol : a multiplier is outside the unit circle if ``|m| > 1 + stability_tol``
@@ -118,7 +123,7 @@ class ContinuationSettings:
     newton_maxiter: int = 12
     easy_correction: float = 1e-3
     hard_correction: float = 3e-2
-    reuse_jacobian: bool = True
+    reuse_jacobian: bool = False
     chord_contraction: float = 0.5
     adapt: int = 3
     weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
@@ -392,14 +397,15 @@ class _Engine:
         row = self.wgrad(direction)
         c0 = float(row @ upred)
         border = np.vstack([np.append(pg, [0.0, 0.0]), row])
-        u = upred.copy()
+        s = self.s
+        self.first_correction = np.inf
         solve = lin.solver(border) if lin is not None else None
+        u = upred.copy()
         fresh = solve is None
         if fresh:
             solve = self.linearize(u, border).base
         last = np.inf
-        s = self.s
-        self.first_correction = np.inf
+        since = 0  # iterations with the current factorisation
         for it in range(1, s.newton_maxiter + 1):
             F = self.residual(u, pg, pref, row, c0)
             if not np.all(np.isfinite(F)):
@@ -408,22 +414,29 @@ class _Engine:
             if not np.all(np.isfinite(du)):
                 return None
             u = u + du
+            since += 1
             step = np.abs(du).max()
+            tol = s.newton_tol * (1.0 + np.abs(u).max())
             if it == 1:
                 self.first_correction = step / (1.0 + np.abs(u).max())
-            if step <= s.newton_tol * (1.0 + np.abs(u).max()):
-                Fend = self.residual(u, pg, pref, row, c0)
-                if not np.all(np.isfinite(Fend)):
-                    return None
-                return u, it, float(np.abs(Fend).max()), self.linearize(u, border)
+            if step <= tol:
+                return self._finish(u, it, pg, pref, row, c0, border)
             ratio = step / last
-            if ratio > 1.0 and fresh and it >= 3:
+            if ratio > 1.0 and fresh and since >= 3:
                 return None  # diverging even with a fresh Jacobian
-            if ratio > s.chord_contraction:
-                solve = self.linearize(u, border).base  # Newton step from here
-                fresh = True
+            # refactorise when the chord steps contract too slowly to finish in a few more
+            slow = ratio >= s.chord_contraction or (ratio > 0 and math.log(tol / step) / math.log(ratio) > 3)
+            if (since >= 2 and slow) or (ratio > 1.0 and not fresh):
+                solve = self.linearize(u, border).base  # a Newton step from here
+                fresh, since, step = True, 0, np.inf
             last = step
         return None
+
+    def _finish(self, u, it, pg, pref, row, c0, border):
+        Fend = self.residual(u, pg, pref, row, c0)
+        if not np.all(np.isfinite(Fend)):
+            return None
+        return u, it, float(np.abs(Fend).max()), self.linearize(u, border)
 
     def tangent(self, u, lin: _Linearization, t_old):
         """Unit tangent (weighted norm) at ``u``, oriented along ``t_old``: ``J t = e_last``."""

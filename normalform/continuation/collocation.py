@@ -33,6 +33,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
+import functools
+import weakref
+
 import numpy as np
 import scipy.sparse as sps
 
@@ -68,6 +71,95 @@ def lagrange_matrices(nodes: np.ndarray, points: np.ndarray, derivative: bool = 
                 acc += np.prod(diff[:, rest], axis=1) if rest else 1.0
             D[:, i] = acc / denom
     return L, D
+
+
+@functools.lru_cache(maxsize=32)
+def _core_pattern(n: int, m: int, N: int):
+    """Row/column indices of the collocation + periodicity block on the node columns.
+
+    Entries: the dense interval blocks ``C`` (N, m n, (m+1) n) in C order, then the
+    periodicity ``+I`` on the last node and ``-I`` on the first.  Depends on the sizes only.
+    """
+    r = np.arange(m * n)
+    c = np.arange((m + 1) * n)
+    j = np.arange(N)[:, None, None]
+    rows = (j * m * n + r[None, :, None] + 0 * c[None, None, :]).ravel()
+    cols = (j * m * n + c[None, None, :] + 0 * r[None, :, None]).ravel()
+    a = np.arange(n)
+    R0 = N * m * n
+    nnodes = N * m + 1
+    rows = np.concatenate([rows, R0 + a, R0 + a])
+    cols = np.concatenate([cols, (nnodes - 1) * n + a, a])
+    return rows, cols
+
+
+@functools.lru_cache(maxsize=32)
+def _bordered_pattern(n: int, m: int, N: int, extra_cols: int, extra_rows: int) -> "BorderedPattern":
+    rows, cols = _core_pattern(n, m, N)
+    return BorderedPattern(rows, cols, n * N * m + n, n * (N * m + 1), extra_cols, extra_rows)
+
+
+_FUSED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def fused_kernel(kernels, pindex: int | tuple[int, ...]):
+    """One compiled kernel for ``f``, the Jacobian entries and ``df/dp`` of the parameters ``pindex``.
+
+    Compiled through :func:`normalform.kernels.compile_expressions` (common subexpressions
+    eliminated across all of them), cached per model: the collocation blocks need the three
+    at the same points.
+    """
+    from ..kernels import compile_expressions
+
+    idx = (pindex,) if isinstance(pindex, (int, np.integer)) else tuple(pindex)
+    cache = _FUSED.setdefault(kernels, {})
+    if idx not in cache:
+        system = kernels.system
+        exprs = [*kernels.f.exprs, *kernels.jac.values.exprs]
+        for k in idx:
+            exprs += list(kernels.dfdp(k).exprs)
+        cache[idx] = compile_expressions(exprs, [list(system.states), list(system.parameters)],
+                                         f"{system.name}.collocation")
+    return cache[idx]
+
+
+def chain_product(M: np.ndarray) -> np.ndarray:
+    """``M[N-1] @ ... @ M[1] @ M[0]`` by pairwise (tree) products, vectorised per level."""
+    M = np.asarray(M)
+    while M.shape[0] > 1:
+        if M.shape[0] % 2:
+            last = M[-1:]
+            M = np.concatenate([M[1:-1:2] @ M[0:-1:2], last]) if M.shape[0] > 1 else M
+        else:
+            M = M[1::2] @ M[0::2]
+    return M[0]
+
+
+@functools.lru_cache(maxsize=16)
+def _reference_basis(m: int):
+    """Gauss points and weights, nodes, and the Lagrange values / derivatives on [0, 1] (read-only)."""
+    z, w = gauss_legendre01(m)
+    s = np.linspace(0.0, 1.0, m + 1)
+    L, D = lagrange_matrices(s, z)
+    for a in (z, w, s, L, D):
+        a.setflags(write=False)
+    return z, w, s, L, D
+
+
+@functools.lru_cache(maxsize=16)
+def _derivative_identity(m: int, n: int) -> np.ndarray:
+    D = _reference_basis(m)[4]
+    out = D[:, None, :, None] * np.eye(n)[None, :, None, :]
+    out.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def _vander_inverse(m: int) -> np.ndarray:
+    s = _reference_basis(m)[2]
+    out = np.linalg.inv(np.vander(s, m + 1, increasing=True))
+    out.setflags(write=False)
+    return out
 
 
 def _broadcast_rows(vals: np.ndarray, rows: int, npts: int) -> np.ndarray:
@@ -164,11 +256,7 @@ class Collocation:
 
     @cached_property
     def _basis(self):
-        m = self.ncol
-        z, w = gauss_legendre01(m)
-        s = np.linspace(0.0, 1.0, m + 1)
-        L, D = lagrange_matrices(s, z)
-        return z, w, s, L, D
+        return _reference_basis(self.ncol)
 
     @cached_property
     def node_times(self) -> np.ndarray:
@@ -222,12 +310,12 @@ class Collocation:
     def _apply(self, B: np.ndarray, X: np.ndarray) -> np.ndarray:
         """Interval-wise ``B`` (m, m+1) on node values (n, nnodes) -> (n, N m) (dense, vectorised)."""
         n = X.shape[0]
-        return np.einsum("ki,nji->njk", B, X[:, self._interval_nodes]).reshape(n, -1)
+        return (X[:, self._interval_nodes] @ B.T).reshape(n, -1)
 
     def _apply_T(self, B: np.ndarray, Y: np.ndarray) -> np.ndarray:
         """Transpose of :meth:`_apply`: (n, N m) -> (n, nnodes)."""
         n, m = Y.shape[0], self.ncol
-        W = np.einsum("ki,njk->nji", B, Y.reshape(n, self.ntst, m))
+        W = Y.reshape(n, self.ntst, m) @ B
         G = np.zeros((n, self.nnodes))
         G[:, :-1] = W[:, :, :m].reshape(n, -1)
         G[:, m::m] += W[:, :, m]
@@ -297,58 +385,40 @@ class Collocation:
         n, m, N = self.n, self.ncol, self.ntst
         nc = N * m
         Xc = self.at_colloc(X)
-        _, _, _, L, D = self._basis
-        F = _broadcast_rows(self.kernels.f(Xc, pv), n, nc)
+        L = self._basis[3]
+        jk = self.kernels.jac
+        vals = fused_kernel(self.kernels, tuple(dp))(Xc, pv)
+        if vals.ndim == 1:
+            vals = np.broadcast_to(vals[:, None], (vals.shape[0], nc))
+        elif vals.shape[1] != nc:
+            vals = np.broadcast_to(vals, (vals.shape[0], nc))
+        F = vals[:n]
         R = (self.d_colloc(X) - T * self._hc[None, :] * F).T.ravel()
-        Jd = self.dense_jacobians(Xc, pv).reshape(N, m, n, n)
+        Jd = np.zeros((nc, n * n))
+        if jk.nnz:
+            Jd[:, jk.index[:, 0] * n + jk.index[:, 1]] = vals[n:n + jk.nnz].T
+        Jd = Jd.reshape(N, m, n, n)
         hT = (T * self.h)[:, None, None, None, None]
         C = (self._DI[None] - hT * L[None, :, None, :, None] * Jd[:, :, :, None, :]).reshape(N, m * n, (m + 1) * n)
-        cols = [(-self._hc[None, :] * F).T.reshape(N, m * n)]
-        for r in dp:
-            Fp = _broadcast_rows(self.kernels.dfdp(r)(Xc, pv), n, nc)
-            cols.append((-T * self._hc[None, :] * Fp).T.reshape(N, m * n))
-        G = np.stack(cols, axis=2)
+        G = np.empty((N, m * n, 1 + len(dp)))
+        G[:, :, 0] = (-self._hc[None, :] * F).T.reshape(N, m * n)
+        for r in range(len(dp)):
+            Fp = vals[n + jk.nnz + r * n:n + jk.nnz + (r + 1) * n]
+            G[:, :, 1 + r] = (-T * self._hc[None, :] * Fp).T.reshape(N, m * n)
         return R, C, G
 
     @cached_property
     def _DI(self) -> np.ndarray:
         """``D[k, i] delta_ab`` as an (m, n, m + 1, n) array."""
-        D = self._basis[4]
-        n = self.n
-        return D[:, None, :, None] * np.eye(n)[None, :, None, :]
-
-    @cached_property
-    def _core_pattern(self):
-        """Row/column indices of the collocation + periodicity block on the node columns.
-
-        Entries: the dense interval blocks ``C`` (N, m n, (m+1) n) in C order, then the
-        periodicity ``+I`` on the last node and ``-I`` on the first.
-        """
-        n, m, N = self.n, self.ncol, self.ntst
-        r = np.arange(m * n)
-        c = np.arange((m + 1) * n)
-        j = np.arange(N)[:, None, None]
-        rows = (j * m * n + r[None, :, None] + 0 * c[None, None, :]).ravel()
-        cols = (j * m * n + c[None, None, :] + 0 * r[None, :, None]).ravel()
-        a = np.arange(n)
-        R0 = N * m * n
-        rows = np.concatenate([rows, R0 + a, R0 + a])
-        cols = np.concatenate([cols, (self.nnodes - 1) * n + a, a])
-        return rows, cols
+        return _derivative_identity(self.ncol, self.n)
 
     def core_values(self, C: np.ndarray) -> np.ndarray:
         """Values for :attr:`_core_pattern` from the interval blocks."""
         return np.concatenate([C.ravel(), np.ones(self.n), -np.ones(self.n)])
 
     def bordered_pattern(self, extra_cols: int, extra_rows: int) -> "BorderedPattern":
-        """A fixed CSC pattern ``[[core, dense columns], [dense rows]]`` for this mesh (cached)."""
-        key = (extra_cols, extra_rows)
-        cache = self.__dict__.setdefault("_bordered_cache", {})
-        if key not in cache:
-            rows, cols = self._core_pattern
-            cache[key] = BorderedPattern(rows, cols, self.n * self.ntst * self.ncol + self.n, self.n * self.nnodes,
-                                         extra_cols, extra_rows)
-        return cache[key]
+        """A fixed CSC pattern ``[[core, dense columns], [dense rows]]`` for these sizes (cached)."""
+        return _bordered_pattern(self.n, self.ncol, self.ntst, extra_cols, extra_rows)
 
     def jacobian(self, u: np.ndarray, phase_grad: np.ndarray) -> sps.spmatrix:
         """Sparse Jacobian (``size - 1`` rows, ``size`` columns) of :meth:`residual`.
@@ -370,9 +440,7 @@ class Collocation:
         X, T, p = self.split(u)
         R, C, G = self.blocks(X, T, self.params(p), (self.pindex,))
         n = self.n
-        pat = self.__dict__.get("_reduced_pattern")
-        lu = CondensedLU(C[:, :, :n], C[:, :, n:], G, border, pat)
-        self.__dict__["_reduced_pattern"] = lu.pattern
+        lu = CondensedLU(C[:, :, :n], C[:, :, n:], G, border)
         return np.concatenate([R, X[:, -1] - X[:, 0]]), lu
 
     # ---------------------------------------------------------------- Floquet
@@ -392,16 +460,12 @@ class Collocation:
         X, T, p = self.split(u)
         _, C, _ = self.blocks(X, T, self.params(p))
         V = -np.linalg.solve(C[:, :, n:], C[:, :, :n])  # (N, m n, n)
-        M = np.eye(n)
-        for j in range(self.ntst):
-            M = V[j, -n:, :] @ M
-        return M
+        return chain_product(V[:, -n:, :])
 
     # ---------------------------------------------------------------- evaluation
     @cached_property
     def _vander_inv(self) -> np.ndarray:
-        s = self._basis[2]
-        return np.linalg.inv(np.vander(s, self.ncol + 1, increasing=True))
+        return _vander_inverse(self.ncol)
 
     @cached_property
     def _interval_nodes(self) -> np.ndarray:

@@ -31,13 +31,14 @@ factorisation.
 
 from __future__ import annotations
 
+import functools
 from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-__all__ = ["ReducedPattern", "CondensedLU"]
+__all__ = ["ReducedPattern", "reduced_pattern", "CondensedLU"]
 
 
 class ReducedPattern:
@@ -110,6 +111,12 @@ class ReducedPattern:
         return M
 
 
+@functools.lru_cache(maxsize=32)
+def reduced_pattern(ntst: int, n: int, k: int) -> ReducedPattern:
+    """The (cached) pattern for these sizes; it does not depend on the mesh."""
+    return ReducedPattern(ntst, n, k)
+
+
 class CondensedLU:
     """A factorisation of the bordered collocation Jacobian by condensation of parameters.
 
@@ -140,27 +147,24 @@ class CondensedLU:
         self.N, self.m, self.n, self.k = N, m, n, k
         self.G = G
         self.Ci = np.linalg.inv(C1)  # (N, mn, mn): C1 is the local collocation IVP matrix
-        self.Y0 = self.Ci @ C0  # (N, mn, n)
-        self.YG = self.Ci @ G  # (N, mn, k)
+        Y = self.Ci @ np.concatenate([C0, G], axis=2)
+        self.Y0, self.YG = Y[:, :, :n], Y[:, :, n:]  # (N, mn, n), (N, mn, k)
         nodes = N * m + 1
         self.border = border
-        bn = border[:, :-k].reshape(k, nodes, n) if k else border.reshape(0, nodes, n)
-        self._bn = bn
-        # border entries on interior and right nodes of each interval, (k, N, m n)
-        idx = np.arange(N)[:, None] * m + np.arange(1, m + 1)[None, :]  # (N, m) node index
-        self._idx = idx
-        rho = bn[:, idx, :].reshape(k, N, m * n)
-        rho_int = rho.copy()
-        rho_int[:, :, -n:] = 0.0  # the right node of interval j is b_{j+1}: not eliminated
+        bn = border[:, :-k].reshape(k, nodes, n)
+        # border entries on the interior nodes of each interval (the right node of interval j
+        # is b_{j+1}, not eliminated), (k, N, m n)
+        rho_int = bn[:, 1:, :].reshape(k, N, m * n).copy()
+        rho_int[:, :, -n:] = 0.0
         self._rho_int = rho_int
+        self._rho_flat = rho_int.reshape(k, -1)
         # reduced border rows: on b_j (j = 0..N), on g
-        red = np.zeros((k, N + 1, n))
-        red[:, :, :] = bn[:, ::m, :]
-        red[:, :N, :] -= np.einsum("cjr,jrb->cjb", rho_int, self.Y0)
-        redg = border[:, -k:] - np.einsum("cjr,jrg->cg", rho_int, self.YG)
+        red = bn[:, ::m, :].copy()
+        red[:, :N, :] -= (rho_int.transpose(1, 0, 2) @ Y[:, :, :n]).transpose(1, 0, 2)
+        redg = border[:, -k:] - self._rho_flat @ Y[:, :, n:].reshape(N * mn, k)
         red_border = np.concatenate([red.reshape(k, -1), redg], axis=1)
         if pattern is None or (pattern.ntst, pattern.n, pattern.k) != (N, n, k):
-            pattern = ReducedPattern(N, n, k)
+            pattern = reduced_pattern(N, n, k)
         self.pattern = pattern
         P = self.Y0[:, -n:, :]
         K = self.YG[:, -n:, :]
@@ -175,30 +179,28 @@ class CondensedLU:
         """Solve the full system ``J du = r`` (``r`` of length :attr:`size`)."""
         N, m, n, k = self.N, self.m, self.n, self.k
         nc = N * m * n
-        rc = r[:nc].reshape(N, m * n)
-        y = np.einsum("jrs,js->jr", self.Ci, rc)  # C1^-1 r_j
+        y = (self.Ci @ r[:nc].reshape(N, m * n, 1))[:, :, 0]  # C1^-1 r_j
         rhs = np.empty(self.pattern.size)
         rhs[:N * n] = y[:, -n:].ravel()
         rhs[N * n:(N + 1) * n] = r[nc:nc + n]
-        rhs[(N + 1) * n:] = r[nc + n:] - np.einsum("cjr,jr->c", self._rho_int, y)
+        rhs[(N + 1) * n:] = r[nc + n:] - self._rho_flat @ y.ravel()
         z = self.lu.solve(rhs)
         if not np.all(np.isfinite(z)):
             raise RuntimeError("singular condensed system")
         b = z[:(N + 1) * n].reshape(N + 1, n)
         g = z[(N + 1) * n:]
-        loc = y - np.einsum("jrb,jb->jr", self.Y0, b[:N]) - np.einsum("jrg,g->jr", self.YG, g)
+        loc = y - (self.Y0 @ b[:N, :, None])[:, :, 0] - self.YG @ g
         X = np.empty((N * m + 1, n))
         X[0] = b[0]
-        X[self._idx.ravel()] = loc.reshape(N * m, n)
+        X[1:] = loc.reshape(N * m, n)
         return np.concatenate([X.ravel(), g])
 
     @cached_property
     def monodromy(self) -> np.ndarray:
         """Product of the interval transfer matrices ``-P_{N-1} ... -P_0`` (n x n)."""
-        M = np.eye(self.n)
-        for j in range(self.N):
-            M = -self.P[j] @ M
-        return M
+        from .collocation import chain_product
+
+        return chain_product(-self.P)
 
     def transfer(self) -> np.ndarray:
         """``-C1_j^-1 C0_j`` (N, m n, n): the variational solution on interval ``j`` from its first node."""
