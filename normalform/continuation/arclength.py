@@ -362,19 +362,31 @@ class _Engine:
 
     # linearisation
     def linearize(self, u: np.ndarray, border: np.ndarray) -> _Linearization:
-        """Factorise the Jacobian at ``u`` bordered by ``border`` (2 rows)."""
+        """Factorise the Jacobian at ``u`` bordered by ``border`` (2 rows).
+
+        The collocation and periodicity residuals at ``u``, computed on the way, are kept
+        (``.core_residual``) so that the corrector does not evaluate them again.
+        """
         self.n_lu += 1
         c = self.coll
         if self.solver == "condensed":
-            _, lu = c.condensed(u, border)
-            return _Linearization(lu.solve, border, lambda: lu.monodromy)
+            R, lu = c.condensed(u, border)
+            lin = _Linearization(lu.solve, border, lambda: lu.monodromy)
+            lin.core_residual = R
+            return lin
         X, T, p = c.split(u)
-        _, C, G = c.blocks(X, T, c.params(p), (self.pindex,))
+        R, C, G = c.blocks(X, T, c.params(p), (self.pindex,))
         cols = np.zeros((c.size - 2, 2))
         cols[:G.shape[0] * G.shape[1]] = G.reshape(-1, 2)
         J = c.bordered_pattern(2, 2).matrix(c.core_values(C), cols, border)
         lu = spla.splu(J, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1)
-        return _Linearization(lu.solve, border, lambda: c.monodromy(u))
+        lin = _Linearization(lu.solve, border, lambda: c.monodromy(u))
+        lin.core_residual = np.concatenate([R, X[:, -1] - X[:, 0]])
+        return lin
+
+    def full_residual(self, core, u, pg, pref, row, c0) -> np.ndarray:
+        """The corrector's residual from the collocation + periodicity part ``core``."""
+        return np.concatenate([core, [pg @ u[:-2] - pref, row @ u - c0]])
 
     def residual(self, u, pg, pref, row, c0) -> np.ndarray:
         self.n_residuals += 1
@@ -402,12 +414,17 @@ class _Engine:
         solve = lin.solver(border) if lin is not None else None
         u = upred.copy()
         fresh = solve is None
+        known = None  # the residual at u when a factorisation there computed it
         if fresh:
-            solve = self.linearize(u, border).base
+            lin_u = self.linearize(u, border)
+            solve, known = lin_u.base, lin_u.core_residual
         last = np.inf
         since = 0  # iterations with the current factorisation
+        refactored = 0
         for it in range(1, s.newton_maxiter + 1):
-            F = self.residual(u, pg, pref, row, c0)
+            F = self.residual(u, pg, pref, row, c0) if known is None else \
+                self.full_residual(known, u, pg, pref, row, c0)
+            known = None
             if not np.all(np.isfinite(F)):
                 return None
             du = solve(-F)
@@ -419,24 +436,28 @@ class _Engine:
             tol = s.newton_tol * (1.0 + np.abs(u).max())
             if it == 1:
                 self.first_correction = step / (1.0 + np.abs(u).max())
+            ratio = step / last
             if step <= tol:
                 return self._finish(u, it, pg, pref, row, c0, border)
-            ratio = step / last
-            if ratio > 1.0 and fresh and since >= 3:
-                return None  # diverging even with a fresh Jacobian
+            if fresh and since >= 2 and ratio > 1.0:
+                return None  # not contracting even with a fresh Jacobian: reject the step
             # refactorise when the chord steps contract too slowly to finish in a few more
             slow = ratio >= s.chord_contraction or (ratio > 0 and math.log(tol / step) / math.log(ratio) > 3)
             if (since >= 2 and slow) or (ratio > 1.0 and not fresh):
-                solve = self.linearize(u, border).base  # a Newton step from here
-                fresh, since, step = True, 0, np.inf
+                if refactored >= 3:
+                    return None
+                lin_u = self.linearize(u, border)  # a Newton step from here
+                solve, known = lin_u.base, lin_u.core_residual
+                fresh, since, step, refactored = True, 0, np.inf, refactored + 1
             last = step
         return None
 
     def _finish(self, u, it, pg, pref, row, c0, border):
-        Fend = self.residual(u, pg, pref, row, c0)
+        lin = self.linearize(u, border)
+        Fend = self.full_residual(lin.core_residual, u, pg, pref, row, c0)
         if not np.all(np.isfinite(Fend)):
             return None
-        return u, it, float(np.abs(Fend).max()), self.linearize(u, border)
+        return u, it, float(np.abs(Fend).max()), lin
 
     def tangent(self, u, lin: _Linearization, t_old):
         """Unit tangent (weighted norm) at ``u``, oriented along ``t_old``: ``J t = e_last``."""
