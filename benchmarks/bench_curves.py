@@ -33,11 +33,9 @@ import json
 import os
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
-import numpy as np
 import sympy as sp
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -709,7 +709,7 @@ def _step(problem: _Problem, state: _State, rec: _Record) -> None:
             raise _Stop("max_steps", msg)
         raise _Stop("max_steps", msg + f" inside the window [{problem.window[0]:g}, {problem.window[1]:g}]",
                     MaxStepsError)
-    u, t, d = state.u, state.t, state.d
+    u, t = state.u, state.t
     while True:
         ds = state.ds
         out = eng.correct(u + ds * t, t, u, state.lin if s.reuse_jacobian else None)

@@ -54,7 +54,7 @@ class ReducedPattern:
         N = ntst
         size = n * (N + 1) + k
         self.size = size
-        rows, cols, slots = [], [], []
+        rows, cols = [], []
         # slot groups, in the order the values are supplied:
         j = np.arange(N)[:, None, None]
         a = np.arange(n)[None, :, None]
@@ -177,7 +177,7 @@ class CondensedLU:
 
     def solve(self, r: np.ndarray) -> np.ndarray:
         """Solve the full system ``J du = r`` (``r`` of length :attr:`size`)."""
-        N, m, n, k = self.N, self.m, self.n, self.k
+        N, m, n = self.N, self.m, self.n
         nc = N * m * n
         y = (self.Ci @ r[:nc].reshape(N, m * n, 1))[:, :, 0]  # C1^-1 r_j
         rhs = np.empty(self.pattern.size)

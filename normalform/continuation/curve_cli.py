@@ -128,9 +128,9 @@ def _check(args) -> None:
         suffix = Path(args.plot).suffix.lower().lstrip(".")
         if suffix not in ("png", "pdf", "svg", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp"):
             _fail(f"--plot {args.plot}: unknown image type {suffix!r}; use .png, .pdf or .svg.")
-        try:
-            import matplotlib  # noqa: F401
-        except ImportError:
+        import importlib.util
+
+        if importlib.util.find_spec("matplotlib") is None:
             _fail('--plot needs matplotlib: pip install "normalform[plots]".')
     if args.output and args.plot and Path(args.output).resolve() == Path(args.plot).resolve():
         _fail("--output and --plot name the same file.")

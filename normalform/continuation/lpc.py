@@ -49,7 +49,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass, replace
-from typing import Any, Mapping, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import scipy.sparse.linalg as spla
@@ -355,7 +355,6 @@ class _FoldRun:
         s = self.s
         pts = [] if first is None else [first]
         special = []
-        nx = fs.nx
         amp = _amplitude(fs, u)
         pts.append(_P(u, fs, amp, 0.0 if first is None else first.step, 0, 0.0))
         self._info(fs, pts[-1])
@@ -501,7 +500,6 @@ def _predictor_at_bautin(gh: CurvePoint, s: FoldCurveSettings, R: float | None):
     zH = data["on_curve"](sv)
     if zH is None:
         raise CurveError("could not follow the Hopf curve to the predictor of the fold of cycles.")
-    n = hs.n
     x, a, kap, _ = hs.split(zH)
     grad = np.asarray(data["grad_re_lambda"], float)
     a_star = a + rc2 * R ** 2 * grad / float(grad @ grad)
@@ -701,7 +699,6 @@ def _assemble(parts, run: _FoldRun, win, start_label) -> Curve:
             pts.extend(p[1:])
             special.extend((kind, off + i, test, extra) for kind, i, test, extra in sp)
     fs0 = pts[0].fs
-    nx0 = fs0.nx
     p1, p2 = fs0.names
     kind0, obj = start_label
     i0 = len(parts[0][0]) - 1 if len(parts) > 1 else 0  # the start, where the two directions join
