@@ -14,7 +14,7 @@ GRID = np.arange(0.003, 0.040, 0.004)
 
 @pytest.fixture(scope="module")
 def branch(flutter_rig):
-    return continue_from_hopf(flutter_rig, to=18.5, values=SPEEDS)
+    return continue_from_hopf(flutter_rig, window=(14.0, 18.5), values=SPEEDS)
 
 
 def _reference(branch, U, stable):

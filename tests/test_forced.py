@@ -140,7 +140,7 @@ def test_unfolding_matches_independent_numbers(unfolding, flutter_rig):
 
 
 def test_unfolding_lco_and_floquet_against_continuation(unfolding, flutter_rig):
-    br = continue_from_hopf(flutter_rig, to=18.5, values=[17.5])
+    br = continue_from_hopf(flutter_rig, window=(14.0, 18.5), values=[17.5])
     uz = [p for p in br.special("UZ") if not br.stable[p.index]][0]
     i = uz.index
     gamma = np.log(np.abs(br.multipliers[i]).max()) / br.periods[i]

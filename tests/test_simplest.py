@@ -275,7 +275,7 @@ def test_symbolic_beyond_order3_needs_numeric_a(flutter_rig):
 
 @pytest.fixture(scope="module")
 def flutter_branch(flutter_rig):
-    return continue_from_hopf(flutter_rig, to=20.0, values=[17.5, 17.0, 16.4, 15.5])
+    return continue_from_hopf(flutter_rig, window=(14.0, 20.0), values=[17.5, 17.0, 16.4, 15.5])
 
 
 def test_higher_order_pays_off(flutter_rig, flutter_branch):

@@ -194,7 +194,10 @@ class ContinuationForward:
 
         vals = {self.symbolic[0]: float(k2), self.symbolic[1]: float(k3)}
         hp = replace(self.hopf, parameter_values={**dict(self.hopf.parameter_values), **vals})
-        return continue_from_hopf(self.model, hp, to=to, values=tuple(values), **{**self.settings, **kw})
+        # below the flutter speed: the window [to, U_f]; above it (through the fold and back up):
+        # a window reaching down to half the flutter speed
+        end = dict(to=to) if to < hp.value else dict(window=(0.5 * hp.value, to))
+        return continue_from_hopf(self.model, hp, values=tuple(values), **end, **{**self.settings, **kw})
 
     def __call__(self, U, k2: float, k3: float) -> np.ndarray:
         from ..continuation import ContinuationError
