@@ -102,7 +102,7 @@ if cfg.get("two_parameter"):
     best = None
     for _ in range(cfg["repeat"]):
         s3 = dict(base, isw=2, ds=0.05, dsmax=cfg["curve_dsmax"], nmx=400, rl0=-1e300, rl1=1e300,
-                  a0=-1e300, a1=1e300, ilp=0, isp=0)
+                  a0=-1e300, a1=1e300, ilp=1, isp=2)
         t = time.perf_counter()
         r = auto.restart(func, s3, hb, icu=[1, 2], isw=2, uzstop={2: cfg["curve_stop"]}, transpile=True,
                          jac=auto.AUTO_JACOBIAN)

@@ -30,7 +30,7 @@ SPECIAL_KINDS = {
     "PD": "period doubling: a Floquet multiplier crosses -1",
     "NS": "Neimark-Sacker (torus): a complex pair of Floquet multipliers crosses the unit circle",
     "UZ": "user-requested parameter value",
-    "EP": "end point (target value reached, bracket left, or run stopped)",
+    "EP": "end point (an end of the parameter window reached, bracket left, or run stopped)",
 }
 
 
@@ -149,8 +149,8 @@ class Branch:
     special_points : tuple of SpecialPoint
     orbits : tuple of Orbit
     status : str
-        ``"complete"`` (target reached), ``"max_steps"``, ``"left_bracket"``,
-        ``"newton_failed"``.
+        ``"complete"`` (an end of the parameter window reached), ``"max_steps"``,
+        ``"left_bracket"``, ``"newton_failed"``, ``"wrong_side"`` (born outside the window).
     message : str
     ntst, ncol : int
     diagnostics : dict of arrays
