@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 
 import normalform as nf
 from normalform.continuation import continue_from_hopf, continue_from_period_doubling
-from normalform.errors import ModelError
+from normalform.errors import OptionError
 from normalform.kernels import system_kernels
 from normalform.linear import parameter_vector
 
@@ -86,5 +86,5 @@ def test_period_two_cycle_checked_by_simulation(rossler, branches):
 
 def test_switching_needs_a_period_doubling(rossler):
     b = continue_from_hopf(rossler, to=0.05, ds_max=1.0)
-    with pytest.raises(ModelError, match="no period-doubling point"):
+    with pytest.raises(OptionError, match="no period-doubling point"):
         continue_from_period_doubling(b, to=0.1)

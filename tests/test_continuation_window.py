@@ -17,7 +17,7 @@ import pytest
 import normalform as nf
 from normalform.cli import main
 from normalform.continuation import WrongSideError, continue_from_hopf
-from normalform.errors import DefectivePairError, ModelError
+from normalform.errors import DefectivePairError, OptionError
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 RIG = str(MODELS / "flutter_rig.py")
@@ -44,11 +44,11 @@ def test_user_window_follows_the_branch_to_its_end(rig):
     b = continue_from_hopf(rig, window=(14.0, 18.5), values=[16.4])
     assert b.status == "complete" and b.values[-1] == pytest.approx(18.5, abs=1e-12)
     assert len(b.folds) == 1 and [round(s.value, 9) for s in b.special("UZ")] == [16.4, 16.4]
-    with pytest.raises(ModelError, match="outside the window"):
+    with pytest.raises(OptionError, match="outside the window"):
         continue_from_hopf(rig, window=(18.0, 20.0))
-    with pytest.raises(ModelError, match="not both"):
+    with pytest.raises(OptionError, match="not both"):
         continue_from_hopf(rig, to=14.0, window=(14.0, 18.0))
-    with pytest.raises(ModelError, match="outside the window"):
+    with pytest.raises(OptionError, match="outside the window"):
         continue_from_hopf(rig, to=14.0, values=[19.0])
 
 

@@ -59,7 +59,8 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ..errors import ConvergenceError, DefectivePairError, ModelError, NotAHopfPointError, WrongSideError
+from ..errors import (ConvergenceError, DefectivePairError, ModelError, NotAHopfPointError, OptionError,
+                      OptionTypeError, WrongSideError)
 from ..kernels import system_kernels
 from ..linear import DefectiveHopfPoint, HopfPoint, _index, _resolve_parameter, hopf_point, parameter_vector, refine_hopf
 from ..model import System
@@ -152,7 +153,7 @@ def _settings(settings: ContinuationSettings | None, options: Mapping[str, Any])
     if options:
         bad = [k for k in options if k not in ContinuationSettings.__dataclass_fields__]
         if bad:
-            raise TypeError(f"unknown continuation option(s) {bad}; settings are "
+            raise OptionTypeError(f"unknown continuation option(s) {bad}; settings are "
                             f"{list(ContinuationSettings.__dataclass_fields__)}.")
         settings = replace(settings, **options)
     return settings
@@ -167,27 +168,27 @@ def parameter_window(start: float, to: float | None = None, window: Sequence[flo
 
     Raises
     ------
-    ModelError
+    OptionError
         Both are given, ``to`` equals ``start``, or ``start`` is outside ``window``.
     """
     if to is not None and window is not None:
-        raise ModelError("give a target (to) or a window, not both: the target is one end of the window "
+        raise OptionError("give a target (to) or a window, not both: the target is one end of the window "
                          "whose other end is the start value.")
     if window is not None:
         lo, hi = (float(w) for w in window)
         if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
-            raise ModelError(f"the window must be two finite values LO < HI, got {tuple(window)}.")
+            raise OptionError(f"the window must be two finite values LO < HI, got {tuple(window)}.")
         if not lo <= start <= hi:
-            raise ModelError(f"the start {name} = {start:.10g} is outside the window [{lo:g}, {hi:g}]; "
+            raise OptionError(f"the start {name} = {start:.10g} is outside the window [{lo:g}, {hi:g}]; "
                              "choose a window that contains it.")
         return lo, hi
     if to is None:
         return None
     to = float(to)
     if not np.isfinite(to):
-        raise ModelError(f"the target must be a finite number, got {to}.")
+        raise OptionError(f"the target must be a finite number, got {to}.")
     if abs(to - start) <= 1e-12 * (1 + abs(start)):
-        raise ModelError(f"the target {name} = {to:g} is the start value itself; give a value on one side of it.")
+        raise OptionError(f"the target {name} = {to:g} is the start value itself; give a value on one side of it.")
     return (min(start, to), max(start, to))
 
 
@@ -242,7 +243,7 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
     try:
         x0 = equilibrium(system, vals, guess)
     except ConvergenceError as exc:
-        raise NotAHopfPointError(f"no equilibrium found at {parameter} = {value:g} ({exc}).") from exc
+        raise ConvergenceError(f"no equilibrium found at {parameter} = {value:g} ({exc}).") from exc
     ev = np.linalg.eigvals(k.jacobian(x0, parameter_vector(system, vals)))
     up = ev[ev.imag > 1e-12 * max(1.0, np.abs(ev).max())]
     if up.size == 0:
@@ -977,7 +978,7 @@ def continue_from_hopf(
     if win is not None:
         bad = [v for v in values if not win[0] <= v <= win[1]]
         if bad:
-            raise ModelError(f"values {bad} are outside the window [{win[0]:g}, {win[1]:g}].")
+            raise OptionError(f"values {bad} are outside the window [{win[0]:g}, {win[1]:g}].")
     if bracket is not None:
         lo, hi = (float(b) for b in bracket)
         if not lo < hi:

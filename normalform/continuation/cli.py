@@ -12,6 +12,7 @@ helpers :func:`add_report_arguments` (adds ``--continue-to``) and :func:`report_
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -29,23 +30,23 @@ The run stops where the branch reaches either end of the parameter window (AUTO'
 of cycles inside the window is reported and passed (the subcritical rig: --to 14 goes down to
 the fold at 14.68 m/s and back up to the flutter speed).  If the cycles are born on the other
 side of the Hopf point the run stops at once with an error saying so.
-The branch is written even if the run stops early (Newton failure, bracket left); the exit
-status is then 2 and the error names the cause.
+The branch is written even if the run stops early (Newton failure, bracket left): the file
+is then a partial branch (its "status" says why), the exit status is 2 and the error line
+names the cause.
 """
 
 
 def _values(items) -> dict[str, float]:
-    import sympy as sp
+    from ..errors import ModelFileError
+    from ..expressions import parse_assignment  # data, never evaluated as Python
 
     out = {}
     for item in items or []:
-        if "=" not in item:
-            raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
-        k, v = item.split("=", 1)
+        name, value = parse_assignment(item)
         try:
-            out[k.strip()] = float(sp.sympify(v.strip()))
-        except (sp.SympifyError, TypeError) as exc:
-            raise SystemExit(f"normalform: --set {k.strip()}: {v!r} is not a number ({exc})") from None
+            out[name] = float(value)
+        except (TypeError, OverflowError):
+            raise ModelFileError(f"--set {name}: {value} is not a finite real number.") from None
     return out
 
 
@@ -57,12 +58,13 @@ def add_continue_command(subparsers) -> Any:
         "continue",
         help="continue periodic orbits (LCOs) from the Hopf point: branch, folds, stability",
         description="Continue the branch of periodic orbits born at the Hopf point of MODEL by orthogonal "
-                    "collocation and pseudo-arclength continuation, until the parameter reaches VALUE.",
+                    "collocation and pseudo-arclength continuation, until the parameter reaches either end of its "
+                    "window.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog=EXAMPLES,
     )
     p.add_argument("model", help="model file (.py defining `model`, or .toml)")
-    end = p.add_mutually_exclusive_group(required=True)
+    end = p.add_mutually_exclusive_group()
     end.add_argument("--to", type=float, metavar="VALUE",
                      help="continue in the window between the Hopf value and VALUE; stop at either end")
     end.add_argument("--window", nargs=2, type=float, metavar=("LO", "HI"),
@@ -90,61 +92,103 @@ def add_continue_command(subparsers) -> Any:
     p.add_argument("--plot", metavar="FILE", help="save the bifurcation diagram (png, pdf, svg)")
     p.add_argument("--state", help="state plotted (default: the first)")
     p.add_argument("--progress", action="store_true", help="print one line per point on stderr")
+    from ..equilibria_cli import add_equilibria_arguments
+
+    add_equilibria_arguments(p)
     return p
 
 
+def _branch_text(branch, fmt: str) -> str:
+    if fmt == "json":
+        return branch.to_json()
+    import csv
+    import io
+
+    rows = branch.rows()
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0].keys()), lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    return buf.getvalue()
+
+
 def _write(branch, args) -> None:
+    from ..cli_support import save_figure, write_text
+
     fmt = args.format
     if fmt is None:
         fmt = "json" if args.output and args.output.lower().endswith(".json") else "csv"
+    text = _branch_text(branch, fmt)
     if args.output:
-        if fmt == "json":
-            branch.to_json(args.output)
-        else:
-            branch.to_csv(args.output)
-        print(f"wrote {args.output} ({len(branch)} points, status {branch.status})", file=sys.stderr)
+        write_text(args.output, text)
+        partial = "" if branch.status == "complete" else " - a PARTIAL branch"
+        print(f"wrote {args.output} ({len(branch)} points, status {branch.status}{partial})", file=sys.stderr)
     else:
-        if fmt == "json":
-            sys.stdout.write(branch.to_json() + "\n")
-        else:
-            import csv
-
-            rows = branch.rows()
-            w = csv.DictWriter(sys.stdout, fieldnames=list(rows[0].keys()))
-            w.writeheader()
-            w.writerows(rows)
+        sys.stdout.write(text if text.endswith("\n") else text + "\n")
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
         fig = branch.plot(args.state)
-        fig.savefig(args.plot, dpi=150, bbox_inches="tight")
+        if branch.status != "complete":
+            fig.axes[0].set_title(f"partial branch (status {branch.status})", fontsize=9)
+        save_figure(fig, args.plot, dpi=150, bbox_inches="tight")
         print(f"wrote {args.plot}", file=sys.stderr)
     print(str(branch), file=sys.stderr)
+
+
+def _check_continue_options(args) -> None:
+    from ..errors import OptionError
+
+    for dest, lo in (("ntst", 2), ("ncol", 1), ("max_steps", 1)):
+        v = getattr(args, dest, None)
+        if v is not None and v < lo:
+            raise OptionError(f"--{dest.replace('_', '-')} {v}: must be at least {lo}.")
+    for dest in ("ds", "ds_max"):
+        v = getattr(args, dest, None)
+        if v is not None and not v > 0:
+            raise OptionError(f"--{dest.replace('_', '-')} {v}: the arclength step must be positive.")
 
 
 def run_continue(args) -> int | None:
     """Run ``normalform continue``; ``None`` if ``args`` is another command."""
     if getattr(args, "command", None) != "continue":
         return None
-    from ..errors import WrongSideError
+    if getattr(args, "equilibria", False):
+        from ..equilibria_cli import run_equilibria
+
+        return run_equilibria(args)
+    from ..cli_support import check_arguments, check_model_options, check_state
+    from ..errors import NotAHopfPointError, OptionError, WrongSideError
+
+    if args.to is None and args.window is None:
+        raise OptionError("continue: --to VALUE or --window LO HI is required for periodic orbits (or use "
+                          "--equilibria for the equilibrium branch)")
     from ..model import load_model
     from . import ContinuationError, continue_from_hopf
 
+    check_arguments(args)
+    _check_continue_options(args)
+    values = _values(args.set)  # checked before the model is loaded
     system = load_model(args.model)
+    check_model_options(system, args, where=("hopf_bracket", "hopf"))
+    check_state(system, args.state)
     try:
         branch = continue_from_hopf(
             system, args.hopf, parameter=args.parameter, to=args.to, window=args.window, bracket=args.bracket,
-            parameter_values=_values(args.set), hopf_bracket=args.hopf_bracket, values=args.values,
+            parameter_values=values, hopf_bracket=args.hopf_bracket, values=args.values,
             ntst=args.ntst, ncol=args.ncol, ds=min(args.ds, args.ds_max), ds_max=args.ds_max,
             max_steps=args.max_steps, adapt=0 if args.no_adapt else 3, progress=args.progress,
         )
     except WrongSideError as exc:
         raise WrongSideError(cli_wrong_side(exc, "--to", "--window"), exc.branch) from None
+    except NotAHopfPointError as exc:  # the API's advice, in command-line terms
+        exc.args = (re.sub(r"Use normalform\.linear\.hopf_points\([^)]*\) to locate (the|a|one) Hopf point\.?",
+                           "Leave out --hopf to start at the model's Hopf point, or give --hopf-bracket LO HI to "
+                           "locate one.", str(exc)),)
+        raise
     except ContinuationError as exc:
         if exc.branch is not None and len(exc.branch):
             _write(exc.branch, args)
-            exc.args = (f"{exc.args[0]} (the {len(exc.branch)} points computed were written)",)
+            where = f" to {args.output}" if args.output else ""
+            exc.args = (f"{exc.args[0]} (partial branch: the {len(exc.branch)} points computed were written{where})",)
         raise
     _write(branch, args)
     return 0

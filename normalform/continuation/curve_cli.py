@@ -7,7 +7,6 @@ Registered in :mod:`normalform.cli` through its extension list (``EXTENSION`` is
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 from typing import Any
 
 __all__ = ["add_curve_command", "run_curve", "EXTENSION"]
@@ -89,13 +88,17 @@ def add_curve_command(subparsers) -> Any:
 
 
 def _fail(message: str):
-    from ..errors import ModelError
+    from ..errors import OptionError
 
-    raise ModelError(message)
+    raise OptionError(message)
 
 
 def _check(args) -> None:
-    """Options and output paths, before anything is computed."""
+    """Options and output paths, before anything is computed (the shared checks of
+    :func:`normalform.cli_support.check_arguments`, then this command's own)."""
+    from ..cli_support import check_arguments
+
+    check_arguments(args)
     for flag, v in (("--ntst", args.ntst), ("--ncol", args.ncol)):
         if v < (2 if flag == "--ntst" else 1):
             _fail(f"{flag} {v}: must be at least {2 if flag == '--ntst' else 1}.")
@@ -115,25 +118,6 @@ def _check(args) -> None:
               "curve is searched for a Bautin point.")
     if args.type == "hopf" and (args.start != "fold" or args.fold_window or args.bautin_window):
         _fail("--start, --fold-window and --bautin-window belong to `curve fold-of-cycles`.")
-    for flag, path in (("--output", args.output), ("--plot", args.plot)):
-        if path is None:
-            continue
-        pth = Path(path)
-        if pth.is_dir():
-            _fail(f"{flag} {path}: is a directory; give a file name.")
-        parent = pth.parent if str(pth.parent) else Path(".")
-        if not parent.is_dir():
-            _fail(f"{flag} {path}: the directory {str(parent)!r} does not exist.")
-    if args.plot:
-        suffix = Path(args.plot).suffix.lower().lstrip(".")
-        if suffix not in ("png", "pdf", "svg", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp"):
-            _fail(f"--plot {args.plot}: unknown image type {suffix!r}; use .png, .pdf or .svg.")
-        import importlib.util
-
-        if importlib.util.find_spec("matplotlib") is None:
-            _fail('--plot needs matplotlib: pip install "normalform[plots]".')
-    if args.output and args.plot and Path(args.output).resolve() == Path(args.plot).resolve():
-        _fail("--output and --plot name the same file.")
 
 
 def _settings(args, kind):
@@ -157,23 +141,22 @@ def _settings(args, kind):
 
 def _write(curve, args, extra_curves=()) -> None:
     fmt = args.format or ("json" if args.output and args.output.lower().endswith(".json") else "csv")
+    from ..cli_support import save_figure, write_text
+
     text = curve.to_json() + "\n" if fmt == "json" else curve.csv_text()
     partial = curve.status not in ("complete", "bogdanov_takens", "bautin")
     if args.output:
-        Path(args.output).write_text(text)
+        write_text(args.output, text)
         note = " - a PARTIAL curve" if partial else ""
         print(f"wrote {args.output} ({len(curve)} points, status {curve.status}{note})", file=sys.stderr)
     else:
         sys.stdout.write(text)
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
         from .curves import plot_curves
 
         fig = plot_curves([curve, *extra_curves],
                           title=f"partial curve (status {curve.status})" if partial else None)
-        fig.savefig(args.plot, dpi=150, bbox_inches="tight")
+        save_figure(fig, args.plot, dpi=150, bbox_inches="tight")
         print(f"wrote {args.plot}", file=sys.stderr)
     print(str(curve), file=sys.stderr)
     for c in extra_curves:

@@ -18,7 +18,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .._arrays import freeze
-from ..errors import ModelError
+from ..errors import OptionError
 
 __all__ = ["Curve", "CurvePoint", "CURVE_POINT_KINDS", "plot_curves"]
 
@@ -295,11 +295,11 @@ def plot_curves(curves: Sequence[Curve], ax=None, *, annotate: bool = True, titl
         fig = ax.figure
     curves = list(curves)
     if not curves:
-        raise ModelError("plot_curves needs at least one curve.")
+        raise OptionError("plot_curves needs at least one curve.")
     p1, p2 = curves[0].parameters
     for c in curves:
         if tuple(c.parameters) != (p1, p2):
-            raise ModelError(f"all curves must share the parameters ({p1}, {p2}); got {c.parameters}.")
+            raise OptionError(f"all curves must share the parameters ({p1}, {p2}); got {c.parameters}.")
         x, y = c[p1], c[p2]
         if c.kind == "hopf":
             seen = set()

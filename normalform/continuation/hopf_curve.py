@@ -63,7 +63,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import CurveError, ModelError, NormalFormError
+from ..errors import CurveError, NormalFormError, OptionError, OptionTypeError
 from ..kernels import system_kernels
 from ..linear import HopfPoint, _hess_vec, _index, _resolve_parameter, parameter_vector
 from ..model import System
@@ -104,14 +104,14 @@ class CurveSettings:
 
     def __post_init__(self):
         if not 0 < self.ds_min <= self.ds <= self.ds_max:
-            raise ModelError(f"need 0 < ds_min <= ds <= ds_max, got {self.ds_min}, {self.ds}, {self.ds_max}.")
+            raise OptionError(f"need 0 < ds_min <= ds <= ds_max, got {self.ds_min}, {self.ds}, {self.ds_max}.")
         if self.lyapunov_order not in (1, 2):
-            raise ModelError(f"lyapunov_order must be 1 (l1) or 2 (l1 and l2), got {self.lyapunov_order!r}.")
+            raise OptionError(f"lyapunov_order must be 1 (l1) or 2 (l1 and l2), got {self.lyapunov_order!r}.")
         bad = [d for d in self.detect if d not in ("GH", "BT", "ZH", "HH")]
         if bad:
-            raise ModelError(f"detect takes 'GH', 'BT', 'ZH', 'HH'; got {bad}.")
+            raise OptionError(f"detect takes 'GH', 'BT', 'ZH', 'HH'; got {bad}.")
         if self.max_steps < 1:
-            raise ModelError(f"max_steps must be at least 1, got {self.max_steps}.")
+            raise OptionError(f"max_steps must be at least 1, got {self.max_steps}.")
 
 
 def _curve_settings(settings, options) -> CurveSettings:
@@ -119,7 +119,7 @@ def _curve_settings(settings, options) -> CurveSettings:
     if options:
         bad = [k for k in options if k not in CurveSettings.__dataclass_fields__]
         if bad:
-            raise TypeError(f"unknown curve option(s) {bad}; settings are {list(CurveSettings.__dataclass_fields__)}.")
+            raise OptionTypeError(f"unknown curve option(s) {bad}; settings are {list(CurveSettings.__dataclass_fields__)}.")
         settings = replace(settings, **options)
     return settings
 
@@ -608,7 +608,7 @@ def continue_hopf_curve(
     parameter = _resolve_parameter(system, parameter)
     second = _resolve_parameter(system, second)
     if second == parameter:
-        raise ModelError(f"the second parameter must differ from the first ({parameter!r}).")
+        raise OptionError(f"the second parameter must differ from the first ({parameter!r}).")
     hp = resolve_hopf(system, hopf, parameter, bracket=hopf_bracket, parameter_values=parameter_values)
     pvec = parameter_vector(system, hp.parameter_values)
     hs = HopfCurveSystem(system, parameter, second, pvec)
@@ -619,12 +619,12 @@ def continue_hopf_curve(
     if first_window is not None:
         fwin = tuple(float(v) for v in first_window)
         if not (fwin[0] < fwin[1] and fwin[0] <= hp.value <= fwin[1]):
-            raise ModelError(f"first_window must be LO < HI around the start {parameter} = {hp.value:g}, got {fwin}.")
+            raise OptionError(f"first_window must be LO < HI around the start {parameter} = {hp.value:g}, got {fwin}.")
     values = tuple(float(v) for v in values)
     if win is not None:
         bad = [v for v in values if not win[0] <= v <= win[1]]
         if bad:
-            raise ModelError(f"values {bad} of {second} are outside the window [{win[0]:g}, {win[1]:g}].")
+            raise OptionError(f"values {bad} of {second} are outside the window [{win[0]:g}, {win[1]:g}].")
     run = _HopfCurveRun(hs, z0, s, win, fwin, values, progress)
     directions = [+1, -1]
     if win is not None:

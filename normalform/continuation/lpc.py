@@ -54,7 +54,7 @@ from typing import Any, Sequence
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ..errors import CurveError, ModelError, WrongSideError
+from ..errors import CurveError, DegenerateError, OptionError, OptionTypeError, WrongSideError
 from ..kernels import system_kernels
 from ..linear import _index, _newton_equilibrium, _resolve_parameter
 from .arclength import parameter_window
@@ -99,11 +99,11 @@ class FoldCurveSettings:
 
     def __post_init__(self):
         if not 0 < self.ds_min <= self.ds <= self.ds_max:
-            raise ModelError(f"need 0 < ds_min <= ds <= ds_max, got {self.ds_min}, {self.ds}, {self.ds_max}.")
+            raise OptionError(f"need 0 < ds_min <= ds <= ds_max, got {self.ds_min}, {self.ds}, {self.ds_max}.")
         if self.ntst < 2 or self.ncol < 1:
-            raise ModelError(f"need ntst >= 2 and ncol >= 1, got {self.ntst}, {self.ncol}.")
+            raise OptionError(f"need ntst >= 2 and ncol >= 1, got {self.ntst}, {self.ncol}.")
         if not 0 < self.end_amplitude < 1:
-            raise ModelError(f"end_amplitude must be in (0, 1), got {self.end_amplitude}.")
+            raise OptionError(f"end_amplitude must be in (0, 1), got {self.end_amplitude}.")
 
 
 # ---------------------------------------------------------------------- the defining system
@@ -459,19 +459,19 @@ def _extrapolate_to_zero_amplitude(fs, pts) -> np.ndarray:
 def _start_from_branch(branch: Branch, point: SpecialPoint | None, second: str, s: FoldCurveSettings):
     if point is None:
         if not branch.folds:
-            raise ModelError("the branch has no fold of cycles (LP) to start from; continue it through a fold first "
+            raise OptionError("the branch has no fold of cycles (LP) to start from; continue it through a fold first "
                              "(e.g. a wider window).")
         point = branch.folds[0]
     if point.kind != "LP":
-        raise ModelError(f"a fold-of-cycles curve starts at an LP point, got {point.kind!r}.")
+        raise OptionError(f"a fold-of-cycles curve starts at an LP point, got {point.kind!r}.")
     system = branch.system
     pv = branch.diagnostics.get("parameter_values")
     if pv is None:
-        raise ModelError("this branch does not record its parameter values; recompute it with continue_from_hopf.")
+        raise OptionError("this branch does not record its parameter values; recompute it with continue_from_hopf.")
     first = branch.parameter
     second = _resolve_parameter(system, second)
     if second == first:
-        raise ModelError(f"the second parameter must differ from the branch parameter {first!r}.")
+        raise OptionError(f"the second parameter must differ from the branch parameter {first!r}.")
     pvec = np.array([pv[name] for name in system.parameter_names], float)
     orb = branch.orbits[point.index]
     fs = FoldOfCyclesSystem(system, first, second, pvec, orb.mesh, orb.ncol)
@@ -485,14 +485,14 @@ def _predictor_at_bautin(gh: CurvePoint, s: FoldCurveSettings, R: float | None):
     data = gh.internal
     hs = data.get("system")
     if hs is None or "on_curve" not in data or "dl1_ds" not in data:
-        raise ModelError("this GH point does not carry the normal-form data of a Hopf curve; locate it with "
+        raise OptionError("this GH point does not carry the normal-form data of a Hopf curve; locate it with "
                          "continue_hopf_curve.")
     ic = data["coefficients"]
     om = float(ic.omega)
     rc2 = float(np.real(ic.c2))
     drc1 = om * float(data["dl1_ds"])  # d Re c1 / ds (l1 = 0 at GH)
     if rc2 == 0 or drc1 == 0:
-        raise ModelError("degenerate Bautin point (l2 = 0 or l1 stationary along the Hopf curve): no fold-of-cycles "
+        raise DegenerateError("degenerate Bautin point (l2 = 0 or l1 stationary along the Hopf curve): no fold-of-cycles "
                          "predictor.")
     if R is None:
         R = s.ds * abs(drc1) / (2 * abs(rc2))
@@ -586,13 +586,13 @@ def continue_fold_of_cycles(
     if options:
         bad = [k for k in options if k not in FoldCurveSettings.__dataclass_fields__]
         if bad:
-            raise TypeError(f"unknown fold-of-cycles option(s) {bad}; settings are "
+            raise OptionTypeError(f"unknown fold-of-cycles option(s) {bad}; settings are "
                             f"{list(FoldCurveSettings.__dataclass_fields__)}.")
         s = replace(s, **options)
     values = tuple(float(v) for v in values)
     if isinstance(start, Branch):
         if second is None:
-            raise ModelError("give the second parameter (second=...) of the fold-of-cycles curve.")
+            raise OptionError("give the second parameter (second=...) of the fold-of-cycles curve.")
         fs, u0, lp = _start_from_branch(start, point, second, s)
         p2 = float(u0[fs.nx + 2])
         win = parameter_window(p2, to, window, fs.names[1])
@@ -623,10 +623,10 @@ def continue_fold_of_cycles(
         return _assemble(parts, run, win, start_label=("LPC", lp))
     if isinstance(start, CurvePoint):
         if start.kind != "GH":
-            raise ModelError(f"a fold-of-cycles curve starts at a GH (Bautin) point of a Hopf curve, got {start.kind!r}.")
+            raise OptionError(f"a fold-of-cycles curve starts at a GH (Bautin) point of a Hopf curve, got {start.kind!r}.")
         fs, ug, u_gh, pred = _start_from_bautin(start, s)
         if second is not None and _resolve_parameter(fs.system, second) != fs.names[1]:
-            raise ModelError(f"the GH point is on a Hopf curve in {fs.names}; second must be {fs.names[1]!r}.")
+            raise OptionError(f"the GH point is on a Hopf curve in {fs.names}; second must be {fs.names[1]!r}.")
         p2 = float(u_gh[fs.nx + 2])
         win = parameter_window(p2, to, window, fs.names[1])
         fwin = _first_window(first_window, float(u_gh[fs.nx + 1]), fs.names[0])
@@ -657,7 +657,7 @@ def continue_fold_of_cycles(
         first = _P(u_gh, fs, np.zeros(fs.n), 0.0, 0, 0.0)
         parts = [run.run(fs, u, t, first)]
         return _assemble(parts, run, win, start_label=("GH", start))
-    raise ModelError(f"start must be a Branch with a fold or a GH CurvePoint, got {type(start).__name__}.")
+    raise OptionError(f"start must be a Branch with a fold or a GH CurvePoint, got {type(start).__name__}.")
 
 
 def _copy_fs(fs):
@@ -672,7 +672,7 @@ def _first_window(first_window, p1, name):
         return None
     lo, hi = (float(v) for v in first_window)
     if not (lo < hi and lo <= p1 <= hi):
-        raise ModelError(f"first_window must be LO < HI around the start {name} = {p1:g}, got {(lo, hi)}.")
+        raise OptionError(f"first_window must be LO < HI around the start {name} = {p1:g}, got {(lo, hi)}.")
     return lo, hi
 
 
@@ -680,7 +680,7 @@ def _check_values(values, win, name):
     if win is not None:
         bad = [v for v in values if not win[0] <= v <= win[1]]
         if bad:
-            raise ModelError(f"values {bad} of {name} are outside the window [{win[0]:g}, {win[1]:g}].")
+            raise OptionError(f"values {bad} of {name} are outside the window [{win[0]:g}, {win[1]:g}].")
 
 
 def _assemble(parts, run: _FoldRun, win, start_label) -> Curve:

@@ -24,7 +24,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import OptionError
 from .arclength import ContinuationSettings, _Engine, _Problem, _run, _settings, _Start, parameter_window
 from .branch import Branch, SpecialPoint
 from .collocation import Collocation
@@ -103,14 +103,14 @@ def continue_from_period_doubling(
     if point is None:
         pds = branch.special("PD")
         if not pds:
-            raise ModelError("the branch has no period-doubling point (PD) to switch at.")
+            raise OptionError("the branch has no period-doubling point (PD) to switch at.")
         point = pds[0]
     if point.kind != "PD":
-        raise ModelError(f"branch switching onto period-doubled cycles needs a PD point, got {point.kind!r}.")
+        raise OptionError(f"branch switching onto period-doubled cycles needs a PD point, got {point.kind!r}.")
     system = branch.system
     pv = branch.diagnostics.get("parameter_values")
     if system is None or pv is None:
-        raise ModelError("this branch does not record its model and parameter values; recompute it with "
+        raise OptionError("this branch does not record its model and parameter values; recompute it with "
                          "continue_from_hopf.")
     pvec = np.array([pv[name] for name in system.parameter_names], float)
     orb = branch.orbits[point.index]
@@ -141,7 +141,7 @@ def continue_from_period_doubling(
     if win is not None:
         bad = [v for v in values if not win[0] <= v <= win[1]]
         if bad:
-            raise ModelError(f"values {bad} are outside the window [{win[0]:g}, {win[1]:g}].")
+            raise OptionError(f"values {bad} are outside the window [{win[0]:g}, {win[1]:g}].")
     if bracket is not None:
         bracket = tuple(float(b) for b in bracket)
     request = (f"to = {to:g}" if to is not None else f"window [{win[0]:g}, {win[1]:g}]" if win is not None
