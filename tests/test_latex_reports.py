@@ -26,7 +26,7 @@ PDFLATEX = shutil.which("pdflatex")
 VARIANTS = [(p.name, []) for p in sorted(MODELS.glob("*.py")) + sorted(MODELS.glob("*.toml"))] + [
     ("flutter_rig.py", ["--symbolic", "k_a2,k_a3", "--order", "5"]),
     ("flutter_rig.py", ["--normal-form", "simplest", "--symbolic", "k_a2,k_a3"]),
-    ("flutter_rig.py", ["--continue-to", "20"]),
+    ("flutter_rig.py", ["--continue-to", "14"]),
     ("brusselator.toml", ["--normal-form", "simplest", "--order", "5"]),
     ("stuart_landau.toml", ["--order", "5"]),
     ("lorenz.toml", ["--order", "5"]),

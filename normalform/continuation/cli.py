@@ -64,12 +64,11 @@ def add_continue_command(subparsers) -> Any:
         epilog=EXAMPLES,
     )
     p.add_argument("model", help="model file (.py defining `model`, or .toml)")
-    end = p.add_mutually_exclusive_group()
-    end.add_argument("--to", type=float, metavar="VALUE",
-                     help="continue in the window between the Hopf value and VALUE; stop at either end")
-    end.add_argument("--window", nargs=2, type=float, metavar=("LO", "HI"),
-                     help="continue in the parameter window [LO, HI] (it must contain the Hopf value); "
-                          "stop at either end")
+    p.add_argument("--to", type=float, metavar="VALUE",
+                   help="continue in the window between the Hopf value and VALUE; stop at either end")
+    p.add_argument("--window", nargs=2, type=float, metavar=("LO", "HI"),
+                   help="continue in the parameter window [LO, HI] (it must contain the Hopf value); "
+                        "stop at either end")
     p.add_argument("--parameter", help="continuation parameter (default: the model's [hopf] parameter)")
     p.add_argument("--hopf", type=float, metavar="VALUE", help="start at the Hopf point near this parameter value")
     p.add_argument("--hopf-bracket", nargs=2, type=float, metavar=("LO", "HI"),
@@ -159,8 +158,11 @@ def run_continue(args) -> int | None:
     from ..errors import NotAHopfPointError, OptionError, WrongSideError
 
     if args.to is None and args.window is None:
-        raise OptionError("continue: --to VALUE or --window LO HI is required for periodic orbits (or use "
+        raise OptionError("continue: --to VALUE is required for periodic orbits (or --window LO HI; or use "
                           "--equilibria for the equilibrium branch)")
+    if args.to is not None and args.window is not None:
+        raise OptionError("continue: give --to VALUE or --window LO HI, not both (--to VALUE is the window between "
+                          "the Hopf value and VALUE)")
     from ..model import load_model
     from . import ContinuationError, continue_from_hopf
 
