@@ -43,6 +43,8 @@ __all__ = [
     "IllConditionedWarning",
     "EquilibriumWarning",
     "ClusterError",
+    "WrongSideError",
+    "CurveError",
 ]
 
 
@@ -173,3 +175,25 @@ class EquilibriumWarning(UserWarning):
 
 class ClusterError(NormalFormError, ConnectionError):
     """A Dask cluster cannot be reached or started (wrong scheduler address, no workers)."""
+
+
+class WrongSideError(NormalFormError, ValueError):
+    """The requested parameter window lies on the side of a bifurcation point where no branch is born.
+
+    ``.branch`` holds what was computed (the start point only).
+    """
+
+    def __init__(self, message: str, branch=None):
+        super().__init__(message)
+        self.branch = branch
+
+
+class CurveError(ConvergenceError):
+    """A two-parameter curve (Hopf, fold of cycles) stopped before its target.
+
+    ``.curve`` holds the part computed so far; ``.curve.status`` says why.
+    """
+
+    def __init__(self, message: str, curve=None):
+        super().__init__(message)
+        self.curve = curve

@@ -32,7 +32,7 @@ SPECIAL_KINDS = {
     "PD": "period doubling: a Floquet multiplier crosses -1",
     "NS": "Neimark-Sacker (torus): a complex pair of Floquet multipliers crosses the unit circle",
     "UZ": "user-requested parameter value",
-    "EP": "end point (target value reached, bracket left, or run stopped)",
+    "EP": "end point (an end of the parameter window reached, bracket left, or run stopped)",
 }
 
 
@@ -151,8 +151,8 @@ class Branch:
     special_points : tuple of SpecialPoint
     orbits : tuple of Orbit
     status : str
-        ``"complete"`` (target reached), ``"max_steps"``, ``"left_bracket"``,
-        ``"newton_failed"``.
+        ``"complete"`` (an end of the parameter window reached), ``"max_steps"``,
+        ``"left_bracket"``, ``"newton_failed"``, ``"wrong_side"`` (born outside the window).
     message : str
     ntst, ncol : int
     diagnostics : dict of arrays
@@ -160,6 +160,10 @@ class Branch:
         (largest local error indicator ``h^(m+1) |x^(m+1)|``), ``trivial_multiplier_error``,
         ``step`` (arclength step used to reach each point), and run settings.
     hopf : HopfPoint
+        The Hopf point the branch starts at (``None`` for a branch switched at a period
+        doubling).
+    parent : SpecialPoint or None
+        For a switched branch, the special point of the parent branch it starts at.
     """
 
     parameter: str
@@ -181,6 +185,7 @@ class Branch:
     diagnostics: Mapping[str, Any] = field(default_factory=dict, repr=False)
     hopf: Any = field(default=None, repr=False)
     system: Any = field(default=None, repr=False)
+    parent: Any = field(default=None, repr=False)
 
     # ------------------------------------------------------------------ access
     def __len__(self) -> int:
