@@ -67,7 +67,8 @@ __all__ = ["JetRing", "Jet", "expand", "SUPPORTED_FUNCTIONS", "unsupported_funct
 
 #: Functions the jet arithmetic expands (besides +, -, *, / and powers).
 SUPPORTED_FUNCTIONS = ("exp", "log", "sin", "cos", "tan", "cot", "sec", "csc", "sinh", "cosh", "tanh",
-                       "asin", "acos", "atan", "asinh", "acosh", "atanh", "erf", "erfc", "sqrt")
+                       "coth", "sech", "csch", "asin", "acos", "atan", "acot", "asec", "acsc", "asinh", "acosh",
+                       "atanh", "acoth", "asech", "acsch", "atan2", "erf", "erfc", "sqrt")
 
 _BITS = 10  # bits per exponent in a packed monomial
 _MASK = (1 << _BITS) - 1
@@ -425,6 +426,8 @@ def _value(ring: JetRing, name: str, u0):
         return math.erf(x)
     if name == "erfc":
         return math.erfc(x)
+    if not hasattr(math, name):  # acot, acoth: SymPy's definition and branch
+        return float(sp.N(getattr(sp, name)(sp.Float(x, 17)), 17))
     return getattr(math, name)(x)
 
 
@@ -537,6 +540,21 @@ def function(name: str, u: Jet, expr=None) -> Jet:
         return reciprocal(_pair(u, "sin", "cos", -1)[0], expr)
     if name == "sqrt":
         return real_power(u, sp.Rational(1, 2), expr)
+    if name in ("coth", "sech", "csch"):  # reciprocals of tanh, cosh, sinh
+        base = {"coth": lambda: _tan_like(u, "tanh", -1), "sech": lambda: _pair(u, "sinh", "cosh", +1)[1],
+                "csch": lambda: _pair(u, "sinh", "cosh", +1)[0]}[name]()
+        return reciprocal(base, expr)
+    if name in ("asec", "acsc", "asech", "acsch"):  # asec u = acos(1/u), acsc u = asin(1/u), ...
+        inner = {"asec": "acos", "acsc": "asin", "asech": "acosh", "acsch": "asinh"}[name]
+        return function(inner, reciprocal(u, expr), expr)
+    if name == "acot":  # acot u = atan(1/u) (SymPy's branch: acot(0) = pi/2 is singular in 1/u)
+        u0 = _check_regular(u, (0.0,), "acot (its real branch jumps at 0)", expr)
+        g = scale(reciprocal(_one_minus_square(u, +1, +1), expr), -ops.one)
+        return _integrate(u, g, _value(ring, name, u0))
+    if name == "acoth":
+        _check_domain(u, "acoth", expr, lambda v: abs(v) > 1, "outside [-1, 1]")
+        g = reciprocal(_one_minus_square(u, +1, -1), expr)
+        return _integrate(u, g, _value(ring, name, _scalar_or_param_error(u, name)))
     u0 = None
     if name == "log":
         u0 = _check_regular(u, (0.0,), "log", expr)
@@ -571,7 +589,7 @@ def function(name: str, u: Jet, expr=None) -> Jet:
 
 def _check_domain(u: Jet, name: str, expr, inside, where: str) -> None:
     """Singular end points -> NonSmoothError; outside the real domain -> ModelError."""
-    sing = {"asin": (-1.0, 1.0), "acos": (-1.0, 1.0), "atanh": (-1.0, 1.0), "acosh": (1.0,)}[name]
+    sing = {"asin": (-1.0, 1.0), "acos": (-1.0, 1.0), "atanh": (-1.0, 1.0), "acoth": (-1.0, 1.0), "acosh": (1.0,)}[name]
     u0 = _check_regular(u, sing, name, expr)
     ring = u.ring
     e = ring.ops.to_sympy(u0)
@@ -580,6 +598,25 @@ def _check_domain(u: Jet, name: str, expr, inside, where: str) -> None:
     if not inside(float(e)):
         raise ModelError(f"{expr}: the argument of {name} is {float(e):.6g} at the expansion point, not {where}; "
                          "the right-hand side is not real there.")
+
+
+def atan2(y: Jet, x: Jet, expr="atan2") -> Jet:
+    """``atan2(y, x)``: ``v' = (x y' - y x') / (x^2 + y^2)`` integrated by (J1) in both inputs."""
+    ring = y.ring
+    y0, x0 = _scalar_or_param_error(y, "atan2"), _scalar_or_param_error(x, "atan2")
+    r2 = add(_square(x), _square(y))
+    _check_regular(r2, (0.0,), "atan2 (x = y = 0)", expr)
+    inv = reciprocal(r2, expr)
+    if ring.exact:
+        e = sp.atan2(ring.ops.to_sympy(y0), ring.ops.to_sympy(x0))
+        if e.free_symbols:
+            raise ParameterNotPolynomial("atan2")
+        v0 = ring.ops.number(e)
+    else:
+        v0 = math.atan2(float(y0), float(x0))
+    v = _integrate(y, mul(x, inv), v0)
+    w = _integrate(x, scale(mul(y, inv), -ring.ops.one), ring.ops.zero)
+    return add(v, w)
 
 
 def _cos_of(u: Jet) -> Jet:
@@ -695,6 +732,8 @@ def expand(exprs: Sequence[sp.Expr], leaves: Mapping[sp.Symbol, Any], ring: JetR
             args = [fold(a) for a in e.args]
             if all(not isinstance(a, Jet) for a in args):
                 r = e.func(*args) if exact else _fconst(e, args)
+            elif name == "atan2" and len(args) == 2:
+                r = atan2(to_jet(args[0]), to_jet(args[1]), e)
             elif name is None or len(args) != 1:
                 raise UnsupportedFunctionError(
                     f"the function {e.func} (in {e}) is not supported by the jet expansion; supported: "

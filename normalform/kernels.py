@@ -19,6 +19,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import sympy as sp
 
+from .errors import OptionError
+
 __all__ = ["compile_expressions", "numeric_constants", "Kernel", "SparseTensor", "SystemKernels", "system_kernels"]
 
 
@@ -55,15 +57,17 @@ _INT_EXACT = 2**53  # integers below this are exact in float64 (and stay integer
 
 
 def numeric_constants(e: sp.Expr) -> sp.Expr:
-    """``e`` with exact numbers numpy cannot take made floating point (17 digits).
+    """``e`` with the exact numbers numpy cannot take made floating point (17 digits).
 
-    Rationals and integers of ``2**53`` or more become ``Float``; ``sqrt(n)`` and other
-    powers of numbers then evaluate to floats.  Without this, lambdify prints a big
-    rational's ``sqrt`` as ``numpy.sqrt(<Python int>)``, which numpy refuses (TypeError on
-    object arrays).  Small integers stay exact, so ``x**2`` keeps an integer exponent.
+    Integers of ``2**53`` or more, and rationals with such a numerator or denominator, become
+    ``Float``; ``sqrt(n)`` and other powers of them then evaluate to floats.  Without this,
+    lambdify prints a big rational's ``sqrt`` as ``numpy.sqrt(<Python int>)``, which numpy
+    refuses (TypeError on object arrays).  Every other number is left alone (``3/2`` prints as
+    Python's ``3/2``), so ordinary kernels are compiled exactly as before, to the last bit.
     """
     e = sp.sympify(e)
-    reps = {a: sp.Float(a, 17) for a in e.atoms(sp.Rational) if not (a.is_Integer and abs(a) < _INT_EXACT)}
+    reps = {a: sp.Float(a, 17) for a in e.atoms(sp.Rational)
+            if abs(a.p) >= _INT_EXACT or a.q >= _INT_EXACT}
     return e.xreplace(reps) if reps else e
 
 
@@ -120,7 +124,7 @@ class SparseTensor:
         import scipy.sparse as sps
 
         if len(self.shape) != 2:
-            raise ValueError("to_scipy is for matrices (order-1 derivative tensors).")
+            raise OptionError("to_scipy is for matrices (order-1 derivative tensors).")
         vals = self.values(*args) if self.nnz else np.zeros(0)
         return sps.csr_matrix((vals, (self.index[:, 0], self.index[:, 1])), shape=self.shape)
 

@@ -15,8 +15,8 @@ such that, with ``' = d/dtau`` (the SNF, (3.9) and (3.10)),
     R' = sigma v R + a R^3,  theta' = 1 + b(v) R^2,            (u = R e^{i theta})
 
 where ``sigma = Re lambda'(0) / omega`` (paper: ``a_1101``), ``a = Re c1 / omega = l1`` and
-``b(v) = b_0 + b_1 v + ...`` is a functional modulus (``b(0) = Im c1/omega - Re c2/Re c1``;
-shared notes, theory.md).  The radial equation is *exactly* ``sigma v R + a R^3``: every higher
+``b(v) = b_0 + b_1 v + ...`` is a functional modulus (``b(0) = Im c1/omega - Re c2/Re c1``,
+checked against the classical normal form in tests/test_simplest.py).  The radial equation is *exactly* ``sigma v R + a R^3``: every higher
 real term is removed, so the LCO amplitude is ``R(v) = sqrt(-sigma v / a)`` in closed form.
 Alternatively ``angular="yu"`` keeps Yu-Leung's constant angular coefficients,
 ``theta' = 1 + sum_k b_k R^{2k}`` (the two are related on the cycle by
@@ -59,7 +59,7 @@ import sympy as sp
 
 from .criticality import Coefficient, Criticality, classify
 from .manifold import CenterManifold, center_manifold
-from .errors import CrossCheckWarning, DegenerateError, ParameterError, ValidityWarning
+from .errors import CrossCheckWarning, DegenerateError, InternalError, OptionError, ParameterError, ValidityWarning
 from .kernels import compile_expressions
 from .linear import CONVENTION, HopfPoint
 from .model import System
@@ -123,7 +123,7 @@ def _scalar(S: Series, what: str):
     if set(terms) != {0}:
         raise DegenerateError(
             f"{what} depends on the symbolic parameters {[s.name for s in S.ring.params]}; the recursion divides by "
-            "it beyond the lowest order. Evaluate the parameters (symbolic=None), or use order 3 with closure=False."
+            "it beyond the lowest order. Keep these parameters numeric (not symbolic), or stop at order 3."
         )
     return terms[0]
 
@@ -304,7 +304,7 @@ def _to_sring(gA: Series, ring: SeriesRing, sring: SeriesRing, Fh: _F):
     for key, c in gA.terms.items():
         j, k, l = ring.jkl(key)
         if j != k + 1:
-            raise AssertionError("non-resonant term left by the Poincare stage")
+            raise InternalError("non-resonant term left by the Poincare stage")
         nk = sring.key(k, 0, l) + ring.param_part(key)
         re, im = Fh.re(c), Fh.im(c)
         if not sring.field.is_zero(re):
@@ -343,7 +343,7 @@ def _orbital(A: Series, B: Series, sring: SeriesRing, Nmax: int, Nint: int, angu
         r0 = res.coefficient(0, 0, N)
         if N == 1:
             if any(not f.is_zero(c) for c in r0.terms.values()):
-                raise AssertionError("the linear part is not sigma v at order 1")
+                raise InternalError("the linear part is not sigma v at order 1")
         else:
             P = P + _shift(r0.scale(one / sigma), sring.key(0, 0, N))
         if N == 1:
@@ -408,7 +408,7 @@ def simplest_from_series(
     order : int
         Odd SNF order ``K >= 3`` (an even order is rounded down).
     angular : {"parameter", "yu"}
-        ``theta' = 1 + b(v) R^2`` (theory.md) or ``1 + sum_k b_k R^{2k}`` (Yu-Leung, paper (3.9)).
+        ``theta' = 1 + b(v) R^2`` (the default) or ``1 + sum_k b_k R^{2k}`` (Yu-Leung, paper (3.9)).
     closure : bool
         Run the recursion two orders further (needs ``a`` numeric); otherwise the top angular
         coefficient is fixed by a vanishing time-rescaling coefficient.
@@ -417,18 +417,18 @@ def simplest_from_series(
     import time
 
     if angular not in ("parameter", "yu"):
-        raise ValueError(f"angular must be 'parameter' or 'yu', got {angular!r}.")
+        raise OptionError(f"angular must be 'parameter' or 'yu', got {angular!r}.")
     if order < 3:
-        raise ValueError(f"the simplest normal form needs order >= 3, got {order}.")
+        raise OptionError(f"the simplest normal form needs order >= 3, got {order}.")
     K = order if order % 2 else order - 1
     rin = F.ring
     if rin.mu_weight != 2:
-        raise ValueError("the SNF recursion grades deg v = 2: build the series with mu_weight = 2.")
+        raise OptionError("the SNF recursion grades deg v = 2: build the series with mu_weight = 2.")
     Nmax = (K - 1) // 2
     Nint = Nmax + 1 if closure else Nmax
     Kint = 2 * Nint + 1
     if rin.order < Kint:
-        raise ValueError(f"the input series has order {rin.order}; order {K} needs {Kint}"
+        raise OptionError(f"the input series has order {rin.order}; order {K} needs {Kint}"
                          f"{' (closure)' if closure else ''}.")
     field_ = rin.field
     Fh = _F(field_)
@@ -439,7 +439,7 @@ def simplest_from_series(
     dev = lin.get(0, field_.zero) - Fh.i
     bad = (not field_.is_zero(dev)) if field_.exact else abs(dev) > 1e-12
     if bad or any(not field_.is_zero(c) for k, c in lin.items() if k):
-        raise ValueError("F must have linear part i z at mu = 0 (divide the reduced dynamics by omega).")
+        raise OptionError("F must have linear part i z at mu = 0 (divide the reduced dynamics by omega).")
     t0 = time.perf_counter()
     hA, gA = _poincare(F, ring, Kint, Fh, progress)
     t1 = time.perf_counter()
@@ -700,7 +700,7 @@ class SimplestNormalForm:
 
     def floquet_log_expr(self) -> sp.Expr:
         """``ln m`` of the nontrivial Floquet multiplier predicted by the SNF:
-        ``2 pi (-2 sigma v) / (1 + b(v) R^2)`` (theory.md's orbital check)."""
+        ``2 pi (-2 sigma v) / (1 + b(v) R^2)`` (the orbital check of the SNF)."""
         return 2 * sp.pi * (-2 * self.sigma * V) / (1 + self._b_on_cycle(self._s_star()))
 
     def orbit_exprs(self) -> dict:
@@ -732,7 +732,7 @@ class SimplestNormalForm:
         elif what == "orbit":
             exprs, args = list(self._orbit(th).values()), [V, th]
         else:
-            raise ValueError("what must be 'amplitude', 'frequency', 'parameter' or 'orbit'.")
+            raise OptionError("what must be 'amplitude', 'frequency', 'parameter' or 'orbit'.")
         kern = compile_expressions(exprs, [*args, *syms], f"snf.{what}")
         names = [s.name for s in syms]
         defaults = {s.name: float(self.defaults[s]) for s in syms}
@@ -825,7 +825,7 @@ class SimplestNormalForm:
             f"  dR/dtau = {sp.sstr(dR, full_prec=False)}",
             f"  dtheta/dtau = {sp.sstr(dth, full_prec=False)}",
             f"  certificate residual {self.residual:.3g}",
-            f"  Convention: {CONVENTION}; {SNF_CONVENTION}",
+            f"  Convention: {CONVENTION.rstrip('.')}; {SNF_CONVENTION}",
         ])
 
 
@@ -864,7 +864,7 @@ def simplest_normal_form(
     >>> snf.polar_form()     # (sigma v R + (alpha k_a3 + beta k_a2^2) R^3, 1 + b0 R^2)
     """
     if not isinstance(order, (int, np.integer)) or order < 3:
-        raise ValueError(f"the simplest normal form needs an integer order >= 3, got {order!r}.")
+        raise OptionError(f"the simplest normal form needs an integer order >= 3, got {order!r}.")
     K = int(order) if order % 2 else int(order) - 1
     want = closure
     cm = center_manifold(system, K + 2 if want in (True, "auto") else K, symbolic=symbolic, hopf=hopf, style="graph",
@@ -1036,7 +1036,7 @@ def _entries(snf: SimplestNormalForm) -> dict:
         "criticality_rule": snf.criticality_info.to_dict() if snf.criticality_info is not None else None,
         "checks": {k: dict(v) for k, v in snf.checks.items()},
         "validity_warnings": snf.validity_warnings,
-        "convention": f"{CONVENTION}; {SNF_CONVENTION}",
+        "convention": f"{CONVENTION.rstrip('.')}; {SNF_CONVENTION}",
     }
     try:
         sig, a = snf.evaluate(snf.sigma).real, snf.evaluate(snf.a).real
@@ -1087,21 +1087,24 @@ def render_snf_markdown(doc: Mapping[str, Any]) -> list[str]:
 
 
 def render_snf_tex(doc: Mapping[str, Any]) -> list[str]:
-    """LaTeX lines of the ``normal_form`` entry of kind ``"simplest"``."""
+    """LaTeX lines of the ``normal_form`` entry of kind ``"simplest"`` (long expressions wrap)."""
+    from .report import TEX_COLUMNS, _tex_escape, tex_code, tex_expr
+
     nf = doc["normal_form"]
-
-    def tex(s):
-        try:
-            return sp.latex(sp.sympify(s))
-        except (sp.SympifyError, TypeError):
-            return s.replace("_", r"\_")
-
+    rows = [(r"$dR/d\tau$", nf["polar_form"]["dR/dtau"]), (r"$d\theta/d\tau$", nf["polar_form"]["dtheta/dtau"]),
+            (r"$\mu$", nf["parameter_rescaling"]["expr"])]
     out = [r"\subsection*{Simplest normal form}",
-           f"Order {nf['order']}, $\\mu = {tex(nf['parameter_rescaling']['expr'])}$.",
-           r"\begin{align*}",
-           f"\\frac{{dR}}{{d\\tau}} &= {tex(nf['polar_form']['dR/dtau'])}, \\\\",
-           f"\\frac{{d\\theta}}{{d\\tau}} &= {tex(nf['polar_form']['dtheta/dtau'])}.",
-           r"\end{align*}",
-           f"Certificate residual ${nf['certificate']['residual']:.2g}$. "
-           + nf["convention"].replace("_", r"\_").replace("^", r"\^{}"), ""]
+           f"Order {nf['order']} ({'exact' if nf['exact'] else 'floating-point'}; symbolic: "
+           f"{_tex_escape(', '.join(nf['symbolic']) or 'none')}); {_tex_escape(nf['source'])}.",
+           r"\begin{longtable}{" + TEX_COLUMNS + "}",
+           r"quantity & value at defaults & expression \\ \hline \endhead"]
+    out += [f"{name} & & {tex_expr(expr)} \\\\[3pt]" for name, expr in rows]
+    coeffs = [(r"$\sigma$", nf["sigma"]), (r"$a = l_1$", nf["a"])]
+    coeffs += [(f"$b$, ${_tex_escape(nf['b_variable'])}^{{{e['power']}}}$", e) for e in nf["b"]]
+    coeffs += [(f"$p_{{{e['power']}}}$", e) for e in nf["parameter_rescaling"]["p"]]
+    for name, e in coeffs:
+        out.append(f"{name} & {_tex_escape(_val(e['value']))} & {tex_expr(e['expr'])} \\\\[3pt]")
+    out += [r"\end{longtable}",
+            f"Certificate residual ${nf['certificate']['residual']:.2g}$.", "",
+            r"{\raggedright Convention: " + tex_code(nf["convention"]) + r"\par}", ""]
     return out

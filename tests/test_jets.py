@@ -42,9 +42,9 @@ def sympy_taylor(e, point, order, exact=False):
 
 def arg_for(name):
     """An argument inside the function's real domain at the point (0.3, -0.2)."""
-    if name == "acosh":
+    if name in ("acosh", "asec", "acsc", "acoth"):
         return 2 + x - x * y
-    if name in ("cot", "csc"):
+    if name in ("cot", "csc", "coth", "csch", "acot", "acsch", "asech"):
         return sp.Rational(1, 2) + x + x * y
     return sp.Rational(1, 3) + x + x * y - y**2 / 3
 
@@ -56,7 +56,7 @@ def test_every_function_matches_an_independent_taylor_expansion(name):
     import mpmath
 
     f = getattr(sp, name)
-    e = f(arg_for(name)) * (1 + y) - x / (2 + y)
+    e = (f(arg_for(name), 1 + x * y) if name == "atan2" else f(arg_for(name))) * (1 + y) - x / (2 + y)
     point = (0.3, -0.2)
     order = 5
     ring = JetRing(2, order)
@@ -103,7 +103,9 @@ def planar(rhs):
 
 
 def test_unsupported_function_is_named():
-    m = planar(["mu*x - y + gamma(1 + x)*x**2 - x**2", "x + mu*y"])
+    """A model built in Python with a function the jets do not expand (gamma, smooth at the point)."""
+    m = System.from_equations(["x", "y"], [sp.Symbol("mu") * x - y + sp.gamma(1 + x) * x**2 - x**2, x + sp.Symbol("mu") * y],
+                              {"mu": 0}, hopf={"parameter": "mu", "bracket": (-1, 1)})
     with pytest.raises(UnsupportedFunctionError, match="gamma"):
         normal_form(m, 3)
 
