@@ -158,23 +158,23 @@ def _stop_at_fold(info: Mapping[str, Any]) -> None:
 def fold_speed(system, hopf: HopfPoint, *, window: float, lo: float, settings) -> float:
     """The parameter value of the first fold of cycles on the branch born at ``hopf``.
 
-    One :func:`normalform.continue_from_hopf` run from the Hopf point with ``to = U_H + window``
-    inside the bracket ``(lo, U_H + 2 window)``: a subcritical branch runs down to its fold
-    (the run stops there: the point-by-point ``progress`` hook sees the located ``LP``); a
-    supercritical one reaches ``to`` without a fold (NaN: LCOs start at the Hopf speed).
-    A fold found before the continuation failed still counts.
+    One :func:`normalform.continue_from_hopf` run from the Hopf point in the parameter window
+    ``(lo, U_H + window)``, which reaches over both sides of the Hopf point: a subcritical
+    branch runs down to its fold (the run stops there: the point-by-point ``progress`` hook
+    sees the located ``LP``); a supercritical one reaches ``U_H + window`` without a fold (NaN:
+    LCOs start at the Hopf speed).  A fold found before the continuation failed still counts.
 
     Raises
     ------
     ContinuationError
-        The branch ended (left the bracket, corrector failure, step budget) before any fold.
+        The branch ended (corrector failure, step budget, or the window's lower end ``lo``
+        reached by a subcritical branch) before any fold.
     """
     from ..continuation import ContinuationError, continue_from_hopf
 
-    to = hopf.value + window
+    hi = hopf.value + window
     try:
-        branch = continue_from_hopf(system, hopf, to=to, bracket=(lo, to + window), settings=settings,
-                                    progress=_stop_at_fold)
+        branch = continue_from_hopf(system, hopf, window=(lo, hi), settings=settings, progress=_stop_at_fold)
         failure = None
     except _FoldReached as stop:
         return stop.value
@@ -184,6 +184,10 @@ def fold_speed(system, hopf: HopfPoint, *, window: float, lo: float, settings) -
     if folds:
         return float(folds[0].value)
     if failure is None:
+        if float(branch.values.min()) < hopf.value:  # subcritical, and no fold above lo
+            raise ContinuationError(f"no fold of cycles between {lo:g} and the Hopf point {hopf.value:.8g}: the "
+                                    f"branch of unstable cycles reached {lo:g}; lower the bracket's lower end.",
+                                    branch)
         return math.nan
     raise type(failure)(f"no fold of cycles before the branch ended: {failure}", branch)
 
