@@ -327,7 +327,7 @@ def invariant_cross_check(nf: "NormalForm") -> dict:
     hp = nf.hopf
     order = 2 if nf.order >= 5 else 1
     x0, p0 = cm.point
-    pv = dict(hp.parameter_values)
+    pv = dict(cm.parameter_values or hp.parameter_values)  # the manifold's: symbolic ones at their defaults
     pv[hp.parameter] = p0
     try:
         with warnings.catch_warnings():

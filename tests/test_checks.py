@@ -222,3 +222,13 @@ def test_hopf_point_at_other_parameter_values(flutter_rig):
     assert nf.checks["certificate"]["ok"] and nf.checks["invariant_formulas"]["ok"]
     ref = normal_form(flutter_rig.with_defaults(k_a=54.2), 3)
     assert nf.lyapunov_value(1) == pytest.approx(ref.lyapunov_value(1), rel=1e-9)
+
+
+def test_checks_with_symbolic_parameters_at_a_point_located_elsewhere(flutter_rig):
+    """The Hopf point was located with k_a3 = 3000 but k_a3 is kept symbolic: every check uses the
+    manifold's values (symbolic parameters at their defaults), as the coefficients do."""
+    hp = hopf_point(flutter_rig, "U", (5.0, 25.0), parameter_values={"k_a3": 3000.0})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CrossCheckWarning)
+        nf = normal_form(flutter_rig, 5, symbolic="k_a3", hopf=hp)
+    assert nf.checks["certificate"]["ok"] and nf.checks["invariant_formulas"]["ok"]
