@@ -33,6 +33,8 @@ distributed = pytest.importorskip("distributed")
 RIG = str(MODELS / "flutter_rig.py")
 BIN = Path(sys.executable).parent
 FOLD_GRID = ["k_a2=600:900:2", "k_a3=4000:5500:3"]  # 6 subcritical samples, folds between ~13 and ~16 m/s
+# 20 samples (FOLD_GRID's 6 among them): long enough that an interruption after 2 chunks is never too late
+RESUME_GRID = ["k_a2=600:900:4", "k_a3=4000:5500:5"]
 NTST = {"ntst": 20}
 
 
@@ -114,7 +116,7 @@ def test_cluster_gives_the_local_results(cluster):
 
 def test_interrupted_sweep_resumes_only_the_missing_chunks(cluster, resumed, capsys):
     out = resumed["dir"]
-    argv = ["sweep", RIG, "--over", *FOLD_GRID, "--quantities", "hopf,l1,fold", "--scheduler", cluster.address,
+    argv = ["sweep", RIG, "--over", *RESUME_GRID, "--quantities", "hopf,l1,fold", "--scheduler", cluster.address,
             "--chunk-size", "1", "--continuation", "ntst=20", "--output", str(out)]
     proc = subprocess.Popen([str(BIN / "normalform"), *argv], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.time() + 240
@@ -123,16 +125,16 @@ def test_interrupted_sweep_resumes_only_the_missing_chunks(cluster, resumed, cap
     proc.send_signal(signal.SIGKILL)  # an interruption: no clean-up in the sweep process
     proc.wait(timeout=30)
     written = sorted(out.glob("part-*.parquet"))
-    assert 2 <= len(written) < 6, f"the interruption came too late ({len(written)} of 6 chunks written)"
+    assert 2 <= len(written) < 20, f"the interruption came too late ({len(written)} of 20 chunks written)"
     before = {p.name: p.stat().st_mtime_ns for p in written}
     code = main(argv + ["--resume"])
     err = capsys.readouterr().err
     assert code == 0
-    m = re.search(r"(\d+) of 6 chunks computed, (\d+) already written", err)
-    assert m and int(m.group(1)) == 6 - len(written) and int(m.group(2)) == len(written), err
+    m = re.search(r"(\d+) of 20 chunks computed, (\d+) already written", err)
+    assert m and int(m.group(1)) == 20 - len(written) and int(m.group(2)) == len(written), err
     assert {p.name: p.stat().st_mtime_ns for p in written} == before  # finished chunks untouched
     df = read_sweep(out)
-    assert len(df) == 6 and (df["error"] == "").all() and df["fold"].between(12.0, 17.9).all()
+    assert len(df) == 20 and (df["error"] == "").all() and df["fold"].between(12.0, 17.9).all()
     resumed["frame"] = df
 
 
@@ -159,4 +161,8 @@ def test_worker_killed_mid_sweep_its_tasks_rerun(cluster, resumed):
         assert meta["computed_by"][i]["worker"] != killed["address"]
     # the same numbers as the interrupted-and-resumed run of the previous test
     if "frame" in resumed:
-        pd.testing.assert_frame_equal(df, resumed["frame"], check_exact=False, rtol=1e-10)
+        ref = resumed["frame"]
+        ref = ref[ref["k_a2"].isin(df["k_a2"]) & ref["k_a3"].isin(df["k_a3"])]
+        assert len(ref) == 6
+        pd.testing.assert_frame_equal(df.reset_index(drop=True), ref.reset_index(drop=True), check_exact=False,
+                                      rtol=1e-10)
