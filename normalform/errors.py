@@ -92,3 +92,16 @@ class UncontrollableError(ControlDesignError):
 
 class IllConditionedWarning(UserWarning):
     """A computation is ill-conditioned (e.g. eigenvectors near a defective eigenvalue)."""
+
+
+# ---------------------------------------------------------------------- identification (issue 13)
+class FlutterSpeedMismatchError(DataError):
+    """Measured unstable LCOs lie at or above the model's flutter speed: the model cannot produce them
+    (calibrate the flutter speed, e.g. ``identify run --calibration aero-factor``)."""
+
+
+class InfeasibleStartError(ConvergenceError):
+    """No start of a fit (multi-start or homotopy) gives a computable prediction of the data."""
+
+
+__all__ += ["FlutterSpeedMismatchError", "InfeasibleStartError"]

@@ -584,6 +584,10 @@ def load_model(source: str | Path | System) -> System:
 
 def system_from_dict(data: Mapping[str, Any], where: str = "model") -> System:
     """Build a :class:`System` from the TOML schema (see the README)."""
+    if "identification" in data:  # provenance of an identified model (normalform.identify), not the system
+        data = {k: v for k, v in data.items() if k != "identification"}
+    if "mechanical" in data:
+        return _system_from_mechanical_dict(data, where)
     allowed = {"name", "description", "states", "parameters", "equations", "hopf"}
     extra = sorted(set(data) - allowed)
     if extra:
@@ -626,6 +630,60 @@ def system_from_dict(data: Mapping[str, Any], where: str = "model") -> System:
             description=str(data.get("description", "")),
         )
     except ModelError as exc:
+        if isinstance(exc, (ModelFileError, ParameterError, UnknownSymbolError)):
+            raise type(exc)(f"{where}: {exc}") from None
+        raise ModelFileError(f"{where}: {exc}") from None
+
+
+def _system_from_mechanical_dict(data: Mapping[str, Any], where: str) -> System:
+    """A :class:`System` from the TOML schema's ``[mechanical]`` form (instead of ``states``/``[equations]``).
+
+    ``M q'' + D q' + K q + N(q, q') = F(t)`` as :meth:`System.from_mechanical`, so the mechanical
+    matrices that CBC, control and identification need survive a round trip through a file::
+
+        [mechanical]
+        coordinates = ["h", "alpha"]
+        velocities = ["h_dot", "alpha_dot"]     # optional (default <q>_dot)
+        ordering = "interleaved"                # optional (default displacement_first)
+        M = [["m", "0"], ["0", "I_a"]]          # n x n, strings (SymPy syntax) or numbers
+        D = [["c_h", "0"], ["0", "c_a"]]
+        K = [["k_h", "0"], ["0", "k_a - U**2"]]
+        N = ["0", "k_a3*alpha**3"]              # optional; F optional (may use t)
+    """
+    allowed = {"name", "description", "parameters", "mechanical", "hopf"}
+    extra = sorted(set(data) - allowed)
+    if extra:
+        hint = " (give either states/[equations] or [mechanical], not both)" if {"states", "equations"} & set(extra) else ""
+        raise ModelFileError(f"{where}: unknown key(s) {extra} next to [mechanical]{hint}; allowed: {sorted(allowed)}.")
+    mech = data["mechanical"]
+    if not isinstance(mech, Mapping):
+        raise ModelFileError(f"{where}: [mechanical] must be a table with coordinates, M, D, K (and N, F).")
+    bad = sorted(set(mech) - {"coordinates", "velocities", "ordering", "M", "D", "K", "N", "F"})
+    if bad:
+        raise ModelFileError(f"{where}: unknown key(s) {bad} in [mechanical].")
+    for key in ("coordinates", "M", "D", "K"):
+        if key not in mech:
+            raise ModelFileError(f"{where}: [mechanical] needs {key!r}.")
+    coords = mech["coordinates"]
+    if not isinstance(coords, list) or not coords or not all(isinstance(c, str) for c in coords):
+        raise ModelFileError(f"{where}: [mechanical] coordinates must be a non-empty list of names, got {coords!r}.")
+    pars = data.get("parameters", {})
+    if not isinstance(pars, Mapping):
+        raise ModelFileError(f"{where}: [parameters] must be a table name = value.")
+    hopf = data.get("hopf")
+    if hopf is not None:
+        if not isinstance(hopf, Mapping) or "parameter" not in hopf:
+            raise ModelFileError(f"{where}: [hopf] needs parameter = \"name\".")
+        if set(hopf) - {"parameter", "bracket", "guess", "equilibrium"}:
+            raise ModelFileError(f"{where}: unknown key(s) {sorted(set(hopf) - {'parameter', 'bracket', 'guess', 'equilibrium'})} in [hopf].")
+    try:
+        return System.from_mechanical(
+            coords, mech["M"], mech["D"], mech["K"], mech.get("N"), mech.get("F"), pars,
+            ordering=str(mech.get("ordering", "displacement_first")), velocity_names=mech.get("velocities"),
+            name=str(data.get("name", Path(where).stem)), hopf=dict(hopf) if hopf is not None else None,
+            description=str(data.get("description", "")),
+        )
+    except (TypeError, ValueError) as exc:
         if isinstance(exc, (ModelFileError, ParameterError, UnknownSymbolError)):
             raise type(exc)(f"{where}: {exc}") from None
         raise ModelFileError(f"{where}: {exc}") from None

@@ -5,8 +5,12 @@ Wiring (in :mod:`normalform.cli`)::
     from .identify.cli import add_identify_command, run_identify
     _EXTENSIONS.append((add_identify_command, run_identify))
 
-``run_identify(args)`` returns ``None`` for other commands.  Two steps:
+``run_identify(args)`` returns ``None`` for other commands.  Three steps:
 
+* ``normalform identify run MODEL --free-decay FILE --lco FILE`` -- the whole chain
+  (:func:`normalform.identify.identify_run`): free decay -> linear grey-box model -> flutter-speed
+  calibration against CBC -> robust nonlinear fit -> predicted branch with 2-sigma bands
+  (``--output-model`` writes the identified model file);
 * ``normalform identify linear MODEL FREE_DECAY.csv`` -- grey-box fit (5.7)-(5.10) and the
   identified model's Hopf point (with ``--lco`` also the flutter speed from the LCOs, Fig. 8);
 * ``normalform identify nonlinear MODEL LCO.csv`` -- k_a2, k_a3 from unstable-LCO amplitudes
@@ -24,12 +28,17 @@ __all__ = ["add_identify_command", "run_identify"]
 
 EXAMPLES = """\
 examples:
+  normalform identify run models/flutter_rig.py --free-decay normalform/datasets/flutter_rig/free_decay_model1.csv \\
+      --lco normalform/datasets/flutter_rig/lco_unstable_model1.csv --predict-at 14.9,15.7,16.5,17.2 \\
+      --output-model rig_identified.toml --format md
+  normalform identify run rig_identified.toml --free-decay FD.csv --lco LCO.csv --configuration model2 \\
+      --structure k_a2,k_a3,k_a5 --compare --plot branch.png -o run.json
   normalform identify linear models/flutter_rig.py normalform/datasets/flutter_rig/free_decay_model1.csv \\
       --parametrisation authors --w-a 17.718582566246432 --lco normalform/datasets/flutter_rig/lco_unstable_model1.csv
   normalform identify nonlinear models/flutter_rig.py normalform/datasets/flutter_rig/lco_unstable_model1.csv --order 3
   normalform identify nonlinear models/flutter_rig.py LCO.csv --forward continuation --branch -o fit.json
-Column formats: free decay t_s, heave_m, pitch_rad[, in_id_segment]; LCOs wind_speed_m_s, heave_amp_cbc_m,
-frequency_cbc_hz (SI units; other units are rejected).
+Column formats: free decay t_s, heave_m, pitch_rad[, in_id_segment][, rig_configuration]; LCOs wind_speed_m_s,
+heave_amp_cbc_m, frequency_cbc_hz[, rig_configuration, branch] (SI units; other units are rejected).
 """
 
 
@@ -54,15 +63,52 @@ def add_identify_command(subparsers) -> Any:
                               description=__doc__.split("\n\n")[0], epilog=EXAMPLES,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="identify_step", required=True)
+    run = sub.add_parser("run", help="free decay -> linear model -> flutter calibration -> nonlinear fit -> branch",
+                         description="End-to-end identification of a rig configuration (paper 001, Section 5).",
+                         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    run.add_argument("model", help="model file (.py defining `model`, or .toml, e.g. an identified model)")
+    run.add_argument("--free-decay", required=True, metavar="FILE",
+                     help="zero-wind free decay CSV (t_s, heave_m, pitch_rad[, in_id_segment])")
+    run.add_argument("--lco", required=True, metavar="FILE", help="CBC LCO CSV (wind_speed_m_s, heave_amp_cbc_m, ...)")
+    run.add_argument("--configuration", metavar="NAME", help="keep the rows with rig_configuration == NAME")
+    run.add_argument("--branch", choices=("unstable",), help="LCO branch fitted (default: unstable rows when the file "
+                                                             "has a branch column)")
+    run.add_argument("--free", metavar="NAMES", help="identified linear parameters, e.g. k_a,c_a,k_h,c_h (default: "
+                                                     "stiffness and damping of both degrees of freedom)")
+    run.add_argument("--calibration", choices=("aero-factor", "wind-speed", "none"), default="aero-factor",
+                     help="make the model's flutter speed agree with CBC's: an aerodynamic factor on rho (default), "
+                          "the authors' wind-speed normalisation, or none")
+    run.add_argument("--forward", choices=("continuation", "normal-form", "simplest"), default="continuation",
+                     help="forward model of the nonlinear fit (the branch is always predicted by continuation)")
+    run.add_argument("--order", type=int, default=5, help="normal-form order for --forward normal-form/simplest (5)")
+    run.add_argument("--structure", metavar="NAMES", default="k_a2,k_a3",
+                     help="fitted nonlinear coefficients (default k_a2,k_a3; candidates k_a5, k_h3, c_a3, ...)")
+    run.add_argument("--compare", nargs="?", const="default", metavar="S1;S2",
+                     help="compare structures (leave-one-out, AICc): ';'-separated lists, or the default set")
+    run.add_argument("--predict-at", metavar="U1,U2,...", help="wind speeds (m/s) of the predicted branch")
+    run.add_argument("--bracket", nargs=2, type=float, metavar=("LO", "HI"),
+                     help="Hopf bracket (default: the model's, widened until the flutter speed is found)")
+    run.add_argument("--records", metavar="FILE", help="free_decay_records.csv (default: next to the free decay)")
+    run.add_argument("--no-profile", action="store_true", help="skip the profile-likelihood intervals")
+    run.add_argument("--output-model", metavar="FILE", help="write the identified model (TOML) to FILE")
+    run.add_argument("--format", choices=("json", "md"), default="json")
+    run.add_argument("--plot", metavar="FILE", help="save the bifurcation diagram with the bands")
+    run.add_argument("--output", "-o", help="write the result to FILE (default: stdout)")
+    run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     lin = sub.add_parser("linear", help="grey-box prediction-error fit of a zero-wind free decay (5.7)-(5.10)",
                          epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     lin.add_argument("model")
     lin.add_argument("free_decay", help="free-decay CSV (t_s, heave_m, pitch_rad[, in_id_segment])")
     lin.add_argument("--records", help="free_decay_records.csv (default: next to the CSV, if present)")
-    lin.add_argument("--all-rows", action="store_true", help="fit all rows, not only in_id_segment == 1")
-    lin.add_argument("--parametrisation", choices=("paper", "authors"), default="authors",
-                     help="paper: I_a, c_a, c_h, h'(0), alpha'(0); authors: r_a, c_a, c_h, full x0 (default)")
-    lin.add_argument("--w-a", type=float, help="measured pitch frequency (rad/s); k_a = I_a w_a^2")
+    lin.add_argument("--all-rows", action="store_true", help="fit all rows (same as --segment all)")
+    lin.add_argument("--parametrisation", choices=("free", "paper", "authors"), default="free",
+                     help="free: the --free parameters and the full x0 (default: stiffness and damping of both "
+                          "degrees of freedom); paper: I_a, c_a, c_h, h'(0), alpha'(0); authors: r_a, c_a, c_h, full x0")
+    lin.add_argument("--free", metavar="NAMES", help="identified parameters for --parametrisation free, e.g. k_a,c_a")
+    lin.add_argument("--w-a", type=float, help="measured pitch frequency (rad/s); k_a = I_a w_a^2 (paper, authors)")
+    lin.add_argument("--bracket", nargs=2, type=float, metavar=("LO", "HI"), help="Hopf bracket (default: widened)")
+    lin.add_argument("--segment", choices=("id", "auto", "all"), default="id",
+                     help="in_id_segment rows (default), auto (those, or detected after the release), all rows")
     lin.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a model default")
     lin.add_argument("--lco", help="also estimate the flutter speed/frequency from this LCO CSV (Fig. 8)")
     lin.add_argument("--plot", metavar="FILE", help="save the free-decay fit figure")
@@ -72,6 +118,9 @@ def add_identify_command(subparsers) -> Any:
     non.add_argument("model")
     non.add_argument("lco", help="LCO CSV (wind_speed_m_s, heave_amp_cbc_m, ...)")
     non.add_argument("--column", default="heave_amp_cbc_m", help="amplitude column (default heave_amp_cbc_m)")
+    non.add_argument("--configuration", metavar="NAME", help="keep the rows with rig_configuration == NAME")
+    non.add_argument("--lco-branch", choices=("unstable",), help="LCO branch filter (default: the unstable rows when "
+                                                                 "the file has a branch column)")
     non.add_argument("--forward", choices=("normal_form", "simplest", "continuation"), default="normal_form")
     non.add_argument("--order", type=int, default=3, help="normal-form order (3, 5, ...)")
     non.add_argument("--k2-reference", type=float, help="k_a2 held here when only l1 is identifiable")
@@ -105,15 +154,23 @@ def run_identify(args) -> int | None:
     from . import (authors_parametrisation, fit_free_decay, fit_lco_amplitudes, flutter_from_lcos, load_free_decay,
                    load_lco_measurements, paper_parametrisation, predict_branch)
 
+    if args.identify_step == "run":
+        return _run_pipeline(args)
     model = load_model(args.model)
     over = _set(args.set)
     if args.identify_step == "linear":
         if over:
             model = model.with_defaults(**over)
-        rec = load_free_decay(args.free_decay, args.records, segment=None if args.all_rows else "id")
-        par = (authors_parametrisation if args.parametrisation == "authors" else paper_parametrisation)(model, args.w_a)
+        seg = None if args.all_rows or args.segment == "all" else args.segment
+        rec = load_free_decay(args.free_decay, args.records, segment=seg)
+        if args.parametrisation == "free":
+            from . import free_parametrisation
+
+            par = free_parametrisation(model, _names(args.free, "--free"), outputs=rec.outputs)
+        else:
+            par = (authors_parametrisation if args.parametrisation == "authors" else paper_parametrisation)(model, args.w_a)
         fit = fit_free_decay(model, rec, par)
-        hp = fit.hopf()
+        hp = fit.hopf(bracket=args.bracket)
         doc = {"linear": fit.to_dict(), "hopf": {"value": hp.value, "std": hp.value_std, "std_hac": hp.value_std_hac,
                                                  "omega": hp.omega, "frequency_hz": hp.frequency_hz,
                                                  "frequency_std_hz": hp.frequency_std_hz}}
@@ -133,7 +190,8 @@ def run_identify(args) -> int | None:
             fit.plot().savefig(args.plot, dpi=120, bbox_inches="tight")
         _emit(doc, args)
         return 0
-    meas = load_lco_measurements(args.lco, column=args.column)
+    meas = load_lco_measurements(args.lco, column=args.column, configuration=args.configuration,
+                                 branch=args.lco_branch)
     start = {k: over.pop(k) for k in ("k_a2", "k_a3") if k in over}
     if over:
         model = model.with_defaults(**over)
@@ -161,4 +219,90 @@ def run_identify(args) -> int | None:
             matplotlib.use("Agg")
             bp.plot().savefig(args.plot, dpi=120, bbox_inches="tight")
     _emit(doc, args)
+    return 0
+
+
+def _names(text, flag):
+    if text is None:
+        return None
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
+        raise SystemExit(f"normalform: {flag} expects comma-separated names, got {text!r}")
+    return names
+
+
+def _writable(path, flag, suffixes=None):
+    from pathlib import Path
+
+    if path is None:
+        return
+    p = Path(path)
+    if suffixes and p.suffix not in suffixes:
+        raise SystemExit(f"normalform: {flag} {path!r}: the file must end in {' or '.join(suffixes)}")
+    if not p.parent.exists() or not p.parent.is_dir():
+        raise SystemExit(f"normalform: {flag} {path!r}: the folder {str(p.parent)!r} does not exist; create it first")
+    if p.exists() and p.is_dir():
+        raise SystemExit(f"normalform: {flag} {path!r} is a folder; give a file name")
+
+
+def _run_pipeline(args) -> int:
+    """``normalform identify run``: options validated before anything is computed."""
+    from pathlib import Path
+
+    from ..model import load_model
+    from .pipeline import identify_run
+
+    for flag, path in (("--free-decay", args.free_decay), ("--lco", args.lco)):
+        if not Path(path).is_file():
+            raise SystemExit(f"normalform: {flag} {path!r}: no such file")
+    _writable(args.output_model, "--output-model", (".toml",))
+    _writable(args.plot, "--plot", (".png", ".pdf", ".svg", ".jpg"))
+    _writable(args.output, "--output")
+    speeds = None
+    if args.predict_at:
+        try:
+            speeds = [float(x) for x in args.predict_at.split(",") if x.strip()]
+        except ValueError:
+            raise SystemExit(f"normalform: --predict-at expects comma-separated speeds in m/s, got {args.predict_at!r}") from None
+        if not speeds or any(not (u > 0) for u in speeds):
+            raise SystemExit(f"normalform: --predict-at needs positive speeds (m/s), got {args.predict_at!r}")
+    if args.bracket is not None and not args.bracket[0] < args.bracket[1]:
+        raise SystemExit(f"normalform: --bracket LO HI needs LO < HI, got {args.bracket}")
+    if args.order < 3 or args.order % 2 == 0:
+        raise SystemExit(f"normalform: --order must be odd and at least 3, got {args.order}")
+    structure = _names(args.structure, "--structure")
+    compare = None
+    if args.compare:
+        compare = True if args.compare == "default" else [_names(x, "--compare") for x in args.compare.split(";")
+                                                          if x.strip()]
+    model = load_model(args.model)
+    free = _names(args.free, "--free")
+    for n in free or []:
+        if n not in model.parameter_names:
+            raise SystemExit(f"normalform: --free {n!r} is not a parameter of {model.name!r}; its parameters are "
+                             f"{list(model.parameter_names)}")
+    progress = None if args.quiet else (lambda d: print(f"[identify] {d.get('stage', '')}: {d['message']}",
+                                                       file=sys.stderr, flush=True))
+    run = identify_run(model, args.free_decay, args.lco, configuration=args.configuration, free=free,
+                       forward=args.forward, order=args.order, structure=structure, compare=compare,
+                       predict_at=speeds, calibration=args.calibration, bracket=args.bracket, branch=args.branch,
+                       records=args.records, profile=not args.no_profile, progress=progress)
+    if args.output_model:
+        run.write_model(args.output_model)
+        print(f"wrote {args.output_model}", file=sys.stderr)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        run.plot().savefig(args.plot, dpi=120, bbox_inches="tight")
+        print(f"wrote {args.plot}", file=sys.stderr)
+    if args.format == "md":
+        text = run.to_markdown()
+        if args.output:
+            Path(args.output).write_text(text)
+            print(f"wrote {args.output}", file=sys.stderr)
+        else:
+            sys.stdout.write(text)
+    else:
+        _emit(run.to_dict(), args)
     return 0

@@ -13,7 +13,7 @@ import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -26,6 +26,7 @@ __all__ = [
     "load_lco_measurements",
     "free_decay_record",
     "lco_measurements",
+    "detect_segment",
 ]
 
 #: Expected unit suffix of each recognised quantity (column ``<name>_<unit>``).
@@ -94,6 +95,10 @@ class FreeDecayRecord:
     name, source : str
     meta : dict
         The row of ``free_decay_records.csv`` when it was given.
+    selection : dict
+        How the samples were chosen (:func:`load_free_decay`): ``segment`` (``"in_id_segment"``,
+        ``"detected"`` or ``"all"``), ``start``/``end`` (s), ``release`` (s, when detected),
+        ``zero_reference`` (the value subtracted per channel, and how it was obtained).
     """
 
     t: np.ndarray = field(repr=False)
@@ -104,6 +109,7 @@ class FreeDecayRecord:
     name: str = "free_decay"
     source: str = ""
     meta: Mapping[str, str] = field(default_factory=dict, repr=False)
+    selection: Mapping[str, Any] = field(default_factory=dict, repr=False)
 
     @property
     def n(self) -> int:
@@ -129,7 +135,8 @@ class FreeDecayRecord:
 
 def free_decay_record(t, y, *, outputs: Sequence[str] = ("h", "alpha"), Ts: float | None = None,
                       wind_speed: float = 0.0, name: str = "free_decay", source: str = "",
-                      meta: Mapping[str, str] | None = None, min_samples: int = 20) -> FreeDecayRecord:
+                      meta: Mapping[str, str] | None = None, min_samples: int = 20,
+                      selection: Mapping[str, Any] | None = None) -> FreeDecayRecord:
     """Validate arrays into a :class:`FreeDecayRecord`.
 
     Raises
@@ -178,12 +185,79 @@ def free_decay_record(t, y, *, outputs: Sequence[str] = ("h", "alpha"), Ts: floa
         if amax > math.pi:
             raise DataError(f"{name}: pitch reaches {amax:g}, more than pi: is it in degrees? Convert to rad.")
     return FreeDecayRecord(t=t, y=y, outputs=outputs, Ts=float(Ts), wind_speed=float(wind_speed), name=name,
-                           source=source, meta=dict(meta or {}))
+                           source=source, meta=dict(meta or {}), selection=dict(selection or {}))
+
+
+def detect_segment(t, y, *, skip: float = 1.0, duration: float | None = 3.0) -> tuple[int, int, float]:
+    """The identification segment of a free decay found from the data: ``(i0, i1, t_release)``.
+
+    The release is taken at the largest excursion of the first channel (heave), the time after
+    which the record only decays; the segment starts ``skip`` seconds later (past the release
+    transient; the authors' choice for the rig is 1.0 s) and lasts ``duration`` seconds (3.0 s;
+    ``None``: to the end of the record).  Samples ``i0 <= k < i1``.
+
+    Raises
+    ------
+    DataError
+        The segment would be empty (record too short after the release).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    y = y[:, None] if y.ndim == 1 else y
+    k = int(np.argmax(np.abs(y[:, 0])))
+    t_rel = float(t[k])
+    i0 = int(np.searchsorted(t, t_rel + skip - 1e-12))
+    i1 = t.size if duration is None else int(np.searchsorted(t, t_rel + skip + duration - 1e-12))
+    if i1 - i0 < 2:
+        raise DataError(f"the record ends {t[-1] - t_rel:.3g} s after the release (largest excursion at t = "
+                        f"{t_rel:.6g} s): nothing is left after skipping {skip} s; pass a shorter skip or a longer record.")
+    return i0, i1, t_rel
+
+
+def _zero_reference(t, y, header_meta, zero, where, tail: float = 0.1):
+    """Per-channel zero reference (value subtracted) and how it was obtained."""
+    n_out = y.shape[1]
+    if zero is None or zero == "none":
+        return np.zeros(n_out), "none (data used as recorded)"
+    if not isinstance(zero, str):
+        z = np.broadcast_to(np.asarray(zero, dtype=float), (n_out,)).copy()
+        return z, "given"
+    if zero == "auto" and header_meta.get("zero_reference"):
+        return np.zeros(n_out), f"as recorded ({header_meta['zero_reference']})"
+    if zero in ("auto", "tail"):
+        m = max(2, int(round(tail * t.size)))
+        z = y[-m:].mean(axis=0)
+        peak = np.max(np.abs(y - z), axis=0)
+        late = np.max(np.abs(y[-m:] - z), axis=0)
+        if np.any(late > 0.2 * peak):
+            if zero == "auto":
+                return np.zeros(n_out), "none (the record's tail still oscillates; data used as recorded)"
+            raise DataError(f"{where}: the last {100 * tail:.0f} % of the record still oscillates at more than 20 % of "
+                            f"its peak, so it cannot serve as the zero reference; give zero= values, or zero='none' "
+                            f"for data already about the equilibrium.")
+        return z, f"mean of the last {m} samples (t >= {t[-m]:.6g} s)"
+    raise DataError(f"zero must be 'auto', 'tail', 'none' or numbers per channel, got {zero!r}.")
+
+
+def _filter_configuration(header, rows, configuration, where, column="rig_configuration"):
+    if configuration is None:
+        return rows
+    if column not in header:
+        raise DataError(f"{where}: no column {column!r}, so configuration {configuration!r} cannot be selected; "
+                        f"drop the configuration filter (--configuration) for a file of one configuration.")
+    j = header.index(column)
+    kept = [r for r in rows if j < len(r) and r[j].strip() == configuration]
+    if not kept:
+        have = sorted({r[j].strip() for r in rows if j < len(r)})
+        raise DataError(f"{where}: no row has {column} = {configuration!r}; the file has {have}.")
+    return kept
 
 
 def load_free_decay(path: str | Path, records: str | Path | None = None, *, segment: str | None = "id",
-                    columns: Mapping[str, str] | None = None) -> FreeDecayRecord:
-    """Read a free-decay CSV (``t_s, heave_m, pitch_rad[, in_id_segment]``).
+                    columns: Mapping[str, str] | None = None, configuration: str | None = None,
+                    zero: str | Sequence[float] | None = "auto", skip: float = 1.0,
+                    duration: float | None = 3.0) -> FreeDecayRecord:
+    """Read a free-decay CSV (``t_s, heave_m, pitch_rad[, in_id_segment][, rig_configuration]``).
 
     Parameters
     ----------
@@ -192,22 +266,30 @@ def load_free_decay(path: str | Path, records: str | Path | None = None, *, segm
         ``fs_hz``/``Ts_s`` (checked against the time axis) and ``wind_speed_m_s``. By
         default ``free_decay_records.csv`` next to ``path`` is used if it exists.
     segment : ``"id"`` (the rows with ``in_id_segment == 1``, the samples the authors'
-        identification used), or ``None`` (all rows).
+        identification used), ``"auto"`` (those rows where the column exists, otherwise the
+        segment detected after the release by :func:`detect_segment` with ``skip`` and
+        ``duration``), ``"detect"`` (always detected), or ``None`` (all rows).
     columns : mapping column -> model state (default ``{"heave_m": "h", "pitch_rad": "alpha"}``).
+    configuration : keep only the rows with ``rig_configuration == configuration`` (the column
+        must exist in the CSV, or the record's row of ``records`` must name it).
+    zero : zero reference subtracted from each channel: ``"auto"`` (nothing when the records
+        file states the reference already applied, otherwise ``"tail"``), ``"tail"`` (mean of the
+        last 10 % of the whole record, which must have decayed; ``"auto"`` uses the data as recorded
+        when it has not), ``"none"``, or numbers.
+        The value and its origin are kept in ``record.selection``.
 
     Raises
     ------
     DataError
         see :func:`free_decay_record`; also missing columns, columns in other units
-        (``heave_mm``, ``pitch_deg``...), a non-zero wind speed, or an empty segment.
+        (``heave_mm``, ``pitch_deg``...), a non-zero wind speed, an empty segment, a
+        configuration filter on a file without ``rig_configuration``.
     """
     path = Path(path)
     header, rows = _read_csv(path)
     where = str(path.name)
     _check_unit_columns(header, where)
     columns = dict(columns or {"heave_m": "h", "pitch_rad": "alpha"})
-    t = _float_column(header, rows, "t_s", where)
-    y = np.column_stack([_float_column(header, rows, c, where) for c in columns])
     meta: dict = {}
     Ts = None
     wind = 0.0
@@ -225,20 +307,49 @@ def load_free_decay(path: str | Path, records: str | Path | None = None, *, segm
             if meta.get("fs_hz") and Ts is not None and abs(float(meta["fs_hz"]) * Ts - 1) > 1e-6:
                 raise DataError(f"{records}: fs_hz = {meta['fs_hz']} and Ts_s = {meta['Ts_s']} disagree.")
             wind = float(meta.get("wind_speed_m_s") or 0.0)
+    if configuration is not None:
+        if "rig_configuration" in header:
+            rows = _filter_configuration(header, rows, configuration, where)
+        elif meta.get("rig_configuration") is not None:
+            if meta["rig_configuration"] != configuration:
+                raise DataError(f"{where}: the record is of configuration {meta['rig_configuration']!r} "
+                                f"(free_decay_records.csv), not {configuration!r}.")
+        else:
+            _filter_configuration(header, rows, configuration, where)  # raises: no column
+    t = _float_column(header, rows, "t_s", where)
+    y = np.column_stack([_float_column(header, rows, c, where) for c in columns])
     if wind != 0.0:
         raise DataError(f"{where}: wind speed {wind} m/s; the linear grey-box fit (5.7)-(5.10) is for a "
                         f"zero-wind free decay.")
-    if segment == "id":
+    if segment not in ("id", "auto", "detect", None):
+        raise DataError(f"segment must be 'id', 'auto', 'detect' or None, got {segment!r}.")
+    z0, how = _zero_reference(t, y, meta, zero, where) if np.all(np.isfinite(y)) else (np.zeros(y.shape[1]), "none")
+    y = y - z0
+    sel_info: dict = {"zero_reference": {"value": dict(zip(columns.values(), map(float, z0))), "method": how}}
+    if segment == "id" or (segment == "auto" and "in_id_segment" in header):
         if "in_id_segment" not in header:
-            raise DataError(f"{where}: no column 'in_id_segment'; pass segment=None and select a segment.")
+            raise DataError(f"{where}: no column 'in_id_segment'; pass segment='auto' (detect the segment after the "
+                            f"release) or segment=None.")
         sel = _float_column(header, rows, "in_id_segment", where) == 1
         if not sel.any():
             raise DataError(f"{where}: no row has in_id_segment == 1.")
-        t, y = t[sel], y[sel]
-    elif segment is not None:
-        raise ValueError(f"segment must be 'id' or None, got {segment!r}.")
+        sel_info["segment"] = "in_id_segment"
+    elif segment in ("auto", "detect"):
+        i0, i1, t_rel = detect_segment(t, y, skip=skip, duration=duration)
+        sel = np.zeros(t.size, dtype=bool)
+        sel[i0:i1] = True
+        sel_info.update(segment="detected", release=t_rel, skip=float(skip),
+                        duration=None if duration is None else float(duration))
+    else:
+        sel = np.ones(t.size, dtype=bool)
+        sel_info["segment"] = "all"
+    t, y = t[sel], y[sel]
+    if t.size:
+        sel_info.update(start=float(t[0]), end=float(t[-1]), samples=int(t.size))
+    if configuration is not None:
+        sel_info["configuration"] = configuration
     return free_decay_record(t, y, outputs=tuple(columns.values()), Ts=Ts, wind_speed=wind,
-                             name=path.stem, source=str(path), meta=meta)
+                             name=path.stem, source=str(path), meta=meta, selection=sel_info)
 
 
 # ---------------------------------------------------------------------- LCO measurements
@@ -315,17 +426,38 @@ def lco_measurements(wind_speed, amplitude, frequency=None, *, record_ids: Seque
 
 
 def load_lco_measurements(path: str | Path, *, column: str = "heave_amp_cbc_m",
-                          frequency_column: str = "frequency_cbc_hz", min_points: int = 3) -> LCOMeasurements:
+                          frequency_column: str = "frequency_cbc_hz", min_points: int = 3,
+                          configuration: str | None = None, branch: str | None = None) -> LCOMeasurements:
     """Read ``lco_unstable_model1.csv`` (one row per CBC record).
 
     ``column`` selects the amplitude (default the controller's converged heave amplitude
     ``heave_amp_cbc_m``, the value the authors plot and fit); ``frequency_column`` the
     frequency (default the controller's ``frequency_cbc_hz``, or ``frequency_hz`` from zero crossings).
+
+    Files of the full public data set's layout carry ``rig_configuration`` and ``branch``
+    (``unstable``/``stable``) columns: ``configuration`` keeps one rig configuration, ``branch``
+    one branch.  By default (``branch=None``) a file with a ``branch`` column gives its
+    ``unstable`` rows and a file without one is taken as unstable LCOs (as the shipped model-1
+    file).  A filter asked for on a file without its column raises :class:`DataError`.
     """
     path = Path(path)
     header, rows = _read_csv(path)
     where = path.name
     _check_unit_columns(header, where)
+    rows = _filter_configuration(header, rows, configuration, where)
+    if branch is not None or "branch" in header:
+        want = "unstable" if branch is None else branch
+        if want not in ("unstable", "stable"):
+            raise DataError(f"branch must be 'unstable' or 'stable', got {want!r}.")
+        if "branch" not in header:
+            raise DataError(f"{where}: no column 'branch', so the {want} LCOs cannot be selected; the file is taken "
+                            f"as unstable LCOs only when no branch filter is asked for (drop --branch).")
+        j = header.index("branch")
+        kept = [r for r in rows if j < len(r) and r[j].strip() == want]
+        if not kept:
+            raise DataError(f"{where}: no row has branch = {want!r}"
+                            + (f" for configuration {configuration!r}." if configuration else "."))
+        rows = kept
     if not column.endswith("_m") and column.startswith("heave"):
         raise DataError(f"{where}: amplitude column {column!r} is not in metres (expected a '..._m' column).")
     U = _float_column(header, rows, "wind_speed_m_s", where)

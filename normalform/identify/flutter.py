@@ -16,10 +16,56 @@ from typing import Any
 import numpy as np
 import scipy.stats as sst
 
-from ..errors import DataError
+from ..errors import DataError, HopfNotFoundError, ModelError
 from .data import LCOMeasurements
 
-__all__ = ["FlutterEstimate", "flutter_from_lcos"]
+__all__ = ["FlutterEstimate", "flutter_from_lcos", "find_hopf"]
+
+
+def find_hopf(model, parameter: str | None = None, bracket=None, *, widen: float = 2.0, max_widen: int = 6,
+              parameter_values=None, progress=None):
+    """The model's first Hopf point (its flutter speed), wherever it lies.
+
+    With ``bracket`` given, only that interval is scanned (:func:`normalform.hopf_point`).
+    Otherwise the model's ``[hopf]`` bracket ``(lo, hi)`` is tried and, while no Hopf point is
+    found, widened to ``(lo / widen, hi * widen)`` up to ``max_widen`` times (for the rig's
+    ``(5, 25)`` m/s: ``(2.5, 50)``, ..., ``(0.08, 1600)``), so an identified model whose flutter
+    speed moved out of the original bracket is still found.
+
+    Raises
+    ------
+    HopfNotFoundError
+        No Hopf point in the widest bracket (the message lists the brackets tried).
+
+    Examples
+    --------
+    >>> from normalform import load_model
+    >>> rig = load_model("models/flutter_rig.py").with_defaults(k_a=70.343)
+    >>> round(find_hopf(rig).value, 2)   # outside the model's (5, 25) m/s
+    26.17
+    """
+    from ..linear import hopf_point
+
+    if bracket is not None:
+        return hopf_point(model, parameter, tuple(float(b) for b in bracket), parameter_values=parameter_values)
+    spec = model.hopf
+    if spec is None or spec.bracket is None:
+        if spec is not None and spec.guess is not None:
+            return hopf_point(model, parameter, parameter_values=parameter_values)
+        raise ModelError(f"{model.name!r} has no [hopf] bracket: give a bracket (--bracket LO HI).")
+    lo, hi = spec.bracket
+    tried = []
+    for k in range(max_widen + 1):
+        try:
+            return hopf_point(model, parameter, (lo, hi), parameter_values=parameter_values)
+        except HopfNotFoundError:
+            tried.append((lo, hi))
+            if progress:
+                progress({"stage": "hopf", "message": f"no Hopf point in [{lo:g}, {hi:g}]; widening"})
+            lo = lo / widen if lo > 0 else lo * widen - (hi - lo)
+            hi = hi * widen if hi > 0 else hi / widen + (hi - lo)
+    raise HopfNotFoundError(f"no Hopf point of {model.name!r} in the brackets {tried}; the identified model may not "
+                            f"flutter at all: check the identified parameters, or give --bracket LO HI.")
 
 
 def _ols(x, y):

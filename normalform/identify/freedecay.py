@@ -18,7 +18,13 @@ matrix ``exp([[B, 0], [dB/dtheta_j, B]] Ts)``); the channel weights are the inve
 levels, re-estimated from the residual (the Gaussian maximum-likelihood criterion for
 independent channels).  Confidence intervals come from the Jacobian: ``cov = s^2 (J^T J)^-1``
 (white noise), and a Newey-West (Bartlett) sandwich estimate that allows for coloured
-residuals.  Whiteness of the residual is tested (autocorrelation, Ljung-Box).
+residuals, both computed from the SVD of the column-scaled Jacobian (:mod:`.lsq`; its
+condition number is reported).  Whiteness of the residual is tested (autocorrelation, Ljung-Box).
+
+The default unknowns (:func:`free_parametrisation`) are the stiffness and damping of both
+degrees of freedom (``k_h, c_h, k_a, c_a`` for the rig) and the full initial state, so a rig
+configuration with another spring is identified without options; the paper's and the authors'
+parametrisations (which tie ``k_a = I_a w_a^2`` to a measured pitch frequency) remain available.
 """
 
 from __future__ import annotations
@@ -38,9 +44,12 @@ from ..errors import ConvergenceError, DataError, DegenerateError, ModelError, P
 from ..kernels import compile_expressions, system_kernels
 from ..linear import CONVENTION, hopf_point, parameter_vector
 from .data import FreeDecayRecord, free_decay_record
+from .lsq import scaled_gauss_newton
 
 __all__ = [
     "GreyBoxParametrisation",
+    "default_free_parameters",
+    "free_parametrisation",
     "paper_parametrisation",
     "authors_parametrisation",
     "LinearGreyBox",
@@ -92,6 +101,89 @@ class GreyBoxParametrisation:
 
 def _float_default(model, name):
     return float(model.defaults[name])
+
+
+def default_free_parameters(model, outputs: Sequence[str] = ("h", "alpha"),
+                            at: Mapping[str, float] | None = None) -> tuple[str, ...]:
+    """The stiffness and damping of every measured degree of freedom of a mechanical model.
+
+    For each measured coordinate ``q_i`` the parameters in the diagonal entries ``K[i, i]``
+    and ``D[i, i]`` at the experiment's values ``at`` (default ``U = 0``): for the rig
+    ``("k_h", "c_h", "k_a", "c_a")``, so a changed spring (or damper) of either degree of freedom
+    is identified without options.
+
+    Raises
+    ------
+    ModelError
+        The model has no mechanical form, a measured state is not a coordinate, or a diagonal
+        entry holds no parameter or several (then name the free set explicitly).
+    """
+    mech = model.mechanical
+    if mech is None:
+        raise ModelError(f"{model.name!r} is not a mechanical model, so its stiffness and damping parameters are not "
+                         f"known: name the free parameters explicitly (free=..., --free k_a,c_a,...).")
+    if at is None:
+        at = {"U": 0.0} if "U" in model.parameter_names else {}
+    sub = {model.parameter(k): v for k, v in at.items()}
+    coords = [c.name for c in mech.coordinates]
+    pars = set(model.parameters)
+    out: list[str] = []
+    for o in outputs:
+        if o not in coords:
+            raise ModelError(f"measured state {o!r} is not a coordinate of {model.name!r} ({coords}).")
+        i = coords.index(o)
+        for label, mat in (("stiffness K", mech.K), ("damping D", mech.D)):
+            found = sorted(s.name for s in sp.sympify(mat[i, i]).xreplace(sub).free_symbols & pars)
+            if len(found) != 1:
+                raise ModelError(f"the {label}[{i},{i}] of {o!r} holds the parameters {found} at {dict(at)}; "
+                                 f"name the free parameters explicitly (free=..., --free).")
+            if found[0] not in out:
+                out.append(found[0])
+    return tuple(out)
+
+
+def free_parametrisation(model, free: Sequence[str] | None = None, *, outputs: Sequence[str] = ("h", "alpha"),
+                         initial_state: Sequence[str] | None = None,
+                         at: Mapping[str, float] | None = None) -> GreyBoxParametrisation:
+    """Free model parameters chosen by name, with the full structural initial state estimated.
+
+    Parameters
+    ----------
+    model : System
+    free : names of model parameters (default :func:`default_free_parameters`: stiffness and
+        damping of both degrees of freedom, ``k_h, c_h, k_a, c_a`` for the rig)
+    outputs : measured states
+    initial_state : states whose initial value is estimated (default: every coordinate that is
+        measured and its velocity, e.g. ``h, h_dot, alpha, alpha_dot``)
+
+    Examples
+    --------
+    >>> from normalform import load_model
+    >>> rig = load_model("models/flutter_rig.py")
+    >>> free_parametrisation(rig).free
+    ('k_h', 'c_h', 'k_a', 'c_a')
+    >>> free_parametrisation(rig, ["k_a", "I_a"]).free
+    ('k_a', 'I_a')
+    """
+    if free is None:
+        free = default_free_parameters(model, outputs, at)
+    free = tuple(free)
+    for f in free:
+        if f not in model.parameter_names:
+            raise model._unknown_parameter(f, "free parameter")
+    if initial_state is None:
+        init = []
+        vel = {}
+        if model.mechanical is not None:
+            vel = {c.name: v.name for c, v in zip(model.mechanical.coordinates, model.mechanical.velocities)}
+        for o in outputs:
+            init.append(o)
+            if o in vel:
+                init.append(vel[o])
+            elif f"{o}_dot" in model.state_names:
+                init.append(f"{o}_dot")
+        initial_state = tuple(init)
+    return GreyBoxParametrisation(free=free, initial_state=tuple(initial_state), name=f"free ({', '.join(free)}, x0)")
 
 
 def paper_parametrisation(model, w_a: float | None = None) -> GreyBoxParametrisation:
@@ -464,10 +556,13 @@ class FreeDecayFit:
         return (system or self.greybox.model).with_defaults(**self.model_values)
 
     def hopf(self, bracket: Sequence[float] | None = None, parameter: str | None = None, hac_lags=None) -> LinearHopfEstimate:
-        """Hopf point of the identified model (:func:`normalform.hopf_point` on ``identified_model()``)
-        with delta-method standard deviations of ``U_f`` and ``omega``."""
+        """Hopf point of the identified model (:func:`~normalform.identify.flutter.find_hopf` on
+        ``identified_model()``: the model's bracket, widened until a Hopf point is found, unless
+        ``bracket`` is given) with delta-method standard deviations of ``U_f`` and ``omega``."""
+        from .flutter import find_hopf
+
         gb = self.greybox
-        hp = hopf_point(self.identified_model(), parameter=parameter, bracket=bracket)
+        hp = find_hopf(self.identified_model(), parameter=parameter, bracket=bracket)
         pv = parameter_vector(gb.model, hp.parameter_values)
         theta = self.theta
         dA = gb.dB(theta, pvec=pv, x=hp.equilibrium)
@@ -576,7 +671,8 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
     model : System (e.g. the flutter rig; its defaults give the known parameters)
     record : FreeDecayRecord (:func:`load_free_decay`; the whole record is fitted, so pass the
         identification segment)
-    parametrisation : GreyBoxParametrisation (default :func:`paper_parametrisation`)
+    parametrisation : GreyBoxParametrisation (default :func:`free_parametrisation`: stiffness and
+        damping of both degrees of freedom and the full initial state)
     at : experiment parameter values (default ``U = 0``)
     start : start values (by name, including ``"h_dot(0)"``-style initial states; default:
         model defaults, zero initial velocities, measured first samples)
@@ -602,7 +698,7 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
         ``least_squares`` failed.
     """
     t0 = time.perf_counter()
-    par = parametrisation or paper_parametrisation(model)
+    par = parametrisation or free_parametrisation(model, outputs=record.outputs, at=at)
     gb = LinearGreyBox(model, par, outputs=record.outputs, at=at)
     N, Ts, y = record.n, record.Ts, record.y
     nx = len(gb.names)
@@ -673,12 +769,8 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
     rw = res(x, sig)
     dof = N * n_out - nx
     s2 = float(rw @ rw / dof)
-    colscale = np.linalg.norm(Jw, axis=0)
-    Js = Jw / colscale
-    sv = np.linalg.svd(Js, compute_uv=False)
-    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    H = Jw.T @ Jw
-    Hinv = np.linalg.pinv(H) if not np.isfinite(cond) or cond > 1e14 else np.linalg.inv(H)
+    gn = scaled_gauss_newton(Jw)  # SVD of the column-scaled Jacobian, never inv(J^T J)
+    sv, cond, Hinv = gn.singular_values, gn.condition, gn.inverse
     cov = s2 * Hinv if not known_sigma else Hinv
     pred = gb.simulate(x, N, Ts, y0)
     resid = y - pred

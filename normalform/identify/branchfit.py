@@ -1,0 +1,1180 @@
+"""Robust continuation-based fit of nonlinear coefficients to measured unstable LCOs (paper 001, (5.13)).
+
+The forward model maps the coefficients ``theta`` of a structure (:mod:`.structure`; the
+paper's ``k_a2, k_a3`` by default) to the first-harmonic heave amplitudes of the *unstable*
+periodic orbits at the measured wind speeds, computed by collocation continuation from the
+model's Hopf point (:func:`normalform.continue_from_hopf`; the orbits are located exactly at the
+measured speeds, ``values=``).  The least-squares problem (5.13)
+
+    min_theta  sum_i (A(s U_i; theta) - A_i)^2
+
+(``s`` the wind-speed normalisation of the calibration, 1 otherwise) is solved by a
+trust-region Gauss-Newton method (:func:`scipy.optimize.least_squares`, ``trf``, finite-difference
+Jacobian with steps scaled to each coefficient).  What makes it robust:
+
+* **Start from the order-3 band.**  At order 3 the amplitude is
+  ``A = 2 |q_h| sqrt(Re lambda' (U_f - U) / (omega l1))`` (Kuznetsov's normalisation), so the data
+  fix ``l1`` by linear least squares in ``l1^-1/2``.  The order-3 normal form of the structure
+  gives ``l1(theta)`` (quadratic in ``k_a2``, linear in the cubic terms); the starts are points
+  of the band ``l1(theta) = l1_hat``: ``k_a2`` on a grid, the first cubic coefficient solved
+  from ``l1``, others 0.
+* **Multi-start.**  Each start is evaluated once; the fit begins at the best *feasible* one (all
+  measured speeds on the unstable branch).
+* **Homotopy in the data.**  When no start is feasible for all records, the fit starts on the
+  records nearest the flutter speed (where the normal form is accurate) and adds the lower
+  speeds one at a time, each fit starting from the last.
+* **Every evaluation protected.**  A failed or infeasible continuation is a large residual,
+  never an abort: a measured speed below the branch's fold is predicted as the fold amplitude
+  growing linearly with the distance below the fold (continuous at the fold, so the optimiser
+  sees the way back); no unstable branch at all (a supercritical point) is a flat ``10 max A``.
+
+Uncertainty: the Gauss-Newton covariance ``s^2 (J^T J)^+`` from the SVD of the column-scaled
+Jacobian (:mod:`.lsq`), and profile-likelihood intervals: the coefficient's values whose
+profile ``min_{others} RSS`` stays below ``RSS_min + k^2 s^2`` with ``s^2 = RSS_min / (M - p)``
+(``k = 2``: the level of the delta-method ``+- 2 sigma``, so the two agree for a linear model
+and differ by the nonlinearity; :meth:`BranchFit.profile_end`).  The fold's interval is the
+range of the fold over the ends of the coefficients' profiles (points on the boundary of that
+likelihood-ratio region).  With few records the two kinds differ a lot: on the rig's five
+model-1 LCOs the delta method gives ``k_a2`` to +-10 %, while the profile reaches ``k_a2 = 0``.
+
+Symmetry: the rig is symmetric under ``(h, alpha, w) -> -(h, alpha, w)`` with the even-power
+coefficients changing sign, so amplitudes fix ``k_a2`` only up to its sign; the fit reports
+``k_a2 >= 0``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+import scipy.optimize as sopt
+import sympy as sp
+
+from ..errors import (ConvergenceError, DataError, FlutterSpeedMismatchError, InfeasibleStartError, ModelError,
+                      NormalFormError, ParameterError)
+from ..linear import CONVENTION
+from .data import LCOMeasurements
+from .lsq import scaled_gauss_newton
+
+__all__ = ["LCOEvaluation", "BranchForward", "KernelForward", "BranchFit", "LCOPrediction", "fit_lco_branch",
+           "order3_band", "Order3Band", "predict_lco_branch"]
+
+#: Continuation settings of the forward model (coarse mesh: the first harmonic converges fast).
+FORWARD_SETTINGS = dict(ntst=16, ncol=4, ds=0.1, ds_max=2.0, adapt=0)
+
+
+def _reporter(progress):
+    if callable(progress):
+        return progress
+    if progress:
+        return lambda d: print(f"[identify] {d.get('stage', '')}: {d['message']}", file=sys.stderr, flush=True)
+    return lambda d: None
+
+
+# ---------------------------------------------------------------------- evaluations
+@dataclass(frozen=True)
+class LCOEvaluation:
+    """One forward evaluation at the measured speeds.
+
+    Attributes
+    ----------
+    speeds : model speeds (``scale * U``)
+    amplitude : first-harmonic amplitudes on the unstable branch (NaN where there is none)
+    fold_speed, fold_amplitude : the first fold of the branch (model speed; NaN if not reached)
+    hopf_speed : the Hopf (flutter) speed of the evaluated model
+    ok : a branch was computed; message : why not, or ``""``
+    """
+
+    speeds: np.ndarray
+    amplitude: np.ndarray
+    fold_speed: float = math.nan
+    fold_amplitude: float = math.nan
+    hopf_speed: float = math.nan
+    ok: bool = True
+    message: str = ""
+
+    @property
+    def feasible(self) -> bool:
+        """Every measured speed lies on the computed unstable branch."""
+        return bool(self.ok and np.all(np.isfinite(self.amplitude)))
+
+    def predicted(self, measured) -> np.ndarray:
+        """Amplitudes with the continuous penalty where the branch misses a speed (module docstring)."""
+        A = np.asarray(measured, dtype=float)
+        big = 10.0 * float(np.max(A)) + 1e-3
+        if not self.ok:
+            return np.full(A.shape, big)
+        out = np.array(self.amplitude, dtype=float)
+        miss = ~np.isfinite(out)
+        if not miss.any():
+            return out
+        if math.isfinite(self.fold_speed) and math.isfinite(self.fold_amplitude):
+            dU = 0.05 * max(abs(self.hopf_speed), 1.0) if math.isfinite(self.hopf_speed) else 1.0
+            below = miss & (self.speeds < self.fold_speed)
+            out[below] = self.fold_amplitude * (1.0 + (self.fold_speed - self.speeds[below]) / dU)
+            above = miss & ~below & np.isfinite(self.hopf_speed) & (self.speeds >= self.hopf_speed)
+            out[above] = 0.0
+            out[~np.isfinite(out)] = big
+        else:
+            above = miss & (math.isfinite(self.hopf_speed)) & (self.speeds >= self.hopf_speed)
+            out[above] = 0.0
+            out[~np.isfinite(out)] = big
+        return out
+
+
+@dataclass(frozen=True)
+class BranchQuantities:
+    """A full branch (Hopf -> fold -> stable branch) evaluated at given speeds (model units)."""
+
+    speeds: np.ndarray
+    unstable: np.ndarray
+    stable: np.ndarray
+    fold_speed: float
+    fold_amplitude: float
+    hopf_speed: float
+    branch: Any = field(repr=False, default=None)
+    message: str = ""
+
+    def vector(self) -> np.ndarray:
+        return np.concatenate([[self.fold_speed, self.fold_amplitude], self.unstable, self.stable])
+
+
+class BranchForward:
+    """LCO amplitudes by continuation of the full model, every evaluation protected.
+
+    Parameters
+    ----------
+    model : System (with the structure's terms, :func:`~normalform.identify.augment_model`)
+    names : the fitted coefficients
+    state : measured state (``"h"``); amplitudes are its first harmonic
+    hopf : HopfPoint of the model (independent of the nonlinear coefficients); default found
+    settings : continuation settings (default :data:`FORWARD_SETTINGS`)
+
+    ``extra`` parameter values (e.g. a calibrated ``rho``) change the linear part: the Hopf
+    point is then refined by Newton from the cached one.
+    """
+
+    kind = "continuation"
+
+    def __init__(self, model, names: Sequence[str], state: str = "h", hopf=None, settings: Mapping | None = None,
+                 bracket=None):
+        from .flutter import find_hopf
+
+        self.model, self.names, self.state = model, tuple(names), state
+        for n in self.names:
+            if n not in model.parameter_names:
+                raise model._unknown_parameter(n, "fitted coefficient")
+        self.hopf = hopf if hopf is not None else find_hopf(model, bracket=bracket)
+        self.settings = {**FORWARD_SETTINGS, **dict(settings or {})}
+        self._hopf_cache = {(): self.hopf}
+        self.calls = 0
+        self.failures = 0
+        self.time = 0.0
+
+    def __repr__(self) -> str:
+        return f"BranchForward({self.model.name}, {list(self.names)}, state {self.state!r}; {self.calls} runs)"
+
+    def hopf_for(self, extra: Mapping[str, float] | None = None):
+        from ..linear import refine_hopf
+
+        key = tuple(sorted((extra or {}).items()))
+        if key not in self._hopf_cache:
+            hp0 = self.hopf
+            self._hopf_cache[key] = refine_hopf(self.model, hp0.parameter, hp0.value,
+                                                parameter_values={**dict(hp0.parameter_values), **dict(extra or {})},
+                                                guess=hp0.equilibrium, omega=hp0.omega)
+        return self._hopf_cache[key]
+
+    def _start(self, theta, extra):
+        hp = self.hopf_for(extra)
+        vals = {n: float(v) for n, v in zip(self.names, theta)}
+        return replace(hp, parameter_values={**dict(hp.parameter_values), **vals})
+
+    def _continue(self, theta, to, values, bracket, extra, max_steps):
+        from ..continuation import ContinuationError, continue_from_hopf
+
+        t0 = time.perf_counter()
+        self.calls += 1
+        msg = ""
+        try:
+            hp = self._start(theta, extra)
+            br = continue_from_hopf(self.model, hp, to=to, values=tuple(float(v) for v in values), bracket=bracket,
+                                    max_steps=max_steps, **self.settings)
+        except ContinuationError as exc:
+            br, msg = exc.branch, str(exc)
+        except (NormalFormError, np.linalg.LinAlgError, FloatingPointError, ValueError, ZeroDivisionError) as exc:
+            br, msg = None, f"{type(exc).__name__}: {exc}"
+        if br is None or len(br) < 2:
+            self.failures += 1
+        self.time += time.perf_counter() - t0
+        return br, msg
+
+    def unstable(self, theta, speeds, *, scale: float = 1.0, extra: Mapping[str, float] | None = None) -> LCOEvaluation:
+        """Amplitudes on the unstable branch at measured ``speeds`` (model speeds ``scale * speeds``)."""
+        U = scale * np.atleast_1d(np.asarray(speeds, dtype=float))
+        try:
+            Uf = float(self.hopf_for(extra).value)
+        except NormalFormError as exc:
+            return LCOEvaluation(U, np.full(U.size, np.nan), ok=False, message=str(exc))
+        inside = U[U < Uf]
+        if inside.size == 0:
+            return LCOEvaluation(U, np.full(U.size, np.nan), hopf_speed=Uf, ok=True,
+                                 message="every speed is at or above the flutter speed")
+        target = float(inside.min()) - 0.02 * max(1.0, float(np.ptp(inside)))
+        br, msg = self._continue(theta, target, np.unique(inside), (min(target - 3.0, 0.5 * Uf), Uf + 1.0), extra,
+                                 self.settings.get("max_steps", 150))
+        if br is None or len(br) < 2:
+            return LCOEvaluation(U, np.full(U.size, np.nan), hopf_speed=Uf, ok=False, message=msg)
+        j = br.state_index(self.state)
+        lp = [s for s in br.special_points if s.kind == "LP"]
+        first = lp[0].index if lp else len(br)
+        amp = {}
+        for s in br.special_points:
+            if s.kind == "UZ" and s.index < first:
+                amp.setdefault(round(s.value, 9), float(br.harmonics[s.index, j]))
+        out = np.array([amp.get(round(u, 9), np.nan) for u in U])
+        # the unstable branch must come down from the Hopf point (a subcritical bifurcation)
+        if len(br) > 1 and br.values[1] > Uf and not amp:
+            msg = msg or "the branch leaves the Hopf point towards higher speeds (supercritical)"
+        return LCOEvaluation(U, out, fold_speed=float(lp[0].value) if lp else math.nan,
+                             fold_amplitude=float(br.harmonics[lp[0].index, j]) if lp else math.nan,
+                             hopf_speed=Uf, ok=True, message=msg)
+
+    def full(self, theta, speeds, *, scale: float = 1.0, extra: Mapping[str, float] | None = None,
+             to: float | None = None) -> BranchQuantities:
+        """The branch from the Hopf point through the fold and back up; orbits at ``scale * speeds``."""
+        U = scale * np.atleast_1d(np.asarray(speeds, dtype=float))
+        hp = self.hopf_for(extra)
+        Uf = float(hp.value)
+        top = float(max(Uf, U.max() if U.size else Uf)) + 0.5 if to is None else float(to)
+        br, msg = self._continue(theta, top, np.unique(U), (0.3 * Uf, top + 1.0), extra,
+                                 self.settings.get("max_steps_full", 400))
+        nan = np.full(U.size, np.nan)
+        if br is None or len(br) < 2:
+            return BranchQuantities(U, nan, nan.copy(), math.nan, math.nan, Uf, None, msg)
+        j = br.state_index(self.state)
+        lp = [s for s in br.special_points if s.kind == "LP"]
+        first = lp[0].index if lp else None
+        uns, stb = nan.copy(), nan.copy()
+        key = {round(u, 9): k for k, u in enumerate(U)}
+        for s in br.special_points:
+            if s.kind != "UZ":
+                continue
+            k = key.get(round(s.value, 9))
+            if k is None:
+                for kk, u in enumerate(U):
+                    if abs(u - s.value) <= 1e-7 * max(1.0, abs(u)):
+                        k = kk
+            if k is None:
+                continue
+            a = float(br.harmonics[s.index, j])
+            if bool(br.stable[s.index]):
+                if np.isnan(stb[k]):
+                    stb[k] = a
+            elif first is None or s.index < first:
+                if np.isnan(uns[k]):
+                    uns[k] = a
+        return BranchQuantities(U, uns, stb, float(lp[0].value) if lp else math.nan,
+                                float(br.harmonics[lp[0].index, j]) if lp else math.nan, Uf, br, msg)
+
+
+class KernelForward:
+    """LCO amplitudes from the lambdified normal form of the structure (``"normal-form"`` / ``"simplest"``).
+
+    The classical Hopf normal form of order ``order`` (``normal_form(model, order,
+    symbolic=names).lco().kernel("amplitude", state)``), or P. Yu's simplest normal form; NaN
+    where the normal form has no LCO.  Milliseconds per evaluation, accurate near the Hopf point
+    only; the fold and the stable branch are always predicted by continuation.
+    """
+
+    kind = "normal_form"
+
+    def __init__(self, model, names: Sequence[str], state: str = "h", hopf=None, order: int = 5,
+                 form: str = "classical", bracket=None):
+        from .flutter import find_hopf
+
+        self.model, self.names, self.state, self.order, self.form = model, tuple(names), state, int(order), form
+        self.hopf = hopf if hopf is not None else find_hopf(model, bracket=bracket)
+        self._kernels: dict = {}
+        self._hopf_cache = {(): self.hopf}
+        self.calls = 0
+        self.failures = 0
+        self.time = 0.0
+        self._kernel(())
+
+    def __repr__(self) -> str:
+        return f"KernelForward({self.form}, order {self.order}, {list(self.names)})"
+
+    def hopf_for(self, extra=None):
+        return BranchForward.hopf_for(self, extra)
+
+    def _kernel(self, key):
+        if key in self._kernels:
+            return self._kernels[key]
+        from ..hopf import normal_form
+
+        m = self.model.with_defaults(**dict(key)) if key else self.model
+        hp = self.hopf_for(dict(key))
+        sym = ",".join(self.names)
+        if self.form == "classical":
+            nf = normal_form(m, self.order, symbolic=sym, hopf=hp)
+            k = nf.lco().kernel("amplitude", self.state)
+        elif self.form == "simplest":
+            from ..kernels import compile_expressions
+            from ..simplest import simplest_normal_form
+
+            snf = simplest_normal_form(m, self.order, symbolic=sym, hopf=hp)
+            syms = list(snf.symbolic)
+            e = snf.harmonic_amplitude_squared_series(self.state)
+            mu = [x for x in e.free_symbols if x not in set(syms)]
+            P = sp.Symbol("P_", real=True)
+            e = e.xreplace({mu[0]: P - sp.Float(snf.hopf.value, 17)}) if mu else e
+            kern = compile_expressions([sp.sqrt(e)], [P, *syms], "snf.harmonic_amplitude")
+            order_names = [x.name for x in syms]
+
+            def k(U, **vals):
+                with np.errstate(invalid="ignore"):
+                    out = kern(np.asarray(U, dtype=float), *[np.asarray(vals[nm], dtype=float) for nm in order_names])[0]
+                return np.where(np.abs(np.imag(out)) <= 1e-12 * (1 + np.abs(out)), np.real(out), np.nan)
+        else:
+            raise ParameterError(f"form must be 'classical' or 'simplest', got {self.form!r}.")
+        self._kernels[key] = (k, float(hp.value))
+        return self._kernels[key]
+
+    def unstable(self, theta, speeds, *, scale: float = 1.0, extra=None) -> LCOEvaluation:
+        t0 = time.perf_counter()
+        self.calls += 1
+        U = scale * np.atleast_1d(np.asarray(speeds, dtype=float))
+        try:
+            k, Uf = self._kernel(tuple(sorted((extra or {}).items())))
+            with np.errstate(invalid="ignore", divide="ignore"):
+                a = np.asarray(k(U, **{n: float(v) for n, v in zip(self.names, theta)}), dtype=float)
+        except (NormalFormError, FloatingPointError, ValueError, ZeroDivisionError) as exc:
+            self.failures += 1
+            return LCOEvaluation(U, np.full(U.size, np.nan), ok=False, message=str(exc))
+        a = np.where(np.isfinite(a) & (a > 0) & (U < Uf), a, np.nan)
+        self.time += time.perf_counter() - t0
+        return LCOEvaluation(U, a, hopf_speed=Uf, ok=True)
+
+    def full(self, *args, **kwargs):  # pragma: no cover - the pipeline predicts by continuation
+        raise ModelError("the normal-form forward model predicts only unstable amplitudes; use BranchForward.full.")
+
+
+# ---------------------------------------------------------------------- order-3 band
+@dataclass(frozen=True)
+class Order3Band:
+    """The order-3 estimate: ``l1`` from the amplitudes, and ``l1(theta)`` of the structure.
+
+    ``A_i = g_i / sqrt(l1)`` with ``g = 2 |q_h| sqrt(Re lambda' (U_f - U) / omega)`` (Kuznetsov's
+    normalisation); ``l1_hat = (g.g / g.A)^2`` (linear least squares in ``l1^-1/2``).
+    """
+
+    l1: float
+    l1_std: float
+    g: np.ndarray = field(repr=False)
+    rss: float = field(repr=False)
+    polynomial: Any = field(repr=False)
+    symbols: tuple = field(repr=False)
+
+    def l1_of(self, values: Mapping[str, float]) -> float:
+        return float(self.polynomial.xreplace({s: float(values.get(s.name, 0.0)) for s in self.symbols}))
+
+    def coefficient(self, name: str, power: int, at: Mapping[str, float] | None = None) -> float:
+        s = next(x for x in self.symbols if x.name == name)
+        e = sp.expand(self.polynomial).coeff(s, power)
+        return float(e.xreplace({x: float((at or {}).get(x.name, 0.0)) for x in self.symbols if x is not s}))
+
+
+def order3_band(model, hopf, meas: LCOMeasurements, names: Sequence[str], *, scale: float = 1.0,
+                state: str = "h") -> Order3Band:
+    """:class:`Order3Band` of ``names`` (and of the cubic companions of quintic terms) on ``meas``.
+
+    Raises
+    ------
+    FlutterSpeedMismatchError
+        A measured (model) speed is at or above the model's flutter speed: an unstable LCO of a
+        subcritical Hopf point cannot exist there.
+    DegenerateError
+        The measured amplitudes give no positive ``l1`` (not a subcritical family).
+    """
+    from ..errors import DegenerateError
+    from ..hopf import normal_form
+
+    U = scale * meas.wind_speed
+    Uf = float(hopf.value)
+    if np.any(U >= Uf):
+        bad = meas.wind_speed[U >= Uf]
+        raise FlutterSpeedMismatchError(
+            f"the measured unstable LCOs at {', '.join(f'{u:g}' for u in bad)} m/s lie at or above the model's flutter "
+            f"speed {Uf / scale:.4g} m/s, where the model has no unstable LCO: the linear model's flutter speed is too "
+            f"low. Calibrate it to the CBC flutter speed (identify run --calibration aero-factor or wind-speed), or "
+            f"check the linear identification (--free).")
+    j = hopf.system.state_names.index(state)
+    lam = complex(hopf.eigenvalue_derivative)
+    g = 2 * abs(hopf.q[j]) * np.sqrt(np.maximum(lam.real * (Uf - U) / hopf.omega, 0.0))
+    A = meas.amplitude
+    s = float(g @ A / (g @ g))
+    if not s > 0:
+        raise DegenerateError("the order-3 fit of the LCO amplitudes gives no positive l1; are the LCOs unstable "
+                              "(a subcritical Hopf point)?")
+    r = A - g * s
+    dof = max(1, A.size - 1)
+    sd_s = math.sqrt(float(r @ r) / dof / float(g @ g))
+    syms = [n for n in names]
+    for n in names:  # cubic companions of higher odd powers, for the scales
+        if n[-1].isdigit() and int(n.rsplit("_", 1)[-1][-1]) >= 5:
+            comp = n[:-1] + "3"
+            if comp in model.parameter_names and comp not in syms:
+                syms.append(comp)
+    nf = normal_form(model, 3, symbolic=",".join(syms), hopf=hopf)
+    poly = sp.expand(nf.lyapunov(1))
+    return Order3Band(l1=s**-2, l1_std=2 * s**-3 * sd_s, g=g, rss=float(r @ r), polynomial=poly,
+                      symbols=tuple(nf.symbolic))
+
+
+# ---------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class BranchFit:
+    """Result of :func:`fit_lco_branch`.
+
+    Attributes
+    ----------
+    names, estimate, stderr, covariance : fitted coefficients (``s^2 (J^T J)^+``)
+    profile : mapping name -> (lower, upper) likelihood-ratio interval at 2 sigma (empty until
+        :meth:`with_profile`); ``profile_points`` the parameter vectors at its ends
+    sigma, dof, rss : residual standard deviation ``sqrt(RSS / (M - p))``
+    prediction, residual : at the measured speeds
+    jacobian, singular_values, condition, rank : of the column-scaled Jacobian
+    band : Order3Band (the start); starts : tuple of dict (every start tried, its RSS, feasible)
+    start_method : ``"given"``, ``"multi-start"`` or ``"homotopy"``
+    forward : the forward model; scale : wind-speed normalisation; extra : other parameter values
+    model : the System fitted (structure terms present); fixed : nonlinear coefficients held at 0
+    nfev, elapsed, message
+    """
+
+    names: tuple
+    estimate: np.ndarray
+    stderr: np.ndarray
+    covariance: np.ndarray = field(repr=False)
+    sigma: float = field(repr=False, default=math.nan)
+    dof: int = field(repr=False, default=0)
+    rss: float = field(repr=False, default=math.nan)
+    prediction: np.ndarray = field(repr=False, default=None)
+    residual: np.ndarray = field(repr=False, default=None)
+    jacobian: np.ndarray = field(repr=False, default=None)
+    singular_values: np.ndarray = field(repr=False, default=None)
+    condition: float = field(repr=False, default=math.nan)
+    rank: int = field(repr=False, default=0)
+    band: Any = field(repr=False, default=None)
+    starts: tuple = field(repr=False, default=())
+    start_method: str = field(repr=False, default="")
+    forward: Any = field(repr=False, default=None)
+    scale: float = field(repr=False, default=1.0)
+    extra: Mapping = field(repr=False, default_factory=dict)
+    model: Any = field(repr=False, default=None)
+    fixed: tuple = field(repr=False, default=())
+    measurements: Any = field(repr=False, default=None)
+    profile: Mapping = field(repr=False, default_factory=dict)
+    profile_points: Mapping = field(repr=False, default_factory=dict)
+    scales: np.ndarray = field(repr=False, default=None)
+    nfev: int = field(repr=False, default=0)
+    elapsed: float = field(repr=False, default=0.0)
+    message: str = field(repr=False, default="")
+
+    def value(self, name: str) -> float:
+        return float(self.estimate[self.names.index(name)])
+
+    def values(self) -> dict:
+        return {n: float(v) for n, v in zip(self.names, self.estimate)}
+
+    def residuals(self, theta, meas=None) -> np.ndarray:
+        """Residual vector ``A(theta) - A`` (with the penalty where infeasible)."""
+        m = self.measurements if meas is None else meas
+        ev = self.forward.unstable(theta, m.wind_speed, scale=self.scale, extra=self.extra)
+        return ev.predicted(m.amplitude) - m.amplitude
+
+    def table(self) -> str:
+        lines = [f"{self.forward.kind} fit of {'+'.join(self.names)} to {self.measurements.n} unstable LCOs: "
+                 f"rms {1e3 * math.sqrt(self.rss / max(1, self.measurements.n)):.3f} mm, sigma {1e3 * self.sigma:.3f} mm, "
+                 f"dof {self.dof}, condition {self.condition:.3g}, start {self.start_method}, {self.nfev} evaluations, "
+                 f"{self.elapsed:.1f} s"]
+        for n, v, s in zip(self.names, self.estimate, self.stderr):
+            pr = self.profile.get(n)
+            ptxt = f"; profile [{pr[0]:.6g}, {pr[1]:.6g}]" if pr else ""
+            lines.append(f"  {n} = {v:.6g} +- {s:.3g} (2 sigma [{v - 2 * s:.6g}, {v + 2 * s:.6g}]{ptxt})")
+        if self.fixed:
+            lines.append(f"  held at 0: {', '.join(self.fixed)}")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return f"BranchFit({self.table()})"
+
+    # -- profile likelihood
+    def threshold(self, k: float = 2.0) -> float:
+        """``RSS_min + k^2 s^2``: the likelihood-ratio region at the level of ``+- k sigma``."""
+        return float(self.rss + k**2 * self.rss / max(1, self.dof))
+
+    def profile_end(self, name: str, sign: int, *, k: float = 2.0, max_points: int = 10, inner: int = 4,
+                    refine: int = 3):
+        """One end of the profile-likelihood interval of coefficient ``name`` (``sign`` -1 or +1).
+
+        Marches ``theta_name = t`` away from the estimate and minimises the RSS over the other
+        coefficients at each ``t`` (Gauss-Newton with a Broyden-updated Jacobian, started from the
+        extrapolated profile trace), until the profile RSS crosses :meth:`threshold`; the crossing
+        is refined by regula falsi in ``sqrt(RSS - RSS_min)`` (until within 5 % of the threshold or
+        a tenth of a standard deviation) and interpolated.  The first step goes to the delta-method end
+        (``k`` standard deviations); later steps adapt to the profile's growth.  The canonical quadratic coefficient
+        (``k_a2 >= 0``) stops at 0: the region then contains the mirror point.
+
+        Returns ``(end, theta_at_end, how)`` with ``how`` ``"crossing"``, ``"symmetry"`` (reached 0)
+        or ``"unbounded"`` (no crossing within ``max_points`` or 50 standard deviations: ``+-inf``).
+        """
+        i = self.names.index(name)
+        o = [j for j in range(len(self.names)) if j != i]
+        thr = self.threshold(k)
+        qstar = math.sqrt(max(thr - self.rss, 0.0))
+        sd = float(self.stderr[i]) if math.isfinite(self.stderr[i]) and self.stderr[i] > 0 else float(self.scales[i])
+        sym = name in self._sign_canonical()
+        J = np.array(self.jacobian[:, o], dtype=float) if o and self.jacobian is not None else np.zeros((self.dof, 0))
+        cov = self.covariance
+        slope = (cov[o, i] / cov[i, i]) if o and cov[i, i] > 0 else np.zeros(len(o))
+        t_prev, th_prev, q_prev = float(self.estimate[i]), self.estimate.copy(), 0.0
+        trace = [(t_prev, th_prev.copy())]
+        canon = [j for j in o if self.names[j] in self._sign_canonical()]
+        step = k * sd  # the delta-method end: one point suffices for a nearly quadratic profile
+        hstep = self._steps()
+        sd_all = np.where(np.isfinite(self.stderr) & (self.stderr > 0), self.stderr, self.scales)
+        cap = 3.0 * sd_all[o]
+
+        def inner_min(t):
+            th = th_prev.copy()
+            if len(trace) >= 2:
+                (t1, a1), (t2, a2) = trace[-2], trace[-1]
+                th[o] = a2[o] + (a2[o] - a1[o]) * (t - t2) / (t2 - t1) if t2 != t1 else a2[o]
+            else:
+                th[o] = th_prev[o] + slope * (t - t_prev)
+            th[canon] = np.abs(th[canon])  # the mirror point is equivalent
+            th[i] = t
+            r = self.residuals(th)
+            rss = float(r @ r)
+            g = self._band_guess(th, i, th_prev)  # the valley follows l1 = const: often a much better start
+            if g is not None:
+                rg = self.residuals(g)
+                if float(rg @ rg) < rss:
+                    th, r, rss = g, rg, float(rg @ rg)
+            nonlocal J
+            converged = not o
+            if o:  # a fresh Jacobian at the start of each inner solve (Broyden updates after)
+                for c, jo in enumerate(o):
+                    e = np.zeros(th.size)
+                    e[jo] = hstep[jo]
+                    J[:, c] = (self.residuals(th + e) - r) / hstep[jo]
+            for it in range(inner if o else 0):
+                d = -np.linalg.lstsq(J, r, rcond=None)[0]
+                big = float(np.max(np.abs(d) / cap)) if cap.size else 0.0
+                if big > 1.0:
+                    d = d / big  # trust region: at most 3 standard deviations per step
+                for frac in (1.0, 0.5):
+                    cand = th.copy()
+                    cand[o] += frac * d
+                    cand[canon] = np.abs(cand[canon])
+                    rn = self.residuals(cand)
+                    J = J + np.outer(rn - r - J @ (frac * d), frac * d) / max(float(frac * frac * (d @ d)), 1e-300)
+                    if float(rn @ rn) < rss:
+                        break
+                rssn = float(rn @ rn)
+                if rssn >= rss:
+                    converged = it > 0
+                    break
+                gain = (rss - rssn) / rss
+                th, r, rss = cand, rn, rssn
+                if gain < 1e-3:
+                    converged = True
+                    break
+            return th, rss, converged
+
+        for _ in range(max_points):
+            for attempt in range(4):
+                t = t_prev + sign * step
+                at_zero = bool(sym and sign < 0 and t <= 0.0)
+                if at_zero:
+                    t = 0.0
+                th, rss, converged = inner_min(t)
+                q = math.sqrt(max(rss - self.rss, 0.0))
+                if q >= qstar and not converged and attempt < 3:
+                    step *= 0.5  # an inner solve that failed is no evidence of a crossing: shorter step
+                    continue
+                break
+            if q >= qstar:
+                # refine the crossing (the profile need not be quadratic over a long step)
+                for _ in range(refine):
+                    if abs(t - t_prev) <= 0.1 * sd or q - qstar <= 0.05 * qstar:
+                        break
+                    w = (qstar - q_prev) / (q - q_prev) if q > q_prev else 0.5
+                    tm = t_prev + min(max(w, 0.1), 0.9) * (t - t_prev)
+                    trace.append((t_prev, th_prev.copy()))
+                    thm, rssm, _ = inner_min(tm)
+                    qm = math.sqrt(max(rssm - self.rss, 0.0))
+                    if qm >= qstar:
+                        t, th, q = tm, thm, qm
+                    else:
+                        t_prev, th_prev, q_prev = tm, thm, qm
+                w = (qstar - q_prev) / (q - q_prev) if q > q_prev else 1.0
+                end = t_prev + w * (t - t_prev)
+                return float(end), th_prev + w * (th - th_prev), "crossing"
+            if at_zero:
+                return 0.0, th, "symmetry"
+            if abs(t - self.estimate[i]) > 50 * sd:
+                break
+            dq = (q - q_prev) / step
+            step = float(np.clip(1.2 * (qstar - q) / dq, 0.5 * step, 2 * step)) if dq > 0 else 2 * step
+            t_prev, th_prev, q_prev = t, th, q
+            trace.append((t, th.copy()))
+        return (math.inf if sign > 0 else -math.inf), None, "unbounded"
+
+    def refit_without(self, mask, *, iterations: int = 6, tol: float = 1e-3):
+        """The fit to the records ``mask`` (boolean), from the estimate, by Gauss-Newton steps with a
+        Broyden-updated Jacobian (one forward run per step; the final Jacobian's accuracy does not
+        matter for the minimiser).  Returns ``(theta, residual_all)``: the residuals at *all*
+        measured speeds, so a left-out record's prediction comes with the same run.
+        """
+        mask = np.asarray(mask, dtype=bool)
+        th = self.estimate.copy()
+        r = np.array(self.residual, dtype=float)
+        J = np.array(self.jacobian, dtype=float)
+        cost = float(r[mask] @ r[mask])
+        for _ in range(iterations):
+            d = -np.linalg.lstsq(J[mask], r[mask], rcond=None)[0]
+            improved = False
+            for frac in (1.0, 0.5, 0.25):
+                cand = th + frac * d
+                rn = self.residuals(cand)
+                J = J + np.outer(rn - r - J @ (frac * d), frac * d) / max(float(frac * frac * (d @ d)), 1e-300)
+                cn = float(rn[mask] @ rn[mask])
+                if cn < cost:
+                    gain = (cost - cn) / cost
+                    th, r, cost, improved = cand, rn, cn, True
+                    break
+            if not improved or gain < tol:
+                break
+        return th, r
+
+    def _steps(self) -> np.ndarray:
+        """Finite-difference steps: 0.05 standard deviations, at most 1e-3 of the coefficient's scale."""
+        sd = np.where(np.isfinite(self.stderr) & (self.stderr > 0), self.stderr, np.inf)
+        return np.minimum(0.05 * sd, 1e-3 * self.scales)
+
+    def _band_guess(self, th, fixed: int, ref=None):
+        """``th`` moved along the order-3 band (``l1`` kept at the estimate's) in one free coefficient.
+
+        The fitted amplitudes depend on the coefficients mostly through ``l1``, so the profile's
+        valley follows the band (``l1`` of ``ref``, the last profile point, default the estimate):
+        the first coefficient entering ``l1`` linearly is solved for (or,
+        when that one is profiled, the quadratic one).  ``None`` when the structure has neither.
+        """
+        b = self.band
+        if b is None:
+            return None
+        names = list(self.names)
+        val = lambda x: dict(zip(names, map(float, x)))
+        target = b.l1_of(val(self.estimate if ref is None else ref))
+        lin = [j for j, n in enumerate(names) if j != fixed and any(x.name == n for x in b.symbols)
+               and b.coefficient(n, 2) == 0 and b.coefficient(n, 1) != 0]
+        quad = [j for j, n in enumerate(names) if j != fixed and any(x.name == n for x in b.symbols)
+                and b.coefficient(n, 2) != 0]
+        g = np.array(th, dtype=float)
+        if lin:
+            j = lin[0]
+            g[j] = 0.0
+            rest = b.l1_of(val(g))
+            g[j] = (target - rest) / b.coefficient(names[j], 1, val(g))
+            return g
+        if quad:
+            j = quad[0]
+            g[j] = 0.0
+            a2 = b.coefficient(names[j], 2, val(g))
+            rest = b.l1_of(val(g))
+            g[j] = math.sqrt(max((target - rest) / a2, 0.0)) if a2 > 0 else 0.0
+            return g
+        return None
+
+    def _sign_canonical(self) -> tuple:
+        if self.band is None:
+            return ()
+        quad = [n for n in self.names if any(x.name == n for x in self.band.symbols) and self.band.coefficient(n, 2) != 0]
+        return tuple(quad[:1])
+
+    def with_profile(self, k: float = 2.0, names: Sequence[str] | None = None, progress=None) -> "BranchFit":
+        """A copy with profile-likelihood intervals of the coefficients at ``+- k sigma`` (:meth:`profile_end`)."""
+        report = _reporter(progress)
+        prof, pts = dict(self.profile), dict(self.profile_points)
+        for n in (names or self.names):
+            lo, th_lo, how_lo = self.profile_end(n, -1, k=k)
+            hi, th_hi, how_hi = self.profile_end(n, +1, k=k)
+            prof[n] = (lo, hi)
+            pts[n] = (th_lo, th_hi, how_lo, how_hi)
+            note = " (lower end at the symmetry point 0: the sign is not identifiable)" if how_lo == "symmetry" else ""
+            report({"stage": "profile", "message": f"{n}: [{lo:.6g}, {hi:.6g}]{note}"})
+        return replace(self, profile=prof, profile_points=pts)
+
+    def to_dict(self) -> dict:
+        def f(x):
+            return float(x) if math.isfinite(x) else None
+
+        return {
+            "structure": list(self.names),
+            "parameters": {n: {"value": float(v), "stderr": f(s),
+                               **({"profile": [f(self.profile[n][0]), f(self.profile[n][1])]} if n in self.profile else {})}
+                           for n, v, s in zip(self.names, self.estimate, self.stderr)},
+            "held_at_zero": list(self.fixed), "forward": self.forward.kind, "rms": f(math.sqrt(self.rss / self.measurements.n)),
+            "sigma": f(self.sigma), "dof": self.dof, "condition": f(self.condition), "rank": self.rank,
+            "singular_values": [float(x) for x in self.singular_values], "start": self.start_method,
+            "order3_l1": {"value": self.band.l1, "stderr": self.band.l1_std} if self.band is not None else None,
+            "evaluations": self.nfev, "elapsed_s": self.elapsed, "residual": [float(x) for x in self.residual],
+            "convention": CONVENTION,
+        }
+
+
+# ---------------------------------------------------------------------- the fit
+def _fd_jacobian(fun, x, h, f0=None, central: bool = False):
+    x = np.asarray(x, dtype=float)
+    f0 = fun(x) if f0 is None and not central else f0
+    cols = []
+    for i in range(x.size):
+        e = np.zeros(x.size)
+        e[i] = h[i]
+        if central:
+            cols.append((fun(x + e) - fun(x - e)) / (2 * h[i]))
+        else:
+            cols.append((fun(x + e) - f0) / h[i])
+    return np.column_stack(cols)
+
+
+def _scales(model, hopf, band: Order3Band, names, A_max, state="h"):
+    """A natural magnitude of each coefficient: the change that moves ``l1`` by its estimate.
+
+    ``sqrt(l1 / a)`` for a coefficient entering ``l1`` as ``a theta^2`` (quadratic stiffness),
+    ``l1 / |b|`` for one entering as ``b theta`` (cubic terms); a term of higher power ``n`` gets the
+    scale of its cubic companion divided by ``q_typ^(n - 3)``, ``q_typ`` the typical amplitude of
+    its variable (the largest measured heave amplitude times the Hopf eigenvector's ratio).
+    """
+    from .structure import parse_term
+
+    j = model.state_names.index(state)
+    out = []
+    for n in names:
+        a2 = abs(band.coefficient(n, 2)) if any(x.name == n for x in band.symbols) else 0.0
+        a1 = abs(band.coefficient(n, 1)) if any(x.name == n for x in band.symbols) else 0.0
+        if a2 > 0:
+            sc = math.sqrt(band.l1 / a2)
+        elif a1 > 0:
+            sc = band.l1 / a1
+        else:
+            try:
+                t = parse_term(model, n)
+            except (ParameterError, ModelError):
+                t = None
+            if t is None:
+                sc = 1.0
+            else:
+                comp = n[:-len(str(t.power))] + "3"
+                b = abs(band.coefficient(comp, 1)) if any(x.name == comp for x in band.symbols) else 0.0
+                qv = abs(hopf.q[model.state_names.index(t.coordinate)] / hopf.q[j])
+                q_typ = max(A_max * qv * (hopf.omega if t.kind == "damping" else 1.0), 1e-12)
+                sc = (band.l1 / b if b > 0 else 1.0) / q_typ ** (t.power - 3)
+        out.append(sc if math.isfinite(sc) and sc > 0 else 1.0)
+    return np.array(out)
+
+
+def _band_starts(band: Order3Band, names, defaults: Mapping[str, float], grid=(0.0, 0.5, 1.0, 1.25, 1.5)):
+    """Points of the band ``l1(theta) = l1_hat`` (module docstring)."""
+    quad = [n for n in names if band.coefficient(n, 2) != 0.0] if band is not None else []
+    lin = [n for n in names if n not in quad and band.coefficient(n, 1) != 0.0]
+    base = {n: 0.0 for n in names}
+    starts = []
+    if lin:
+        c = lin[0]
+        b = band.coefficient(c, 1)
+        k2_list = [None]
+        if quad:
+            a2 = band.coefficient(quad[0], 2)
+            k2s = math.sqrt(band.l1 / a2) if a2 > 0 else 1.0
+            k2_list = [f * k2s for f in grid]
+            d = defaults.get(quad[0])
+            if d is not None and d > 0 and all(abs(d - v) > 0.05 * k2s for v in k2_list):
+                k2_list.append(float(d))
+        for k2 in k2_list:
+            th = dict(base)
+            if k2 is not None:
+                th[quad[0]] = k2
+            l1_rest = band.l1_of({**th, c: 0.0})
+            th[c] = (band.l1 - l1_rest) / b
+            starts.append(th)
+    elif quad:
+        a2 = band.coefficient(quad[0], 2)
+        th = dict(base)
+        th[quad[0]] = math.sqrt(band.l1 / a2) if a2 > 0 else 1.0
+        starts.append(th)
+    else:
+        starts.append(dict(base))
+    return [np.array([s[n] for n in names]) for s in starts]
+
+
+def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_a2", "k_a3"), *,
+                   scale: float = 1.0, extra: Mapping[str, float] | None = None, hopf=None,
+                   forward: str | Any = "continuation", order: int = 5, start: Mapping[str, float] | None = None,
+                   multistart: bool = True, homotopy: bool = True, max_nfev: int = 40,
+                   settings: Mapping | None = None, bracket=None, need_covariance: bool = True,
+                   progress: bool | Callable = False) -> BranchFit:
+    """Fit the nonlinear coefficients of ``structure`` to unstable-LCO amplitudes (robust; module docstring).
+
+    Parameters
+    ----------
+    model : System, the (calibrated) linear model; the structure's terms are added if missing
+        and the other nonlinear coefficients held at 0 (:func:`~normalform.identify.augment_model`)
+    meas : LCOMeasurements of unstable LCOs (first-harmonic heave amplitudes, m)
+    structure : names of the fitted coefficients
+    scale : wind-speed normalisation (model speed per measured speed)
+    extra : other parameter values (e.g. a calibrated ``rho``), applied to the model first
+    hopf : HopfPoint of the model (default: found, bracket widened)
+    forward : ``"continuation"`` (default), ``"normal-form"`` (order ``order``), ``"simplest"``,
+        or a forward-model object with ``.unstable(theta, U, scale=, extra=)`` (reuse it)
+    start : start values by name; default (and when infeasible) the order-3 band multi-start
+    max_nfev : evaluation budget of the trust-region solver per stage
+    need_covariance : compute the final central-difference Jacobian and covariance
+
+    Returns
+    -------
+    BranchFit
+
+    Raises
+    ------
+    FlutterSpeedMismatchError
+        A measured speed is at or above the model's flutter speed.
+    InfeasibleStartError
+        Neither a start nor the homotopy gives a computable unstable branch through the data.
+    DataError
+        Fewer records than coefficients + 1.
+    """
+    from .flutter import find_hopf
+    from .structure import augment_model
+
+    t0 = time.perf_counter()
+    report = _reporter(progress)
+    names = tuple(structure)
+    M = meas.n
+    if M < len(names) + 1:
+        raise DataError(f"{M} LCO records for {len(names)} coefficient(s) ({', '.join(names)}): at least "
+                        f"{len(names) + 1} are needed (one degree of freedom for the noise).")
+    if isinstance(forward, str):
+        base = model.with_defaults(**dict(extra)) if extra else model
+        sysm, added, fixed = augment_model(base, names)
+        if hopf is not None and hopf.system is not sysm:  # refine on the augmented model (same linear part)
+            from ..linear import refine_hopf
+
+            hp = refine_hopf(sysm, hopf.parameter, hopf.value, guess=hopf.equilibrium, omega=hopf.omega)
+        else:
+            hp = hopf if hopf is not None else find_hopf(sysm, bracket=bracket)
+        if forward == "continuation":
+            fwd = BranchForward(sysm, names, meas.state, hopf=hp, settings=settings)
+        elif forward in ("normal-form", "normal_form", "classical", "simplest"):
+            fwd = KernelForward(sysm, names, meas.state, hopf=hp, order=order,
+                                form="simplest" if forward == "simplest" else "classical")
+        else:
+            raise ParameterError(f"forward must be 'continuation', 'normal-form' or 'simplest', got {forward!r}.")
+        extra_eval: dict = {}
+    else:
+        fwd = forward
+        sysm, fixed = fwd.model, ()
+        hp = fwd.hopf
+        extra_eval = dict(extra or {})
+    band = order3_band(sysm, fwd.hopf_for(extra_eval) if extra_eval else hp, meas, names, scale=scale,
+                       state=meas.state)
+    scales = _scales(sysm, hp, band, names, float(meas.amplitude.max()), meas.state)
+    A = meas.amplitude
+    nfev = [0]
+
+    def evaluate(theta, sub=None):
+        nfev[0] += 1
+        m = meas if sub is None else sub
+        return fwd.unstable(theta, m.wind_speed, scale=scale, extra=extra_eval or None)
+
+    cache: dict = {}
+
+    def resid(theta, sub=None):
+        key = (None if sub is None else sub.wind_speed.tobytes(), np.asarray(theta, dtype=float).tobytes())
+        if key not in cache:
+            m = meas if sub is None else sub
+            if len(cache) > 512:
+                cache.clear()
+            cache[key] = evaluate(theta, sub).predicted(m.amplitude) - m.amplitude
+        return cache[key].copy()
+
+    # -- starts
+    tried = []
+    candidates = []
+    if start:
+        bad = [k for k in start if k not in names]
+        if bad:
+            raise ParameterError(f"start values for {bad}, which are not in the structure {list(names)}.")
+        candidates.append(("given", np.array([float(start.get(n, sysm.defaults[n])) for n in names])))
+    if multistart or not start:
+        defaults = {n: float(sysm.defaults[n]) for n in names}
+        for th in _band_starts(band, names, {**defaults, **{n: float(model.defaults[n]) for n in names
+                                                              if n in model.parameter_names}}):
+            candidates.append(("multi-start", th))
+    best = None
+    for label, th in candidates:
+        ev = evaluate(th)
+        r = ev.predicted(A) - A
+        cache[(None, np.asarray(th, dtype=float).tobytes())] = r
+        rec = {"start": dict(zip(names, map(float, th))), "rss": float(r @ r), "feasible": ev.feasible,
+               "kind": label}
+        tried.append(rec)
+        report({"stage": "start", "message": f"{label} {rec['start']}: RSS {rec['rss']:.4g}"
+                + ("" if ev.feasible else f" (infeasible: {ev.message or 'branch misses a measured speed'})")})
+        if ev.feasible and (best is None or rec["rss"] < best[2]):
+            best = (label, th, rec["rss"])
+        if label == "given" and ev.feasible and not multistart:
+            break
+    # tolerances: a relative step of 1e-4 or a relative cost change of 1e-5 is far below the noise
+    lsq = dict(method="trf", x_scale=scales, xtol=1e-4, ftol=1e-5, gtol=1e-8)
+    h = 1e-4 * scales
+
+    def solve(x0, sub=None, budget=max_nfev):
+        def jac(x):
+            return _fd_jacobian(lambda t: resid(t, sub), x, h)
+
+        return sopt.least_squares(lambda t: resid(t, sub), x0, jac=jac, max_nfev=budget, **lsq)
+
+    method = ""
+    sol = None
+    if best is not None:
+        method = best[0]
+        sol = solve(best[1])
+        x = sol.x
+    elif homotopy:
+        method = "homotopy"
+        order_idx = np.argsort(-meas.wind_speed)  # nearest the flutter speed first
+        k = min(M, max(len(names) + 1, 2))
+        x = None
+        while k <= M:
+            sub = meas.subset(np.isin(np.arange(M), order_idx[:k]))
+            pool = [x] if x is not None else [th for _, th in candidates]
+            feas = []
+            for th in pool:
+                ev = fwd.unstable(th, sub.wind_speed, scale=scale, extra=extra_eval or None)
+                nfev[0] += 1
+                if ev.feasible:
+                    r = ev.predicted(sub.amplitude) - sub.amplitude
+                    feas.append((float(r @ r), th))
+            if not feas:
+                if x is None:
+                    k += 1
+                    continue
+                raise InfeasibleStartError(f"homotopy in the data: no feasible fit after adding the LCO at "
+                                           f"{sub.wind_speed.min():g} m/s.")
+            sol = solve(min(feas, key=lambda t: t[0])[1], sub)
+            x = sol.x
+            report({"stage": "homotopy", "message": f"{k}/{M} records fitted"})
+            k += 1
+        if x is None:
+            raise InfeasibleStartError(
+                f"no start of the {'+'.join(names)} fit gives an unstable LCO branch through the measured speeds "
+                f"(tried {len(candidates)} points of the order-3 band and the homotopy from the records nearest the "
+                f"flutter speed). Check the calibration of the flutter speed and the structure.")
+    else:
+        raise InfeasibleStartError(f"no feasible start among {len(candidates)} (multi-start: {multistart}).")
+    # canonical sign of the quadratic coefficient (symmetry z -> -z)
+    quad = [i for i, n in enumerate(names) if band.coefficient(n, 2) != 0.0]
+    flip = np.ones(len(names))
+    if quad and x[quad[0]] < 0:
+        even = [i for i, n in enumerate(names) if n[-1].isdigit() and int(n[-1]) % 2 == 0]
+        flip[even] = -1.0
+        x = x * flip
+    ev = evaluate(x)
+    if not ev.feasible:
+        raise InfeasibleStartError(f"the fit of {'+'.join(names)} ended at an infeasible point {dict(zip(names, x))}: "
+                                   f"{ev.message or 'the branch misses a measured speed'}.")
+    pred = ev.amplitude
+    r = pred - A
+    rss = float(r @ r)
+    dof = M - len(names)
+    s2 = rss / dof
+    if need_covariance:
+        if sol is not None and np.array_equal(sol.x * flip, x) and sol.jac.shape == (M, len(names)):
+            J = np.asarray(sol.jac, dtype=float) * flip  # forward differences at the solution (steps 1e-4 scale)
+        else:
+            J = _fd_jacobian(resid, x, 1e-4 * scales)
+        gn = scaled_gauss_newton(J)
+        cov = s2 * gn.inverse
+        sv, cond, rank = gn.singular_values, gn.condition, gn.rank
+        std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        if rank < len(names):
+            std = np.where(np.abs(gn.V[:, rank:]).max(axis=1) > 1e-6, np.inf, std)
+    else:
+        J, cov, std = None, np.full((len(names),) * 2, np.nan), np.full(len(names), np.nan)
+        sv, cond, rank = np.array([]), math.nan, 0
+    report({"stage": "fit", "message": f"{'+'.join(names)} = {np.round(x, 4).tolist()}, rms "
+            f"{1e3 * math.sqrt(rss / M):.3f} mm ({nfev[0]} evaluations, {time.perf_counter() - t0:.1f} s)"})
+    return BranchFit(names=names, estimate=x, stderr=std, covariance=cov, sigma=math.sqrt(s2), dof=dof, rss=rss,
+                     prediction=pred, residual=r, jacobian=J, singular_values=sv, condition=cond, rank=rank, band=band,
+                     starts=tuple(tried), start_method=method, forward=fwd, scale=float(scale), extra=extra_eval,
+                     model=sysm, fixed=tuple(fixed), measurements=meas, scales=scales, nfev=nfev[0],
+                     elapsed=time.perf_counter() - t0, message="")
+
+
+# ---------------------------------------------------------------------- prediction with bands
+@dataclass(frozen=True)
+class LCOPrediction:
+    """The identified model's LCO branch at given (measured) speeds, with 2-sigma delta-method bands.
+
+    Attributes
+    ----------
+    speeds : measured wind speeds (m/s)
+    unstable, stable : first-harmonic amplitudes (m; NaN where there is no such LCO)
+    unstable_std, stable_std : their standard deviations (fit covariance and calibration)
+    fold_speed, fold_std, fold_amplitude, fold_amplitude_std : first fold (measured speed units)
+    fold_profile : (lower, upper) likelihood-ratio interval of the fold speed (or None)
+    hopf_speed : flutter speed of the identified model (measured units)
+    quantities : BranchQuantities at the estimate (its ``branch`` for plots)
+    gradient : d(quantities)/d(theta) and, when calibrated, the total d/d(calibration factor)
+    """
+
+    speeds: np.ndarray
+    unstable: np.ndarray
+    stable: np.ndarray
+    unstable_std: np.ndarray
+    stable_std: np.ndarray
+    fold_speed: float
+    fold_std: float
+    fold_amplitude: float
+    fold_amplitude_std: float
+    hopf_speed: float
+    fold_profile: tuple | None = None
+    quantities: Any = field(repr=False, default=None)
+    gradient: Mapping = field(repr=False, default_factory=dict)
+    fit: Any = field(repr=False, default=None)
+
+    def at(self, U: float, kind: str = "stable") -> tuple[float, float]:
+        """``(amplitude, std)`` at one of the prediction speeds."""
+        i = int(np.flatnonzero(np.isclose(self.speeds, U, rtol=0, atol=1e-9))[0])
+        a, s = (self.stable, self.stable_std) if kind == "stable" else (self.unstable, self.unstable_std)
+        return float(a[i]), float(s[i])
+
+    def branch_rows(self, k: float = 2.0) -> list:
+        rows = []
+        for i, U in enumerate(self.speeds):
+            row = {"U": float(U)}
+            for kind, a, s in (("stable", self.stable, self.stable_std), ("unstable", self.unstable, self.unstable_std)):
+                if math.isfinite(a[i]):
+                    sd = s[i] if math.isfinite(s[i]) else math.nan
+                    row[kind] = {"amplitude": float(a[i]),
+                                 "lower": float(a[i] - k * sd) if math.isfinite(sd) else None,
+                                 "upper": float(a[i] + k * sd) if math.isfinite(sd) else None}
+                else:
+                    row[kind] = None
+            rows.append(row)
+        return rows
+
+    def __repr__(self) -> str:
+        return (f"LCOPrediction(fold at {self.fold_speed:.4f} +- {self.fold_std:.4f} m/s, heave "
+                f"{1e3 * self.fold_amplitude:.2f} mm; flutter {self.hopf_speed:.4f} m/s; {self.speeds.size} speeds)")
+
+
+def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2.0, profile: bool = False,
+                       progress=None) -> LCOPrediction:
+    """Continue the identified model through the fold; orbits at exactly ``speeds`` (measured units).
+
+    Bands: the delta method on forward differences (steps of 0.05 standard deviations) of the
+    fold, and of the unstable and stable amplitudes at ``speeds``, with the fit covariance; with
+    a ``calibration`` (:class:`~normalform.identify.Calibration`) the factor's variance is added
+    through the total derivative ``dq/dc + dq/dtheta dtheta/dc``, ``dtheta/dc = -(J^T J)^+ J^T dr/dc``
+    (the fit re-solved for a changed factor, to first order).  With ``profile`` the fold's
+    likelihood-ratio interval is computed too: the fold evaluated at the ends of the coefficients'
+    profile intervals (:meth:`BranchFit.with_profile` first), points on the boundary of the
+    likelihood-ratio region, widened by the calibration's contribution in quadrature.
+    """
+    report = _reporter(progress)
+    fwd = fit.forward
+    if not isinstance(fwd, BranchForward):
+        fwd = BranchForward(fit.model, fit.names, fit.measurements.state, hopf=fit.forward.hopf)
+    U = np.atleast_1d(np.asarray(speeds, dtype=float))
+    s = fit.scale
+
+    def quantities(theta, scale=s, extra=None):
+        q = fwd.full(theta, U, scale=scale, extra={**fit.extra, **(extra or {})} or None)
+        v = q.vector().copy()
+        v[0] /= scale  # fold speed in measured units
+        return q, v
+
+    q0, v0 = quantities(fit.estimate)
+    if not math.isfinite(v0[0]):
+        raise ConvergenceError(f"the identified model's branch has no fold up to the prediction range ({q0.message}).")
+    report({"stage": "predict", "message": f"branch at the estimate: fold {v0[0]:.4f} m/s"})
+    p = len(fit.names)
+    h = np.where(np.isfinite(fit.stderr) & (fit.stderr > 0), 0.05 * fit.stderr, 1e-3 * fit.scales)
+
+    def diff(fp, fm, step):
+        out = np.full(v0.size, np.nan)
+        both = np.isfinite(fp) & np.isfinite(fm)
+        out[both] = (fp[both] - fm[both]) / (2 * step)
+        onep = np.isfinite(fp) & ~both & np.isfinite(v0)
+        out[onep] = (fp[onep] - v0[onep]) / step
+        onem = np.isfinite(fm) & ~both & np.isfinite(v0)
+        out[onem] = (v0[onem] - fm[onem]) / step
+        return out
+
+    G = np.empty((v0.size, p))
+    for i in range(p):  # forward differences (0.05 sigma): ample for the delta method
+        e = np.zeros(p)
+        e[i] = h[i]
+        G[:, i] = diff(quantities(fit.estimate + e)[1], np.full(v0.size, np.nan), h[i])
+        report({"stage": "predict", "message": f"sensitivity to {fit.names[i]}"})
+    var = np.einsum("ij,jk,ik->i", G, fit.covariance, G)
+    grad = {"theta": G}
+    if calibration is not None and calibration.std > 0 and math.isfinite(calibration.std):
+        hc = 0.05 * calibration.std
+        sc_p, ex_p = calibration.apply(calibration.factor + hc)
+        meas = fit.measurements
+        ev = fwd.unstable(fit.estimate, meas.wind_speed, scale=sc_p, extra={**fit.extra, **ex_p} or None)
+        drdc = (ev.predicted(meas.amplitude) - meas.amplitude - fit.residual) / hc
+        if fit.jacobian is not None:
+            dth = -scaled_gauss_newton(fit.jacobian).solve(fit.jacobian.T @ drdc)
+        else:
+            dth = np.zeros(p)
+        dq = diff(quantities(fit.estimate, sc_p, ex_p)[1], np.full(v0.size, np.nan), hc)
+        total = dq + G @ dth
+        var = var + total**2 * calibration.std**2
+        grad.update(calibration=total, theta_per_factor=dth)
+        report({"stage": "predict", "message": "sensitivity to the calibration"})
+    sd = np.sqrt(np.maximum(var, 0.0))
+    n = U.size
+    fold_prof = None
+    if profile and fit.profile_points:
+        folds = [v0[0]]
+        for n_, (th_lo, th_hi, *_rest) in fit.profile_points.items():
+            for th in (th_lo, th_hi):
+                if th is None:
+                    folds.append(math.nan)
+                else:
+                    qe = fwd.full(th, [], scale=s, extra=fit.extra or None)  # the fold only: no orbits located
+                    folds.append(qe.fold_speed / s)
+        folds = np.array(folds)
+        if np.any(np.isnan(folds[1:])):
+            lo, hi = -math.inf, math.inf  # an unbounded coefficient profile (or no fold there): not bounded
+        else:
+            lo, hi = float(folds.min()), float(folds.max())
+        if calibration is not None and calibration.std > 0 and "calibration" in grad:
+            extra_sd = abs(grad["calibration"][0]) * calibration.std
+            lo, hi = v0[0] - math.hypot(v0[0] - lo, k * extra_sd), v0[0] + math.hypot(hi - v0[0], k * extra_sd)
+        fold_prof = (float(lo), float(hi))
+        report({"stage": "profile", "message": f"fold: [{lo:.4f}, {hi:.4f}] m/s"})
+    return LCOPrediction(speeds=U, unstable=v0[2:2 + n], stable=v0[2 + n:], unstable_std=sd[2:2 + n],
+                         stable_std=sd[2 + n:], fold_speed=float(v0[0]), fold_std=float(sd[0]),
+                         fold_amplitude=float(v0[1]), fold_amplitude_std=float(sd[1]), hopf_speed=float(q0.hopf_speed / s),
+                         fold_profile=fold_prof, quantities=q0, gradient=grad, fit=fit)

@@ -1,0 +1,325 @@
+"""Flutter-speed calibration of an identified linear model against CBC (paper 001, Fig. 8 and Section 5).
+
+The free decay is measured at zero wind: it identifies the structure, not the aerodynamics.
+The unstable LCOs measured by CBC fix the flutter speed ``U_cbc`` independently (the zero of
+the regression line of the squared amplitudes, :func:`~normalform.identify.flutter_from_lcos`).
+A *calibration* is a one-parameter correction that makes the model's flutter speed equal to
+``U_cbc``:
+
+* ``"wind-speed"`` -- the authors' normalisation: measured wind speeds are mapped to model
+  speeds by ``U_model = s U``, ``s = U_f,model / U_cbc`` (in a written model file: ``U`` replaced
+  by ``U_scale * U``);
+* ``"aero-factor"`` -- one aerodynamic correction factor identified: every aerodynamic force
+  scales with the air density, so ``rho -> kappa rho`` with ``kappa`` solved from
+  ``U_f(kappa) = U_cbc`` by the secant method on refined Hopf points (the model keeps the
+  measured speeds);
+* ``"none"`` -- the model as identified (measured LCOs above its flutter speed then raise
+  :class:`~normalform.errors.FlutterSpeedMismatchError`).
+
+Uncertainty (delta method): the factor ``c`` depends on ``U_cbc`` and on the identified linear
+parameters ``theta`` (through ``U_f,model``), independent sources, so
+``var c = (dc/dU_cbc)^2 var U_cbc + grad_theta c . Sigma_theta . grad_theta c`` with
+``dc/dtheta = -(dU_f/dtheta) / (dU_f/dc)`` (finite differences of refined Hopf points).  The
+nonlinear fit and the predicted branch carry it on (:func:`~normalform.identify.predict_lco_branch`).
+
+:func:`calibrate_flutter` also compares the methods (:attr:`Calibration.comparison`): the factor,
+the calibrated model's flutter frequency against the CBC one, and the rms of the order-3 normal
+form fit of the LCO amplitudes under each.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ConvergenceError, FlutterSpeedMismatchError, NormalFormError, ParameterError
+
+__all__ = ["Calibration", "calibrate_flutter", "CALIBRATIONS"]
+
+CALIBRATIONS = ("aero-factor", "wind-speed", "none")
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """A flutter-speed calibration (module docstring).
+
+    Attributes
+    ----------
+    method : ``"aero-factor"``, ``"wind-speed"`` or ``"none"``
+    parameter : the corrected quantity (``"rho"``, ``"U_scale"`` or ``None``)
+    factor, std : the correction factor (``kappa`` or ``s``; 1 for none) and its standard deviation
+    base_value : the uncorrected value of ``parameter`` (``rho``; 1 for ``U_scale``)
+    model : the calibrated System (``rho`` set for the aero factor; unchanged otherwise)
+    scale : model speed per measured speed (``s`` for wind-speed, else 1)
+    hopf : the calibrated model's Hopf point (model speed units)
+    flutter_cbc : FlutterEstimate from the LCOs
+    linear_speed, linear_std : the identified linear model's flutter speed and its std
+    gradient : ``{"theta": dc/dtheta (by linear_names), "cbc": dc/dU_cbc}``
+    linear_names : the identified linear parameters
+    comparison : tuple of dict, one per method
+    """
+
+    method: str
+    parameter: str | None
+    factor: float
+    std: float
+    base_value: float
+    model: Any = field(repr=False)
+    scale: float = 1.0
+    hopf: Any = field(repr=False, default=None)
+    flutter_cbc: Any = field(repr=False, default=None)
+    linear_speed: float = math.nan
+    linear_std: float = math.nan
+    gradient: Mapping = field(repr=False, default_factory=dict)
+    linear_names: tuple = field(repr=False, default=())
+    comparison: tuple = field(repr=False, default=())
+
+    def apply(self, c: float) -> tuple[float, dict]:
+        """``(scale, extra parameter values)`` of the calibration with factor ``c``."""
+        if self.method == "aero-factor":
+            return 1.0, {self.parameter: float(c) * self.base_value}
+        if self.method == "wind-speed":
+            return float(c), {}
+        return 1.0, {}
+
+    def apply_to(self, system):
+        """``system`` with the calibration built in: ``rho`` scaled (aero factor), or ``U`` replaced by
+        ``U_scale * U`` in the equations with the new parameter ``U_scale = s`` (wind speed), so
+        that the model's speed is the measured one."""
+        if self.method == "aero-factor":
+            return system.with_defaults(**{self.parameter: self.factor * self.base_value})
+        if self.method != "wind-speed":
+            return system
+        return _scale_speed(system, self.hopf.parameter, self.factor)
+
+    @property
+    def flutter_speed(self) -> float:
+        """The calibrated model's flutter speed in measured wind-speed units."""
+        return float(self.hopf.value / self.scale)
+
+    @property
+    def flutter_std(self) -> float:
+        return float(self.flutter_cbc.speed_std) if self.method != "none" else float(self.linear_std)
+
+    @property
+    def frequency_hz(self) -> float:
+        return float(self.hopf.frequency_hz)
+
+    @property
+    def consistency_z(self) -> float:
+        """``(U_f,model - U_cbc) / sqrt(sd_model^2 + sd_cbc^2)``: is a correction needed at all?"""
+        f = self.flutter_cbc
+        return float((self.linear_speed - f.speed) / math.hypot(self.linear_std, f.speed_std))
+
+    def __repr__(self) -> str:
+        par = f"{self.parameter} x {self.factor:.5f} +- {self.std:.5f}" if self.parameter else "no correction"
+        return (f"Calibration({self.method}: {par}; flutter {self.flutter_speed:.4f} m/s (CBC {self.flutter_cbc.speed:.4f} "
+                f"+- {self.flutter_cbc.speed_std:.4f}; linear model {self.linear_speed:.4f} +- {self.linear_std:.4f}, "
+                f"z = {self.consistency_z:+.2f}))")
+
+    def table(self) -> str:
+        lines = [f"{'method':<12} {'factor':>10} {'+-':>8} {'U_f (m/s)':>10} {'f_f (Hz)':>9} {'z(f)':>6} {'NF3 rms (mm)':>12}"]
+        for r in self.comparison:
+            if not r["feasible"]:
+                lines.append(f"{r['method']:<12} {'':>10} {'':>8} {r['flutter_speed']:10.4f} {r['frequency_hz']:9.4f} "
+                             f"{r['frequency_z']:6.2f}   {r['message']}")
+                continue
+            lines.append(f"{r['method']:<12} {r['factor']:10.5f} {r['factor_std']:8.5f} {r['flutter_speed']:10.4f} "
+                         f"{r['frequency_hz']:9.4f} {r['frequency_z']:6.2f} {1e3 * r['order3_rms']:12.3f}")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        f = self.flutter_cbc
+
+        def fin(x):
+            return float(x) if x is not None and math.isfinite(x) else None
+
+        return {
+            "method": self.method,
+            "flutter_speed_cbc": {"value": float(f.speed), "stderr": float(f.speed_std)},
+            "frequency_cbc_hz": {"value": fin(f.frequency_hz), "stderr": fin(f.frequency_std_hz)},
+            "factor": {"parameter": self.parameter, "value": float(self.factor), "stderr": float(self.std)},
+            "flutter_speed": {"value": self.flutter_speed, "stderr": self.flutter_std},
+            "frequency_hz": self.frequency_hz,
+            "linear_flutter_speed": {"value": float(self.linear_speed), "stderr": float(self.linear_std)},
+            "consistency_z": fin(self.consistency_z),
+            "compare": [{k: (fin(v) if isinstance(v, float) else v) for k, v in r.items()} for r in self.comparison],
+        }
+
+
+def _order3_rms(hp, meas, scale) -> float:
+    j = hp.system.state_names.index(meas.state)
+    U = scale * meas.wind_speed
+    lam = complex(hp.eigenvalue_derivative)
+    g = 2 * abs(hp.q[j]) * np.sqrt(np.maximum(lam.real * (hp.value - U) / hp.omega, 0.0))
+    A = meas.amplitude
+    s = float(g @ A / (g @ g))
+    r = A - s * g
+    return float(math.sqrt(r @ r / A.size))
+
+
+def _refine(model, hp, values: Mapping[str, float]):
+    from ..linear import refine_hopf
+
+    return refine_hopf(model, hp.parameter, hp.value, parameter_values={**dict(hp.parameter_values), **dict(values)},
+                       guess=hp.equilibrium, omega=hp.omega)
+
+
+def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float, linear_names: Sequence[str] = (),
+                      linear_covariance=None, method: str = "aero-factor", hopf=None, parameter: str = "rho",
+                      bracket=None, meas=None, compare: bool = True, tol: float = 1e-10) -> Calibration:
+    """Make the identified linear ``model`` agree with the CBC flutter speed (module docstring).
+
+    Parameters
+    ----------
+    model : System, the identified linear model (nonlinear terms irrelevant)
+    flutter : FlutterEstimate from the unstable LCOs (:func:`~normalform.identify.flutter_from_lcos`)
+    linear_speed, linear_std : the model's flutter speed and its standard deviation (free-decay fit)
+    linear_names, linear_covariance : identified linear parameters and their covariance (for the
+        factor's variance through ``U_f,model``)
+    method : ``"aero-factor"`` (default), ``"wind-speed"`` or ``"none"``
+    parameter : the aerodynamic quantity scaled by the factor (default ``"rho"``)
+    meas : LCOMeasurements, for the order-3 comparison and the check that every LCO lies below
+        the calibrated flutter speed
+
+    Raises
+    ------
+    FlutterSpeedMismatchError
+        ``method="none"`` and a measured unstable LCO lies at or above the model's flutter speed.
+    ConvergenceError
+        The aero factor could not be solved for (no Hopf point near the target).
+    """
+    from .flutter import find_hopf
+
+    if method not in CALIBRATIONS:
+        raise ParameterError(f"calibration must be one of {CALIBRATIONS}, got {method!r}.")
+    hp0 = hopf if hopf is not None else find_hopf(model, bracket=bracket)
+    Uc, sc = float(flutter.speed), float(flutter.speed_std)
+    names = tuple(linear_names)
+    cov = np.asarray(linear_covariance, dtype=float) if linear_covariance is not None else np.zeros((len(names),) * 2)
+
+    def dUf_dtheta(m, hp):
+        g = np.zeros(len(names))
+        for i, n in enumerate(names):
+            v = float(m.defaults[n])
+            h = 1e-6 * max(abs(v), 1e-6)
+            up = _refine(m, hp, {n: v + h}).value
+            dn = _refine(m, hp, {n: v - h}).value
+            g[i] = (up - dn) / (2 * h)
+        return g
+
+    results = {}
+    # -- none
+    results["none"] = dict(factor=1.0, std=0.0, model=model, scale=1.0, hopf=hp0, gradient={"theta": np.zeros(len(names)),
+                                                                                            "cbc": 0.0})
+    # -- wind-speed normalisation
+    s = float(hp0.value) / Uc
+    g_lin = dUf_dtheta(model, hp0) if names else np.zeros(0)
+    grad_s = {"theta": g_lin / Uc, "cbc": -float(hp0.value) / Uc**2}
+    var_s = grad_s["cbc"] ** 2 * sc**2 + float(grad_s["theta"] @ cov @ grad_s["theta"]) if names else grad_s["cbc"] ** 2 * sc**2
+    if not names:
+        var_s += (linear_std / Uc) ** 2
+    results["wind-speed"] = dict(factor=s, std=math.sqrt(var_s), model=model, scale=s, hopf=hp0, gradient=grad_s)
+    # -- aerodynamic factor (only when asked or compared: it needs a few Hopf refinements)
+    if method == "aero-factor" or compare:
+        try:
+            base = float(model.defaults[parameter])
+        except KeyError:
+            raise ParameterError(f"the aero-factor calibration scales {parameter!r}, which is not a parameter of "
+                                 f"{model.name!r}.") from None
+        k0, k1 = 1.0, (float(hp0.value) / Uc) ** 2  # dynamic pressure ~ rho U^2
+        hp_prev = hp0
+        f0 = float(hp0.value) - Uc
+        hp1 = None
+        try:
+            for _ in range(30):
+                hp1 = _refine(model, hp_prev, {parameter: k1 * base})
+                f1 = float(hp1.value) - Uc
+                if abs(f1) <= tol * Uc:
+                    break
+                k0, k1, f0 = k1, k1 - f1 * (k1 - k0) / (f1 - f0), f1
+                hp_prev = hp1
+            else:
+                raise ConvergenceError("the secant iteration for the aero factor did not converge.")
+        except NormalFormError as exc:
+            if method == "aero-factor":
+                raise ConvergenceError(f"cannot solve for the aerodynamic factor making the flutter speed {Uc:.4g} m/s "
+                                       f"({exc}); try --calibration wind-speed.") from exc
+            hp1 = None
+        if hp1 is not None:
+            mk = model.with_defaults(**{parameter: k1 * base})
+            hpk = _refine(mk, hp1, {})
+            h = 1e-6 * k1
+            dU_dk = (_refine(mk, hpk, {parameter: (k1 + h) * base}).value
+                     - _refine(mk, hpk, {parameter: (k1 - h) * base}).value) / (2 * h)
+            g_th = -dUf_dtheta(mk, hpk) / dU_dk if names else np.zeros(0)
+            grad_k = {"theta": g_th, "cbc": 1.0 / dU_dk}
+            var_k = grad_k["cbc"] ** 2 * sc**2 + (float(g_th @ cov @ g_th) if names else (linear_std / dU_dk) ** 2)
+            results["aero-factor"] = dict(factor=float(k1), std=math.sqrt(var_k), model=mk, scale=1.0, hopf=hpk,
+                                          gradient=grad_k)
+    rows = []
+    for mth in CALIBRATIONS:
+        if mth not in results:
+            continue
+        r = results[mth]
+        hp = r["hopf"]
+        fz = math.nan
+        if flutter.frequency_hz is not None and math.isfinite(flutter.frequency_hz):
+            fz = (hp.frequency_hz - flutter.frequency_hz) / flutter.frequency_std_hz if flutter.frequency_std_hz > 0 else math.nan
+        row = dict(method=mth, parameter={"aero-factor": parameter, "wind-speed": "U_scale"}.get(mth),
+                   factor=float(r["factor"]), factor_std=float(r["std"]), flutter_speed=float(hp.value / r["scale"]),
+                   frequency_hz=float(hp.frequency_hz), frequency_z=float(fz), feasible=True, message="",
+                   order3_rms=math.nan)
+        if meas is not None:
+            U = r["scale"] * meas.wind_speed
+            if np.any(U >= hp.value):
+                row.update(feasible=False, message=f"LCOs at or above the flutter speed {hp.value / r['scale']:.4g} m/s")
+            else:
+                row["order3_rms"] = _order3_rms(hp, meas, r["scale"])
+        rows.append(row)
+    if method not in results:
+        raise ConvergenceError(f"calibration {method!r} could not be computed.")
+    r = results[method]
+    chosen = next(x for x in rows if x["method"] == method)
+    if meas is not None and not chosen["feasible"]:
+        bad = meas.wind_speed[r["scale"] * meas.wind_speed >= r["hopf"].value]
+        raise FlutterSpeedMismatchError(
+            f"the measured unstable LCOs at {', '.join(f'{u:g}' for u in bad)} m/s lie at or above the model's flutter "
+            f"speed {r['hopf'].value / r['scale']:.4g} m/s (CBC: {Uc:.4g} +- {sc:.2g} m/s), where the model has no "
+            f"unstable LCO. Calibrate the flutter speed (--calibration aero-factor or wind-speed) or check the linear "
+            f"identification (--free).")
+    return Calibration(method=method, parameter={"aero-factor": parameter, "wind-speed": "U_scale"}.get(method),
+                       factor=float(r["factor"]), std=float(r["std"]),
+                       base_value=float(model.defaults[parameter]) if method == "aero-factor" else 1.0,
+                       model=r["model"], scale=float(r["scale"]), hopf=r["hopf"], flutter_cbc=flutter,
+                       linear_speed=float(linear_speed), linear_std=float(linear_std), gradient=r["gradient"],
+                       linear_names=names, comparison=tuple(rows))
+
+
+def _scale_speed(system, parameter: str, s: float, name: str = "U_scale"):
+    """``system`` with ``parameter`` replaced by ``name * parameter`` (new parameter ``name = s``)."""
+    import sympy as sp
+
+    from ..model import System
+
+    U = system.parameter(parameter)
+    Us = sp.Symbol(name, real=True)
+    sub = {U: Us * U}
+    defaults = {**dict(system.defaults), name: s}
+    hopf = system.hopf
+    if hopf is not None and hopf.bracket is not None:
+        from dataclasses import replace
+
+        hopf = replace(hopf, bracket=(hopf.bracket[0] / s, hopf.bracket[1] / s))
+    mech = system.mechanical
+    if mech is not None:
+        return System.from_mechanical(
+            [c.name for c in mech.coordinates], mech.M.xreplace(sub), mech.D.xreplace(sub), mech.K.xreplace(sub),
+            mech.N.xreplace(sub), mech.F.xreplace(sub), defaults, ordering=mech.ordering,
+            velocity_names=[v.name for v in mech.velocities], name=system.name, hopf=hopf,
+            description=system.description)
+    return System.from_equations(list(system.state_names), list(system.rhs.xreplace(sub)), defaults, name=system.name,
+                                 hopf=hopf, description=system.description)

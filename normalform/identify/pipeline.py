@@ -1,0 +1,438 @@
+"""End-to-end identification of a rig configuration (paper 001, Section 5): one call, one command.
+
+:func:`identify_run` (``normalform identify run MODEL --free-decay FILE --lco FILE``) goes
+
+1. **free decay -> linear grey-box model**: the identification segment and zero reference from
+   the data (:func:`~normalform.identify.load_free_decay`, ``segment="auto"``); the free set by name
+   (default: stiffness and damping of both degrees of freedom, :func:`free_parametrisation`);
+   prediction-error fit with the coloured-noise (Newey-West) covariance, which the propagation
+   uses; the identified model's flutter speed with its delta-method uncertainty, the Hopf bracket
+   widened until it is found (:func:`~normalform.identify.flutter.find_hopf`);
+2. **flutter-speed calibration** against the CBC flutter speed (Fig. 8) by one documented
+   correction (:mod:`.calibration`; the methods compared);
+3. **nonlinear fit** of the chosen structure by continuation, robust (:mod:`.branchfit`): the
+   order-3 band, multi-start, homotopy, protected evaluations; delta-method and profile-likelihood
+   intervals;
+4. **predicted branch**: the fold and the unstable and stable first-harmonic heave amplitudes at
+   exactly the requested speeds, with 2-sigma bands from the fit covariance and the
+   calibration's variance;
+5. optionally the **structure comparison** (:func:`~normalform.identify.compare_structures`) and the
+   **identified model file** (:meth:`IdentificationRun.write_model`).
+
+The JSON (:meth:`IdentificationRun.to_dict`) keeps the keys ``linear``, ``calibration``,
+``nonlinear``, ``prediction`` (and ``structures`` when compared); amplitudes in metres of the
+heave first harmonic (the quantity of the data's ``heave_amp_cbc_m``), bands at 2 sigma.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import DataError, ParameterError
+from ..linear import CONVENTION
+
+__all__ = ["IdentificationRun", "identify_run"]
+
+K_SIGMA = 2.0
+
+
+def _fmt(x, spec: str = ".4f") -> str:
+    return "unbounded" if x is None or not math.isfinite(float(x)) else format(float(x), spec)
+
+
+def _f(x):
+    return float(x) if x is not None and math.isfinite(float(x)) else None
+
+
+@dataclass(frozen=True)
+class IdentificationRun:
+    """Result of :func:`identify_run` (module docstring); every stage's result is kept.
+
+    Attributes
+    ----------
+    model : the System given; linear : FreeDecayFit; linear_hopf : LinearHopfEstimate
+    flutter : FlutterEstimate from the LCOs; calibration : Calibration
+    fit : BranchFit; prediction : LCOPrediction; comparison : StructureComparison or None
+    measurements : the unstable LCOs fitted; stable_measurements : measured stable LCOs (not
+    fitted; for comparison) or None; record : the free-decay segment
+    nonlinear_covariance : covariance of the fitted coefficients including the calibration's
+    identified_model : the System with every identified value as its default
+    timings : seconds per stage; sources : provenance strings
+    """
+
+    model: Any = field(repr=False)
+    linear: Any = field(repr=False)
+    linear_hopf: Any = field(repr=False)
+    flutter: Any = field(repr=False)
+    calibration: Any = field(repr=False)
+    fit: Any = field(repr=False)
+    prediction: Any = field(repr=False)
+    comparison: Any = field(repr=False)
+    measurements: Any = field(repr=False)
+    stable_measurements: Any = field(repr=False)
+    record: Any = field(repr=False)
+    nonlinear_covariance: np.ndarray = field(repr=False)
+    identified_model: Any = field(repr=False)
+    joint_names: tuple = field(repr=False)
+    joint_covariance: np.ndarray = field(repr=False)
+    timings: Mapping = field(repr=False, default_factory=dict)
+    sources: tuple = field(repr=False, default=())
+
+    @property
+    def nonlinear_stderr(self) -> np.ndarray:
+        return np.sqrt(np.maximum(np.diag(self.nonlinear_covariance), 0.0))
+
+    def __repr__(self) -> str:
+        nl = ", ".join(f"{n} = {v:.5g} +- {s:.2g}" for n, v, s in zip(self.fit.names, self.fit.estimate,
+                                                                      self.nonlinear_stderr))
+        return (f"IdentificationRun(linear U_f {self.linear_hopf.value:.4f} +- {self.linear_hopf.value_std_hac:.4f} m/s; "
+                f"{self.calibration.method} -> {self.calibration.flutter_speed:.4f} m/s; {nl}; fold "
+                f"{self.prediction.fold_speed:.4f} +- {self.prediction.fold_std:.4f} m/s; "
+                f"{self.timings.get('total', math.nan):.1f} s)")
+
+    # ------------------------------------------------------------------ JSON
+    def to_dict(self) -> dict:
+        lin, hp = self.linear, self.linear_hopf
+        p = len(lin.greybox.par.free)
+        lin_pars = {}
+        for i, n in enumerate(lin.greybox.par.free):
+            lin_pars[n] = {"value": float(lin.estimate[i]), "stderr": float(lin.stderr_hac[i]),
+                           "stderr_white": float(lin.stderr[i])}
+        init = {n: {"value": float(lin.estimate[p + k]), "stderr": float(lin.stderr_hac[p + k])}
+                for k, n in enumerate(lin.names[p:])}
+        rec = self.record
+        linear = {
+            "parameters": lin_pars,
+            "flutter_speed": {"value": float(hp.value), "stderr": float(hp.value_std_hac), "stderr_white": float(hp.value_std)},
+            "frequency_hz": {"value": float(hp.frequency_hz), "stderr": float(hp.frequency_std_hz)},
+            "initial_state": init, "tied": {k: v for k, v in lin.model_values.items() if k not in lin_pars},
+            "segment": dict(rec.selection), "samples": rec.n, "Ts": rec.Ts,
+            "condition": _f(lin.condition), "singular_values": [float(x) for x in lin.jacobian_singular_values],
+            "fit_percent": dict(zip(lin.greybox.outputs, map(float, lin.fit_percent))),
+            "residual_white": {o: bool(w.white) for o, w in zip(lin.greybox.outputs, lin.whiteness)},
+            "covariance": "Newey-West (coloured residual); stderr_white assumes white noise",
+        }
+        nl = self.fit.to_dict()
+        sd = self.nonlinear_stderr
+        for i, n in enumerate(self.fit.names):
+            nl["parameters"][n]["stderr_fit"] = nl["parameters"][n]["stderr"]
+            nl["parameters"][n]["stderr"] = _f(sd[i])
+        nl["covariance"] = self.nonlinear_covariance.tolist()
+        pr = self.prediction
+        fold = {"value": float(pr.fold_speed), "lower": float(pr.fold_speed - K_SIGMA * pr.fold_std),
+                "upper": float(pr.fold_speed + K_SIGMA * pr.fold_std), "stderr": float(pr.fold_std),
+                "amplitude": float(pr.fold_amplitude), "amplitude_stderr": _f(pr.fold_amplitude_std)}
+        if pr.fold_profile is not None:
+            fold["profile"] = {"lower": _f(pr.fold_profile[0]), "upper": _f(pr.fold_profile[1])}
+        doc = {
+            "linear": linear,
+            "calibration": self.calibration.to_dict(),
+            "nonlinear": nl,
+            "prediction": {"fold": fold, "flutter_speed": float(pr.hopf_speed), "branch": pr.branch_rows(K_SIGMA),
+                           "bands": f"delta method, +-{K_SIGMA:g} sigma (fit covariance and calibration)",
+                           "amplitude": "first harmonic of heave (m), as heave_amp_cbc_m"},
+            "data": {"free_decay": self.sources[0] if self.sources else "", "lco": self.sources[1:] if self.sources else [],
+                     "lco_records": self.measurements.n,
+                     "stable_records": 0 if self.stable_measurements is None else self.stable_measurements.n},
+            "timings_s": dict(self.timings),
+            "convention": CONVENTION,
+        }
+        if self.comparison is not None:
+            doc["structures"] = self.comparison.to_dict()
+        return doc
+
+    # ------------------------------------------------------------------ Markdown
+    def to_markdown(self) -> str:
+        d = self.to_dict()
+        L = ["# Identification of the rig configuration", ""]
+        lin = d["linear"]
+        seg = lin["segment"]
+        L += ["## 1. Linear model from the free decay", "",
+              f"Segment: {seg.get('segment')} t = {seg.get('start', float('nan')):.4g}..{seg.get('end', float('nan')):.4g} s "
+              f"({lin['samples']} samples); zero reference: {seg.get('zero_reference', {}).get('method', '')}; "
+              f"condition number of the scaled Jacobian {lin['condition']:.3g}.", "",
+              "| parameter | value | stderr (coloured) | stderr (white) |", "|---|---|---|---|"]
+        for n, v in lin["parameters"].items():
+            L.append(f"| {n} | {v['value']:.6g} | {v['stderr']:.3g} | {v['stderr_white']:.3g} |")
+        fs = lin["flutter_speed"]
+        L += ["", f"Flutter speed of the identified model: {fs['value']:.4f} +- {fs['stderr']:.4f} m/s; "
+              f"{lin['frequency_hz']['value']:.4f} Hz.", "", "## 2. Flutter-speed calibration (CBC, Fig. 8)", "",
+              f"CBC flutter speed {d['calibration']['flutter_speed_cbc']['value']:.4f} +- "
+              f"{d['calibration']['flutter_speed_cbc']['stderr']:.4f} m/s; consistency z = "
+              f"{d['calibration']['consistency_z']:+.2f}; method **{d['calibration']['method']}**.", "", "```",
+              self.calibration.table(), "```", "", "## 3. Nonlinear fit", "", "```", self.fit.table(), "```", ""]
+        L += ["| parameter | value | stderr (incl. calibration) | 2-sigma | profile |", "|---|---|---|---|---|"]
+        for n, v in d["nonlinear"]["parameters"].items():
+            s = v["stderr"] or math.inf
+            pr = v.get("profile")
+            ptxt = f"[{_fmt(pr[0], '.5g')}, {_fmt(pr[1], '.5g')}]" if pr else ""
+            L.append(f"| {n} | {v['value']:.6g} | {s:.3g} | [{v['value'] - 2 * s:.5g}, {v['value'] + 2 * s:.5g}] | {ptxt} |")
+        f = d["prediction"]["fold"]
+        L += ["", "## 4. Predicted branch", "",
+              f"Fold at {f['value']:.4f} m/s (2 sigma [{f['lower']:.4f}, {f['upper']:.4f}]"
+              + (f"; profile [{_fmt(f['profile']['lower'])}, {_fmt(f['profile']['upper'])}]" if "profile" in f else "")
+              + f"), heave {1e3 * f['amplitude']:.2f} mm.", "",
+              "| U (m/s) | unstable (mm) | 2-sigma | stable (mm) | 2-sigma |", "|---|---|---|---|---|"]
+        for r in d["prediction"]["branch"]:
+            cells = [f"{r['U']:.3f}"]
+            for kind in ("unstable", "stable"):
+                x = r[kind]
+                if x is None:
+                    cells += ["-", "-"]
+                else:
+                    lo = "?" if x["lower"] is None else f"{1e3 * x['lower']:.2f}"
+                    hi = "?" if x["upper"] is None else f"{1e3 * x['upper']:.2f}"
+                    cells += [f"{1e3 * x['amplitude']:.2f}", f"[{lo}, {hi}]"]
+            L.append("| " + " | ".join(cells) + " |")
+        if self.comparison is not None:
+            L += ["", "## 5. Model structure", "", "```", self.comparison.table(), "```", "", self.comparison.verdict]
+        L += ["", f"Convention: {CONVENTION}", ""]
+        return "\n".join(L)
+
+    # ------------------------------------------------------------------ plot
+    def plot(self, fig=None):
+        """Bifurcation diagram: the identified branch with its 2-sigma band and the measured LCOs (a new figure)."""
+        import matplotlib.pyplot as plt
+
+        fig = fig or plt.figure(figsize=(7, 4.5))
+        ax = fig.add_subplot(111)
+        pr = self.prediction
+        br = pr.quantities.branch
+        s = self.calibration.scale
+        if br is not None:
+            j = br.state_index(self.measurements.state)
+            a = 1e3 * br.harmonics[:, j]
+            st = np.asarray(br.stable)
+            ax.plot(np.where(st, br.values / s, np.nan), np.where(st, a, np.nan), "k-", label="identified model: stable")
+            ax.plot(np.where(~st, br.values / s, np.nan), np.where(~st, a, np.nan), "k--", label="identified model: unstable")
+        for y, sd, col in ((pr.unstable, pr.unstable_std, "C0"), (pr.stable, pr.stable_std, "C2")):
+            ok = np.isfinite(y) & np.isfinite(sd)
+            if ok.sum() >= 2:
+                ax.fill_between(pr.speeds[ok], 1e3 * (y - K_SIGMA * sd)[ok], 1e3 * (y + K_SIGMA * sd)[ok], color=col,
+                                alpha=0.25, lw=0)
+        m = self.measurements
+        ax.plot(m.wind_speed, 1e3 * m.amplitude, "o", mfc="none", mec="C3", label="measured unstable (CBC, fitted)")
+        if self.stable_measurements is not None:
+            sm = self.stable_measurements
+            ax.plot(sm.wind_speed, 1e3 * sm.amplitude, "o", color="C3", label="measured stable (not fitted)")
+        ax.errorbar([pr.fold_speed], [1e3 * pr.fold_amplitude], xerr=[K_SIGMA * pr.fold_std], fmt="s", color="C1", ms=5,
+                    label=f"fold {pr.fold_speed:.2f} $\\pm$ {K_SIGMA * pr.fold_std:.2f} m/s (2$\\sigma$)")
+        ax.axvline(self.calibration.flutter_speed, color="0.5", ls=":", lw=0.8)
+        ax.set_xlabel("wind speed U (m/s)")
+        ax.set_ylabel("heave first-harmonic amplitude (mm)")
+        ax.set_title(f"{'+'.join(self.fit.names)}; calibration {self.calibration.method}", fontsize=9)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        return fig
+
+    # ------------------------------------------------------------------ model file
+    def write_model(self, path: str | Path) -> Path:
+        """Write the identified model (TOML, :func:`~normalform.identify.write_identified_model`)."""
+        from .modelfile import write_identified_model
+
+        sysm = self.identified_model
+        names = list(self.joint_names)
+        vals = [float(sysm.defaults[n]) for n in names]
+        cal = self.calibration
+        lin = self.linear
+        method = (f"free decay ({self.record.name}, {self.record.selection.get('segment')} segment): prediction-error "
+                  f"fit of {', '.join(lin.greybox.par.free)} and the initial state, Newey-West covariance; "
+                  f"flutter-speed calibration {cal.method}"
+                  + (f" ({cal.parameter} x {cal.factor:.6g})" if cal.parameter else "")
+                  + f" to the CBC flutter speed {cal.flutter_cbc.speed:.5g} +- {cal.flutter_cbc.speed_std:.2g} m/s; "
+                  f"{self.fit.forward.kind} fit of {', '.join(self.fit.names)} to {self.measurements.n} unstable LCOs "
+                  f"({self.measurements.column})"
+                  + (f", {', '.join(self.fit.fixed)} held at 0" if self.fit.fixed else "")
+                  + "; covariance by the delta method (linear, calibration and LCO noise independent)")
+        data = [Path(s).name for s in self.sources]
+        conf = self.record.selection.get("configuration")
+        if conf:
+            data.append(f"configuration={conf}")
+        header = ("Identified by normalform identify run (normalform.identify.identify_run).\n"
+                  f"Flutter speed {cal.flutter_speed:.6g} m/s; fold {self.prediction.fold_speed:.6g} m/s.")
+        return write_identified_model(path, sysm, parameters=names, values=vals, covariance=self.joint_covariance,
+                                      method=method, data=data, header=header)
+
+
+def _default_speeds(meas, stable, U_f):
+    pts = list(meas.wind_speed) + ([] if stable is None else list(stable.wind_speed))
+    lo = math.floor(min(pts) - 1.0)
+    grid = np.arange(lo, U_f + 1e-9, 0.5)
+    return np.unique(np.round(np.concatenate([grid, pts]), 6))
+
+
+def identify_run(model, free_decay, lco, *, configuration: str | None = None, free: Sequence[str] | None = None,
+                 parametrisation=None, forward: str = "continuation", order: int = 5,
+                 structure: Sequence[str] = ("k_a2", "k_a3"), compare: Sequence[Sequence[str]] | bool | None = None,
+                 predict_at: Sequence[float] | None = None, calibration: str = "aero-factor", bracket=None,
+                 branch: str | None = None, segment: str = "auto", records=None, profile: bool = True,
+                 column: str = "heave_amp_cbc_m", max_nfev: int = 40, progress: bool | Callable = False) -> IdentificationRun:
+    """Free decay -> linear model -> flutter calibration -> nonlinear fit -> predicted branch (module docstring).
+
+    Parameters
+    ----------
+    model : System or model file (the rig's structure; its values start the fits)
+    free_decay : free-decay CSV (``t_s, heave_m, pitch_rad[, in_id_segment][, rig_configuration]``)
+    lco : LCO CSV (``wind_speed_m_s, heave_amp_cbc_m[, frequency_cbc_hz][, rig_configuration, branch]``)
+    configuration : keep the rows of this ``rig_configuration`` (both files)
+    free : identified linear parameters by name (default: stiffness and damping of both degrees
+        of freedom); ``parametrisation`` a :class:`GreyBoxParametrisation` instead
+    forward : ``"continuation"`` (default), ``"normal-form"`` (order ``order``) or ``"simplest"``:
+        the nonlinear fit's forward model (the branch is always predicted by continuation)
+    structure : the fitted nonlinear coefficients (default the paper's ``k_a2, k_a3``)
+    compare : structures to compare (``True``: :data:`~normalform.identify.DEFAULT_STRUCTURES`)
+    predict_at : measured wind speeds of the predicted branch (default: the measured speeds and a
+        0.5 m/s grid up to the flutter speed)
+    calibration : ``"aero-factor"`` (default), ``"wind-speed"`` or ``"none"``
+    bracket : Hopf bracket (default: the model's, widened until the flutter speed is found)
+    branch : LCO branch filter (default ``unstable`` when the file has a ``branch`` column)
+    profile : compute the profile-likelihood intervals (coefficients and fold)
+    progress : True prints the stages; a callable receives dicts
+
+    Raises
+    ------
+    DataError, FlutterSpeedMismatchError, InfeasibleStartError, HopfNotFoundError, ...
+        (all :class:`~normalform.errors.NormalFormError`) with what to do.
+    """
+    from ..model import load_model
+    from .calibration import calibrate_flutter
+    from .branchfit import _reporter, fit_lco_branch, predict_lco_branch
+    from .data import load_free_decay, load_lco_measurements
+    from .flutter import flutter_from_lcos
+    from .freedecay import fit_free_decay, free_parametrisation
+    from .structure import DEFAULT_STRUCTURES, compare_structures
+
+    report = _reporter(progress)
+    times: dict = {}
+    t0 = time.perf_counter()
+    base = load_model(model)
+    if branch not in (None, "unstable"):
+        raise DataError(f"the nonlinear fit uses the unstable LCOs (branch 'unstable'), not {branch!r}; measured stable "
+                        f"LCOs in the same file are read for comparison automatically.")
+    if forward not in ("continuation", "normal-form", "normal_form", "simplest"):
+        raise ParameterError(f"--forward must be continuation, normal-form or simplest, got {forward!r}.")
+    rec = load_free_decay(free_decay, records, segment=segment, configuration=configuration)
+    meas = load_lco_measurements(lco, column=column, configuration=configuration, branch=branch)
+    stable = None
+    try:
+        stable = load_lco_measurements(lco, column=column, configuration=configuration, branch="stable", min_points=1)
+    except DataError:
+        stable = None
+    times["load"] = time.perf_counter() - t0
+    # 1. linear model
+    t1 = time.perf_counter()
+    report({"stage": "linear", "message": f"free decay {rec.name}: {rec.n} samples ({rec.selection.get('segment')})"})
+    par = parametrisation or free_parametrisation(base, free, outputs=rec.outputs)
+    lin = fit_free_decay(base, rec, par, progress=(lambda d: report({"stage": "linear", "message":
+                                                                    f"pass {d['pass']}: cost {d['cost']:.6g}"})))
+    hpe = lin.hopf(bracket=bracket)
+    report({"stage": "linear", "message": f"{', '.join(f'{k} = {v:.6g}' for k, v in lin.model_values.items())}; "
+            f"flutter speed {hpe.value:.4f} +- {hpe.value_std_hac:.4f} m/s"})
+    times["linear"] = time.perf_counter() - t1
+    # 2. calibration
+    t1 = time.perf_counter()
+    fl = flutter_from_lcos(meas)
+    free_model = [n for n in par.free if n in base.parameter_names]
+    idx = [par.free.index(n) for n in free_model]
+    lin_cov = lin.covariance_hac[np.ix_(idx, idx)]
+    cal = calibrate_flutter(lin.identified_model(), fl, linear_speed=hpe.value, linear_std=hpe.value_std_hac,
+                            linear_names=free_model, linear_covariance=lin_cov, method=calibration, hopf=hpe.hopf,
+                            meas=meas)
+    report({"stage": "calibration", "message": repr(cal)})
+    times["calibration"] = time.perf_counter() - t1
+    # 3. nonlinear fit
+    t1 = time.perf_counter()
+    fit = fit_lco_branch(cal.model, meas, tuple(structure), scale=cal.scale, hopf=cal.hopf, forward=forward, order=order,
+                         max_nfev=max_nfev, progress=progress)
+    if forward != "continuation":  # the branch is predicted by continuation: refit nothing, switch the forward
+        from .branchfit import BranchForward
+        from dataclasses import replace
+
+        fit = replace(fit, forward=BranchForward(fit.model, fit.names, meas.state, hopf=fit.forward.hopf))
+    times["nonlinear"] = time.perf_counter() - t1
+    if profile:
+        t1 = time.perf_counter()
+        fit = fit.with_profile(K_SIGMA, progress=progress)
+        times["profile"] = time.perf_counter() - t1
+    # 4. prediction
+    t1 = time.perf_counter()
+    speeds = np.asarray(predict_at, dtype=float) if predict_at is not None else _default_speeds(meas, stable, cal.flutter_speed)
+    if speeds.ndim != 1 or speeds.size == 0 or np.any(speeds <= 0) or not np.all(np.isfinite(speeds)):
+        raise DataError(f"--predict-at needs positive wind speeds, got {speeds.tolist()}.")
+    pred = predict_lco_branch(fit, speeds, calibration=cal if cal.method != "none" else None, profile=profile,
+                              progress=progress)
+    times["prediction"] = time.perf_counter() - t1
+    # 5. structures
+    comp = None
+    if compare:
+        t1 = time.perf_counter()
+        sts = DEFAULT_STRUCTURES if compare is True else [tuple(s) for s in compare]
+        comp = compare_structures(cal.model, meas, sts, fit_options=dict(scale=cal.scale, hopf=cal.hopf, forward=forward,
+                                                                         order=order, max_nfev=max_nfev),
+                                  fits={tuple(fit.names): fit} if forward == "continuation" else None,
+                                  progress=progress)
+        times["structures"] = time.perf_counter() - t1
+    # covariance of the nonlinear coefficients with the calibration's variance, and the joint one
+    p_nl = len(fit.names)
+    dth = np.asarray(pred.gradient.get("theta_per_factor", np.zeros(p_nl)), dtype=float)
+    var_c = cal.std**2 if cal.method != "none" else 0.0
+    cov_nl = fit.covariance + np.outer(dth, dth) * var_c
+    joint_names, joint_cov = _joint_covariance(free_model, lin_cov, cal, fit, dth)
+    ident = cal.apply_to(fit.model.with_defaults(**lin.model_values))
+    ident = ident.with_defaults(**fit.values())
+    if ident.hopf is not None and ident.hopf.bracket is not None:
+        from dataclasses import replace
+
+        Uf = cal.flutter_speed
+        if not ident.hopf.bracket[0] < Uf < ident.hopf.bracket[1]:
+            ident = replace(ident, hopf=replace(ident.hopf, bracket=(round(0.5 * Uf, 3), round(1.5 * Uf, 3))))
+    sources = (str(free_decay), str(lco))
+    times["total"] = time.perf_counter() - t0
+    run = IdentificationRun(model=base, linear=lin, linear_hopf=hpe, flutter=fl, calibration=cal, fit=fit, prediction=pred,
+                            comparison=comp, measurements=meas, stable_measurements=stable, record=rec,
+                            nonlinear_covariance=cov_nl, identified_model=ident, joint_names=tuple(joint_names),
+                            joint_covariance=joint_cov, timings={k: float(v) for k, v in times.items()}, sources=sources)
+    report({"stage": "done", "message": repr(run)})
+    return run
+
+
+def _joint_covariance(lin_names, lin_cov, cal, fit, dth):
+    """Covariance of (linear parameters, calibrated parameter, nonlinear coefficients) by the delta method.
+
+    Independent sources: the linear estimate (``Sigma_lin``), the CBC flutter speed (``var U_cbc``)
+    and the LCO noise (``Sigma_nl``, conditional on the calibration).  The calibrated parameter
+    ``b c`` (``rho = kappa rho0`` or ``U_scale = s``) depends on the first two, the coefficients on
+    it through ``dtheta/dc``: ``C = T blockdiag(Sigma_lin, var U_cbc, Sigma_nl) T^T``.
+    """
+    pl, pn = len(lin_names), len(fit.names)
+    calibrated = cal.method != "none"
+    names = list(lin_names) + ([cal.parameter] if calibrated else []) + list(fit.names)
+    nb = pl + 1 + pn
+    S = np.zeros((nb, nb))
+    S[:pl, :pl] = lin_cov
+    S[pl, pl] = cal.flutter_cbc.speed_std ** 2
+    S[pl + 1:, pl + 1:] = fit.covariance
+    rows = []
+    T_lin = np.zeros((pl, nb))
+    T_lin[:, :pl] = np.eye(pl)
+    rows.append(T_lin)
+    g_th = np.asarray(cal.gradient.get("theta", np.zeros(pl)), dtype=float)
+    g_cbc = float(cal.gradient.get("cbc", 0.0))
+    dc = np.concatenate([g_th, [g_cbc], np.zeros(pn)])
+    if calibrated:
+        rows.append((cal.base_value * dc)[None, :])
+    T_nl = np.zeros((pn, nb))
+    T_nl[:, pl + 1:] = np.eye(pn)
+    if calibrated:
+        T_nl += np.outer(dth, dc)
+    rows.append(T_nl)
+    T = np.vstack(rows)
+    C = T @ S @ T.T
+    return names, 0.5 * (C + C.T)
