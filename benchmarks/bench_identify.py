@@ -16,6 +16,13 @@ Run from the repository root:
    (k_a2, k_a3) with 0.3 mm noise (coverage of l1), and noise-free continuation data recovered by the
    continuation-based fit.
 3. Timing: normal-form-kernel fit vs continuation-based fit of (k_a2, k_a3) on the real LCO data.
+4. The robust continuation-based fit of issue 13 (``fit_lco_branch``: order-3 band multi-start,
+   protected evaluations, the aero factor fitted with k_a2, k_a3 under the free-decay flutter-speed
+   prior) on 5 LCOs (model 1, shipped) and 7 LCOs (the simulated second configuration,
+   tests/data/flutter_config2): wall time, continuation runs and time per run, against the old
+   continuation fit from the same linear model (which does not start: the issue's failure); and the
+   whole pipeline ``identify_run`` with and without the profile-likelihood intervals.
+   ``--fit-only`` runs only this section.
 """
 
 from __future__ import annotations
@@ -113,7 +120,10 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="fewer, shorter replicates")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1], help="noise seeds of the linear coverage study")
     ap.add_argument("--linear-only", action="store_true", help="only section 1")
+    ap.add_argument("--fit-only", action="store_true", help="only section 4 (the issue-13 fit and pipeline)")
     args = ap.parse_args(argv)
+    if args.fit_only:
+        return robust_fit_timing()
     model = load_model(ROOT / "models" / "flutter_rig.py")
     reps = 20 if args.quick else args.replicates
 
@@ -204,6 +214,55 @@ def main(argv=None):
     print(f"  ratio continuation / normal form: {t_c / t_nf:.0f}x")
     print(f"  normal form: {f3.table()}")
     print(f"  continuation: {fc.table()}")
+    robust_fit_timing()
+
+
+def robust_fit_timing():
+    """Section 4: the robust continuation fit and the pipeline (module docstring)."""
+    from normalform.errors import NormalFormError
+    from normalform.identify import (calibrate_flutter, fit_free_decay, fit_lco_branch, flutter_from_lcos,
+                                     identify_run, load_free_decay)
+
+    print("== 4. robust continuation-based fit (issue 13): aero factor + k_a2 + k_a3, free-decay prior")
+    model = load_model(ROOT / "models" / "flutter_rig.py")
+    c2 = ROOT / "tests" / "data" / "flutter_config2"
+    cases = [("model 1 (shipped, 5 LCOs)", DATA / "free_decay_model1.csv", DATA / "lco_unstable_model1.csv", None)]
+    if (c2 / "lco_config2.csv").exists():
+        cases.append(("config 2 (simulated, 7 LCOs)", c2 / "free_decay_config2.csv", c2 / "lco_config2.csv",
+                      "config2_synthetic"))
+    for label, fd, lco, conf in cases:
+        rec = load_free_decay(fd, segment="auto", configuration=conf)
+        meas = load_lco_measurements(lco, configuration=conf)
+        lin = fit_free_decay(model, rec)
+        hp = lin.hopf()
+        cal = calibrate_flutter(lin.identified_model(), flutter_from_lcos(meas), linear_speed=hp.value,
+                                linear_std=hp.value_std_hac, meas=meas, hopf=hp.hopf)
+        t0 = time.perf_counter()
+        f = fit_lco_branch(cal.model, meas, ("k_a2", "k_a3"), hopf=cal.hopf, calibrate="rho",
+                           prior=(hp.value, hp.value_std_hac))
+        el = time.perf_counter() - t0
+        fw = f.forward
+        print(f"  {label}: fit in {el:.1f} s ({'under' if el < 30 else 'OVER'} 30 s), {fw.calls} continuation runs, "
+              f"{fw.time / max(fw.calls, 1):.2f} s per run; start {f.start_method}")
+        print("    " + f.table().replace("\n", "\n    "))
+        t0 = time.perf_counter()
+        try:  # the pre-issue-13 continuation fit from the same (uncalibrated) linear model, authors' start
+            nf3 = NormalFormForward(lin.identified_model(), 3, hopf=hp.hopf)
+            f3 = fit_lco_amplitudes(lin.identified_model(), meas, nf3, k2_reference=750.67)
+            old = fit_lco_amplitudes(lin.identified_model(), meas, ContinuationForward(lin.identified_model(),
+                                     hopf=hp.hopf, l1_map=nf3._l1), start={"k_a2": 750.67, "k_a3": float(f3.estimate[1])})
+            print(f"    old continuation fit: {old.estimate.round(2).tolist()} in {time.perf_counter() - t0:.1f} s")
+        except NormalFormError as exc:
+            print(f"    old continuation fit from the order-3 band: fails after {time.perf_counter() - t0:.1f} s "
+                  f"({type(exc).__name__}: {str(exc)[:90]}...)")
+    for prof in (False, True):
+        t0 = time.perf_counter()
+        run = identify_run(model, DATA / "free_decay_model1.csv", DATA / "lco_unstable_model1.csv",
+                           predict_at=[14.9, 15.7, 16.5, 17.2], profile=prof)
+        tm = run.timings
+        print(f"  pipeline on model 1, profile {'on ' if prof else 'off'}: {time.perf_counter() - t0:.1f} s (linear "
+              f"{tm['linear']:.1f}, calibration {tm['calibration']:.1f}, fit {tm['nonlinear']:.1f}, profile "
+              f"{tm.get('profile', 0.0):.1f}, prediction {tm['prediction']:.1f}); fold {run.prediction.fold_speed:.3f} m/s")
 
 
 if __name__ == "__main__":

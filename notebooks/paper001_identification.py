@@ -141,3 +141,41 @@ fig.axes[0].plot(Ug, 1e3 * nf3(Ug, *f3.estimate), "C1:", label="order-3 normal f
 fig.axes[0].legend(fontsize=7)
 fig.savefig(OUT / "p001_bifurcation_identified.png", dpi=110)
 print(f"total {time.perf_counter() - T0:.1f} s")
+
+# %% [markdown]
+# ## 5. End to end with the toolkit's own identification (issue 13)
+# `identify_run` (the same as `normalform identify run`): the linear model from the free decay with the
+# stiffness and damping of both degrees of freedom free (no pitch frequency imposed), the flutter speed
+# calibrated against CBC (an aerodynamic factor on rho, identified with k_a2, k_a3 from the LCO amplitudes,
+# the free-decay flutter speed a prior; the authors' wind-speed normalisation and the Fig. 8 match compared),
+# the robust continuation fit (order-3 band multi-start, protected evaluations), profile-likelihood
+# intervals, and the branch at exactly the requested speeds with 2-sigma bands.  Reference analysis of
+# the rig: fold at 14.76 +- 0.31 m/s.
+
+# %%
+from normalform.identify import compare_structures, identify_run, read_identification  # noqa: E402
+
+run = identify_run(model, DATA / "free_decay_model1.csv", DATA / "lco_unstable_model1.csv",
+                   predict_at=[14.9, 15.0, 15.5, 15.7, 15.8, 16.0, 16.5, 17.0, 17.2])
+print(run.to_markdown())
+print("calibrations compared (Fig. 8 match; order-3 rms of the LCO amplitudes):")
+print(run.calibration.table())
+fig = run.plot()
+fig.savefig(OUT / "p001_end_to_end.png", dpi=110)
+path = run.write_model(OUT / "p001_model1_identified.toml")
+ident = read_identification(path)
+print("identified model file:", path.name, "parameters", ident.names)
+print("  stderr", np.round(ident.stderr, 6).tolist())
+
+# %% [markdown]
+# ### Model structure as a choice
+# Leave-one-out prediction error over the five records and AICc, conditional on the calibrated linear
+# model.  With five records a third coefficient leaves one degree of freedom: AICc cannot rank it, and
+# the leave-one-out errors say what the data can and cannot distinguish.
+
+# %%
+cal = run.calibration
+comp = compare_structures(cal.model, run.measurements, [("k_a2", "k_a3"), ("k_a3", "k_a5"), ("k_a2", "k_a3", "c_a3")],
+                          fit_options=dict(scale=cal.scale, hopf=cal.hopf))
+print(comp)
+print(f"total {time.perf_counter() - T0:.1f} s")

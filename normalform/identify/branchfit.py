@@ -171,12 +171,21 @@ class BranchForward:
         self.hopf = hopf if hopf is not None else find_hopf(model, bracket=bracket)
         self.settings = {**FORWARD_SETTINGS, **dict(settings or {})}
         self._hopf_cache = {(): self.hopf}
+        self.linear = _linear_names(model, self.names)
         self.calls = 0
         self.failures = 0
         self.time = 0.0
 
     def __repr__(self) -> str:
         return f"BranchForward({self.model.name}, {list(self.names)}, state {self.state!r}; {self.calls} runs)"
+
+    def _split(self, theta, extra):
+        """``(nonlinear values, extra with the fitted linear values)``: a fitted linear parameter (a
+        calibration factor such as ``rho``) moves the Hopf point, the nonlinear ones do not."""
+        nl, ex = {}, dict(extra or {})
+        for n, v in zip(self.names, theta):
+            (ex if n in self.linear else nl)[n] = float(v)
+        return nl, ex
 
     def hopf_for(self, extra: Mapping[str, float] | None = None):
         from ..linear import refine_hopf
@@ -190,9 +199,9 @@ class BranchForward:
         return self._hopf_cache[key]
 
     def _start(self, theta, extra):
-        hp = self.hopf_for(extra)
-        vals = {n: float(v) for n, v in zip(self.names, theta)}
-        return replace(hp, parameter_values={**dict(hp.parameter_values), **vals})
+        nl, ex = self._split(theta, extra)
+        hp = self.hopf_for(ex)
+        return replace(hp, parameter_values={**dict(hp.parameter_values), **nl})
 
     def _continue(self, theta, to, values, bracket, extra, max_steps):
         from ..continuation import ContinuationError, continue_from_hopf
@@ -217,7 +226,7 @@ class BranchForward:
         """Amplitudes on the unstable branch at measured ``speeds`` (model speeds ``scale * speeds``)."""
         U = scale * np.atleast_1d(np.asarray(speeds, dtype=float))
         try:
-            Uf = float(self.hopf_for(extra).value)
+            Uf = float(self.hopf_for(self._split(theta, extra)[1]).value)
         except NormalFormError as exc:
             return LCOEvaluation(U, np.full(U.size, np.nan), ok=False, message=str(exc))
         inside = U[U < Uf]
@@ -248,7 +257,7 @@ class BranchForward:
              to: float | None = None) -> BranchQuantities:
         """The branch from the Hopf point through the fold and back up; orbits at ``scale * speeds``."""
         U = scale * np.atleast_1d(np.asarray(speeds, dtype=float))
-        hp = self.hopf_for(extra)
+        hp = self.hopf_for(self._split(theta, extra)[1])
         Uf = float(hp.value)
         top = float(max(Uf, U.max() if U.size else Uf)) + 0.5 if to is None else float(to)
         br, msg = self._continue(theta, top, np.unique(U), (0.3 * Uf, top + 1.0), extra,
@@ -282,6 +291,14 @@ class BranchForward:
                                 float(br.harmonics[lp[0].index, j]) if lp else math.nan, Uf, br, msg)
 
 
+def _linear_names(model, names) -> tuple:
+    """Those of ``names`` that enter the linearisation at the origin (they move the Hopf point)."""
+    zero = {x: 0 for x in model.states}
+    J = model.jacobian.xreplace(zero)
+    syms = {s.name for s in J.free_symbols}
+    return tuple(n for n in names if n in syms)
+
+
 class KernelForward:
     """LCO amplitudes from the lambdified normal form of the structure (``"normal-form"`` / ``"simplest"``).
 
@@ -301,6 +318,7 @@ class KernelForward:
         self.hopf = hopf if hopf is not None else find_hopf(model, bracket=bracket)
         self._kernels: dict = {}
         self._hopf_cache = {(): self.hopf}
+        self.linear = _linear_names(model, self.names)
         self.calls = 0
         self.failures = 0
         self.time = 0.0
@@ -319,7 +337,7 @@ class KernelForward:
 
         m = self.model.with_defaults(**dict(key)) if key else self.model
         hp = self.hopf_for(dict(key))
-        sym = ",".join(self.names)
+        sym = ",".join(n for n in self.names if n not in self.linear)
         if self.form == "classical":
             nf = normal_form(m, self.order, symbolic=sym, hopf=hp)
             k = nf.lco().kernel("amplitude", self.state)
@@ -349,10 +367,11 @@ class KernelForward:
         t0 = time.perf_counter()
         self.calls += 1
         U = scale * np.atleast_1d(np.asarray(speeds, dtype=float))
+        nl, ex = BranchForward._split(self, theta, extra)
         try:
-            k, Uf = self._kernel(tuple(sorted((extra or {}).items())))
+            k, Uf = self._kernel(tuple(sorted(ex.items())))
             with np.errstate(invalid="ignore", divide="ignore"):
-                a = np.asarray(k(U, **{n: float(v) for n, v in zip(self.names, theta)}), dtype=float)
+                a = np.asarray(k(U, **nl), dtype=float)
         except (NormalFormError, FloatingPointError, ValueError, ZeroDivisionError) as exc:
             self.failures += 1
             return LCOEvaluation(U, np.full(U.size, np.nan), ok=False, message=str(exc))
@@ -481,6 +500,8 @@ class BranchFit:
     profile: Mapping = field(repr=False, default_factory=dict)
     profile_points: Mapping = field(repr=False, default_factory=dict)
     scales: np.ndarray = field(repr=False, default=None)
+    prior: tuple | None = field(repr=False, default=None)
+    residual_full: np.ndarray = field(repr=False, default=None)
     nfev: int = field(repr=False, default=0)
     elapsed: float = field(repr=False, default=0.0)
     message: str = field(repr=False, default="")
@@ -488,18 +509,30 @@ class BranchFit:
     def value(self, name: str) -> float:
         return float(self.estimate[self.names.index(name)])
 
+    @property
+    def rms(self) -> float:
+        """Root mean square of the amplitude residuals (m)."""
+        return float(math.sqrt(np.mean(np.asarray(self.residual) ** 2)))
+
     def values(self) -> dict:
         return {n: float(v) for n, v in zip(self.names, self.estimate)}
 
     def residuals(self, theta, meas=None) -> np.ndarray:
-        """Residual vector ``A(theta) - A`` (with the penalty where infeasible)."""
+        """Residual vector ``A(theta) - A`` (with the penalty where infeasible), and the flutter-speed
+        prior's row ``s_A (U_f(theta) - U_0) / sd_0`` when the fit has one."""
         m = self.measurements if meas is None else meas
         ev = self.forward.unstable(theta, m.wind_speed, scale=self.scale, extra=self.extra)
-        return ev.predicted(m.amplitude) - m.amplitude
+        r = ev.predicted(m.amplitude) - m.amplitude
+        return r if self.prior is None else np.append(r, _prior_row(ev, self.prior, m.amplitude))
+
+    @property
+    def flutter_speed(self) -> float:
+        """The fitted model's flutter speed (model units; it moves when a linear parameter is fitted)."""
+        return float(self.forward.hopf_for(self.forward._split(self.estimate, self.extra)[1]).value)
 
     def table(self) -> str:
         lines = [f"{self.forward.kind} fit of {'+'.join(self.names)} to {self.measurements.n} unstable LCOs: "
-                 f"rms {1e3 * math.sqrt(self.rss / max(1, self.measurements.n)):.3f} mm, sigma {1e3 * self.sigma:.3f} mm, "
+                 f"rms {1e3 * self.rms:.3f} mm, sigma {1e3 * self.sigma:.3f} mm, "
                  f"dof {self.dof}, condition {self.condition:.3g}, start {self.start_method}, {self.nfev} evaluations, "
                  f"{self.elapsed:.1f} s"]
         for n, v, s in zip(self.names, self.estimate, self.stderr):
@@ -516,10 +549,10 @@ class BranchFit:
     # -- profile likelihood
     def threshold(self, k: float = 2.0) -> float:
         """``RSS_min + k^2 s^2``: the likelihood-ratio region at the level of ``+- k sigma``."""
-        return float(self.rss + k**2 * self.rss / max(1, self.dof))
+        return float(self.rss + k**2 * self.sigma**2)
 
     def profile_end(self, name: str, sign: int, *, k: float = 2.0, max_points: int = 10, inner: int = 4,
-                    refine: int = 3):
+                    refine: int = 2):
         """One end of the profile-likelihood interval of coefficient ``name`` (``sign`` -1 or +1).
 
         Marches ``theta_name = t`` away from the estimate and minimises the RSS over the other
@@ -561,23 +594,22 @@ class BranchFit:
             th[i] = t
             r = self.residuals(th)
             rss = float(r @ r)
-            g = self._band_guess(th, i, th_prev)  # the valley follows l1 = const: often a much better start
-            if g is not None:
-                rg = self.residuals(g)
-                if float(rg @ rg) < rss:
-                    th, r, rss = g, rg, float(rg @ rg)
+            if len(trace) < 2:  # no profile trace to extrapolate yet: the valley follows l1 = const
+                g = self._band_guess(th, i, th_prev)
+                if g is not None:
+                    rg = self.residuals(g)
+                    if float(rg @ rg) < rss:
+                        th, r, rss = g, rg, float(rg @ rg)
             nonlocal J
             converged = not o
-            if o:  # a fresh Jacobian at the start of each inner solve (Broyden updates after)
-                for c, jo in enumerate(o):
-                    e = np.zeros(th.size)
-                    e[jo] = hstep[jo]
-                    J[:, c] = (self.residuals(th + e) - r) / hstep[jo]
-            for it in range(inner if o else 0):
+            fresh = False
+            it = 0
+            while o and it < inner:
                 d = -np.linalg.lstsq(J, r, rcond=None)[0]
                 big = float(np.max(np.abs(d) / cap)) if cap.size else 0.0
                 if big > 1.0:
                     d = d / big  # trust region: at most 3 standard deviations per step
+                improved = False
                 for frac in (1.0, 0.5):
                     cand = th.copy()
                     cand[o] += frac * d
@@ -585,14 +617,22 @@ class BranchFit:
                     rn = self.residuals(cand)
                     J = J + np.outer(rn - r - J @ (frac * d), frac * d) / max(float(frac * frac * (d @ d)), 1e-300)
                     if float(rn @ rn) < rss:
+                        improved = True
                         break
-                rssn = float(rn @ rn)
-                if rssn >= rss:
+                if not improved:
+                    if not fresh:  # a stale (Broyden) Jacobian: a fresh one, then try again
+                        for c, jo in enumerate(o):
+                            e = np.zeros(th.size)
+                            e[jo] = hstep[jo]
+                            J[:, c] = (self.residuals(th + e) - r) / hstep[jo]
+                        fresh = True
+                        continue
                     converged = it > 0
                     break
-                gain = (rss - rssn) / rss
-                th, r, rss = cand, rn, rssn
-                if gain < 1e-3:
+                gain = (rss - float(rn @ rn)) / rss
+                th, r, rss = cand, rn, float(rn @ rn)
+                it += 1
+                if gain < 1e-2:  # 1 % of the RSS moves the end by far less than its uncertainty
                     converged = True
                     break
             return th, rss, converged
@@ -643,8 +683,10 @@ class BranchFit:
         measured speeds, so a left-out record's prediction comes with the same run.
         """
         mask = np.asarray(mask, dtype=bool)
+        if self.prior is not None:
+            mask = np.append(mask, True)  # the prior stays
         th = self.estimate.copy()
-        r = np.array(self.residual, dtype=float)
+        r = np.array(self.residual_full if self.residual_full is not None else self.residual, dtype=float)
         J = np.array(self.jacobian, dtype=float)
         cost = float(r[mask] @ r[mask])
         for _ in range(iterations):
@@ -730,7 +772,7 @@ class BranchFit:
             "parameters": {n: {"value": float(v), "stderr": f(s),
                                **({"profile": [f(self.profile[n][0]), f(self.profile[n][1])]} if n in self.profile else {})}
                            for n, v, s in zip(self.names, self.estimate, self.stderr)},
-            "held_at_zero": list(self.fixed), "forward": self.forward.kind, "rms": f(math.sqrt(self.rss / self.measurements.n)),
+            "held_at_zero": list(self.fixed), "forward": self.forward.kind, "rms": f(self.rms),
             "sigma": f(self.sigma), "dof": self.dof, "condition": f(self.condition), "rank": self.rank,
             "singular_values": [float(x) for x in self.singular_values], "start": self.start_method,
             "order3_l1": {"value": self.band.l1, "stderr": self.band.l1_std} if self.band is not None else None,
@@ -740,6 +782,14 @@ class BranchFit:
 
 
 # ---------------------------------------------------------------------- the fit
+def _prior_row(ev: LCOEvaluation, prior, measured) -> float:
+    """``s_A (U_f - U_0) / sd_0`` (a large value when the Hopf point could not be computed)."""
+    U0, sd0, sA = prior
+    if not math.isfinite(ev.hopf_speed):
+        return 10.0 * float(np.max(measured))
+    return float(sA * (ev.hopf_speed - U0) / sd0)
+
+
 def _fd_jacobian(fun, x, h, f0=None, central: bool = False):
     x = np.asarray(x, dtype=float)
     f0 = fun(x) if f0 is None and not central else f0
@@ -829,6 +879,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
                    forward: str | Any = "continuation", order: int = 5, start: Mapping[str, float] | None = None,
                    multistart: bool = True, homotopy: bool = True, max_nfev: int = 40,
                    settings: Mapping | None = None, bracket=None, need_covariance: bool = True,
+                   calibrate: str | None = None, prior: tuple[float, float] | None = None,
                    progress: bool | Callable = False) -> BranchFit:
     """Fit the nonlinear coefficients of ``structure`` to unstable-LCO amplitudes (robust; module docstring).
 
@@ -845,7 +896,13 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
         or a forward-model object with ``.unstable(theta, U, scale=, extra=)`` (reuse it)
     start : start values by name; default (and when infeasible) the order-3 band multi-start
     max_nfev : evaluation budget of the trust-region solver per stage
-    need_covariance : compute the final central-difference Jacobian and covariance
+    need_covariance : compute the final Jacobian and covariance
+    calibrate : a parameter of the linear part fitted with the coefficients (``"rho"``: the
+        aerodynamic correction factor identified from the LCO amplitudes, which carry the flutter
+        speed); it starts at the model's value
+    prior : ``(U_0, sd_0)``, an independent estimate of the flutter speed (the free-decay
+        model's) added as one more residual ``s_A (U_f(theta) - U_0) / sd_0``, with ``s_A`` the
+        amplitude noise level (from the order-3 fit, then from the fit itself)
 
     Returns
     -------
@@ -865,14 +922,18 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
 
     t0 = time.perf_counter()
     report = _reporter(progress)
-    names = tuple(structure)
+    structure = tuple(structure)
+    names = ((calibrate,) if calibrate else ()) + structure
     M = meas.n
-    if M < len(names) + 1:
+    n_obs = M + (1 if prior is not None else 0)
+    if n_obs < len(names) + 1:
         raise DataError(f"{M} LCO records for {len(names)} coefficient(s) ({', '.join(names)}): at least "
-                        f"{len(names) + 1} are needed (one degree of freedom for the noise).")
+                        f"{len(names) + 1 - n_obs + M} are needed (one degree of freedom for the noise).")
+    if calibrate and calibrate not in model.parameter_names:
+        raise model._unknown_parameter(calibrate, "calibrated parameter")
     if isinstance(forward, str):
         base = model.with_defaults(**dict(extra)) if extra else model
-        sysm, added, fixed = augment_model(base, names)
+        sysm, added, fixed = augment_model(base, structure)
         if hopf is not None and hopf.system is not sysm:  # refine on the augmented model (same linear part)
             from ..linear import refine_hopf
 
@@ -892,16 +953,27 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
         sysm, fixed = fwd.model, ()
         hp = fwd.hopf
         extra_eval = dict(extra or {})
-    band = order3_band(sysm, fwd.hopf_for(extra_eval) if extra_eval else hp, meas, names, scale=scale,
+    band = order3_band(sysm, fwd.hopf_for(extra_eval) if extra_eval else hp, meas, structure, scale=scale,
                        state=meas.state)
-    scales = _scales(sysm, hp, band, names, float(meas.amplitude.max()), meas.state)
+    scales = _scales(sysm, hp, band, structure, float(meas.amplitude.max()), meas.state)
+    c0 = float(sysm.defaults[calibrate]) if calibrate else None
+    if calibrate:
+        scales = np.concatenate([[0.05 * max(abs(c0), 1e-12)], scales])
     A = meas.amplitude
     nfev = [0]
+    pri = None
+    if prior is not None:
+        s_A = math.sqrt(band.rss / max(1, M - 1))
+        pri = (float(prior[0]), float(prior[1]), s_A)
 
     def evaluate(theta, sub=None):
         nfev[0] += 1
         m = meas if sub is None else sub
         return fwd.unstable(theta, m.wind_speed, scale=scale, extra=extra_eval or None)
+
+    def full_resid(ev, m):
+        r = ev.predicted(m.amplitude) - m.amplitude
+        return r if pri is None else np.append(r, _prior_row(ev, pri, m.amplitude))
 
     cache: dict = {}
 
@@ -911,7 +983,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
             m = meas if sub is None else sub
             if len(cache) > 512:
                 cache.clear()
-            cache[key] = evaluate(theta, sub).predicted(m.amplitude) - m.amplitude
+            cache[key] = full_resid(evaluate(theta, sub), m)
         return cache[key].copy()
 
     # -- starts
@@ -923,14 +995,14 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
             raise ParameterError(f"start values for {bad}, which are not in the structure {list(names)}.")
         candidates.append(("given", np.array([float(start.get(n, sysm.defaults[n])) for n in names])))
     if multistart or not start:
-        defaults = {n: float(sysm.defaults[n]) for n in names}
-        for th in _band_starts(band, names, {**defaults, **{n: float(model.defaults[n]) for n in names
-                                                              if n in model.parameter_names}}):
-            candidates.append(("multi-start", th))
+        defaults = {n: float(sysm.defaults[n]) for n in structure}
+        for th in _band_starts(band, structure, {**defaults, **{n: float(model.defaults[n]) for n in structure
+                                                                  if n in model.parameter_names}}):
+            candidates.append(("multi-start", np.concatenate([[c0], th]) if calibrate else th))
     best = None
     for label, th in candidates:
         ev = evaluate(th)
-        r = ev.predicted(A) - A
+        r = full_resid(ev, meas)
         cache[(None, np.asarray(th, dtype=float).tobytes())] = r
         rec = {"start": dict(zip(names, map(float, th))), "rss": float(r @ r), "feasible": ev.feasible,
                "kind": label}
@@ -970,7 +1042,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
                 ev = fwd.unstable(th, sub.wind_speed, scale=scale, extra=extra_eval or None)
                 nfev[0] += 1
                 if ev.feasible:
-                    r = ev.predicted(sub.amplitude) - sub.amplitude
+                    r = full_resid(ev, sub)
                     feas.append((float(r @ r), th))
             if not feas:
                 if x is None:
@@ -990,23 +1062,32 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
     else:
         raise InfeasibleStartError(f"no feasible start among {len(candidates)} (multi-start: {multistart}).")
     # canonical sign of the quadratic coefficient (symmetry z -> -z)
-    quad = [i for i, n in enumerate(names) if band.coefficient(n, 2) != 0.0]
+    quad = [i for i, n in enumerate(names) if n in structure and band.coefficient(n, 2) != 0.0]
     flip = np.ones(len(names))
     if quad and x[quad[0]] < 0:
-        even = [i for i, n in enumerate(names) if n[-1].isdigit() and int(n[-1]) % 2 == 0]
+        even = [i for i, n in enumerate(names) if n in structure and n[-1].isdigit() and int(n[-1]) % 2 == 0]
         flip[even] = -1.0
         x = x * flip
     ev = evaluate(x)
     if not ev.feasible:
         raise InfeasibleStartError(f"the fit of {'+'.join(names)} ended at an infeasible point {dict(zip(names, x))}: "
                                    f"{ev.message or 'the branch misses a measured speed'}.")
+    if pri is not None:  # the prior's weight with the fit's own noise level (a second pass if it moved)
+        s_fit = math.sqrt(float(np.sum((ev.amplitude - A) ** 2)) / max(1, n_obs - len(names)))
+        if not 0.67 < s_fit / pri[2] < 1.5:
+            pri = (pri[0], pri[1], s_fit)
+            cache.clear()
+            sol = solve(x)
+            x = sol.x * flip
+            ev = evaluate(x)
     pred = ev.amplitude
     r = pred - A
-    rss = float(r @ r)
-    dof = M - len(names)
+    r_full = full_resid(ev, meas)
+    rss = float(r_full @ r_full)
+    dof = n_obs - len(names)
     s2 = rss / dof
     if need_covariance:
-        if sol is not None and np.array_equal(sol.x * flip, x) and sol.jac.shape == (M, len(names)):
+        if sol is not None and np.array_equal(sol.x * flip, x) and sol.jac.shape == (n_obs, len(names)):
             J = np.asarray(sol.jac, dtype=float) * flip  # forward differences at the solution (steps 1e-4 scale)
         else:
             J = _fd_jacobian(resid, x, 1e-4 * scales)
@@ -1025,7 +1106,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
                      prediction=pred, residual=r, jacobian=J, singular_values=sv, condition=cond, rank=rank, band=band,
                      starts=tuple(tried), start_method=method, forward=fwd, scale=float(scale), extra=extra_eval,
                      model=sysm, fixed=tuple(fixed), measurements=meas, scales=scales, nfev=nfev[0],
-                     elapsed=time.perf_counter() - t0, message="")
+                     elapsed=time.perf_counter() - t0, message="", prior=pri, residual_full=r_full)
 
 
 # ---------------------------------------------------------------------- prediction with bands
@@ -1137,19 +1218,22 @@ def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2
         report({"stage": "predict", "message": f"sensitivity to {fit.names[i]}"})
     var = np.einsum("ij,jk,ik->i", G, fit.covariance, G)
     grad = {"theta": G}
-    if calibration is not None and calibration.std > 0 and math.isfinite(calibration.std):
-        hc = 0.05 * calibration.std
+    c_sd = calibration.propagation_std if calibration is not None else 0.0
+    if calibration is not None and c_sd > 0 and math.isfinite(c_sd):
+        hc = 0.05 * c_sd
         sc_p, ex_p = calibration.apply(calibration.factor + hc)
         meas = fit.measurements
         ev = fwd.unstable(fit.estimate, meas.wind_speed, scale=sc_p, extra={**fit.extra, **ex_p} or None)
         drdc = (ev.predicted(meas.amplitude) - meas.amplitude - fit.residual) / hc
+        if fit.prior is not None:
+            drdc = np.append(drdc, 0.0)  # the model-unit flutter speed does not move with the speed map
         if fit.jacobian is not None:
             dth = -scaled_gauss_newton(fit.jacobian).solve(fit.jacobian.T @ drdc)
         else:
             dth = np.zeros(p)
         dq = diff(quantities(fit.estimate, sc_p, ex_p)[1], np.full(v0.size, np.nan), hc)
         total = dq + G @ dth
-        var = var + total**2 * calibration.std**2
+        var = var + total**2 * c_sd**2
         grad.update(calibration=total, theta_per_factor=dth)
         report({"stage": "predict", "message": "sensitivity to the calibration"})
     sd = np.sqrt(np.maximum(var, 0.0))
@@ -1169,8 +1253,8 @@ def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2
             lo, hi = -math.inf, math.inf  # an unbounded coefficient profile (or no fold there): not bounded
         else:
             lo, hi = float(folds.min()), float(folds.max())
-        if calibration is not None and calibration.std > 0 and "calibration" in grad:
-            extra_sd = abs(grad["calibration"][0]) * calibration.std
+        if "calibration" in grad:
+            extra_sd = abs(grad["calibration"][0]) * c_sd
             lo, hi = v0[0] - math.hypot(v0[0] - lo, k * extra_sd), v0[0] + math.hypot(hi - v0[0], k * extra_sd)
         fold_prof = (float(lo), float(hi))
         report({"stage": "profile", "message": f"fold: [{lo:.4f}, {hi:.4f}] m/s"})

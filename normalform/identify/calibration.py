@@ -10,17 +10,32 @@ A *calibration* is a one-parameter correction that makes the model's flutter spe
   speeds by ``U_model = s U``, ``s = U_f,model / U_cbc`` (in a written model file: ``U`` replaced
   by ``U_scale * U``);
 * ``"aero-factor"`` -- one aerodynamic correction factor identified: every aerodynamic force
-  scales with the air density, so ``rho -> kappa rho`` with ``kappa`` solved from
+  scales with the air density, so ``rho -> kappa rho``.  :func:`calibrate_flutter` solves
   ``U_f(kappa) = U_cbc`` by the secant method on refined Hopf points (the model keeps the
-  measured speeds);
+  measured speeds); the pipeline then identifies ``kappa`` *with* the nonlinear coefficients
+  from the LCO amplitudes themselves, the free-decay flutter speed a prior
+  (:func:`joint_calibration`): the amplitudes carry the flutter speed through the full model,
+  free of the Fig. 8 line's truncation bias (on the rig's own model-1 branch the line falls
+  0.8 % short; on the simulated second configuration it overshoots by 0.4 %);
 * ``"none"`` -- the model as identified (measured LCOs above its flutter speed then raise
   :class:`~normalform.errors.FlutterSpeedMismatchError`).
+
+``"auto"`` applies the aero factor only when the two flutter speeds differ significantly
+(``|z| >= 2`` combined standard deviations) or an LCO lies above the model's flutter speed, and
+keeps the model otherwise: the Fig. 8 line is itself biased by the curvature of ``A^2(U)`` away
+from the Hopf point (about -0.8 % on the rig's own model-1 branch).  On the rig's model-1 data
+the default (the aero factor) is what reproduces the measured fold: the free-decay model's
+17.73 m/s (against CBC's 17.89) puts the fold at 14.1 m/s, the calibrated one at 14.7.
 
 Uncertainty (delta method): the factor ``c`` depends on ``U_cbc`` and on the identified linear
 parameters ``theta`` (through ``U_f,model``), independent sources, so
 ``var c = (dc/dU_cbc)^2 var U_cbc + grad_theta c . Sigma_theta . grad_theta c`` with
-``dc/dtheta = -(dU_f/dtheta) / (dU_f/dc)`` (finite differences of refined Hopf points).  The
-nonlinear fit and the predicted branch carry it on (:func:`~normalform.identify.predict_lco_branch`).
+``dc/dtheta = -(dU_f/dtheta) / (dU_f/dc)`` (finite differences of refined Hopf points); that is
+the factor's reported standard deviation and its covariance in an identified model file.  What
+the predicted branch carries on is the calibrated *flutter speed's* uncertainty: CBC's
+``sd(U_cbc)`` (the linear parameters' part of ``var c`` only compensates their effect on the
+flutter speed), or for ``"none"`` the linear model's own ``sd(U_f)``, moved through the same
+factor (:attr:`Calibration.propagation_std`, :func:`~normalform.identify.predict_lco_branch`).
 
 :func:`calibrate_flutter` also compares the methods (:attr:`Calibration.comparison`): the factor,
 the calibrated model's flutter frequency against the CBC one, and the rms of the order-3 normal
@@ -37,9 +52,9 @@ import numpy as np
 
 from ..errors import ConvergenceError, FlutterSpeedMismatchError, NormalFormError, ParameterError
 
-__all__ = ["Calibration", "calibrate_flutter", "CALIBRATIONS"]
+__all__ = ["Calibration", "calibrate_flutter", "joint_calibration", "CALIBRATIONS"]
 
-CALIBRATIONS = ("aero-factor", "wind-speed", "none")
+CALIBRATIONS = ("aero-factor", "wind-speed", "none")  # and "auto", which picks one of the first and the last
 
 
 @dataclass(frozen=True)
@@ -76,14 +91,32 @@ class Calibration:
     gradient: Mapping = field(repr=False, default_factory=dict)
     linear_names: tuple = field(repr=False, default=())
     comparison: tuple = field(repr=False, default=())
+    flutter_sources: Mapping = field(repr=False, default_factory=dict)
+    dfactor_dflutter: float = field(repr=False, default=math.nan)
+    perturbed: str = field(repr=False, default="rho")
+    decision: str = field(repr=False, default="")
+    linear_covariance: Any = field(repr=False, default=None)
+    linear_gradient: Any = field(repr=False, default=None)
+    joint_std: float | None = field(repr=False, default=None)
+    start_factor: float | None = field(repr=False, default=None)
 
     def apply(self, c: float) -> tuple[float, dict]:
-        """``(scale, extra parameter values)`` of the calibration with factor ``c``."""
-        if self.method == "aero-factor":
-            return 1.0, {self.parameter: float(c) * self.base_value}
+        """``(scale, extra parameter values)`` of the calibration with factor ``c`` (for ``"none"``
+        the factor scales ``rho`` too: the way the linear model's flutter-speed uncertainty is moved)."""
         if self.method == "wind-speed":
             return float(c), {}
-        return 1.0, {}
+        return 1.0, {self.perturbed: float(c) * self.base_value}
+
+    @property
+    def propagation_std(self) -> float:
+        """Standard deviation of the factor that moves the calibrated flutter speed by its own
+        uncertainty (:attr:`flutter_std`): what the predicted branch carries on.
+
+        The factor's full variance also holds the linear parameters' part, which only compensates
+        their effect on the flutter speed (the calibrated flutter speed is CBC's whatever they are),
+        so it is not propagated into the branch; see :func:`calibrate_flutter`.
+        """
+        return float(abs(self.dfactor_dflutter) * self.flutter_std)
 
     def apply_to(self, system):
         """``system`` with the calibration built in: ``rho`` scaled (aero factor), or ``U`` replaced by
@@ -102,6 +135,13 @@ class Calibration:
 
     @property
     def flutter_std(self) -> float:
+        """The calibrated flutter speed's standard deviation: CBC's, or the linear model's for ``"none"``."""
+        if self.joint_std is not None:
+            return float(self.joint_std)
+        g = self.flutter_sources
+        if self.method == "none" and self.linear_covariance is not None and len(self.linear_names):
+            th = np.asarray(g.get("theta"), dtype=float)
+            return float(math.sqrt(max(th @ np.asarray(self.linear_covariance) @ th, 0.0)))
         return float(self.flutter_cbc.speed_std) if self.method != "none" else float(self.linear_std)
 
     @property
@@ -141,13 +181,45 @@ class Calibration:
             "method": self.method,
             "flutter_speed_cbc": {"value": float(f.speed), "stderr": float(f.speed_std)},
             "frequency_cbc_hz": {"value": fin(f.frequency_hz), "stderr": fin(f.frequency_std_hz)},
-            "factor": {"parameter": self.parameter, "value": float(self.factor), "stderr": float(self.std)},
+            "factor": {"parameter": self.parameter, "value": float(self.factor), "stderr": float(self.std),
+                       **({"fig8_match": float(self.start_factor)} if self.start_factor is not None else {})},
             "flutter_speed": {"value": self.flutter_speed, "stderr": self.flutter_std},
             "frequency_hz": self.frequency_hz,
             "linear_flutter_speed": {"value": float(self.linear_speed), "stderr": float(self.linear_std)},
-            "consistency_z": fin(self.consistency_z),
+            "consistency_z": fin(self.consistency_z), "decision": self.decision,
+            "propagated": {"parameter": self.perturbed if self.method != "wind-speed" else "U_scale",
+                           "stderr": fin(self.propagation_std),
+                           "note": "the calibrated flutter speed's uncertainty, carried into the bands"},
             "compare": [{k: (fin(v) if isinstance(v, float) else v) for k, v in r.items()} for r in self.comparison],
         }
+
+
+def joint_calibration(cal: Calibration, fit) -> Calibration:
+    """The calibration whose factor was identified with the nonlinear coefficients (``fit`` has it).
+
+    The aero factor fitted to the LCO amplitudes (which carry the flutter speed through the full
+    model, not only the order-3 line of Fig. 8), with the free-decay flutter speed as a prior:
+    its value and standard deviation are the fit's; the Fig. 8 match is kept as ``start_factor``.
+    """
+    import dataclasses
+
+    i = fit.names.index(cal.parameter)
+    rho, sd = float(fit.estimate[i]), float(fit.stderr[i])
+    hp = fit.forward.hopf_for(fit.forward._split(fit.estimate, fit.extra)[1])
+    k, k_sd = rho / cal.base_value, sd / cal.base_value
+    dU_dk = 1.0 / cal.dfactor_dflutter
+    U0, sd0 = fit.prior[:2] if fit.prior is not None else (math.nan, math.nan)
+    decision = (f"{cal.parameter} x {k:.5f} identified with the nonlinear coefficients from the {fit.measurements.n} "
+                f"LCO amplitudes" + (f", the free-decay flutter speed {U0:.4g} +- {sd0:.2g} m/s a prior" if fit.prior else "")
+                + f"; the Fig. 8 match would be x {cal.factor:.5f}")
+    row = dict(method="aero-factor (joint fit)", parameter=cal.parameter, factor=k, factor_std=k_sd,
+               flutter_speed=float(hp.value), frequency_hz=float(hp.frequency_hz), feasible=True, message="",
+               frequency_z=float((hp.frequency_hz - cal.flutter_cbc.frequency_hz) / cal.flutter_cbc.frequency_std_hz)
+               if cal.flutter_cbc.frequency_std_hz and math.isfinite(cal.flutter_cbc.frequency_hz) else math.nan,
+               order3_rms=math.nan, fit_rms=fit.rms)
+    return dataclasses.replace(cal, factor=k, std=k_sd, model=cal.model.with_defaults(**{cal.parameter: rho}), hopf=hp,
+                               decision=decision, joint_std=abs(dU_dk) * k_sd, start_factor=cal.factor,
+                               comparison=tuple(cal.comparison) + (row,))
 
 
 def _order3_rms(hp, meas, scale) -> float:
@@ -170,7 +242,8 @@ def _refine(model, hp, values: Mapping[str, float]):
 
 def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float, linear_names: Sequence[str] = (),
                       linear_covariance=None, method: str = "aero-factor", hopf=None, parameter: str = "rho",
-                      bracket=None, meas=None, compare: bool = True, tol: float = 1e-10) -> Calibration:
+                      bracket=None, meas=None, compare: bool = True, z_threshold: float = 2.0,
+                      tol: float = 1e-10) -> Calibration:
     """Make the identified linear ``model`` agree with the CBC flutter speed (module docstring).
 
     Parameters
@@ -180,7 +253,9 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
     linear_speed, linear_std : the model's flutter speed and its standard deviation (free-decay fit)
     linear_names, linear_covariance : identified linear parameters and their covariance (for the
         factor's variance through ``U_f,model``)
-    method : ``"aero-factor"`` (default), ``"wind-speed"`` or ``"none"``
+    method : ``"aero-factor"`` (default), ``"wind-speed"``, ``"none"``, or ``"auto"``
+        (``"aero-factor"`` when the two flutter speeds differ by ``z_threshold`` combined standard
+        deviations or more, or when an LCO lies above the model's flutter speed; else ``"none"``)
     parameter : the aerodynamic quantity scaled by the factor (default ``"rho"``)
     meas : LCOMeasurements, for the order-3 comparison and the check that every LCO lies below
         the calibrated flutter speed
@@ -194,42 +269,55 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
     """
     from .flutter import find_hopf
 
-    if method not in CALIBRATIONS:
-        raise ParameterError(f"calibration must be one of {CALIBRATIONS}, got {method!r}.")
+    if method not in CALIBRATIONS + ("auto",):
+        raise ParameterError(f"calibration must be one of {CALIBRATIONS + ('auto',)}, got {method!r}.")
     hp0 = hopf if hopf is not None else find_hopf(model, bracket=bracket)
     Uc, sc = float(flutter.speed), float(flutter.speed_std)
     names = tuple(linear_names)
     cov = np.asarray(linear_covariance, dtype=float) if linear_covariance is not None else np.zeros((len(names),) * 2)
+    try:
+        base = float(model.defaults[parameter])
+    except KeyError:
+        raise ParameterError(f"the aero-factor calibration scales {parameter!r}, which is not a parameter of "
+                             f"{model.name!r}.") from None
 
     def dUf_dtheta(m, hp):
         g = np.zeros(len(names))
         for i, n in enumerate(names):
             v = float(m.defaults[n])
             h = 1e-6 * max(abs(v), 1e-6)
-            up = _refine(m, hp, {n: v + h}).value
-            dn = _refine(m, hp, {n: v - h}).value
-            g[i] = (up - dn) / (2 * h)
+            g[i] = (_refine(m, hp, {n: v + h}).value - _refine(m, hp, {n: v - h}).value) / (2 * h)
         return g
 
+    def dUf_dkappa(m, hp, k):
+        h = 1e-6 * k
+        return (_refine(m, hp, {parameter: (k + h) * base}).value - _refine(m, hp, {parameter: (k - h) * base}).value) / (2 * h)
+
+    g_lin = dUf_dtheta(model, hp0) if names else np.zeros(0)
+    var_lin = float(g_lin @ cov @ g_lin) if names else float(linear_std) ** 2
+    z = (float(hp0.value) - Uc) / math.hypot(math.sqrt(var_lin) if names else linear_std, sc)
+    above = meas is not None and bool(np.any(meas.wind_speed >= hp0.value))
+    decision = ""
+    if method == "auto":
+        method = "aero-factor" if abs(z) >= z_threshold or above else "none"
+        decision = (f"auto: the model's flutter speed differs from CBC's by z = {z:+.2f}"
+                    + (" and LCOs lie above it" if above else "") + f" -> {method}")
     results = {}
-    # -- none
-    results["none"] = dict(factor=1.0, std=0.0, model=model, scale=1.0, hopf=hp0, gradient={"theta": np.zeros(len(names)),
-                                                                                            "cbc": 0.0})
+    # -- none: the flutter speed is the linear model's, with its uncertainty (moved by rho to propagate it)
+    kd0 = dUf_dkappa(model, hp0, 1.0)
+    results["none"] = dict(factor=1.0, std=0.0, model=model, scale=1.0, hopf=hp0,
+                           gradient={"theta": np.zeros(len(names)), "cbc": 0.0},
+                           flutter_sources={"theta": g_lin, "cbc": 0.0}, dfactor_dflutter=1.0 / kd0)
     # -- wind-speed normalisation
     s = float(hp0.value) / Uc
-    g_lin = dUf_dtheta(model, hp0) if names else np.zeros(0)
     grad_s = {"theta": g_lin / Uc, "cbc": -float(hp0.value) / Uc**2}
-    var_s = grad_s["cbc"] ** 2 * sc**2 + float(grad_s["theta"] @ cov @ grad_s["theta"]) if names else grad_s["cbc"] ** 2 * sc**2
-    if not names:
-        var_s += (linear_std / Uc) ** 2
-    results["wind-speed"] = dict(factor=s, std=math.sqrt(var_s), model=model, scale=s, hopf=hp0, gradient=grad_s)
-    # -- aerodynamic factor (only when asked or compared: it needs a few Hopf refinements)
+    var_s = grad_s["cbc"] ** 2 * sc**2 + (float(grad_s["theta"] @ cov @ grad_s["theta"]) if names
+                                          else (linear_std / Uc) ** 2)
+    results["wind-speed"] = dict(factor=s, std=math.sqrt(var_s), model=model, scale=s, hopf=hp0, gradient=grad_s,
+                                 flutter_sources={"theta": np.zeros(len(names)), "cbc": 1.0},
+                                 dfactor_dflutter=-s / Uc)
+    # -- aerodynamic factor
     if method == "aero-factor" or compare:
-        try:
-            base = float(model.defaults[parameter])
-        except KeyError:
-            raise ParameterError(f"the aero-factor calibration scales {parameter!r}, which is not a parameter of "
-                                 f"{model.name!r}.") from None
         k0, k1 = 1.0, (float(hp0.value) / Uc) ** 2  # dynamic pressure ~ rho U^2
         hp_prev = hp0
         f0 = float(hp0.value) - Uc
@@ -252,14 +340,13 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
         if hp1 is not None:
             mk = model.with_defaults(**{parameter: k1 * base})
             hpk = _refine(mk, hp1, {})
-            h = 1e-6 * k1
-            dU_dk = (_refine(mk, hpk, {parameter: (k1 + h) * base}).value
-                     - _refine(mk, hpk, {parameter: (k1 - h) * base}).value) / (2 * h)
+            dU_dk = dUf_dkappa(mk, hpk, k1)
             g_th = -dUf_dtheta(mk, hpk) / dU_dk if names else np.zeros(0)
             grad_k = {"theta": g_th, "cbc": 1.0 / dU_dk}
             var_k = grad_k["cbc"] ** 2 * sc**2 + (float(g_th @ cov @ g_th) if names else (linear_std / dU_dk) ** 2)
             results["aero-factor"] = dict(factor=float(k1), std=math.sqrt(var_k), model=mk, scale=1.0, hopf=hpk,
-                                          gradient=grad_k)
+                                          gradient=grad_k, flutter_sources={"theta": np.zeros(len(names)), "cbc": 1.0},
+                                          dfactor_dflutter=1.0 / dU_dk)
     rows = []
     for mth in CALIBRATIONS:
         if mth not in results:
@@ -267,8 +354,8 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
         r = results[mth]
         hp = r["hopf"]
         fz = math.nan
-        if flutter.frequency_hz is not None and math.isfinite(flutter.frequency_hz):
-            fz = (hp.frequency_hz - flutter.frequency_hz) / flutter.frequency_std_hz if flutter.frequency_std_hz > 0 else math.nan
+        if flutter.frequency_hz is not None and math.isfinite(flutter.frequency_hz) and flutter.frequency_std_hz > 0:
+            fz = (hp.frequency_hz - flutter.frequency_hz) / flutter.frequency_std_hz
         row = dict(method=mth, parameter={"aero-factor": parameter, "wind-speed": "U_scale"}.get(mth),
                    factor=float(r["factor"]), factor_std=float(r["std"]), flutter_speed=float(hp.value / r["scale"]),
                    frequency_hz=float(hp.frequency_hz), frequency_z=float(fz), feasible=True, message="",
@@ -293,10 +380,12 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
             f"identification (--free).")
     return Calibration(method=method, parameter={"aero-factor": parameter, "wind-speed": "U_scale"}.get(method),
                        factor=float(r["factor"]), std=float(r["std"]),
-                       base_value=float(model.defaults[parameter]) if method == "aero-factor" else 1.0,
+                       base_value=base if method in ("aero-factor", "none") else 1.0,
                        model=r["model"], scale=float(r["scale"]), hopf=r["hopf"], flutter_cbc=flutter,
                        linear_speed=float(linear_speed), linear_std=float(linear_std), gradient=r["gradient"],
-                       linear_names=names, comparison=tuple(rows))
+                       linear_names=names, comparison=tuple(rows), flutter_sources=r["flutter_sources"],
+                       dfactor_dflutter=float(r["dfactor_dflutter"]), perturbed=parameter, decision=decision,
+                       linear_covariance=cov, linear_gradient=g_lin)
 
 
 def _scale_speed(system, parameter: str, s: float, name: str = "U_scale"):

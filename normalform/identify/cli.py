@@ -75,9 +75,10 @@ def add_identify_command(subparsers) -> Any:
                                                              "has a branch column)")
     run.add_argument("--free", metavar="NAMES", help="identified linear parameters, e.g. k_a,c_a,k_h,c_h (default: "
                                                      "stiffness and damping of both degrees of freedom)")
-    run.add_argument("--calibration", choices=("aero-factor", "wind-speed", "none"), default="aero-factor",
+    run.add_argument("--calibration", choices=("aero-factor", "wind-speed", "none", "auto"), default="aero-factor",
                      help="make the model's flutter speed agree with CBC's: an aerodynamic factor on rho (default), "
-                          "the authors' wind-speed normalisation, or none")
+                          "the authors' wind-speed normalisation, none, or auto (the aero factor only when the two "
+                          "differ by 2 sigma or more)")
     run.add_argument("--forward", choices=("continuation", "normal-form", "simplest"), default="continuation",
                      help="forward model of the nonlinear fit (the branch is always predicted by continuation)")
     run.add_argument("--order", type=int, default=5, help="normal-form order for --forward normal-form/simplest (5)")

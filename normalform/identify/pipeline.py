@@ -62,7 +62,7 @@ class IdentificationRun:
     fit : BranchFit; prediction : LCOPrediction; comparison : StructureComparison or None
     measurements : the unstable LCOs fitted; stable_measurements : measured stable LCOs (not
     fitted; for comparison) or None; record : the free-decay segment
-    nonlinear_covariance : covariance of the fitted coefficients including the calibration's
+    nonlinear_covariance : covariance of the structure's coefficients including the calibration's
     identified_model : the System with every identified value as its default
     timings : seconds per stage; sources : provenance strings
     """
@@ -86,12 +86,22 @@ class IdentificationRun:
     sources: tuple = field(repr=False, default=())
 
     @property
+    def structure(self) -> tuple:
+        """The nonlinear coefficients (the fit's names without a jointly fitted calibration factor)."""
+        return tuple(n for n in self.fit.names if n != self.calibration.parameter or self.calibration.joint_std is None)
+
+    @property
     def nonlinear_stderr(self) -> np.ndarray:
         return np.sqrt(np.maximum(np.diag(self.nonlinear_covariance), 0.0))
 
+    def nonlinear_value(self, name: str) -> tuple[float, float]:
+        """``(value, stderr)`` of a structure coefficient (stderr including the calibration's part)."""
+        i = self.structure.index(name)
+        return float(self.fit.value(name)), float(self.nonlinear_stderr[i])
+
     def __repr__(self) -> str:
-        nl = ", ".join(f"{n} = {v:.5g} +- {s:.2g}" for n, v, s in zip(self.fit.names, self.fit.estimate,
-                                                                      self.nonlinear_stderr))
+        nl = ", ".join(f"{n} = {self.nonlinear_value(n)[0]:.5g} +- {self.nonlinear_value(n)[1]:.2g}"
+                       for n in self.structure)
         return (f"IdentificationRun(linear U_f {self.linear_hopf.value:.4f} +- {self.linear_hopf.value_std_hac:.4f} m/s; "
                 f"{self.calibration.method} -> {self.calibration.flutter_speed:.4f} m/s; {nl}; fold "
                 f"{self.prediction.fold_speed:.4f} +- {self.prediction.fold_std:.4f} m/s; "
@@ -121,10 +131,15 @@ class IdentificationRun:
         }
         nl = self.fit.to_dict()
         sd = self.nonlinear_stderr
-        for i, n in enumerate(self.fit.names):
+        structure = self.structure
+        nl["structure"] = list(structure)
+        nl["parameters"] = {n: nl["parameters"][n] for n in structure}
+        for i, n in enumerate(structure):
             nl["parameters"][n]["stderr_fit"] = nl["parameters"][n]["stderr"]
             nl["parameters"][n]["stderr"] = _f(sd[i])
         nl["covariance"] = self.nonlinear_covariance.tolist()
+        if len(structure) < len(self.fit.names):
+            nl["fitted_with"] = [n for n in self.fit.names if n not in structure]
         pr = self.prediction
         fold = {"value": float(pr.fold_speed), "lower": float(pr.fold_speed - K_SIGMA * pr.fold_std),
                 "upper": float(pr.fold_speed + K_SIGMA * pr.fold_std), "stderr": float(pr.fold_std),
@@ -290,7 +305,8 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     compare : structures to compare (``True``: :data:`~normalform.identify.DEFAULT_STRUCTURES`)
     predict_at : measured wind speeds of the predicted branch (default: the measured speeds and a
         0.5 m/s grid up to the flutter speed)
-    calibration : ``"aero-factor"`` (default), ``"wind-speed"`` or ``"none"``
+    calibration : ``"aero-factor"`` (default), ``"wind-speed"``, ``"none"`` or ``"auto"`` (the aero
+        factor only when the free-decay model's flutter speed differs significantly from CBC's)
     bracket : Hopf bracket (default: the model's, widened until the flutter speed is found)
     branch : LCO branch filter (default ``unstable`` when the file has a ``branch`` column)
     profile : compute the profile-likelihood intervals (coefficients and fold)
@@ -302,7 +318,7 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
         (all :class:`~normalform.errors.NormalFormError`) with what to do.
     """
     from ..model import load_model
-    from .calibration import calibrate_flutter
+    from .calibration import calibrate_flutter, joint_calibration
     from .branchfit import _reporter, fit_lco_branch, predict_lco_branch
     from .data import load_free_decay, load_lco_measurements
     from .flutter import flutter_from_lcos
@@ -349,8 +365,13 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     times["calibration"] = time.perf_counter() - t1
     # 3. nonlinear fit
     t1 = time.perf_counter()
+    joint = cal.method == "aero-factor"
     fit = fit_lco_branch(cal.model, meas, tuple(structure), scale=cal.scale, hopf=cal.hopf, forward=forward, order=order,
-                         max_nfev=max_nfev, progress=progress)
+                         max_nfev=max_nfev, calibrate=cal.parameter if joint else None,
+                         prior=(hpe.value, hpe.value_std_hac) if joint else None, progress=progress)
+    if joint:
+        cal = joint_calibration(cal, fit)
+        report({"stage": "calibration", "message": cal.decision})
     if forward != "continuation":  # the branch is predicted by continuation: refit nothing, switch the forward
         from .branchfit import BranchForward
         from dataclasses import replace
@@ -359,15 +380,14 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     times["nonlinear"] = time.perf_counter() - t1
     if profile:
         t1 = time.perf_counter()
-        fit = fit.with_profile(K_SIGMA, progress=progress)
+        fit = fit.with_profile(K_SIGMA, names=tuple(structure), progress=progress)
         times["profile"] = time.perf_counter() - t1
     # 4. prediction
     t1 = time.perf_counter()
     speeds = np.asarray(predict_at, dtype=float) if predict_at is not None else _default_speeds(meas, stable, cal.flutter_speed)
     if speeds.ndim != 1 or speeds.size == 0 or np.any(speeds <= 0) or not np.all(np.isfinite(speeds)):
         raise DataError(f"--predict-at needs positive wind speeds, got {speeds.tolist()}.")
-    pred = predict_lco_branch(fit, speeds, calibration=cal if cal.method != "none" else None, profile=profile,
-                              progress=progress)
+    pred = predict_lco_branch(fit, speeds, calibration=None if joint else cal, profile=profile, progress=progress)
     times["prediction"] = time.perf_counter() - t1
     # 5. structures
     comp = None
@@ -376,15 +396,19 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
         sts = DEFAULT_STRUCTURES if compare is True else [tuple(s) for s in compare]
         comp = compare_structures(cal.model, meas, sts, fit_options=dict(scale=cal.scale, hopf=cal.hopf, forward=forward,
                                                                          order=order, max_nfev=max_nfev),
-                                  fits={tuple(fit.names): fit} if forward == "continuation" else None,
+                                  fits={tuple(fit.names): fit} if forward == "continuation" and not joint else None,
                                   progress=progress)
         times["structures"] = time.perf_counter() - t1
     # covariance of the nonlinear coefficients with the calibration's variance, and the joint one
     p_nl = len(fit.names)
-    dth = np.asarray(pred.gradient.get("theta_per_factor", np.zeros(p_nl)), dtype=float)
-    var_c = cal.std**2 if cal.method != "none" else 0.0
-    cov_nl = fit.covariance + np.outer(dth, dth) * var_c
-    joint_names, joint_cov = _joint_covariance(free_model, lin_cov, cal, fit, dth)
+    sidx = [fit.names.index(n) for n in structure]
+    if joint:
+        cov_nl = fit.covariance[np.ix_(sidx, sidx)]
+        joint_names, joint_cov = _joint_covariance_fitted(free_model, lin_cov, cal, fit)
+    else:
+        dth = np.asarray(pred.gradient.get("theta_per_factor", np.zeros(p_nl)), dtype=float)
+        cov_nl = fit.covariance + np.outer(dth, dth) * cal.propagation_std**2
+        joint_names, joint_cov = _joint_covariance(free_model, lin_cov, cal, fit, dth)
     ident = cal.apply_to(fit.model.with_defaults(**lin.model_values))
     ident = ident.with_defaults(**fit.values())
     if ident.hopf is not None and ident.hopf.bracket is not None:
@@ -403,13 +427,45 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     return run
 
 
+def _joint_covariance_fitted(lin_names, lin_cov, cal, fit):
+    """Joint covariance when the calibration factor was fitted with the coefficients (a prior on U_f).
+
+    ``u = (rho, theta)`` has the fit's covariance ``Sigma_u`` (the prior counted as an observation
+    of variance ``sd_0^2``); it depends on the linear parameters only through the prior's
+    ``U_0 = U_f(theta_lin)``: ``du/dU_0 = D = (J^T J)^+ J_0^T s_A / sd_0`` (``J_0`` the prior's row), so
+    ``Cov(u, theta_lin) = D g Sigma_lin`` (``g = dU_f/dtheta_lin``) and ``C = T blockdiag(Sigma_lin,
+    Sigma_u - D sd_0^2 D^T) T^T`` with ``T = [[I, 0], [D g, I]]`` (the second block made PSD).
+    """
+    from .lsq import scaled_gauss_newton
+
+    pl, pu = len(lin_names), len(fit.names)
+    names = list(lin_names) + list(fit.names)
+    U0, sd0, sA = fit.prior
+    J = np.asarray(fit.jacobian, dtype=float)
+    D = scaled_gauss_newton(J).solve(J[-1]) * sA / sd0
+    g = np.asarray(cal.linear_gradient if cal.linear_gradient is not None else np.zeros(pl), dtype=float)
+    var0 = float(g @ lin_cov @ g) if pl else sd0**2
+    A = fit.covariance - np.outer(D, D) * var0
+    w, V = np.linalg.eigh(0.5 * (A + A.T))
+    A = (V * np.maximum(w, 0.0)) @ V.T
+    S = np.zeros((pl + pu, pl + pu))
+    S[:pl, :pl] = lin_cov
+    S[pl:, pl:] = A
+    T = np.eye(pl + pu)
+    T[pl:, :pl] = np.outer(D, g)
+    C = T @ S @ T.T
+    return names, 0.5 * (C + C.T)
+
+
 def _joint_covariance(lin_names, lin_cov, cal, fit, dth):
     """Covariance of (linear parameters, calibrated parameter, nonlinear coefficients) by the delta method.
 
     Independent sources: the linear estimate (``Sigma_lin``), the CBC flutter speed (``var U_cbc``)
     and the LCO noise (``Sigma_nl``, conditional on the calibration).  The calibrated parameter
-    ``b c`` (``rho = kappa rho0`` or ``U_scale = s``) depends on the first two, the coefficients on
-    it through ``dtheta/dc``: ``C = T blockdiag(Sigma_lin, var U_cbc, Sigma_nl) T^T``.
+    ``b c`` (``rho = kappa rho0`` or ``U_scale = s``) depends on the first two (so sampled models keep
+    the calibrated flutter speed); the coefficients depend on the calibrated flutter speed (CBC's,
+    or the linear model's for ``"none"``) through ``dtheta/dc dc/dU_f``:
+    ``C = T blockdiag(Sigma_lin, var U_cbc, Sigma_nl) T^T``.
     """
     pl, pn = len(lin_names), len(fit.names)
     calibrated = cal.method != "none"
@@ -423,15 +479,15 @@ def _joint_covariance(lin_names, lin_cov, cal, fit, dth):
     T_lin = np.zeros((pl, nb))
     T_lin[:, :pl] = np.eye(pl)
     rows.append(T_lin)
-    g_th = np.asarray(cal.gradient.get("theta", np.zeros(pl)), dtype=float)
-    g_cbc = float(cal.gradient.get("cbc", 0.0))
-    dc = np.concatenate([g_th, [g_cbc], np.zeros(pn)])
     if calibrated:
+        dc = np.concatenate([np.asarray(cal.gradient["theta"], dtype=float), [float(cal.gradient["cbc"])], np.zeros(pn)])
         rows.append((cal.base_value * dc)[None, :])
+    src = cal.flutter_sources
+    dUf = np.concatenate([np.asarray(src.get("theta", np.zeros(pl)), dtype=float), [float(src.get("cbc", 0.0))],
+                          np.zeros(pn)])
     T_nl = np.zeros((pn, nb))
     T_nl[:, pl + 1:] = np.eye(pn)
-    if calibrated:
-        T_nl += np.outer(dth, dc)
+    T_nl += np.outer(dth * cal.dfactor_dflutter, dUf)
     rows.append(T_nl)
     T = np.vstack(rows)
     C = T @ S @ T.T

@@ -280,7 +280,8 @@ def compare_structures(model, meas, structures: Sequence[Sequence[str]] = DEFAUL
             rows.append(row)
             continue
         fits[st] = f
-        aic, aicc, bic = _information(f.rss, M, len(st))
+        rss_a = float(np.sum(np.asarray(f.residual) ** 2))
+        aic, aicc, bic = _information(rss_a, M, len(st))
         errs = []
         if loo:
             for i in range(M):
@@ -293,7 +294,7 @@ def compare_structures(model, meas, structures: Sequence[Sequence[str]] = DEFAUL
                 errs.append(err if math.isfinite(err) else math.inf)
             report({"stage": "loo", "message": f"{'+'.join(st)}: {M} leave-one-out refits"})
         e = np.array(errs) if errs else np.array([math.nan])
-        row.update(rss=float(f.rss), rms=float(math.sqrt(f.rss / M)), loo_rms=float(math.sqrt(np.mean(e**2))),
+        row.update(rss=rss_a, rms=float(math.sqrt(rss_a / M)), loo_rms=float(math.sqrt(np.mean(e**2))),
                    loo_errors=[float(x) for x in e], aic=aic, aicc=aicc, bic=bic, estimate=[float(x) for x in f.estimate],
                    stderr=[float(x) for x in f.stderr])
         rows.append(row)
