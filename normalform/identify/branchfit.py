@@ -25,8 +25,10 @@ Jacobian with steps scaled to each coefficient).  What makes it robust:
   speeds one at a time, each fit starting from the last.
 * **Every evaluation protected.**  A failed or infeasible continuation is a large residual,
   never an abort: a measured speed below the branch's fold is predicted as the fold amplitude
-  growing linearly with the distance below the fold (continuous at the fold, so the optimiser
-  sees the way back); no unstable branch at all (a supercritical point) is a flat ``10 max A``.
+  growing steeply with the distance below the fold (doubling every 0.5 % of the flutter speed;
+  continuous at the fold, so the optimiser sees the way back, and steep, so that no optimum lies
+  outside the feasible region); no unstable branch at all (a supercritical point) is a flat
+  ``10 max A``.
 
 Uncertainty: the Gauss-Newton covariance ``s^2 (J^T J)^+`` from the SVD of the column-scaled
 Jacobian (:mod:`.lsq`), and profile-likelihood intervals: the coefficient's values whose
@@ -113,7 +115,7 @@ class LCOEvaluation:
         if not miss.any():
             return out
         if math.isfinite(self.fold_speed) and math.isfinite(self.fold_amplitude):
-            dU = 0.05 * max(abs(self.hopf_speed), 1.0) if math.isfinite(self.hopf_speed) else 1.0
+            dU = 0.005 * max(abs(self.hopf_speed), 1.0) if math.isfinite(self.hopf_speed) else 0.1
             below = miss & (self.speeds < self.fold_speed)
             out[below] = self.fold_amplitude * (1.0 + (self.fold_speed - self.speeds[below]) / dU)
             above = miss & ~below & np.isfinite(self.hopf_speed) & (self.speeds >= self.hopf_speed)
@@ -676,7 +678,7 @@ class BranchFit:
             trace.append((t, th.copy()))
         return (math.inf if sign > 0 else -math.inf), None, "unbounded"
 
-    def refit_without(self, mask, *, iterations: int = 6, tol: float = 1e-3):
+    def refit_without(self, mask, *, iterations: int = 4, tol: float = 1e-3):
         """The fit to the records ``mask`` (boolean), from the estimate, by Gauss-Newton steps with a
         Broyden-updated Jacobian (one forward run per step; the final Jacobian's accuracy does not
         matter for the minimiser).  Returns ``(theta, residual_all)``: the residuals at *all*
@@ -692,7 +694,7 @@ class BranchFit:
         for _ in range(iterations):
             d = -np.linalg.lstsq(J[mask], r[mask], rcond=None)[0]
             improved = False
-            for frac in (1.0, 0.5, 0.25):
+            for frac in (1.0, 0.5):
                 cand = th + frac * d
                 rn = self.residuals(cand)
                 J = J + np.outer(rn - r - J @ (frac * d), frac * d) / max(float(frac * frac * (d @ d)), 1e-300)
@@ -1017,11 +1019,15 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
     lsq = dict(method="trf", x_scale=scales, xtol=1e-4, ftol=1e-5, gtol=1e-8)
     h = 1e-4 * scales
 
+    a_scale = float(np.max(A))  # residuals made dimensionless, so that the tolerances mean what they say
+
     def solve(x0, sub=None, budget=max_nfev):
         def jac(x):
-            return _fd_jacobian(lambda t: resid(t, sub), x, h)
+            return _fd_jacobian(lambda t: resid(t, sub), x, h) / a_scale
 
-        return sopt.least_squares(lambda t: resid(t, sub), x0, jac=jac, max_nfev=budget, **lsq)
+        sol = sopt.least_squares(lambda t: resid(t, sub) / a_scale, x0, jac=jac, max_nfev=budget, **lsq)
+        sol.jac = sol.jac * a_scale
+        return sol
 
     method = ""
     sol = None
