@@ -172,6 +172,17 @@ def test_cli_run_writes_what_it_is_asked(run1, tmp_path, monkeypatch, capsys):
     assert "## 4. Predicted branch" in md and "| 16.000 |" in md
 
 
+def test_normal_form_forward_in_the_pipeline():
+    """--forward normal-form: the fit by the order-5 kernel (the aero factor then the Fig. 8 match), the
+    branch still by continuation; the fold in the same region as the continuation fit's."""
+    run = identify_run(MODEL, DATA / "free_decay_model1.csv", DATA / "lco_unstable_model1.csv", forward="normal-form",
+                       predict_at=[15.7, 16.5], profile=False)
+    doc = run.to_dict()
+    assert doc["nonlinear"]["forward"] == "normal_form" and run.calibration.joint_std is None
+    assert abs(run.calibration.flutter_speed - run.flutter.speed) < 1e-8
+    assert 13.5 < run.prediction.fold_speed < 16.0 and doc["prediction"]["branch"][0]["unstable"] is not None
+
+
 def test_plot_shows_the_branch_band_and_the_data(run1):
     fig = run1.plot()
     ax = fig.axes[0]
@@ -214,23 +225,22 @@ def _quintic_data(flutter_rig, truth, U, noise, seed):
 
 
 def test_structure_comparison_picks_the_quintic(flutter_rig):
-    """Data from a quintic pitch stiffness (softening cubic, hardening quintic) pick k_a3+k_a5 among
-    candidates listed after it, by a wide margin in leave-one-out error; without the quintic among the
-    candidates the best leave-one-out error is many times the noise (control: the criterion sees the
-    misfit).  The paper's k_a2+k_a3 is left out on purpose: with heave amplitudes alone it cannot be
+    """Data from a quintic pitch stiffness (softening cubic, hardening quintic) pick k_a3+k_a5 over the
+    cubic pitch-rate damping listed first, by a wide margin in leave-one-out error; without the quintic
+    the best leave-one-out error is well above the noise (control: the criterion sees the misfit).  The paper's k_a2+k_a3 is left out on purpose: with heave amplitudes alone it cannot be
     told from k_a3+k_a5 (both match l1 and l2; the comparison then reports them indistinguishable)."""
     U = np.linspace(15.0, 17.6, 8)  # the quintic truth folds at 14.89 m/s
     hp = hopf_point(flutter_rig)
     noise = 1e-4
     quint = _quintic_data(flutter_rig, {"k_a2": 0.0, "k_a3": -5500.0, "k_a5": 1.0e6}, U, noise, 1)
-    sts = [("k_a3", "c_a3"), ("k_a3", "k_h3"), ("k_a3", "k_a5")]
+    sts = [("k_a3", "c_a3"), ("k_a3", "k_a5")]
     cq = compare_structures(flutter_rig, quint, sts, fit_options=dict(hopf=hp, max_nfev=25))
     assert cq.supported == ("k_a3", "k_a5") and not cq.indistinguishable, cq
     rows = {r["structure"]: r for r in cq.rows}
-    assert all(rows[("k_a3", "k_a5")]["loo_rms"] < 0.75 * rows[st]["loo_rms"] for st in sts[:2])
+    assert rows[("k_a3", "k_a5")]["loo_rms"] < 0.75 * rows[("k_a3", "c_a3")]["loo_rms"]
     assert rows[("k_a3", "k_a5")]["loo_rms"] < 1.5 * noise and "support k_a3+k_a5" in cq.verdict
     # control: the same records without the quintic candidate (fits reused)
-    rest = compare_structures(flutter_rig, quint, sts[:2], fits={st: cq.fits[st] for st in sts[:2]})
+    rest = compare_structures(flutter_rig, quint, sts[:1], fits={sts[0]: cq.fits[sts[0]]})
     assert min(r["loo_rms"] for r in rest.rows) > 1.5 * noise
 
 

@@ -35,8 +35,8 @@ Jacobian (:mod:`.lsq`), and profile-likelihood intervals: the coefficient's valu
 profile ``min_{others} RSS`` stays below ``RSS_min + k^2 s^2`` with ``s^2 = RSS_min / (M - p)``
 (``k = 2``: the level of the delta-method ``+- 2 sigma``, so the two agree for a linear model
 and differ by the nonlinearity; :meth:`BranchFit.profile_end`).  The fold's interval is the
-range of the fold over the ends of the coefficients' profiles (points on the boundary of that
-likelihood-ratio region).  With few records the two kinds differ a lot: on the rig's five
+range of the fold over points on the boundary of that likelihood-ratio region: the ends of the
+coefficients' profiles and the two points along the fold's delta-method extremal direction.  With few records the two kinds differ a lot: on the rig's five
 model-1 LCOs the delta method gives ``k_a2`` to +-10 %, while the profile reaches ``k_a2 = 0``.
 
 Symmetry: the rig is symmetric under ``(h, alpha, w) -> -(h, alpha, w)`` with the even-power
@@ -553,8 +553,8 @@ class BranchFit:
         """``RSS_min + k^2 s^2``: the likelihood-ratio region at the level of ``+- k sigma``."""
         return float(self.rss + k**2 * self.sigma**2)
 
-    def profile_end(self, name: str, sign: int, *, k: float = 2.0, max_points: int = 10, inner: int = 4,
-                    refine: int = 2):
+    def profile_end(self, name: str, sign: int, *, k: float = 2.0, max_points: int = 8, inner: int = 3,
+                    refine: int = 1, fixed: Sequence[str] = ()):
         """One end of the profile-likelihood interval of coefficient ``name`` (``sign`` -1 or +1).
 
         Marches ``theta_name = t`` away from the estimate and minimises the RSS over the other
@@ -567,9 +567,10 @@ class BranchFit:
 
         Returns ``(end, theta_at_end, how)`` with ``how`` ``"crossing"``, ``"symmetry"`` (reached 0)
         or ``"unbounded"`` (no crossing within ``max_points`` or 50 standard deviations: ``+-inf``).
+        ``fixed`` names coefficients held at the estimate (a conditional profile).
         """
         i = self.names.index(name)
-        o = [j for j in range(len(self.names)) if j != i]
+        o = [j for j in range(len(self.names)) if j != i and self.names[j] not in fixed]
         thr = self.threshold(k)
         qstar = math.sqrt(max(thr - self.rss, 0.0))
         sd = float(self.stderr[i]) if math.isfinite(self.stderr[i]) and self.stderr[i] > 0 else float(self.scales[i])
@@ -647,7 +648,7 @@ class BranchFit:
                     t = 0.0
                 th, rss, converged = inner_min(t)
                 q = math.sqrt(max(rss - self.rss, 0.0))
-                if q >= qstar and not converged and attempt < 3:
+                if q >= qstar and not converged and attempt < 2:
                     step *= 0.5  # an inner solve that failed is no evidence of a crossing: shorter step
                     continue
                 break
@@ -707,6 +708,29 @@ class BranchFit:
                 break
         return th, r
 
+    def boundary_along(self, d, *, k: float = 2.0, max_iter: int = 6):
+        """The point ``theta_hat + s d`` (``s > 0``) where the RSS reaches :meth:`threshold` (secant on
+        ``sqrt(RSS - RSS_min)``, from the linearised crossing); ``None`` if not found."""
+        d = np.asarray(d, dtype=float)
+        thr = self.threshold(k)
+        qstar = math.sqrt(max(thr - self.rss, 0.0))
+        J = np.asarray(self.jacobian, dtype=float)
+        lin = float(np.linalg.norm(J @ d))
+        if not lin > 0:
+            return None
+        s0, q0 = 0.0, 0.0
+        s1 = qstar / lin  # where the linearised residual reaches the threshold
+        for _ in range(max_iter):
+            r = self.residuals(self.estimate + s1 * d)
+            q1 = math.sqrt(max(float(r @ r) - self.rss, 0.0))
+            if abs(q1 - qstar) <= 0.03 * qstar:
+                return self.estimate + s1 * d
+            s_new = s0 + (qstar - q0) * (s1 - s0) / (q1 - q0) if q1 != q0 else 2 * s1
+            if q1 < qstar:
+                s0, q0 = s1, q1
+            s1 = float(np.clip(s_new, 0.25 * s1, 4 * s1)) if s_new > 0 else 0.5 * s1
+        return self.estimate + s1 * d
+
     def _steps(self) -> np.ndarray:
         """Finite-difference steps: 0.05 standard deviations, at most 1e-3 of the coefficient's scale."""
         sd = np.where(np.isfinite(self.stderr) & (self.stderr > 0), self.stderr, np.inf)
@@ -752,13 +776,15 @@ class BranchFit:
         quad = [n for n in self.names if any(x.name == n for x in self.band.symbols) and self.band.coefficient(n, 2) != 0]
         return tuple(quad[:1])
 
-    def with_profile(self, k: float = 2.0, names: Sequence[str] | None = None, progress=None) -> "BranchFit":
-        """A copy with profile-likelihood intervals of the coefficients at ``+- k sigma`` (:meth:`profile_end`)."""
+    def with_profile(self, k: float = 2.0, names: Sequence[str] | None = None, progress=None,
+                     fixed: Sequence[str] = ()) -> "BranchFit":
+        """A copy with profile-likelihood intervals of the coefficients at ``+- k sigma`` (:meth:`profile_end`;
+        ``fixed``: coefficients held at the estimate, e.g. a jointly fitted calibration factor)."""
         report = _reporter(progress)
         prof, pts = dict(self.profile), dict(self.profile_points)
         for n in (names or self.names):
-            lo, th_lo, how_lo = self.profile_end(n, -1, k=k)
-            hi, th_hi, how_hi = self.profile_end(n, +1, k=k)
+            lo, th_lo, how_lo = self.profile_end(n, -1, k=k, fixed=fixed)
+            hi, th_hi, how_hi = self.profile_end(n, +1, k=k, fixed=fixed)
             prof[n] = (lo, hi)
             pts[n] = (th_lo, th_hi, how_lo, how_hi)
             note = " (lower end at the symmetry point 0: the sign is not identifiable)" if how_lo == "symmetry" else ""
@@ -1182,9 +1208,11 @@ def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2
     a ``calibration`` (:class:`~normalform.identify.Calibration`) the factor's variance is added
     through the total derivative ``dq/dc + dq/dtheta dtheta/dc``, ``dtheta/dc = -(J^T J)^+ J^T dr/dc``
     (the fit re-solved for a changed factor, to first order).  With ``profile`` the fold's
-    likelihood-ratio interval is computed too: the fold evaluated at the ends of the coefficients'
-    profile intervals (:meth:`BranchFit.with_profile` first), points on the boundary of the
-    likelihood-ratio region, widened by the calibration's contribution in quadrature.
+    likelihood-ratio interval is computed too: the range of the fold over points on the boundary of
+    the likelihood-ratio region, the ends of the coefficients' profile intervals
+    (:meth:`BranchFit.with_profile` first) and the two points along the delta method's extremal
+    direction of the fold (:meth:`BranchFit.boundary_along`), widened by the calibration's
+    contribution in quadrature.
     """
     report = _reporter(progress)
     fwd = fit.forward
@@ -1247,13 +1275,17 @@ def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2
     fold_prof = None
     if profile and fit.profile_points:
         folds = [v0[0]]
-        for n_, (th_lo, th_hi, *_rest) in fit.profile_points.items():
-            for th in (th_lo, th_hi):
-                if th is None:
-                    folds.append(math.nan)
-                else:
-                    qe = fwd.full(th, [], scale=s, extra=fit.extra or None)  # the fold only: no orbits located
-                    folds.append(qe.fold_speed / s)
+        ends = [th for (th_lo, th_hi, *_rest) in fit.profile_points.values() for th in (th_lo, th_hi)]
+        if np.all(np.isfinite(G[0])):  # and where the linearised fold is extremal on the region's boundary
+            d = fit.covariance @ G[0]
+            for sgn in (-1, 1):
+                ends.append(fit.boundary_along(sgn * d, k=k))
+        for th in ends:
+            if th is None:
+                folds.append(math.nan)
+            else:
+                qe = fwd.full(th, [], scale=s, extra=fit.extra or None)  # the fold only: no orbits located
+                folds.append(qe.fold_speed / s)
         folds = np.array(folds)
         if np.any(np.isnan(folds[1:])):
             lo, hi = -math.inf, math.inf  # an unbounded coefficient profile (or no fold there): not bounded

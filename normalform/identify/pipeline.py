@@ -84,6 +84,7 @@ class IdentificationRun:
     joint_covariance: np.ndarray = field(repr=False)
     timings: Mapping = field(repr=False, default_factory=dict)
     sources: tuple = field(repr=False, default=())
+    fit_forward: str = field(repr=False, default="continuation")
 
     @property
     def structure(self) -> tuple:
@@ -138,6 +139,7 @@ class IdentificationRun:
             nl["parameters"][n]["stderr_fit"] = nl["parameters"][n]["stderr"]
             nl["parameters"][n]["stderr"] = _f(sd[i])
         nl["covariance"] = self.nonlinear_covariance.tolist()
+        nl["forward"] = self.fit_forward
         if len(structure) < len(self.fit.names):
             nl["fitted_with"] = [n for n in self.fit.names if n not in structure]
         pr = self.prediction
@@ -146,6 +148,8 @@ class IdentificationRun:
                 "amplitude": float(pr.fold_amplitude), "amplitude_stderr": _f(pr.fold_amplitude_std)}
         if pr.fold_profile is not None:
             fold["profile"] = {"lower": _f(pr.fold_profile[0]), "upper": _f(pr.fold_profile[1])}
+        if self.fit.profile and self.calibration.joint_std is not None:
+            nl["profile_note"] = f"profile-likelihood intervals conditional on the identified {self.calibration.parameter}"
         doc = {
             "linear": linear,
             "calibration": self.calibration.to_dict(),
@@ -262,7 +266,7 @@ class IdentificationRun:
                   f"flutter-speed calibration {cal.method}"
                   + (f" ({cal.parameter} x {cal.factor:.6g})" if cal.parameter else "")
                   + f" to the CBC flutter speed {cal.flutter_cbc.speed:.5g} +- {cal.flutter_cbc.speed_std:.2g} m/s; "
-                  f"{self.fit.forward.kind} fit of {', '.join(self.fit.names)} to {self.measurements.n} unstable LCOs "
+                  f"{self.fit_forward} fit of {', '.join(self.fit.names)} to {self.measurements.n} unstable LCOs "
                   f"({self.measurements.column})"
                   + (f", {', '.join(self.fit.fixed)} held at 0" if self.fit.fixed else "")
                   + "; covariance by the delta method (linear, calibration and LCO noise independent)")
@@ -365,13 +369,16 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     times["calibration"] = time.perf_counter() - t1
     # 3. nonlinear fit
     t1 = time.perf_counter()
-    joint = cal.method == "aero-factor"
+    # the aero factor is fitted with the coefficients when the forward model is continuation; a
+    # normal-form kernel would be rebuilt for every factor, so it keeps the Fig. 8 match
+    joint = cal.method == "aero-factor" and forward == "continuation"
     fit = fit_lco_branch(cal.model, meas, tuple(structure), scale=cal.scale, hopf=cal.hopf, forward=forward, order=order,
                          max_nfev=max_nfev, calibrate=cal.parameter if joint else None,
                          prior=(hpe.value, hpe.value_std_hac) if joint else None, progress=progress)
     if joint:
         cal = joint_calibration(cal, fit)
         report({"stage": "calibration", "message": cal.decision})
+    fit_forward = fit.forward.kind
     if forward != "continuation":  # the branch is predicted by continuation: refit nothing, switch the forward
         from .branchfit import BranchForward
         from dataclasses import replace
@@ -380,7 +387,9 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     times["nonlinear"] = time.perf_counter() - t1
     if profile:
         t1 = time.perf_counter()
-        fit = fit.with_profile(K_SIGMA, names=tuple(structure), progress=progress)
+        # conditional on a jointly fitted calibration factor: its uncertainty is the prior's, in the bands
+        fit = fit.with_profile(K_SIGMA, names=tuple(structure), fixed=(cal.parameter,) if joint else (),
+                               progress=progress)
         times["profile"] = time.perf_counter() - t1
     # 4. prediction
     t1 = time.perf_counter()
@@ -422,7 +431,8 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     run = IdentificationRun(model=base, linear=lin, linear_hopf=hpe, flutter=fl, calibration=cal, fit=fit, prediction=pred,
                             comparison=comp, measurements=meas, stable_measurements=stable, record=rec,
                             nonlinear_covariance=cov_nl, identified_model=ident, joint_names=tuple(joint_names),
-                            joint_covariance=joint_cov, timings={k: float(v) for k, v in times.items()}, sources=sources)
+                            joint_covariance=joint_cov, timings={k: float(v) for k, v in times.items()}, sources=sources,
+                            fit_forward=fit_forward)
     report({"stage": "done", "message": repr(run)})
     return run
 
