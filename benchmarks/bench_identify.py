@@ -18,7 +18,7 @@ Run from the repository root:
 3. Timing: normal-form-kernel fit vs continuation-based fit of (k_a2, k_a3) on the real LCO data.
 4. The robust continuation-based fit of issue 13 (``fit_lco_branch``: order-3 band multi-start,
    protected evaluations, the aero factor fitted with k_a2, k_a3 under the free-decay flutter-speed
-   prior) on 5 LCOs (model 1, shipped) and 7 LCOs (the simulated second configuration,
+   prior) on 5 LCOs (model 1, shipped) and 6 LCOs (the simulated second configuration,
    tests/data/flutter_config2): wall time, continuation runs and time per run, against the old
    continuation fit from the same linear model (which does not start: the issue's failure); and the
    whole pipeline ``identify_run`` with and without the profile-likelihood intervals.
@@ -226,9 +226,9 @@ def robust_fit_timing():
     print("== 4. robust continuation-based fit (issue 13): aero factor + k_a2 + k_a3, free-decay prior")
     model = load_model(ROOT / "models" / "flutter_rig.py")
     c2 = ROOT / "tests" / "data" / "flutter_config2"
-    cases = [("model 1 (shipped, 5 LCOs)", DATA / "free_decay_model1.csv", DATA / "lco_unstable_model1.csv", None)]
+    cases = [("model 1 (shipped)", DATA / "free_decay_model1.csv", DATA / "lco_unstable_model1.csv", None)]
     if (c2 / "lco_config2.csv").exists():
-        cases.append(("config 2 (simulated, 7 LCOs)", c2 / "free_decay_config2.csv", c2 / "lco_config2.csv",
+        cases.append(("config 2 (simulated)", c2 / "free_decay_config2.csv", c2 / "lco_config2.csv",
                       "config2_synthetic"))
     for label, fd, lco, conf in cases:
         rec = load_free_decay(fd, segment="auto", configuration=conf)
@@ -242,7 +242,7 @@ def robust_fit_timing():
                            prior=(hp.value, hp.value_std_hac))
         el = time.perf_counter() - t0
         fw = f.forward
-        print(f"  {label}: fit in {el:.1f} s ({'under' if el < 30 else 'OVER'} 30 s), {fw.calls} continuation runs, "
+        print(f"  {label}, {meas.n} LCOs: fit in {el:.1f} s ({'under' if el < 30 else 'OVER'} 30 s), {fw.calls} continuation runs, "
               f"{fw.time / max(fw.calls, 1):.2f} s per run; start {f.start_method}")
         print("    " + f.table().replace("\n", "\n    "))
         t0 = time.perf_counter()
