@@ -8,7 +8,6 @@ control that shows the check can fail.  The end-to-end runs are in test_identify
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import replace
 from pathlib import Path

@@ -42,7 +42,7 @@ import sympy as sp
 
 from ..errors import ConvergenceError, DataError, DegenerateError, ModelError, ParameterError
 from ..kernels import compile_expressions, system_kernels
-from ..linear import CONVENTION, hopf_point, parameter_vector
+from ..linear import CONVENTION, parameter_vector
 from .data import FreeDecayRecord, free_decay_record
 from .lsq import scaled_gauss_newton
 

@@ -27,7 +27,6 @@ heave first harmonic (the quantity of the data's ``heave_amp_cbc_m``), bands at 
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path

@@ -33,7 +33,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import sympy as sp
 
-from ..errors import ConvergenceError, DataError, ModelError, NormalFormError, ParameterError
+from ..errors import ConvergenceError, ModelError, NormalFormError, ParameterError
 
 __all__ = ["Term", "CATALOGUE", "parse_term", "nonlinear_parameters", "augment_model", "StructureComparison",
            "compare_structures", "DEFAULT_STRUCTURES"]
