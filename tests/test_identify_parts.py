@@ -402,19 +402,16 @@ def _cli(capsys, *argv):
 def test_cli_bad_inputs_are_one_line_errors(capsys, tmp_path):
     rig = str(ROOT / "models" / "flutter_rig.py")
     fd, lco = str(DATA / "free_decay_model1.csv"), str(DATA / "lco_unstable_model1.csv")
-    with pytest.raises(SystemExit, match="--output-model"):
-        main(["identify", "run", rig, "--free-decay", fd, "--lco", lco, "--output-model", str(tmp_path / "m.json")])
-    with pytest.raises(SystemExit, match="folder"):
-        main(["identify", "run", rig, "--free-decay", fd, "--lco", lco, "--plot", str(tmp_path / "no" / "p.png")])
-    with pytest.raises(SystemExit, match="--predict-at"):
-        main(["identify", "run", rig, "--free-decay", fd, "--lco", lco, "--predict-at", "15,fast"])
-    with pytest.raises(SystemExit, match="--free 'k_q'"):
-        main(["identify", "run", rig, "--free-decay", fd, "--lco", lco, "--free", "k_q"])
-    code, out = _cli(capsys, "identify", "run", rig, "--free-decay", fd, "--lco", lco, "--configuration", "model1")
-    assert code == 2 and "no column 'rig_configuration'" in out.err and "Traceback" not in out.err
-    assert len(out.err.strip().splitlines()) == 1
-    code, out = _cli(capsys, "identify", "run", rig, "--free-decay", fd, "--lco", lco, "--branch", "unstable")
-    assert code == 2 and "no column 'branch'" in out.err
+    base = ["identify", "run", rig, "--free-decay", fd, "--lco", lco, "--quiet"]
+    for extra, text in ((["--output-model", str(tmp_path / "m.json")], "--output-model"),
+                        (["--plot", str(tmp_path / "no" / "p.png")], "--plot"),
+                        (["--predict-at", "15,fast"], "--predict-at"),
+                        (["--free", "k_q"], "--free"),
+                        (["--configuration", "model1"], "no column 'rig_configuration'"),
+                        (["--branch", "unstable"], "no column 'branch'")):
+        code, out = _cli(capsys, *base, *extra)
+        assert code == 2 and text in out.err and "Traceback" not in out.err, (extra, out.err)
+        assert len(out.err.strip().splitlines()) == 1
     # LCOs above the model's flutter speed (model-1 free decay, the second configuration's LCOs)
     code, out = _cli(capsys, "identify", "run", rig, "--free-decay", fd, "--lco", str(CONFIG2 / "lco_config2.csv"),
                      "--calibration", "none", "--quiet")

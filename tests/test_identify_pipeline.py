@@ -103,7 +103,7 @@ def test_model1_prediction_is_at_the_speed_not_a_grid_point(run1):
     an independent continuation of the identified model (default, finer mesh) agrees; the nearest
     measured speed's values do not."""
     sysm = run1.identified_model
-    br = continue_from_hopf(sysm, hopf_bracket=(10, 30), to=run1.prediction.hopf_speed + 0.5, values=[16.0])
+    br = continue_from_hopf(sysm, hopf_bracket=(10, 30), window=(10.0, run1.prediction.hopf_speed + 0.5), values=[16.0])
     j = br.state_index("h")
     got = {("stable" if br.stable[p.index] else "unstable"): br.harmonics[p.index, j] for p in br.special("UZ")}
     for kind in ("unstable", "stable"):
@@ -273,7 +273,7 @@ def truth2():
         pytest.skip("tests/data/flutter_config2 not generated")
     sysm = load_model(MODEL).with_defaults(**TRUTH2["parameters"])
     speeds = sorted({float(u) for u in TRUTH2["speeds"]})
-    br = continue_from_hopf(sysm, hopf_bracket=(20, 30), to=27.0, values=speeds)  # default, finer mesh
+    br = continue_from_hopf(sysm, hopf_bracket=(20, 30), window=(15.0, 27.0), values=speeds)  # default, finer mesh
     j = br.state_index("h")
     stable = {p.value: br.harmonics[p.index, j] for p in br.special("UZ") if br.stable[p.index]}
     return {"hopf": br.hopf.value, "stable": {u: stable[u] for u in speeds}}

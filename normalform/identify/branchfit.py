@@ -205,7 +205,8 @@ class BranchForward:
         hp = self.hopf_for(ex)
         return replace(hp, parameter_values={**dict(hp.parameter_values), **nl})
 
-    def _continue(self, theta, to, values, bracket, extra, max_steps):
+    def _continue(self, theta, window, values, extra, max_steps):
+        """One protected run in the parameter ``window`` (it stops, complete, at either end)."""
         from ..continuation import ContinuationError, continue_from_hopf
 
         t0 = time.perf_counter()
@@ -213,7 +214,7 @@ class BranchForward:
         msg = ""
         try:
             hp = self._start(theta, extra)
-            br = continue_from_hopf(self.model, hp, to=to, values=tuple(float(v) for v in values), bracket=bracket,
+            br = continue_from_hopf(self.model, hp, window=window, values=tuple(float(v) for v in values),
                                     max_steps=max_steps, **self.settings)
         except ContinuationError as exc:
             br, msg = exc.branch, str(exc)
@@ -236,8 +237,8 @@ class BranchForward:
             return LCOEvaluation(U, np.full(U.size, np.nan), hopf_speed=Uf, ok=True,
                                  message="every speed is at or above the flutter speed")
         target = float(inside.min()) - 0.02 * max(1.0, float(np.ptp(inside)))
-        br, msg = self._continue(theta, target, np.unique(inside), (min(target - 3.0, 0.5 * Uf), Uf + 1.0), extra,
-                                 self.settings.get("max_steps", 150))
+        # window [target, U_f]: down to below the slowest LCO, or through a fold and back up to U_f
+        br, msg = self._continue(theta, (target, Uf), np.unique(inside), extra, self.settings.get("max_steps", 150))
         if br is None or len(br) < 2:
             return LCOEvaluation(U, np.full(U.size, np.nan), hopf_speed=Uf, ok=False, message=msg)
         j = br.state_index(self.state)
@@ -262,8 +263,9 @@ class BranchForward:
         hp = self.hopf_for(self._split(theta, extra)[1])
         Uf = float(hp.value)
         top = float(max(Uf, U.max() if U.size else Uf)) + 0.5 if to is None else float(to)
-        br, msg = self._continue(theta, top, np.unique(U), (0.3 * Uf, top + 1.0), extra,
-                                 self.settings.get("max_steps_full", 400))
+        low = min(0.3 * Uf, float(U.min()) - 1.0) if U.size else 0.3 * Uf
+        # window [low, top]: down from U_f through the fold and back up past the fastest speed
+        br, msg = self._continue(theta, (low, top), np.unique(U), extra, self.settings.get("max_steps_full", 400))
         nan = np.full(U.size, np.nan)
         if br is None or len(br) < 2:
             return BranchQuantities(U, nan, nan.copy(), math.nan, math.nan, Uf, None, msg)

@@ -43,14 +43,16 @@ heave_amp_cbc_m, frequency_cbc_hz[, rig_configuration, branch] (SI units; other 
 
 
 def _set(items) -> dict[str, float]:
-    import sympy as sp
+    from ..errors import ModelFileError
+    from ..expressions import parse_assignment  # data, never evaluated as Python
 
     out = {}
     for item in items or []:
-        if "=" not in item:
-            raise SystemExit(f"normalform: --set expects NAME=VALUE, got {item!r}")
-        k, v = item.split("=", 1)
-        out[k.strip()] = float(sp.sympify(v.strip()))
+        name, value = parse_assignment(item)
+        try:
+            out[name] = float(value)
+        except (TypeError, OverflowError):
+            raise ModelFileError(f"--set {name}: {value} is not a finite real number.") from None
     return out
 
 
@@ -62,7 +64,7 @@ def add_identify_command(subparsers) -> Any:
                                                "stiffness from measured LCOs (paper 001, Section 5)",
                               description=__doc__.split("\n\n")[0], epilog=EXAMPLES,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="identify_step", required=True)
+    sub = p.add_subparsers(dest="identify_step", required=True, metavar="STEP")
     run = sub.add_parser("run", help="free decay -> linear model -> flutter calibration -> nonlinear fit -> branch",
                          description="End-to-end identification of a rig configuration (paper 001, Section 5).",
                          epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -134,10 +136,11 @@ def add_identify_command(subparsers) -> Any:
 
 
 def _emit(doc, args):
+    from ..cli_support import write_text
+
     text = json.dumps(doc, indent=2, default=lambda o: None if isinstance(o, float) and not math.isfinite(o) else str(o))
     if args.output:
-        with open(args.output, "w") as fh:
-            fh.write(text + "\n")
+        write_text(args.output, text)
         print(f"wrote {args.output}", file=sys.stderr)
     else:
         sys.stdout.write(text + "\n")
@@ -151,14 +154,27 @@ def run_identify(args) -> int | None:
     """Run ``normalform identify``; ``None`` if ``args`` is another command."""
     if getattr(args, "command", None) != "identify":
         return None
+    from ..errors import OptionError, ParameterError
     from ..model import load_model
     from . import (authors_parametrisation, fit_free_decay, fit_lco_amplitudes, flutter_from_lcos, load_free_decay,
                    load_lco_measurements, paper_parametrisation, predict_branch)
 
+    from ..cli_support import check_arguments, check_assignments, save_figure
+
+    check_arguments(args)
+    if getattr(args, "w_a", None) is not None and not args.w_a > 0:
+        raise OptionError(f"--w-a {args.w_a}: the pitch frequency must be positive (rad/s).")
+    if getattr(args, "order", None) is not None and args.order < 3:
+        raise OptionError(f"--order {args.order}: the normal form starts at order 3; give --order 3, 5, ...")
+    if getattr(args, "plot", None) and args.identify_step == "nonlinear" and not args.branch:
+        raise OptionError("--plot draws the identified branch: add --branch.")
     if args.identify_step == "run":
         return _run_pipeline(args)
+    over = _set(args.set)  # checked before the model is loaded
     model = load_model(args.model)
-    over = _set(args.set)
+    for name in check_assignments(args.set):
+        if name not in model.parameter_names:
+            raise ParameterError(str(model._unknown_parameter(name, "--set")))
     if args.identify_step == "linear":
         if over:
             model = model.with_defaults(**over)
@@ -185,10 +201,7 @@ def run_identify(args) -> int | None:
                                                               hp.frequency_std_hz)}
             print(repr(fl), file=sys.stderr)
         if args.plot:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            fit.plot().savefig(args.plot, dpi=120, bbox_inches="tight")
+            save_figure(fit.plot(), args.plot, dpi=120, bbox_inches="tight")
         _emit(doc, args)
         return 0
     meas = load_lco_measurements(args.lco, column=args.column, configuration=args.configuration,
@@ -215,62 +228,53 @@ def run_identify(args) -> int | None:
                          "stable": [_finite(v) for v in bp.stable]}
         print(repr(bp), file=sys.stderr)
         if args.plot:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            bp.plot().savefig(args.plot, dpi=120, bbox_inches="tight")
+            save_figure(bp.plot(), args.plot, dpi=120, bbox_inches="tight")
     _emit(doc, args)
     return 0
 
 
 def _names(text, flag):
+    from ..errors import OptionError
+
     if text is None:
         return None
     names = [t.strip() for t in text.split(",") if t.strip()]
     if not names:
-        raise SystemExit(f"normalform: {flag} expects comma-separated names, got {text!r}")
+        raise OptionError(f"{flag} expects comma-separated names, got {text!r}.")
     return names
 
 
-def _writable(path, flag, suffixes=None):
-    from pathlib import Path
-
-    if path is None:
-        return
-    p = Path(path)
-    if suffixes and p.suffix not in suffixes:
-        raise SystemExit(f"normalform: {flag} {path!r}: the file must end in {' or '.join(suffixes)}")
-    if not p.parent.exists() or not p.parent.is_dir():
-        raise SystemExit(f"normalform: {flag} {path!r}: the folder {str(p.parent)!r} does not exist; create it first")
-    if p.exists() and p.is_dir():
-        raise SystemExit(f"normalform: {flag} {path!r} is a folder; give a file name")
-
-
 def _run_pipeline(args) -> int:
-    """``normalform identify run``: options validated before anything is computed."""
+    """``normalform identify run``: options validated before anything is computed (``--output`` and
+    ``--plot`` by :func:`~normalform.cli_support.check_arguments` already)."""
     from pathlib import Path
 
+    from ..cli_support import check_output, save_figure, write_text
+    from ..errors import OptionError, ParameterError
     from ..model import load_model
     from .pipeline import identify_run
 
-    for flag, path in (("--free-decay", args.free_decay), ("--lco", args.lco)):
-        if not Path(path).is_file():
-            raise SystemExit(f"normalform: {flag} {path!r}: no such file")
-    _writable(args.output_model, "--output-model", (".toml",))
-    _writable(args.plot, "--plot", (".png", ".pdf", ".svg", ".jpg"))
-    _writable(args.output, "--output")
+    for flag, path in (("--free-decay", args.free_decay), ("--lco", args.lco), ("--records", args.records)):
+        if path is not None and not Path(path).is_file():
+            raise OptionError(f"{flag} {path!r}: no such file.")
+    if args.output_model is not None:
+        if Path(args.output_model).suffix != ".toml":
+            raise OptionError(f"--output-model {args.output_model!r}: identified models are TOML files; give a name "
+                              f"ending in .toml.")
+        check_output(args.output_model, "--output-model", inputs=[args.model, args.free_decay, args.lco])
+        outs = [str(x) for x in (args.output, args.plot) if x]
+        if str(args.output_model) in outs:
+            raise OptionError(f"--output-model and --output/--plot name the same file {args.output_model!r}.")
     speeds = None
     if args.predict_at:
         try:
             speeds = [float(x) for x in args.predict_at.split(",") if x.strip()]
         except ValueError:
-            raise SystemExit(f"normalform: --predict-at expects comma-separated speeds in m/s, got {args.predict_at!r}") from None
-        if not speeds or any(not (u > 0) for u in speeds):
-            raise SystemExit(f"normalform: --predict-at needs positive speeds (m/s), got {args.predict_at!r}")
-    if args.bracket is not None and not args.bracket[0] < args.bracket[1]:
-        raise SystemExit(f"normalform: --bracket LO HI needs LO < HI, got {args.bracket}")
-    if args.order < 3 or args.order % 2 == 0:
-        raise SystemExit(f"normalform: --order must be odd and at least 3, got {args.order}")
+            raise OptionError(f"--predict-at expects comma-separated speeds in m/s, got {args.predict_at!r}.") from None
+        if not speeds or any(not (u > 0) or u != u or u == float("inf") for u in speeds):
+            raise OptionError(f"--predict-at needs positive finite speeds (m/s), got {args.predict_at!r}.")
+    if args.order % 2 == 0:
+        raise OptionError(f"--order {args.order}: the normal form's orders are odd (3, 5, 7, ...).")
     structure = _names(args.structure, "--structure")
     compare = None
     if args.compare:
@@ -280,8 +284,7 @@ def _run_pipeline(args) -> int:
     free = _names(args.free, "--free")
     for n in free or []:
         if n not in model.parameter_names:
-            raise SystemExit(f"normalform: --free {n!r} is not a parameter of {model.name!r}; its parameters are "
-                             f"{list(model.parameter_names)}")
+            raise ParameterError(str(model._unknown_parameter(n, "--free")))
     progress = None if args.quiet else (lambda d: print(f"[identify] {d.get('stage', '')}: {d['message']}",
                                                        file=sys.stderr, flush=True))
     run = identify_run(model, args.free_decay, args.lco, configuration=args.configuration, free=free,
@@ -292,15 +295,12 @@ def _run_pipeline(args) -> int:
         run.write_model(args.output_model)
         print(f"wrote {args.output_model}", file=sys.stderr)
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        run.plot().savefig(args.plot, dpi=120, bbox_inches="tight")
+        save_figure(run.plot(), args.plot, dpi=120, bbox_inches="tight")
         print(f"wrote {args.plot}", file=sys.stderr)
     if args.format == "md":
         text = run.to_markdown()
         if args.output:
-            Path(args.output).write_text(text)
+            write_text(args.output, text)
             print(f"wrote {args.output}", file=sys.stderr)
         else:
             sys.stdout.write(text)

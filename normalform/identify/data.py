@@ -17,7 +17,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import DataError
+from ..errors import DataError, OptionError
 
 __all__ = [
     "FreeDecayRecord",
@@ -236,7 +236,7 @@ def _zero_reference(t, y, header_meta, zero, where, tail: float = 0.1):
                             f"its peak, so it cannot serve as the zero reference; give zero= values, or zero='none' "
                             f"for data already about the equilibrium.")
         return z, f"mean of the last {m} samples (t >= {t[-m]:.6g} s)"
-    raise DataError(f"zero must be 'auto', 'tail', 'none' or numbers per channel, got {zero!r}.")
+    raise OptionError(f"zero must be 'auto', 'tail', 'none' or numbers per channel, got {zero!r}.")
 
 
 def _filter_configuration(header, rows, configuration, where, column="rig_configuration"):
@@ -322,7 +322,7 @@ def load_free_decay(path: str | Path, records: str | Path | None = None, *, segm
         raise DataError(f"{where}: wind speed {wind} m/s; the linear grey-box fit (5.7)-(5.10) is for a "
                         f"zero-wind free decay.")
     if segment not in ("id", "auto", "detect", None):
-        raise DataError(f"segment must be 'id', 'auto', 'detect' or None, got {segment!r}.")
+        raise OptionError(f"segment must be 'id', 'auto', 'detect' or None, got {segment!r}.")
     z0, how = _zero_reference(t, y, meta, zero, where) if np.all(np.isfinite(y)) else (np.zeros(y.shape[1]), "none")
     y = y - z0
     sel_info: dict = {"zero_reference": {"value": dict(zip(columns.values(), map(float, z0))), "method": how}}
@@ -448,7 +448,7 @@ def load_lco_measurements(path: str | Path, *, column: str = "heave_amp_cbc_m",
     if branch is not None or "branch" in header:
         want = "unstable" if branch is None else branch
         if want not in ("unstable", "stable"):
-            raise DataError(f"branch must be 'unstable' or 'stable', got {want!r}.")
+            raise OptionError(f"branch must be 'unstable' or 'stable', got {want!r}.")
         if "branch" not in header:
             raise DataError(f"{where}: no column 'branch', so the {want} LCOs cannot be selected; the file is taken "
                             f"as unstable LCOs only when no branch filter is asked for (drop --branch).")
