@@ -7,7 +7,9 @@ prints one line with a hint to rerun with ``--debug`` and exits with status 1; a
 is shown only with ``--debug``.  Options and output paths are checked before any
 computation (:mod:`normalform.cli_support`).  A run whose requested result was not
 computed (a normal form at a double Hopf point, a continuation stopped early) exits with
-status 2 and says why, after writing what was computed (which says it is partial).
+status 2 and says why, after writing what was computed (which says it is partial).  ``report`` exits with status 3 when a built-in check fails (the
+certificate against the model's f, or the cross-check by the invariant formulas): the report
+is still written, and stderr names the paths that disagree and by how much.
 """
 
 from __future__ import annotations
@@ -196,8 +198,15 @@ def _run_report(args) -> int:
     if missing:
         where = f" (the report in {args.output} says so too)" if args.output else ""
         print(f"normalform: error: {'; '.join(missing)}{where}", file=sys.stderr)
+    from .report import check_failures
+
+    failures = check_failures(report.document)
+    for msg in failures:
+        print(f"normalform: error: {msg}; the coefficients above cannot be trusted (see 'checks' in --format json)",
+              file=sys.stderr)
+    if missing:
         return 2
-    return 0
+    return 3 if failures else 0
 
 
 def _report_options(args) -> dict:

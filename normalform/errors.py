@@ -45,6 +45,9 @@ __all__ = [
     "ClusterError",
     "WrongSideError",
     "CurveError",
+    "UnsupportedFunctionError",
+    "ValidityWarning",
+    "CrossCheckWarning",
 ]
 
 
@@ -197,6 +200,18 @@ class CurveError(ConvergenceError):
     def __init__(self, message: str, curve=None):
         super().__init__(message)
         self.curve = curve
+
+
+class UnsupportedFunctionError(ModelError):
+    """The right-hand side uses a function the Taylor (jet) expansion cannot expand."""
+
+
+class ValidityWarning(UserWarning):
+    """A result holds only in a small neighbourhood (near-resonance, weakly damped modes)."""
+
+
+class CrossCheckWarning(UserWarning):
+    """Two independent computations of the same coefficient disagree, or a certificate failed."""
 
 
 # ---------------------------------------------------------------------- identification (issue 13)
