@@ -135,6 +135,11 @@ def test_identified_model_file_is_accepted(run1, tmp_path, capsys):
     m = load_model(path)
     for n, v in zip(ident.names, ident.values):
         assert float(m.defaults[n]) == v
+    pytest.importorskip("pandas")
+    from normalform.sweep.uncertainty import read_identified_model  # the reader of `normalform sweep --distribution`
+
+    other = read_identified_model(path)
+    assert other.parameters == ident.names and np.allclose(other.covariance, C)
     assert abs(hopf_point(m).value - run1.calibration.flutter_speed) < 1e-6
     assert main(["report", str(path), "--order", "3", "--format", "json", "-o", str(tmp_path / "r.json")]) == 0
     rep = json.loads((tmp_path / "r.json").read_text())

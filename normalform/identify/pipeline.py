@@ -264,7 +264,9 @@ class IdentificationRun:
                   f"fit of {', '.join(lin.greybox.par.free)} and the initial state, Newey-West covariance; "
                   f"flutter-speed calibration {cal.method}"
                   + (f" ({cal.parameter} x {cal.factor:.6g})" if cal.parameter else "")
-                  + f" to the CBC flutter speed {cal.flutter_cbc.speed:.5g} +- {cal.flutter_cbc.speed_std:.2g} m/s; "
+                  + (f", fitted with the nonlinear coefficients, the free-decay flutter speed a prior"
+                     if cal.joint_std is not None else "")
+                  + f" (CBC flutter speed, Fig. 8: {cal.flutter_cbc.speed:.5g} +- {cal.flutter_cbc.speed_std:.2g} m/s); "
                   f"{self.fit_forward} fit of {', '.join(self.fit.names)} to {self.measurements.n} unstable LCOs "
                   f"({self.measurements.column})"
                   + (f", {', '.join(self.fit.fixed)} held at 0" if self.fit.fixed else "")
