@@ -212,3 +212,16 @@ class ValidityWarning(UserWarning):
 
 class CrossCheckWarning(UserWarning):
     """Two independent computations of the same coefficient disagree, or a certificate failed."""
+
+
+# ---------------------------------------------------------------------- identification (issue 13)
+class FlutterSpeedMismatchError(DataError):
+    """Measured unstable LCOs lie at or above the model's flutter speed: the model cannot produce them
+    (calibrate the flutter speed, e.g. ``identify run --calibration aero-factor``)."""
+
+
+class InfeasibleStartError(ConvergenceError):
+    """No start of a fit (multi-start or homotopy) gives a computable prediction of the data."""
+
+
+__all__ += ["FlutterSpeedMismatchError", "InfeasibleStartError"]
