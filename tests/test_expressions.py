@@ -584,5 +584,26 @@ def test_random_expressions_parse_as_parse_expr_does(text):
         with pytest.raises(ModelFileError):
             parse_expression(text, NAMES)
         return
+    if _choice_arguments(text) > expressions.MAX_CHOICES:  # the documented resource limit, counted independently
+        with pytest.raises(ModelFileError, match="Max, Min and Piecewise calls have more than"):
+            parse_expression(text, NAMES)
+        return
     assert sp.srepr(parse_expression(text, NAMES)) == sp.srepr(old)
     assert sp.srepr(_to_expr(text, NAMES, "test")) == sp.srepr(old_to_expr(text, NAMES))
+
+
+def _choice_arguments(text: str) -> int:
+    """Arguments of all Max/Min/Piecewise calls in ``text``, counted with the standard ``ast`` module."""
+    return sum(len(node.args) for node in ast.walk(ast.parse(text, mode="eval"))
+               if isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+               and node.func.id in ("Max", "Min", "Piecewise"))
+
+
+def test_choice_limit_counter_sees_nested_piecewise():
+    """The counter above against a hand count (negative control: under the limit it does not fire)."""
+    nested = ("Piecewise((Piecewise((x, x > x), (0, True)), x > Piecewise(((Piecewise((7., x > 1_000), (0, True)))"
+              " + (Piecewise((7., x > 1_000), (0, True))), x > 46), (0, True))), (0, True))")
+    assert _choice_arguments(nested) == 10 > expressions.MAX_CHOICES
+    with pytest.raises(ModelFileError, match="more than 8 arguments"):
+        parse_expression(nested, NAMES)
+    assert _choice_arguments("Max(x, 1) + Min(x, 2)") == 4
