@@ -80,6 +80,11 @@ def _float_column(header, rows, name, where) -> np.ndarray:
 class FreeDecayRecord:
     """A zero-wind free-decay record, validated.
 
+    The measured outputs ``y(k)`` of the discrete-time output-error model of paper 001,
+    (5.7): ``z(k+1) = A_Ts(theta) z(k)``, ``y(k) = C z(k) + w(k)``, sampled uniformly with
+    step ``Ts``.  Build one with :func:`free_decay_record` (arrays) or :func:`load_free_decay`
+    (a CSV file); both validate the data.
+
     Attributes
     ----------
     t : ndarray (N,)
@@ -92,13 +97,29 @@ class FreeDecayRecord:
         Sampling interval (s).
     wind_speed : float
         Wind speed of the record (m/s; 0 for a free decay).
-    name, source : str
+    name : str
+        Name of the record (the file's stem when read from a file).
+    source : str
+        The file it was read from (empty for arrays).
     meta : dict
         The row of ``free_decay_records.csv`` when it was given.
     selection : dict
         How the samples were chosen (:func:`load_free_decay`): ``segment`` (``"in_id_segment"``,
         ``"detected"`` or ``"all"``), ``start``/``end`` (s), ``release`` (s, when detected),
         ``zero_reference`` (the value subtracted per channel, and how it was obtained).
+
+    See Also
+    --------
+    free_decay_record, load_free_decay, fit_free_decay
+
+    Examples
+    --------
+    >>> from normalform import datasets
+    >>> rec = datasets.flutter_rig_free_decay()
+    >>> rec.n, rec.Ts, rec.outputs
+    (15001, 0.0002, ('h', 'alpha'))
+    >>> rec.selection["segment"]
+    'in_id_segment'
     """
 
     t: np.ndarray = field(repr=False)
@@ -113,14 +134,46 @@ class FreeDecayRecord:
 
     @property
     def n(self) -> int:
+        """Number of samples.
+
+        Returns
+        -------
+        int
+            ``len(t)``.
+        """
         return int(self.t.size)
 
     @property
     def duration(self) -> float:
+        """Length of the record, ``n * Ts`` (s).
+
+        Returns
+        -------
+        float
+            The duration in seconds.
+        """
         return float(self.n * self.Ts)
 
     def segment(self, start: float | None = None, duration: float | None = None) -> "FreeDecayRecord":
-        """The samples with ``start <= t < start + duration`` (times in s)."""
+        """The samples with ``start <= t < start + duration`` (times in s), as a new record.
+
+        Parameters
+        ----------
+        start : float, optional
+            First time kept (s); default the first sample.
+        duration : float, optional
+            Length kept (s); default to the end of the record.
+
+        Returns
+        -------
+        FreeDecayRecord
+            The validated sub-record (named ``name[start:end]``).
+
+        Raises
+        ------
+        DataError
+            The segment has fewer than 20 samples.
+        """
         t0 = self.t[0] if start is None else start
         t1 = self.t[-1] + self.Ts if duration is None else t0 + duration
         sel = (self.t >= t0 - 0.5 * self.Ts) & (self.t < t1 - 0.5 * self.Ts)
@@ -139,12 +192,62 @@ def free_decay_record(t, y, *, outputs: Sequence[str] = ("h", "alpha"), Ts: floa
                       selection: Mapping[str, Any] | None = None) -> FreeDecayRecord:
     """Validate arrays into a :class:`FreeDecayRecord`.
 
+    The checks are those the discrete-time model of paper 001, (5.7)-(5.8), needs: a uniform,
+    strictly increasing time axis (``A_Ts = exp(B Ts)`` holds for one step ``Ts``), finite
+    samples, enough of them, and magnitudes plausible in SI units.
+
+    Parameters
+    ----------
+    t : array_like (N,)
+        Time (s).
+    y : array_like (N,) or (N, n_out)
+        Measured outputs in SI units (m, rad), one column per entry of ``outputs``.
+    outputs : sequence of str, default ("h", "alpha")
+        The model state measured by each column.
+    Ts : float, optional
+        Stated sampling interval (s), checked against the time axis; default the median step.
+    wind_speed : float, default 0.0
+        Wind speed of the record (m/s).
+    name : str, default "free_decay"
+        Name used in messages and in the record.
+    source : str, default ""
+        Where the data came from.
+    meta : mapping, optional
+        Free-form description of the record (kept as ``meta``).
+    min_samples : int, default 20
+        Fewest samples accepted.
+    selection : mapping, optional
+        How the samples were chosen (kept as ``selection``).
+
+    Returns
+    -------
+    FreeDecayRecord
+        The validated record.
+
     Raises
     ------
     DataError
         NaN or infinite samples, fewer than ``min_samples`` samples, a non-uniform or
         non-increasing time axis, a time step that disagrees with ``Ts``, shapes that do not
         match ``outputs``, or a heave magnitude that is not plausible in metres.
+
+    See Also
+    --------
+    load_free_decay : the same from a CSV file.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from normalform.identify import free_decay_record
+    >>> t = np.arange(500) * 0.002
+    >>> y = np.column_stack([0.01 * np.exp(-t) * np.cos(15 * t), 0.02 * np.exp(-t) * np.cos(18 * t)])
+    >>> rec = free_decay_record(t, y)
+    >>> rec.n, round(rec.Ts, 6)
+    (500, 0.002)
+    >>> free_decay_record(t, 1e3 * y)  # heave in mm
+    Traceback (most recent call last):
+    ...
+    normalform.errors.DataError: free_decay: heave reaches 10, implausible in metres for this rig (< 0.5 m): is it in mm or volts? Convert to metres.
     """
     t = np.asarray(t, dtype=float).ravel()
     y = np.asarray(y, dtype=float)
@@ -193,13 +296,39 @@ def detect_segment(t, y, *, skip: float = 1.0, duration: float | None = 3.0) -> 
 
     The release is taken at the largest excursion of the first channel (heave), the time after
     which the record only decays; the segment starts ``skip`` seconds later (past the release
-    transient; the authors' choice for the rig is 1.0 s) and lasts ``duration`` seconds (3.0 s;
-    ``None``: to the end of the record).  Samples ``i0 <= k < i1``.
+    transient; the authors' choice for the rig is 1.0 s) and lasts ``duration`` seconds.
+    Samples ``i0 <= k < i1`` form the segment fitted by (5.10) of paper 001.
+
+    Parameters
+    ----------
+    t : array_like (N,)
+        Time (s), increasing.
+    y : array_like (N,) or (N, n_out)
+        Outputs; the first column (heave) locates the release.
+    skip : float, default 1.0
+        Time skipped after the release (s).
+    duration : float or None, default 3.0
+        Length of the segment (s); ``None``: to the end of the record.
+
+    Returns
+    -------
+    i0, i1 : int
+        First sample of the segment and one past its last.
+    t_release : float
+        Time of the release (s).
 
     Raises
     ------
     DataError
         The segment would be empty (record too short after the release).
+
+    Examples
+    --------
+    >>> from normalform import datasets
+    >>> from normalform.identify import detect_segment, load_free_decay
+    >>> rec = load_free_decay(datasets.path("flutter_rig", "free_decay_model1.csv"), segment=None)
+    >>> detect_segment(rec.t, rec.y)
+    (5382, 20382, 0.0766)
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -257,33 +386,67 @@ def load_free_decay(path: str | Path, records: str | Path | None = None, *, segm
                     columns: Mapping[str, str] | None = None, configuration: str | None = None,
                     zero: str | Sequence[float] | None = "auto", skip: float = 1.0,
                     duration: float | None = 3.0) -> FreeDecayRecord:
-    """Read a free-decay CSV (``t_s, heave_m, pitch_rad[, in_id_segment][, rig_configuration]``).
+    """Read and validate a free-decay CSV (``t_s, heave_m, pitch_rad[, in_id_segment][, rig_configuration]``).
+
+    The record is the data ``Z^N`` of the prediction-error fit of paper 001, (5.9)-(5.10)
+    (:func:`fit_free_decay`).  Column names carry the unit; other units are refused.
 
     Parameters
     ----------
-    path : CSV file of the time series.
-    records : CSV file describing the record (``free_decay_records.csv``), optional; gives
-        ``fs_hz``/``Ts_s`` (checked against the time axis) and ``wind_speed_m_s``. By
-        default ``free_decay_records.csv`` next to ``path`` is used if it exists.
-    segment : ``"id"`` (the rows with ``in_id_segment == 1``, the samples the authors'
-        identification used), ``"auto"`` (those rows where the column exists, otherwise the
+    path : str or Path
+        CSV file of the time series.
+    records : str or Path, optional
+        CSV file describing the record (``free_decay_records.csv``); gives ``fs_hz``/``Ts_s``
+        (checked against the time axis) and ``wind_speed_m_s``.  By default
+        ``free_decay_records.csv`` next to ``path`` is used if it exists.
+    segment : {"id", "auto", "detect", None}, default "id"
+        ``"id"``: the rows with ``in_id_segment == 1`` (the samples the authors'
+        identification used); ``"auto"``: those rows where the column exists, otherwise the
         segment detected after the release by :func:`detect_segment` with ``skip`` and
-        ``duration``), ``"detect"`` (always detected), or ``None`` (all rows).
-    columns : mapping column -> model state (default ``{"heave_m": "h", "pitch_rad": "alpha"}``).
-    configuration : keep only the rows with ``rig_configuration == configuration`` (the column
-        must exist in the CSV, or the record's row of ``records`` must name it).
-    zero : zero reference subtracted from each channel: ``"auto"`` (nothing when the records
-        file states the reference already applied, otherwise ``"tail"``), ``"tail"`` (mean of the
-        last 10 % of the whole record, which must have decayed; ``"auto"`` uses the data as recorded
-        when it has not), ``"none"``, or numbers.
-        The value and its origin are kept in ``record.selection``.
+        ``duration``; ``"detect"``: always detected; ``None``: all rows.
+    columns : mapping of str to str, optional
+        CSV column -> model state (default ``{"heave_m": "h", "pitch_rad": "alpha"}``).
+    configuration : str, optional
+        Keep only the rows with ``rig_configuration == configuration`` (the column must exist
+        in the CSV, or the record's row of ``records`` must name it).
+    zero : {"auto", "tail", "none"} or sequence of float or None, default "auto"
+        Zero reference subtracted from each channel: ``"auto"`` (nothing when the records file
+        states the reference already applied, otherwise ``"tail"``), ``"tail"`` (mean of the last
+        10 % of the whole record, which must have decayed; ``"auto"`` uses the data as recorded
+        when it has not), ``"none"`` or ``None`` (nothing), or numbers per channel.  The value
+        and its origin are kept in ``record.selection``.
+    skip : float, default 1.0
+        Time skipped after the release when the segment is detected (s).
+    duration : float or None, default 3.0
+        Length of a detected segment (s); ``None``: to the end.
+
+    Returns
+    -------
+    FreeDecayRecord
+        The validated record of the selected segment.
 
     Raises
     ------
     DataError
-        see :func:`free_decay_record`; also missing columns, columns in other units
+        See :func:`free_decay_record`; also a missing file or column, columns in other units
         (``heave_mm``, ``pitch_deg``...), a non-zero wind speed, an empty segment, a
         configuration filter on a file without ``rig_configuration``.
+    OptionError
+        ``segment`` or ``zero`` is not one of the accepted values.
+
+    See Also
+    --------
+    normalform.datasets.flutter_rig_free_decay : the shipped record, read by this function.
+
+    Examples
+    --------
+    >>> from normalform import datasets
+    >>> from normalform.identify import load_free_decay
+    >>> rec = load_free_decay(datasets.path("flutter_rig", "free_decay_model1.csv"))
+    >>> rec
+    FreeDecayRecord('free_decay_model1': 15001 samples, Ts = 0.0002 s, t = 1.2904..4.2904 s, outputs ['h', 'alpha'], U = 0 m/s)
+    >>> load_free_decay(datasets.path("flutter_rig", "free_decay_model1.csv"), segment="detect").selection["release"]
+    0.0766
     """
     path = Path(path)
     header, rows = _read_csv(path)
@@ -357,15 +520,42 @@ def load_free_decay(path: str | Path, records: str | Path | None = None, *, segm
 class LCOMeasurements:
     """Measured (unstable) LCOs: one row per CBC record.
 
+    The data ``(v_M, R_m)`` of the amplitude fit of paper 001, (5.13): wind speeds and measured
+    first-harmonic amplitudes.  Build one with :func:`lco_measurements` (arrays) or
+    :func:`load_lco_measurements` (a CSV file).
+
     Attributes
     ----------
-    wind_speed : ndarray (M,) m/s
+    wind_speed : ndarray (M,)
+        Wind speeds (m/s).
     amplitude : ndarray (M,)
         Heave first-harmonic amplitude (m) from the column ``column`` (default the controller's
         converged estimate ``heave_amp_cbc_m``).
-    frequency : ndarray (M,) Hz, or None
+    frequency : ndarray (M,) or None
+        LCO frequencies (Hz), when read.
     record_ids : tuple of str
-    column, frequency_column : str
+        The CBC record of each row.
+    column : str
+        Column the amplitudes came from.
+    frequency_column : str
+        Column the frequencies came from.
+    state : str
+        Model state whose amplitude is measured (``"h"``).
+    source : str
+        The file it was read from.
+
+    See Also
+    --------
+    lco_measurements, load_lco_measurements, fit_lco_branch
+
+    Examples
+    --------
+    >>> from normalform import datasets
+    >>> meas = datasets.flutter_rig_lcos()
+    >>> meas.n, meas.column
+    (5, 'heave_amp_cbc_m')
+    >>> (1e3 * meas.amplitude).round(2).tolist()
+    [15.83, 11.73, 10.89, 7.8, 10.93]
     """
 
     wind_speed: np.ndarray
@@ -379,9 +569,33 @@ class LCOMeasurements:
 
     @property
     def n(self) -> int:
+        """Number of LCO points.
+
+        Returns
+        -------
+        int
+            ``len(wind_speed)``.
+        """
         return int(self.wind_speed.size)
 
     def subset(self, mask) -> "LCOMeasurements":
+        """The points selected by a mask or index array, as new validated measurements.
+
+        Parameters
+        ----------
+        mask : array_like of bool or int
+            Selection of the rows (boolean mask or indices).
+
+        Returns
+        -------
+        LCOMeasurements
+            The selected points (at least one).
+
+        Raises
+        ------
+        DataError
+            The selection is empty.
+        """
         mask = np.asarray(mask)
         return lco_measurements(self.wind_speed[mask], self.amplitude[mask],
                                 None if self.frequency is None else self.frequency[mask],
@@ -397,7 +611,50 @@ class LCOMeasurements:
 def lco_measurements(wind_speed, amplitude, frequency=None, *, record_ids: Sequence[str] = (),
                      column: str = "heave_amp_cbc_m", frequency_column: str = "frequency_hz", state: str = "h",
                      source: str = "", min_points: int = 3) -> LCOMeasurements:
-    """Validate arrays into :class:`LCOMeasurements` (NaNs, sizes, signs, units, ``min_points``)."""
+    """Validate arrays into :class:`LCOMeasurements`.
+
+    Parameters
+    ----------
+    wind_speed : array_like (M,)
+        Wind speeds (m/s), positive.
+    amplitude : array_like (M,)
+        LCO amplitudes of ``state`` in SI units (m for heave), positive.
+    frequency : array_like (M,), optional
+        LCO frequencies (Hz).
+    record_ids : sequence of str, default ()
+        Name of each point's record.
+    column : str, default "heave_amp_cbc_m"
+        Where the amplitudes came from (kept for reports).
+    frequency_column : str, default "frequency_hz"
+        Where the frequencies came from.
+    state : str, default "h"
+        Model state whose amplitude is measured.
+    source : str, default ""
+        Where the data came from.
+    min_points : int, default 3
+        Fewest points accepted (a fit needs more points than parameters).
+
+    Returns
+    -------
+    LCOMeasurements
+        The validated measurements.
+
+    Raises
+    ------
+    DataError
+        Sizes that disagree, fewer than ``min_points`` points, NaN or infinite values,
+        non-positive amplitudes or speeds, or magnitudes implausible in SI units (mm, km/h).
+
+    Examples
+    --------
+    >>> from normalform.identify import lco_measurements
+    >>> lco_measurements([14.9, 15.7, 17.2], [0.0158, 0.0117, 0.0078])
+    LCOMeasurements(3 points, heave_amp_cbc_m; 14.9 m/s: 15.80 mm, 15.7 m/s: 11.70 mm, 17.2 m/s: 7.80 mm)
+    >>> lco_measurements([14.9, 15.7, 17.2], [15.8, 11.7, 7.8])
+    Traceback (most recent call last):
+    ...
+    normalform.errors.DataError: heave amplitude 15.8 is implausible in metres: is it in mm? Convert to m.
+    """
     U = np.asarray(wind_speed, dtype=float).ravel()
     A = np.asarray(amplitude, dtype=float).ravel()
     F = None if frequency is None else np.asarray(frequency, dtype=float).ravel()
@@ -428,17 +685,59 @@ def lco_measurements(wind_speed, amplitude, frequency=None, *, record_ids: Seque
 def load_lco_measurements(path: str | Path, *, column: str = "heave_amp_cbc_m",
                           frequency_column: str = "frequency_cbc_hz", min_points: int = 3,
                           configuration: str | None = None, branch: str | None = None) -> LCOMeasurements:
-    """Read ``lco_unstable_model1.csv`` (one row per CBC record).
+    """Read and validate an LCO CSV (one row per CBC record, as ``lco_unstable_model1.csv``).
 
-    ``column`` selects the amplitude (default the controller's converged heave amplitude
-    ``heave_amp_cbc_m``, the value the authors plot and fit); ``frequency_column`` the
-    frequency (default the controller's ``frequency_cbc_hz``, or ``frequency_hz`` from zero crossings).
+    The points ``(v_M, R_m)`` of the amplitude fit of paper 001, (5.13).  ``column`` selects the
+    amplitude (default the controller's converged heave amplitude ``heave_amp_cbc_m``, the value
+    the authors plot and fit); ``frequency_column`` the frequency (default the controller's
+    ``frequency_cbc_hz``, or ``frequency_hz`` from zero crossings).  Files of the full public
+    data set's layout carry ``rig_configuration`` and ``branch`` (``unstable``/``stable``)
+    columns.
 
-    Files of the full public data set's layout carry ``rig_configuration`` and ``branch``
-    (``unstable``/``stable``) columns: ``configuration`` keeps one rig configuration, ``branch``
-    one branch.  By default (``branch=None``) a file with a ``branch`` column gives its
-    ``unstable`` rows and a file without one is taken as unstable LCOs (as the shipped model-1
-    file).  A filter asked for on a file without its column raises :class:`DataError`.
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file (columns ``wind_speed_m_s``, the amplitude column, optionally
+        ``record_id``, the frequency column, ``rig_configuration``, ``branch``).
+    column : str, default "heave_amp_cbc_m"
+        Amplitude column (in metres, ``..._m``).
+    frequency_column : str, default "frequency_cbc_hz"
+        Frequency column; empty: no frequencies.
+    min_points : int, default 3
+        Fewest points accepted.
+    configuration : str, optional
+        Keep the rows of this ``rig_configuration``.
+    branch : {"unstable", "stable"}, optional
+        Keep the rows of this branch.  By default a file with a ``branch`` column gives its
+        ``unstable`` rows and a file without one is taken as unstable LCOs (as the shipped
+        model-1 file).
+
+    Returns
+    -------
+    LCOMeasurements
+        The validated measurements.
+
+    Raises
+    ------
+    DataError
+        A missing file or column, a column not in metres, a filter asked for on a file without
+        its column, no row left after filtering, or values :func:`lco_measurements` refuses.
+    OptionError
+        ``branch`` is neither ``"unstable"`` nor ``"stable"``.
+
+    See Also
+    --------
+    normalform.datasets.flutter_rig_lcos : the shipped file, read by this function.
+
+    Examples
+    --------
+    >>> from normalform import datasets
+    >>> from normalform.identify import load_lco_measurements
+    >>> meas = load_lco_measurements(datasets.path("flutter_rig", "lco_unstable_model1.csv"))
+    >>> meas.wind_speed.tolist()
+    [14.9, 15.7, 16.5, 17.2, 15.8]
+    >>> meas.frequency.round(3).tolist()
+    [2.45, 2.476, 2.48, 2.507, 2.468]
     """
     path = Path(path)
     header, rows = _read_csv(path)
