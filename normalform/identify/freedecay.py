@@ -65,24 +65,48 @@ __all__ = [
 # ---------------------------------------------------------------------- parametrisation
 @dataclass(frozen=True)
 class GreyBoxParametrisation:
-    """Which quantities the free-decay fit identifies.
+    """Which quantities the free-decay fit identifies: the unknown vector ``theta`` of (5.10).
 
-    Attributes
+    Paper 001, Section 5(b), identifies ``theta = [I_a, c_a, c_h, h'(0), alpha'(0)]``; this
+    class states any such choice: model parameters, derived parameters tied to model
+    parameters, and entries of the initial state.  Usually built by
+    :func:`free_parametrisation`, :func:`paper_parametrisation` or
+    :func:`authors_parametrisation`.
+
+    Parameters
     ----------
     free : tuple of str
         Identified parameters: model parameters (``"I_a"``) or derived names (``"r_a"``)
         that ``tied`` maps onto model parameters.
-    tied : mapping model parameter -> expression (str or sympy)
+    tied : mapping of str to str or sympy.Expr, optional
         Model parameters computed from the free ones, other model parameters and
         ``constants`` (e.g. ``{"k_a": "I_a*w_a**2"}``: a measured pitch frequency).
-    constants : mapping name -> float
+    constants : mapping of str to float, optional
         Fixed numbers used in ``tied`` (e.g. ``w_a``).
-    initial_state : tuple of str
+    initial_state : tuple of str, default ()
         States whose initial value is estimated; measured states not listed start at the
         first sample, unmeasured ones at zero.
-    start : mapping name -> float
+    start : mapping of str to float, optional
         Start values of derived free names (model parameters start at their defaults).
-    name : str
+    name : str, default "custom"
+        Label used in reports.
+
+    Raises
+    ------
+    OptionError
+        ``free`` is empty, or a free parameter or an initial state is repeated.
+
+    See Also
+    --------
+    free_parametrisation, fit_free_decay
+
+    Examples
+    --------
+    >>> from normalform.identify import GreyBoxParametrisation
+    >>> par = GreyBoxParametrisation(free=("I_a", "c_a"), tied={"k_a": "I_a*w_a**2"},
+    ...                              constants={"w_a": 17.7}, initial_state=("alpha_dot",))
+    >>> par.free, par.name
+    (('I_a', 'c_a'), 'custom')
     """
 
     free: tuple[str, ...]
@@ -108,15 +132,45 @@ def default_free_parameters(model, outputs: Sequence[str] = ("h", "alpha"),
     """The stiffness and damping of every measured degree of freedom of a mechanical model.
 
     For each measured coordinate ``q_i`` the parameters in the diagonal entries ``K[i, i]``
-    and ``D[i, i]`` at the experiment's values ``at`` (default ``U = 0``): for the rig
-    ``("k_h", "c_h", "k_a", "c_a")``, so a changed spring (or damper) of either degree of freedom
-    is identified without options.
+    and ``D[i, i]`` at the experiment's values ``at``: for the rig of paper 001
+    ``("k_h", "c_h", "k_a", "c_a")``, so a changed spring (or damper) of either degree of
+    freedom is identified without options.
+
+    Parameters
+    ----------
+    model : System
+        A model built by :meth:`~normalform.System.from_mechanical`.
+    outputs : sequence of str, default ("h", "alpha")
+        The measured coordinates.
+    at : mapping of str to float, optional
+        Parameter values of the experiment (default ``{"U": 0}`` when the model has ``U``).
+
+    Returns
+    -------
+    tuple of str
+        The parameter names, in the order stiffness, damping per output.
 
     Raises
     ------
     ModelError
         The model has no mechanical form, a measured state is not a coordinate, or a diagonal
         entry holds no parameter or several (then name the free set explicitly).
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.identify import default_free_parameters
+    >>> default_free_parameters(rig)
+    ('k_h', 'c_h', 'k_a', 'c_a')
     """
     mech = model.mechanical
     if mech is None:
@@ -147,23 +201,53 @@ def free_parametrisation(model, free: Sequence[str] | None = None, *, outputs: S
                          at: Mapping[str, float] | None = None) -> GreyBoxParametrisation:
     """Free model parameters chosen by name, with the full structural initial state estimated.
 
+    The default unknown vector of the prediction-error fit (5.10) of paper 001.
+
     Parameters
     ----------
     model : System
-    free : names of model parameters (default :func:`default_free_parameters`: stiffness and
-        damping of both degrees of freedom, ``k_h, c_h, k_a, c_a`` for the rig)
-    outputs : measured states
-    initial_state : states whose initial value is estimated (default: every coordinate that is
-        measured and its velocity, e.g. ``h, h_dot, alpha, alpha_dot``)
+        The model whose parameters are identified.
+    free : sequence of str, optional
+        Names of model parameters (default :func:`default_free_parameters`: stiffness and
+        damping of both degrees of freedom, ``k_h, c_h, k_a, c_a`` for the rig).
+    outputs : sequence of str, default ("h", "alpha")
+        The measured states.
+    initial_state : sequence of str, optional
+        States whose initial value is estimated (default: every measured coordinate and its
+        velocity, e.g. ``h, h_dot, alpha, alpha_dot``).
+    at : mapping of str to float, optional
+        Parameter values of the experiment (default ``{"U": 0}`` when the model has ``U``).
+
+    Returns
+    -------
+    GreyBoxParametrisation
+        The parametrisation, named ``"free (k_h, ..., x0)"``.
+
+    Raises
+    ------
+    ParameterError
+        A name in ``free`` is not a parameter of the model.
+    ModelError
+        See :func:`default_free_parameters` (when ``free`` is not given).
 
     Examples
     --------
-    >>> from normalform import load_model
-    >>> rig = load_model("models/flutter_rig.py")
-    >>> free_parametrisation(rig).free
-    ('k_h', 'c_h', 'k_a', 'c_a')
-    >>> free_parametrisation(rig, ["k_a", "I_a"]).free
-    ('k_a', 'I_a')
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.identify import free_parametrisation
+    >>> par = free_parametrisation(rig)
+    >>> par.free, par.initial_state
+    (('k_h', 'c_h', 'k_a', 'c_a'), ('h', 'h_dot', 'alpha', 'alpha_dot'))
+    >>> free_parametrisation(rig, ["k_a", "c_a"]).free
+    ('k_a', 'c_a')
     """
     if free is None:
         free = default_free_parameters(model, outputs, at)
@@ -187,11 +271,45 @@ def free_parametrisation(model, free: Sequence[str] | None = None, *, outputs: S
 
 
 def paper_parametrisation(model, w_a: float | None = None) -> GreyBoxParametrisation:
-    """Paper 001, Section 5(b): ``theta = [I_a, c_a, c_h, h'(0), alpha'(0)]``.
+    """Paper 001, Section 5(b): ``theta = [I_a, c_a, c_h, h'(0), alpha'(0)]`` of (5.10).
 
     The pitch frequency ``w_a = sqrt(k_a / I_a)`` counts as measured, so ``k_a = I_a w_a^2``
-    moves with ``I_a``; ``w_a`` defaults to the model's ``sqrt(k_a / I_a)``.  ``h(0)`` and
-    ``alpha(0)`` are the first samples.
+    moves with ``I_a``.  ``h(0)`` and ``alpha(0)`` are the first samples.
+
+    Parameters
+    ----------
+    model : System
+        A model with parameters ``I_a``, ``k_a``, ``c_a``, ``c_h`` (the rig of paper 001).
+    w_a : float, optional
+        Measured pitch frequency (rad/s); default the model's ``sqrt(k_a / I_a)``.
+
+    Returns
+    -------
+    GreyBoxParametrisation
+        Free ``I_a, c_a, c_h``; tied ``k_a = I_a w_a^2``; initial ``h_dot, alpha_dot``.
+
+    Raises
+    ------
+    KeyError
+        The model lacks ``k_a`` or ``I_a`` (when ``w_a`` is not given).
+
+    See Also
+    --------
+    authors_parametrisation, free_parametrisation
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> from normalform.identify import paper_parametrisation
+    >>> sec = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0], [0, "I_a"]], D=[["c_h", 0], [0, "c_a"]], K=[["k_h", 0], [0, "k_a"]],
+    ...     parameters={"I_a": 0.1724, "c_a": 0.56, "c_h": 14.6, "k_h": 3529.4, "k_a": 54.11},
+    ...     ordering="interleaved")
+    >>> par = paper_parametrisation(sec)
+    >>> par.free, dict(par.tied), par.initial_state
+    (('I_a', 'c_a', 'c_h'), {'k_a': 'I_a*w_a**2'}, ('h_dot', 'alpha_dot'))
+    >>> round(par.constants["w_a"], 4)
+    17.7162
     """
     if w_a is None:
         w_a = math.sqrt(_float_default(model, "k_a") / _float_default(model, "I_a"))
@@ -202,8 +320,45 @@ def paper_parametrisation(model, w_a: float | None = None) -> GreyBoxParametrisa
 def authors_parametrisation(model, w_a: float | None = None) -> GreyBoxParametrisation:
     """The authors' later script (``Linear_system_ID.m``): ``r_a, c_a, c_h`` with an estimated initial state.
 
-    ``I_a = m_w (b r_a)^2`` and ``k_a = I_a w_a^2`` (measured ``w_a``); all four structural
-    initial states ``h, h', alpha, alpha'`` are estimated (greyest ``InitialState = estimate``).
+    A variant of the unknown vector of (5.10) of paper 001: ``I_a = m_w (b r_a)^2`` and
+    ``k_a = I_a w_a^2`` (measured ``w_a``); all four structural initial states
+    ``h, h', alpha, alpha'`` are estimated (greyest ``InitialState = estimate``).
+
+    Parameters
+    ----------
+    model : System
+        A model with parameters ``I_a``, ``k_a``, ``m_w``, ``b``, ``c_a``, ``c_h`` (the rig of
+        paper 001); its defaults give the start value of ``r_a``.
+    w_a : float, optional
+        Measured pitch frequency (rad/s); default the model's ``sqrt(k_a / I_a)``.
+
+    Returns
+    -------
+    GreyBoxParametrisation
+        Free ``r_a, c_a, c_h``; tied ``I_a`` and ``k_a``; initial ``h, h_dot, alpha, alpha_dot``.
+
+    Raises
+    ------
+    KeyError
+        The model lacks one of ``I_a``, ``k_a``, ``m_w``, ``b``.
+
+    See Also
+    --------
+    paper_parametrisation, free_parametrisation
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> from normalform.identify import authors_parametrisation
+    >>> sec = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, "m_w*0.24*b"], ["m_w*0.24*b", "I_a"]], D=[["c_h", 0], [0, "c_a"]],
+    ...     K=[["k_h", 0], [0, "k_a"]], ordering="interleaved",
+    ...     parameters={"I_a": 0.1724, "m_w": 5.3, "b": 0.15, "c_a": 0.56, "c_h": 14.6, "k_h": 3529.4, "k_a": 54.11})
+    >>> par = authors_parametrisation(sec, w_a=17.72)
+    >>> par.free, par.initial_state
+    (('r_a', 'c_a', 'c_h'), ('h', 'h_dot', 'alpha', 'alpha_dot'))
+    >>> round(par.start["r_a"], 4)
+    1.2024
     """
     if w_a is None:
         w_a = math.sqrt(_float_default(model, "k_a") / _float_default(model, "I_a"))
@@ -245,12 +400,49 @@ def _orbit(A: np.ndarray, X0: np.ndarray, N: int) -> np.ndarray:
 class LinearGreyBox:
     """The discrete-time grey-box model ``z(k+1) = exp(B(theta) Ts) z(k), y = C z`` of (5.7)-(5.8).
 
+    Paper 001, (5.7)-(5.8): ``B(theta)`` is the model's Jacobian at the origin at the
+    experiment's parameter values, compiled once with its derivatives ``dB/dtheta_j``; the
+    exact discrete-time sensitivities come from ``exp([[B, 0], [dB/dtheta_j, B]] Ts)``.
+    :func:`fit_free_decay` builds one; use it directly to simulate a parametrisation.
+
     Parameters
     ----------
     model : System
+        The model (linearised about the origin, which must be an equilibrium at ``at``).
     parametrisation : GreyBoxParametrisation
-    outputs : states measured, in the order of the data columns
-    at : parameter values of the experiment (default ``{"U": 0}`` if the model has ``U``)
+        The unknowns.
+    outputs : sequence of str, default ("h", "alpha")
+        States measured, in the order of the data columns.
+    at : mapping of str to float, optional
+        Parameter values of the experiment (default ``{"U": 0}`` if the model has ``U``).
+
+    Raises
+    ------
+    ModelError
+        An output or initial state is not a state of the model, or the origin is not an
+        equilibrium at ``at``.
+    ParameterError
+        A tied or constant name clashes or is unknown, tied expressions are circular, or a
+        derived free parameter has no start value.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.identify import LinearGreyBox, free_parametrisation
+    >>> gb = LinearGreyBox(rig, free_parametrisation(rig, ["k_a", "c_a"]))
+    >>> gb.names
+    ('k_a', 'c_a', 'h(0)', 'h_dot(0)', 'alpha(0)', 'alpha_dot(0)')
+    >>> gb.B(gb.theta_start()).shape
+    (4, 4)
     """
 
     def __init__(self, model, parametrisation: GreyBoxParametrisation, outputs: Sequence[str] = ("h", "alpha"),
@@ -326,6 +518,13 @@ class LinearGreyBox:
 
     # -- parameter bookkeeping
     def theta_start(self) -> np.ndarray:
+        """Start values of the free parameters (model defaults or ``parametrisation.start``).
+
+        Returns
+        -------
+        ndarray
+            One value per free parameter.
+        """
         out = []
         for f in self.par.free:
             out.append(float(self.par.start[f]) if f in self.par.start else float(self.model.defaults[f]))
@@ -342,7 +541,18 @@ class LinearGreyBox:
         return pv, np.concatenate([np.asarray(extra, dtype=float), self.const_values])
 
     def model_values(self, theta) -> dict[str, float]:
-        """Values of the free model parameters and the tied ones for ``theta``."""
+        """Values of the free model parameters and the tied ones for ``theta``.
+
+        Parameters
+        ----------
+        theta : array_like
+            Values of the free parameters.
+
+        Returns
+        -------
+        dict of str to float
+            Model parameter name -> value (free and tied).
+        """
         pv, ex = self._vectors(theta)
         out = {f: float(v) for f, v in zip(self.par.free, theta) if f in self.pidx}
         if self._tied_k is not None:
@@ -351,22 +561,82 @@ class LinearGreyBox:
         return out
 
     def B(self, theta, pvec=None, x=None) -> np.ndarray:
-        """``B(theta)``: the Jacobian at ``x`` (default the origin) at the experiment's parameters."""
+        """``B(theta)``: the Jacobian at ``x`` (default the origin) at the experiment's parameters.
+
+        Parameters
+        ----------
+        theta : array_like
+            Values of the free parameters.
+        pvec : array_like, optional
+            Full parameter vector (default the experiment's).
+        x : array_like, optional
+            State (default the origin).
+
+        Returns
+        -------
+        ndarray (n, n)
+            The Jacobian.
+        """
         pv, ex = self._vectors(theta, pvec)
         return np.asarray(self._J(self.x0 if x is None else x, pv, ex), dtype=float).reshape(self.n, self.n)
 
     def dB(self, theta, pvec=None, x=None) -> list[np.ndarray]:
+        """Derivatives ``dB/dtheta_j`` of the Jacobian, one per free parameter.
+
+        Parameters
+        ----------
+        theta : array_like
+            Values of the free parameters.
+        pvec : array_like, optional
+            Full parameter vector (default the experiment's).
+        x : array_like, optional
+            State (default the origin).
+
+        Returns
+        -------
+        list of ndarray (n, n)
+            ``dB/dtheta_j``.
+        """
         pv, ex = self._vectors(theta, pvec)
         xx = self.x0 if x is None else x
         return [np.asarray(k(xx, pv, ex), dtype=float).reshape(self.n, self.n) for k in self._dJ]
 
     def df(self, theta, pvec=None, x=None) -> list[np.ndarray]:
+        """Derivatives ``df/dtheta_j`` of the right-hand side, one per free parameter.
+
+        Parameters
+        ----------
+        theta : array_like
+            Values of the free parameters.
+        pvec : array_like, optional
+            Full parameter vector (default the experiment's).
+        x : array_like, optional
+            State (default the origin).
+
+        Returns
+        -------
+        list of ndarray (n,)
+            ``df/dtheta_j``.
+        """
         pv, ex = self._vectors(theta, pvec)
         xx = self.x0 if x is None else x
         return [np.asarray(k(xx, pv, ex), dtype=float).ravel() for k in self._df]
 
     def initial_state(self, x, y0) -> np.ndarray:
-        """Full initial state: estimated entries from ``x``, measured ones from ``y0``, others 0."""
+        """Full initial state: estimated entries from ``x``, measured ones from ``y0``, others 0.
+
+        Parameters
+        ----------
+        x : array_like
+            The unknowns (free parameters, then estimated initial states).
+        y0 : array_like
+            The first measured sample, one entry per output.
+
+        Returns
+        -------
+        ndarray (n,)
+            The initial state ``z(0)``.
+        """
         p = len(self.par.free)
         z0 = np.zeros(self.n)
         for i, s in enumerate(self.outputs):
@@ -376,7 +646,26 @@ class LinearGreyBox:
 
     # -- simulation and sensitivities
     def simulate(self, x, N: int, Ts: float, y0, jac: bool = False):
-        """Predicted outputs ``(N, n_out)`` for unknowns ``x``; with ``jac`` also ``dy/dx`` ``(N, n_out, len(x))``."""
+        """Predicted outputs ``(N, n_out)`` for unknowns ``x``; with ``jac`` also ``dy/dx`` ``(N, n_out, len(x))``.
+
+        Parameters
+        ----------
+        x : array_like
+            The unknowns (free parameters, then estimated initial states).
+        N : int
+            Number of samples.
+        Ts : float
+            Sampling interval (s).
+        y0 : array_like
+            The first measured sample (initial values of the measured states not estimated).
+        jac : bool, default False
+            Also return the exact sensitivities.
+
+        Returns
+        -------
+        ndarray or tuple of ndarray
+            The prediction ``yhat(k|theta)`` of (5.9); with ``jac`` the pair ``(yhat, dyhat/dx)``.
+        """
         p = len(self.par.free)
         theta = x[:p]
         z0 = self.initial_state(x, y0)
@@ -414,13 +703,35 @@ class LinearGreyBox:
 class Whiteness:
     """Whiteness of a residual channel: autocorrelation and Ljung-Box test.
 
+    The residual of a good output-error fit (5.9) of paper 001 is white; :func:`whiteness_test`
+    builds this result.
+
     Attributes
     ----------
-    lags : ndarray; acf : ndarray (normalised autocorrelation at ``lags``)
-    bound : float  (95 % band ``1.96 / sqrt(N)`` for white noise)
-    fraction_outside : float (fraction of lags 1..L outside the band; about 0.05 if white)
-    ljung_box : float; p_value : float; white : bool (``p_value > 0.05``)
-    decorrelation_lag : int (first lag with ``|acf| < bound``)
+    lags : ndarray
+        Lags ``0..max_lag``.
+    acf : ndarray
+        Normalised autocorrelation at ``lags``.
+    bound : float
+        95 % band ``1.96 / sqrt(N)`` for white noise.
+    fraction_outside : float
+        Fraction of lags ``1..L`` outside the band; about 0.05 if white.
+    ljung_box : float
+        The Ljung-Box statistic ``Q``.
+    p_value : float
+        Its chi-square p-value.
+    white : bool
+        ``p_value > 0.05``.
+    decorrelation_lag : int
+        First lag with ``|acf| < bound``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from normalform.identify import whiteness_test
+    >>> w = whiteness_test(np.random.default_rng(1).standard_normal(2000), max_lag=20)
+    >>> w.white, round(w.bound, 4)
+    (True, 0.0438)
     """
 
     lags: np.ndarray = field(repr=False)
@@ -434,7 +745,38 @@ class Whiteness:
 
 
 def whiteness_test(e, max_lag: int = 50) -> Whiteness:
-    """Autocorrelation of ``e`` up to ``max_lag`` and the Ljung-Box portmanteau test (Ljung 1999, 16.6)."""
+    """Autocorrelation of ``e`` up to ``max_lag`` and the Ljung-Box portmanteau test (Ljung 1999, 16.6).
+
+    ``Q = N (N + 2) sum_{l=1}^{L} acf_l^2 / (N - l)``, compared with chi-square on ``L``
+    degrees of freedom.
+
+    Parameters
+    ----------
+    e : array_like
+        A residual channel.
+    max_lag : int, default 50
+        Largest lag ``L``.
+
+    Returns
+    -------
+    Whiteness
+        The autocorrelation, the band and the test.
+
+    Raises
+    ------
+    DataError
+        The residual has fewer than ``3 * max_lag`` samples.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from normalform.identify import whiteness_test
+    >>> e = np.random.default_rng(0).standard_normal(3000)
+    >>> whiteness_test(e).white
+    True
+    >>> whiteness_test(np.cumsum(e)).white  # a random walk is not white
+    False
+    """
     e = np.asarray(e, dtype=float).ravel()
     N = e.size
     if N < 3 * max_lag:
@@ -463,7 +805,43 @@ class LinearHopfEstimate:
     ``gradient`` holds ``dU_f/dtheta`` and ``domega/dtheta`` from the eigenvalue sensitivity
     ``dlambda/dtheta = <p, (A_theta + B(., x_theta)) q>`` at the Hopf point, so that
     ``dU_f/dtheta = -Re(lambda_theta) / Re(lambda_U)`` and
-    ``domega/dtheta = Im(lambda_theta) + Im(lambda_U) dU_f/dtheta`` (Re lambda = 0 is kept).
+    ``domega/dtheta = Im(lambda_theta) + Im(lambda_U) dU_f/dtheta`` (Re lambda = 0 is kept);
+    the standard deviations are ``sqrt(g^T cov g)`` with the fit's covariance of (5.10).
+    Built by :meth:`FreeDecayFit.hopf`.
+
+    Attributes
+    ----------
+    hopf : HopfPoint
+        The identified model's Hopf point.
+    value : float
+        Flutter speed ``U_f`` (m/s).
+    omega : float
+        Flutter frequency (rad/s).
+    value_std, omega_std : float
+        Their standard deviations (white-noise covariance).
+    value_std_hac, omega_std_hac : float
+        The same with the Newey-West covariance (coloured residuals).
+    gradient : mapping of str to ndarray
+        ``"value"`` and ``"omega"``: derivatives with respect to the free parameters.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.identify import fit_free_decay, simulate_free_decay
+    >>> rec = simulate_free_decay(rig, {}, {"h": 0.01, "alpha": 0.02}, N=2000, Ts=2e-3,
+    ...                           noise=(1e-5, 1e-4), rng=0, method="expm")
+    >>> est = fit_free_decay(rig, rec).hopf()
+    >>> round(est.value, 2), round(est.frequency_hz, 3)
+    (12.39, 2.389)
     """
 
     hopf: Any = field(repr=False)
@@ -477,10 +855,24 @@ class LinearHopfEstimate:
 
     @property
     def frequency_hz(self) -> float:
+        """Flutter frequency in Hz, ``omega / (2 pi)``.
+
+        Returns
+        -------
+        float
+            The frequency (Hz).
+        """
         return self.omega / (2 * math.pi)
 
     @property
     def frequency_std_hz(self) -> float:
+        """Standard deviation of the flutter frequency in Hz.
+
+        Returns
+        -------
+        float
+            ``omega_std / (2 pi)``.
+        """
         return self.omega_std / (2 * math.pi)
 
     def __repr__(self) -> str:
@@ -491,22 +883,70 @@ class LinearHopfEstimate:
 
 @dataclass(frozen=True)
 class FreeDecayFit:
-    """Result of :func:`fit_free_decay`.
+    """Result of :func:`fit_free_decay`: the estimate of (5.10) of paper 001 with its diagnostics.
 
     Attributes
     ----------
-    names : tuple of str (free parameters, then estimated initial states ``"h_dot(0)"``)
-    estimate : ndarray; stderr : ndarray (white-noise, ``s^2 (J^T J)^-1``);
-    stderr_hac : ndarray (Newey-West sandwich with ``hac_lags`` Bartlett lags: allows coloured residuals)
+    names : tuple of str
+        Free parameters, then estimated initial states (``"h_dot(0)"``).
+    estimate : ndarray
+        The estimate ``theta_hat``.
+    stderr : ndarray
+        White-noise standard errors, from ``s^2 (J^T J)^-1``.
+    stderr_hac : ndarray
+        Newey-West sandwich standard errors with ``hac_lags`` Bartlett lags (allow coloured
+        residuals).
     covariance, covariance_hac, correlation : ndarray
-    model_values : dict of the model parameters set by the fit (free and tied)
-    sigma : ndarray (noise level of each output channel, from the residual)
+        The covariance matrices and the correlation matrix.
+    model_values : dict
+        The model parameters set by the fit (free and tied).
+    sigma : ndarray
+        Noise level of each output channel, from the residual.
     prediction, residual : ndarray (N, n_out)
-    fit_percent : ndarray (per channel, ``100 (1 - |y - yhat| / |y - mean y|)``, as MATLAB's ``compare``)
-    whiteness : tuple of Whiteness (one per channel)
-    jacobian_singular_values : ndarray (of the weighted, column-scaled Jacobian); condition : float
+        ``yhat(k|theta)`` and the prediction error (5.9).
+    fit_percent : ndarray
+        Per channel, ``100 (1 - |y - yhat| / |y - mean y|)``, as MATLAB's ``compare``.
+    whiteness : tuple of Whiteness
+        One per channel.
+    jacobian_singular_values : ndarray
+        Of the weighted, column-scaled Jacobian.
+    condition : float
+        Their ratio.
     cost, nfev, status, message, passes, elapsed
-    record : FreeDecayRecord; greybox : LinearGreyBox; initial_state : ndarray (full z0)
+        Solver diagnostics.
+    hac_lags : int
+        Bartlett lags of ``stderr_hac``.
+    record : FreeDecayRecord
+        The fitted data.
+    greybox : LinearGreyBox
+        The model.
+    initial_state : ndarray
+        The full estimated ``z(0)``.
+
+    See Also
+    --------
+    fit_free_decay
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.identify import fit_free_decay, simulate_free_decay
+    >>> rec = simulate_free_decay(rig, {"k_a": 50.0}, {"h": 0.01, "alpha": 0.02}, N=2000, Ts=2e-3,
+    ...                           noise=(1e-5, 1e-4), rng=0, method="expm")
+    >>> fit = fit_free_decay(rig, rec)
+    >>> round(fit.value("k_a"), 2), fit.std("k_a") < 0.01
+    (50.0, True)
+    >>> sorted(fit.to_dict()["parameters"])[:2]
+    ['alpha(0)', 'alpha_dot(0)']
     """
 
     names: tuple[str, ...]
@@ -536,29 +976,109 @@ class FreeDecayFit:
     initial_state: np.ndarray = field(repr=False)
 
     def value(self, name: str) -> float:
+        """The estimate of one unknown.
+
+        Parameters
+        ----------
+        name : str
+            A name of ``names``.
+
+        Returns
+        -------
+        float
+            Its estimate.
+        """
         return float(self.estimate[self.names.index(name)])
 
     def std(self, name: str, kind: str = "white") -> float:
+        """The standard error of one unknown.
+
+        Parameters
+        ----------
+        name : str
+            A name of ``names``.
+        kind : {"white", "hac"}, default "white"
+            White-noise or Newey-West (coloured-noise) standard error.
+
+        Returns
+        -------
+        float
+            The standard error.
+        """
         s = self.stderr if kind == "white" else self.stderr_hac
         return float(s[self.names.index(name)])
 
     def interval(self, name: str, k: float = 2.0, kind: str = "white") -> tuple[float, float]:
-        """``estimate +- k * stderr`` (``kind`` ``"white"`` or ``"hac"``)."""
+        """``estimate +- k * stderr`` (``kind`` ``"white"`` or ``"hac"``).
+
+        Parameters
+        ----------
+        name : str
+            A name of ``names``.
+        k : float, default 2.0
+            Number of standard errors.
+        kind : {"white", "hac"}, default "white"
+            Which standard error.
+
+        Returns
+        -------
+        tuple of float
+            ``(low, high)``.
+        """
         v, s = self.value(name), self.std(name, kind)
         return (v - k * s, v + k * s)
 
     @property
     def theta(self) -> np.ndarray:
+        """The estimated free parameters (without the initial states).
+
+        Returns
+        -------
+        ndarray
+            The first ``len(free)`` entries of ``estimate``.
+        """
         return self.estimate[: len(self.greybox.par.free)]
 
     def identified_model(self, system=None):
-        """``model.with_defaults(**model_values)`` (the identified linear part; ``U`` unchanged)."""
+        """``model.with_defaults(**model_values)`` (the identified linear part; ``U`` unchanged).
+
+        Parameters
+        ----------
+        system : System, optional
+            The model to update (default the fitted one).
+
+        Returns
+        -------
+        System
+            The model with the identified values as defaults.
+        """
         return (system or self.greybox.model).with_defaults(**self.model_values)
 
     def hopf(self, bracket: Sequence[float] | None = None, parameter: str | None = None, hac_lags=None) -> LinearHopfEstimate:
-        """Hopf point of the identified model (:func:`~normalform.identify.flutter.find_hopf` on
-        ``identified_model()``: the model's bracket, widened until a Hopf point is found, unless
-        ``bracket`` is given) with delta-method standard deviations of ``U_f`` and ``omega``."""
+        """Hopf point of the identified model with delta-method standard deviations of ``U_f`` and ``omega``.
+
+        :func:`~normalform.identify.find_hopf` on ``identified_model()``: the model's bracket,
+        widened until a Hopf point is found, unless ``bracket`` is given.
+
+        Parameters
+        ----------
+        bracket : sequence of float, optional
+            Interval of the bifurcation parameter searched.
+        parameter : str, optional
+            The bifurcation parameter (default the model's).
+        hac_lags : int, optional
+            Bartlett lags of the coloured-noise standard deviations (default the fit's).
+
+        Returns
+        -------
+        LinearHopfEstimate
+            The flutter speed and frequency with their uncertainty.
+
+        Raises
+        ------
+        HopfNotFoundError
+            No Hopf point in the (widened) bracket.
+        """
         from .flutter import find_hopf
 
         gb = self.greybox
@@ -590,6 +1110,13 @@ class FreeDecayFit:
                                   gradient={"value": dU, "omega": dw})
 
     def table(self) -> str:
+        """The estimates and standard errors as a text table.
+
+        Returns
+        -------
+        str
+            One line per unknown (and per tied parameter).
+        """
         lines = [f"{'parameter':>12} {'estimate':>12} {'std(white)':>11} {'std(colour)':>11}"]
         for n, v, s, h in zip(self.names, self.estimate, self.stderr, self.stderr_hac):
             lines.append(f"{n:>12} {v:12.6g} {s:11.3g} {h:11.3g}")
@@ -605,6 +1132,14 @@ class FreeDecayFit:
                 + self.table())
 
     def to_dict(self) -> dict:
+        """The fit as plain data (JSON-serialisable), with the convention.
+
+        Returns
+        -------
+        dict
+            Parameters, model values, correlation, noise levels, fit percentages, whiteness,
+            condition and solver figures.
+        """
         return {
             "parametrisation": self.greybox.par.name,
             "parameters": {n: {"estimate": float(v), "std": float(s), "std_hac": float(h)}
@@ -621,7 +1156,18 @@ class FreeDecayFit:
         }
 
     def plot(self, fig=None):
-        """Measured and predicted outputs, residuals and residual autocorrelation (a new figure)."""
+        """Measured and predicted outputs, residuals and residual autocorrelation.
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            Figure to draw in (default a new one).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (not shown).
+        """
         import matplotlib.pyplot as plt
 
         k = len(self.greybox.outputs)
@@ -666,25 +1212,46 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
                    whiteness_lags: int = 200, max_nfev: int = 200, progress: bool | Callable = False) -> FreeDecayFit:
     """Prediction-error identification of the linear grey-box model from a free decay, (5.7)-(5.10).
 
+    Paper 001, (5.7)-(5.10): the output-error model ``z(k+1) = exp(B(theta) Ts) z(k)``,
+    ``y = C z + w`` is fitted by minimising the weighted prediction error ``V_N(theta)`` (5.10)
+    with :func:`scipy.optimize.least_squares` and exact discrete-time sensitivities; the
+    channel weights are the inverse noise levels, re-estimated from the residual in ``passes``
+    fits (Gaussian maximum likelihood for independent channels).  Covariances come from the SVD
+    of the column-scaled Jacobian, white and Newey-West.
+
     Parameters
     ----------
-    model : System (e.g. the flutter rig; its defaults give the known parameters)
-    record : FreeDecayRecord (:func:`load_free_decay`; the whole record is fitted, so pass the
-        identification segment)
-    parametrisation : GreyBoxParametrisation (default :func:`free_parametrisation`: stiffness and
-        damping of both degrees of freedom and the full initial state)
-    at : experiment parameter values (default ``U = 0``)
-    start : start values (by name, including ``"h_dot(0)"``-style initial states; default:
-        model defaults, zero initial velocities, measured first samples)
-    sigma : known noise level per channel; default: re-estimated from the residual in
-        ``passes`` weighted fits (maximum likelihood for independent Gaussian channels)
-    hac_lags : Bartlett lags of the coloured-noise covariance (default ``5 x`` the residual's
-        decorrelation lag, at most ``N / 4``)
-    progress : True prints a line per pass; a callable receives a dict.
+    model : System
+        The model (e.g. the flutter rig); its defaults give the known parameters.
+    record : FreeDecayRecord
+        The data (:func:`load_free_decay`); the whole record is fitted, so pass the
+        identification segment.
+    parametrisation : GreyBoxParametrisation, optional
+        The unknowns (default :func:`free_parametrisation`: stiffness and damping of both
+        degrees of freedom and the full initial state).
+    at : mapping of str to float, optional
+        Parameter values of the experiment (default ``U = 0``).
+    start : mapping of str to float, optional
+        Start values by name, including ``"h_dot(0)"``-style initial states (default: model
+        defaults, initial velocities from finite differences, measured first samples).
+    sigma : sequence of float, optional
+        Known noise level per channel; default re-estimated from the residual.
+    passes : int, default 3
+        Weighted fits with re-estimated noise levels (1 when ``sigma`` is given).
+    hac_lags : int, optional
+        Bartlett lags of the coloured-noise covariance (default ``5 x`` the residual's
+        decorrelation lag, at most ``N / 4``).
+    whiteness_lags : int, default 200
+        Largest lag of the residual whiteness tests.
+    max_nfev : int, default 200
+        Evaluation budget of each least-squares pass.
+    progress : bool or callable, default False
+        True prints a line per pass; a callable receives a dict.
 
     Returns
     -------
     FreeDecayFit
+        Estimate, covariances, residuals, whiteness and conditioning.
 
     Raises
     ------
@@ -696,6 +1263,38 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
         initial state).
     ConvergenceError
         ``least_squares`` failed.
+
+    See Also
+    --------
+    simulate_free_decay : synthetic data with known parameters.
+    FreeDecayFit.hopf : the identified model's flutter speed with its uncertainty.
+
+    Examples
+    --------
+    Recover a changed pitch spring from a synthetic noisy free decay (the rig's record,
+    :func:`normalform.datasets.flutter_rig_free_decay`, is fitted the same way):
+
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.identify import fit_free_decay, simulate_free_decay
+    >>> rec = simulate_free_decay(rig, {"k_a": 50.0}, {"h": 0.01, "alpha": 0.02}, N=2000, Ts=2e-3,
+    ...                           noise=(1e-5, 1e-4), rng=0, method="expm")
+    >>> fit = fit_free_decay(rig, rec)
+    >>> fit.names[:4]
+    ('k_h', 'c_h', 'k_a', 'c_a')
+    >>> lo, hi = fit.interval("k_a")
+    >>> lo < 50.0 < hi
+    True
+    >>> [round(float(f)) for f in fit.fit_percent]
+    [100, 99]
     """
     t0 = time.perf_counter()
     par = parametrisation or free_parametrisation(model, outputs=record.outputs, at=at)
@@ -799,9 +1398,59 @@ def simulate_free_decay(model, values: Mapping[str, float], initial_state: Mappi
                         method: str = "ode") -> FreeDecayRecord:
     """Synthetic free decay of the *linearised* model with white Gaussian noise of std ``noise`` per channel.
 
-    ``method="ode"`` integrates ``z' = J z`` with :func:`scipy.integrate.solve_ivp` (DOP853,
-    rtol 1e-11), independently of the fit's discrete propagation; ``"expm"`` uses
-    ``exp(J Ts)`` powers.  Parameters ``values`` override the model defaults.
+    Data for the output-error model (5.7) of paper 001 with known parameters: the test
+    oracle of :func:`fit_free_decay`.  ``method="ode"`` integrates ``z' = J z`` with
+    :func:`scipy.integrate.solve_ivp` (DOP853, rtol 1e-11), independently of the fit's
+    discrete propagation; ``"expm"`` uses ``exp(J Ts)`` powers.
+
+    Parameters
+    ----------
+    model : System
+        The model, linearised about the origin.
+    values : mapping of str to float
+        Parameter values overriding the model defaults.
+    initial_state : mapping of str to float
+        Initial value of states (others 0).
+    N : int
+        Number of samples.
+    Ts : float
+        Sampling interval (s).
+    noise : sequence of float, default (0.0, 0.0)
+        Standard deviation of the noise per output.
+    outputs : sequence of str, default ("h", "alpha")
+        Measured states.
+    at : mapping of str to float, optional
+        Parameter values of the experiment (default ``{"U": 0}`` when the model has ``U``).
+    rng : int or numpy.random.Generator, optional
+        Seed or generator of the noise.
+    t0 : float, default 0.0
+        Time of the first sample (s).
+    method : {"ode", "expm"}, default "ode"
+        Integration method.
+
+    Returns
+    -------
+    FreeDecayRecord
+        The validated synthetic record.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.identify import simulate_free_decay
+    >>> rec = simulate_free_decay(rig, {}, {"h": 0.01}, N=500, Ts=2e-3)
+    >>> rec
+    FreeDecayRecord('synthetic_free_decay': 500 samples, Ts = 0.002 s, t = 0..0.998 s, outputs ['h', 'alpha'], U = 0 m/s)
+    >>> round(float(rec.y[0, 0]), 4)
+    0.01
     """
     import scipy.integrate as sint
 
