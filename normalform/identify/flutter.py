@@ -32,17 +32,52 @@ def find_hopf(model, parameter: str | None = None, bracket=None, *, widen: float
     ``(5, 25)`` m/s: ``(2.5, 50)``, ..., ``(0.08, 1600)``), so an identified model whose flutter
     speed moved out of the original bracket is still found.
 
+    Parameters
+    ----------
+    model : System
+        The model (with a ``hopf`` specification unless ``bracket`` is given).
+    parameter : str, optional
+        The bifurcation parameter (default the model's).
+    bracket : sequence of two floats, optional
+        Interval scanned, without widening.
+    widen : float, default 2.0
+        Factor by which the bracket is widened at each try.
+    max_widen : int, default 6
+        Number of widenings.
+    parameter_values : mapping of str to float, optional
+        Values of the other parameters (default the model's defaults).
+    progress : callable, optional
+        Receives a dict each time the bracket is widened.
+
+    Returns
+    -------
+    HopfPoint
+        The first Hopf point found.
+
     Raises
     ------
     HopfNotFoundError
         No Hopf point in the widest bracket (the message lists the brackets tried).
+    ModelError
+        The model has no bracket and ``bracket`` is not given.
 
     Examples
     --------
-    >>> from normalform import load_model
-    >>> rig = load_model("models/flutter_rig.py").with_defaults(k_a=70.343)
-    >>> round(find_hopf(rig).value, 2)   # outside the model's (5, 25) m/s
-    26.17
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.identify import find_hopf
+    >>> round(find_hopf(rig).value, 4)
+    12.3867
+    >>> round(find_hopf(rig.with_defaults(k_a=150.0)).value, 2)  # outside the model's (5, 25) m/s
+    30.43
     """
     from ..linear import hopf_point
 
@@ -80,16 +115,40 @@ def _ols(x, y):
 
 @dataclass(frozen=True)
 class FlutterEstimate:
-    """Flutter speed/frequency from LCO measurements.
+    """Flutter speed and frequency from LCO measurements (paper 001, Fig. 8).
+
+    Near the Hopf point ``A^2 = a + b U`` (truncation at third order, Assumption 3.1 of paper
+    001) vanishes at ``U_f = -a / b``; ``f = c + d U`` gives ``f(U_f)``.  Built by
+    :func:`flutter_from_lcos`.
 
     Attributes
     ----------
-    speed, speed_std : U_f (m/s) where the fitted ``A^2`` line crosses zero
-    frequency_hz, frequency_std_hz : the fitted frequency line at ``U_f``
-    amp2_coef, amp2_cov : ``(a, b)`` of ``A^2 = a + b U`` and covariance
-    freq_coef, freq_cov : ``(c, d)`` of ``f = c + d U``
-    amp2_residual, freq_residual : residuals; dof : M - 2
+    speed, speed_std : float
+        ``U_f`` (m/s) where the fitted ``A^2`` line crosses zero, and its standard deviation
+        (delta method).
+    frequency_hz, frequency_std_hz : float
+        The fitted frequency line at ``U_f`` (Hz); NaN without frequencies.
+    amp2_coef, amp2_cov : ndarray
+        ``(a, b)`` of ``A^2 = a + b U`` and their covariance.
+    freq_coef, freq_cov : ndarray or None
+        ``(c, d)`` of ``f = c + d U`` and their covariance.
+    amp2_residual, freq_residual : ndarray or None
+        Regression residuals.
+    dof : int
+        ``M - 2``.
     measurements : LCOMeasurements
+        The data.
+
+    Examples
+    --------
+    >>> from normalform import datasets
+    >>> from normalform.identify import flutter_from_lcos
+    >>> est = flutter_from_lcos(datasets.flutter_rig_lcos())
+    >>> round(est.speed, 2), round(est.omega, 2)
+    (17.89, 15.83)
+    >>> lo, hi = est.interval("speed")
+    >>> round(lo, 2), round(hi, 2)
+    (16.29, 19.5)
     """
 
     speed: float
@@ -106,18 +165,56 @@ class FlutterEstimate:
     measurements: LCOMeasurements = field(repr=False)
 
     def interval(self, what: str = "speed", level: float = 0.95) -> tuple[float, float]:
-        """Student-t interval (``M - 2`` dof) for ``"speed"`` or ``"frequency"`` (Hz)."""
+        """Student-t interval (``M - 2`` dof) for ``"speed"`` or ``"frequency"`` (Hz).
+
+        Parameters
+        ----------
+        what : {"speed", "frequency"}, default "speed"
+            Which quantity.
+        level : float, default 0.95
+            Confidence level.
+
+        Returns
+        -------
+        tuple of float
+            ``(low, high)``.
+        """
         tq = float(sst.t.ppf(0.5 + level / 2, self.dof))
         v, s = (self.speed, self.speed_std) if what == "speed" else (self.frequency_hz, self.frequency_std_hz)
         return (v - tq * s, v + tq * s)
 
     @property
     def omega(self) -> float:
+        """Flutter frequency in rad/s.
+
+        Returns
+        -------
+        float
+            ``2 pi frequency_hz``.
+        """
         return 2 * math.pi * self.frequency_hz
 
     def compare(self, speed: float, speed_std: float = 0.0, frequency_hz: float | None = None,
                 frequency_std_hz: float = 0.0) -> dict:
-        """Differences from a model's Hopf point and the z-scores (combined standard deviations)."""
+        """Differences from a model's Hopf point and the z-scores (combined standard deviations).
+
+        Parameters
+        ----------
+        speed : float
+            The model's flutter speed (m/s).
+        speed_std : float, default 0.0
+            Its standard deviation.
+        frequency_hz : float, optional
+            The model's flutter frequency (Hz).
+        frequency_std_hz : float, default 0.0
+            Its standard deviation.
+
+        Returns
+        -------
+        dict
+            ``speed_difference``, ``speed_z`` and, with a frequency, ``frequency_difference_hz``,
+            ``frequency_z``.
+        """
         out = {"speed_difference": speed - self.speed,
                "speed_z": (speed - self.speed) / math.hypot(speed_std, self.speed_std)}
         if frequency_hz is not None and np.isfinite(self.frequency_hz):
@@ -131,7 +228,18 @@ class FlutterEstimate:
                 f"{self.measurements.column}, {self.measurements.frequency_column})")
 
     def plot(self, fig=None):
-        """Fig. 8: squared amplitude and frequency against U with the fitted lines (a new figure)."""
+        """Fig. 8 of paper 001: squared amplitude and frequency against U with the fitted lines.
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            Figure to draw in (default a new one).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (not shown).
+        """
         import matplotlib.pyplot as plt
 
         m = self.measurements
@@ -156,13 +264,40 @@ class FlutterEstimate:
 
 
 def flutter_from_lcos(meas: LCOMeasurements) -> FlutterEstimate:
-    """Flutter speed and frequency from LCO amplitudes and frequencies (Fig. 8).
+    """Flutter speed and frequency from LCO amplitudes and frequencies (paper 001, Fig. 8).
+
+    Ordinary least squares of ``A^2 = a + b U`` (zero at ``U_f = -a / b``) and of
+    ``f = c + d U``; uncertainties by the delta method with ``s^2 = RSS / (M - 2)``.
+
+    Parameters
+    ----------
+    meas : LCOMeasurements
+        Unstable LCOs near the Hopf point (amplitudes, optionally frequencies).
+
+    Returns
+    -------
+    FlutterEstimate
+        Speed, frequency, their uncertainty and the regressions.
 
     Raises
     ------
     DataError
         Fewer than 3 LCOs (no residual degree of freedom), all at one wind speed, or a fitted
         ``A^2`` line that does not cross zero (slope zero).
+
+    See Also
+    --------
+    FreeDecayFit.hopf : the flutter speed of the model identified from a free decay.
+
+    Examples
+    --------
+    >>> from normalform import datasets
+    >>> from normalform.identify import flutter_from_lcos
+    >>> est = flutter_from_lcos(datasets.flutter_rig_lcos())
+    >>> est
+    FlutterEstimate(U_f = 17.8923 +- 0.5046 m/s, f_f = 2.5198 +- 0.0140 Hz; 5 LCOs, heave_amp_cbc_m, frequency_cbc_hz)
+    >>> abs(est.compare(17.96)["speed_z"]) < 1  # agrees with the paper's model, U_f = 17.96 m/s
+    True
     """
     U, A = meas.wind_speed, meas.amplitude
     if U.size < 3:
