@@ -56,16 +56,58 @@ __all__ = [
 
 # ---------------------------------------------------------------------- forward models
 class NormalFormForward:
-    """LCO amplitude from the lambdified normal form (the forward model of (5.12)).
+    """LCO amplitude from the lambdified normal form (the forward model of (5.12) of paper 001).
+
+    The amplitude of the classical Hopf normal form of order ``order``,
+    ``normal_form(model, order, symbolic="k_a2,k_a3").lco()``, compiled once as a function of
+    the wind speed and the two nonlinear parameters (the corrected (5.12); at order 3 the
+    amplitude depends on them only through ``l1``).
 
     Parameters
     ----------
     model : System
-    order : int (3, 5, ...; classical form)
-    symbolic : the two nonlinear parameters (``(quadratic, cubic)`` coefficient names)
-    state : measured state (``"h"``)
-    form : ``"classical"`` or ``"simplest"`` (hook: needs :mod:`normalform.simplest`)
+        The model, with its linear part identified.
+    order : int, default 3
+        Order of the normal form (3, 5, ...).
+    symbolic : sequence of two str, default ("k_a2", "k_a3")
+        The (quadratic, cubic) coefficient names kept symbolic.
+    state : str, default "h"
+        Measured state whose first-harmonic amplitude is predicted.
+    form : {"classical", "simplest"}, default "classical"
+        The classical normal form or the simplest normal form (:mod:`normalform.simplest`).
     hopf : HopfPoint, optional
+        The model's Hopf point (default found).
+
+    Raises
+    ------
+    ParameterError
+        ``symbolic`` does not name exactly two parameters.
+
+    See Also
+    --------
+    ContinuationForward : the same amplitude by continuation of the full model.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import NormalFormForward, fit_lco_amplitudes, lco_measurements
+    >>> fw = NormalFormForward(rig)  # order 3, symbolic k_a2, k_a3
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> meas = lco_measurements(U, fw(U, 750.0, 5000.0) * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> np.round(1e3 * fw(U, 750.0, 5000.0), 3).tolist()
+    [6.559, 5.532, 4.266, 2.982]
+    >>> round(fw.l1(750.0, 5000.0), 4)
+    0.424
     """
 
     kind = "normal_form"
@@ -121,6 +163,18 @@ class NormalFormForward:
         self.build_time = time.perf_counter() - t0
 
     def l1(self, k2, k3) -> float:
+        """First Lyapunov coefficient ``l1(k2, k3)`` at the Hopf point (positive: subcritical).
+
+        Parameters
+        ----------
+        k2, k3 : float
+            Values of the quadratic and cubic coefficients.
+
+        Returns
+        -------
+        float
+            ``l1`` (Kuznetsov's normalisation, ``normalform.CONVENTION``).
+        """
         return self._l1.l1(k2, k3)
 
     def __call__(self, U, k2: float, k3: float) -> np.ndarray:
@@ -160,12 +214,61 @@ class _L1Map:
 class ContinuationForward:
     """LCO amplitude from numerical continuation of the full model (collocation, pseudo-arclength).
 
-    Each call runs ``continue_from_hopf`` with ``k2, k3`` set, from the model's Hopf point
+    The continuation forward model of the fit (5.13) of paper 001.  Each call runs
+    :func:`normalform.continue_from_hopf` with ``k2, k3`` set, from the model's Hopf point
     (independent of the nonlinear parameters) down to just below the smallest measured speed,
-    labelling the orbits at the measured speeds (``values=``); the first-harmonic heave
-    amplitude of the orbits on the first (unstable) part of the branch is returned.
+    labelling the orbits at the measured speeds (``values=``); the first-harmonic amplitude of
+    ``state`` on the first (unstable) part of the branch is returned.
 
-    Raises ``ConvergenceError`` if the branch folds before reaching the smallest speed.
+    Parameters
+    ----------
+    model : System
+        The model.
+    symbolic : sequence of two str, default ("k_a2", "k_a3")
+        The (quadratic, cubic) coefficient names.
+    state : str, default "h"
+        Measured state.
+    hopf : HopfPoint, optional
+        The model's Hopf point (default found).
+    l1_map : object, optional
+        The map ``(k2, k3) -> l1`` (default from the order-3 normal form; shared with a
+        :class:`NormalFormForward` to save building it twice).
+    ntst : int, default 16
+        Collocation intervals.
+    ncol : int, default 4
+        Collocation points per interval.
+    ds : float, default 0.1
+        Initial arclength step.
+    ds_max : float, default 2.0
+        Largest arclength step.
+    adapt : int, default 0
+        Mesh adaptation interval (0: none).
+    **settings
+        Further options of :func:`normalform.continue_from_hopf`.
+
+    Raises
+    ------
+    ConvergenceError
+        (on call) The branch folds before reaching the smallest speed or does not cover all of
+        them.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import ContinuationForward
+    >>> cf = ContinuationForward(rig)
+    >>> np.round(1e3 * cf([11.0, 12.1], 750.0, 5000.0), 2).tolist()
+    [7.37, 3.03]
     """
 
     kind = "continuation"
@@ -188,9 +291,40 @@ class ContinuationForward:
         self.time = 0.0
 
     def l1(self, k2, k3) -> float:
+        """First Lyapunov coefficient ``l1(k2, k3)`` at the Hopf point (positive: subcritical).
+
+        Parameters
+        ----------
+        k2, k3 : float
+            Values of the quadratic and cubic coefficients.
+
+        Returns
+        -------
+        float
+            ``l1`` (Kuznetsov's normalisation).
+        """
         return self._l1.l1(k2, k3)
 
     def branch(self, k2, k3, to: float, values=(), **kw):
+        """The periodic-orbit branch from the Hopf point at ``k2, k3``.
+
+        Parameters
+        ----------
+        k2, k3 : float
+            Values of the quadratic and cubic coefficients.
+        to : float
+            End value of the wind speed (below the flutter speed: the window ``[to, U_f]``;
+            above it, through the fold and back up, a window down to half the flutter speed).
+        values : sequence of float, default ()
+            Speeds at which orbits are labelled (``UZ`` points).
+        **kw
+            Further options of :func:`normalform.continue_from_hopf`.
+
+        Returns
+        -------
+        Branch
+            The continuation result.
+        """
         from ..continuation import continue_from_hopf
 
         vals = {self.symbolic[0]: float(k2), self.symbolic[1]: float(k3)}
@@ -236,24 +370,69 @@ class ContinuationForward:
 # ---------------------------------------------------------------------- results
 @dataclass(frozen=True)
 class NonlinearFit:
-    """Result of :func:`fit_lco_amplitudes`.
+    """Result of :func:`fit_lco_amplitudes`: the estimate of (5.14) of paper 001.
 
     Attributes
     ----------
-    forward : the forward model (NormalFormForward / ContinuationForward)
-    names : ``(k2 name, k3 name)``
-    estimate : ndarray (2,) ``(k_a2, k_a3)``
-    l1, l1_std : the identified first Lyapunov coefficient (always identifiable) and its std
-    identifiable : bool (both parameters identifiable: full-rank Jacobian)
-    covariance : ndarray (2, 2) of ``(k_a2, k_a3)`` (NaN if not identifiable)
+    forward : NormalFormForward or ContinuationForward
+        The forward model.
+    names : tuple of two str
+        ``(k2 name, k3 name)``.
+    estimate : ndarray (2,)
+        ``(k_a2, k_a3)``.
     stderr : ndarray (2,)
+        Standard errors (infinite when not identifiable).
+    l1, l1_std : float
+        The identified first Lyapunov coefficient (always identifiable) and its std.
+    identifiable : bool
+        Both parameters identifiable (full-rank Jacobian).
+    covariance : ndarray (2, 2)
+        Of ``(k_a2, k_a3)`` (NaN if not identifiable).
     correlation : float
-    u, u_covariance : the fit coordinates ``(k_a2, l1)`` and their covariance
-    sigma : residual standard deviation ``sqrt(RSS / (M - p))``; dof = M - p
+        Their correlation.
+    u, u_covariance : ndarray
+        The fit coordinates ``(k_a2, l1)`` and their covariance.
+    sigma : float
+        Residual standard deviation ``sqrt(RSS / (M - p))``.
+    dof : int
+        ``M - p``.
     prediction, residual : ndarray (M,)
-    jacobian_singular_values, condition : of the column-scaled Jacobian in ``u``
+        Predicted amplitudes and residuals.
+    jacobian_singular_values : ndarray
+        Of the column-scaled Jacobian in ``u``.
+    condition : float
+        Their ratio.
     measurements : LCOMeasurements
-    elapsed : seconds spent in the fit (forward-model construction excluded); nfev
+        The data.
+    elapsed : float
+        Seconds spent in the fit (forward-model construction excluded).
+    nfev : int
+        Forward-model evaluations.
+    k2_reference : float or None
+        Value at which ``k2`` was held when only ``l1`` is identifiable.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import NormalFormForward, fit_lco_amplitudes, lco_measurements
+    >>> fw = NormalFormForward(rig)  # order 3, symbolic k_a2, k_a3
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> meas = lco_measurements(U, fw(U, 750.0, 5000.0) * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> fit = fit_lco_amplitudes(rig, meas, fw)
+    >>> fit.identifiable, round(fit.l1, 3)  # order 3: only l1 is fixed by the data
+    (False, 0.423)
+    >>> fit.contains(750.0, 5000.0)
+    True
     """
 
     forward: Any = field(repr=False)
@@ -280,17 +459,52 @@ class NonlinearFit:
 
     @property
     def label(self) -> str:
+        """The forward model in words (``"normal form (classical, order 3)"`` or ``"continuation"``).
+
+        Returns
+        -------
+        str
+            The label.
+        """
         f = self.forward
         if f.kind == "normal_form":
             return f"normal form ({f.form}, order {f.order})"
         return "continuation"
 
     def value(self, name: str) -> float:
+        """The estimate of one parameter.
+
+        Parameters
+        ----------
+        name : str
+            One of ``names``.
+
+        Returns
+        -------
+        float
+            Its estimate.
+        """
         return float(self.estimate[self.names.index(name)])
 
     def interval(self, name: str, level: float | None = None, k: float = 2.0) -> tuple[float, float]:
         """``estimate +- k std`` (default 2 sigma) or a Student-t interval at ``level`` (dof ``M - p``).
-        For ``"l1"`` as well as the two parameters; infinite when not identifiable."""
+
+        For ``"l1"`` as well as the two parameters; infinite when not identifiable.
+
+        Parameters
+        ----------
+        name : str
+            One of ``names``, or ``"l1"``.
+        level : float, optional
+            Confidence level of a Student-t interval (instead of ``k`` sigma).
+        k : float, default 2.0
+            Number of standard deviations.
+
+        Returns
+        -------
+        tuple of float
+            ``(low, high)``.
+        """
         if name == "l1":
             v, s = self.l1, self.l1_std
         else:
@@ -302,8 +516,19 @@ class NonlinearFit:
     def band(self, k2_values, k: float = 2.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The ``k``-sigma confidence band in the ``(k_a2, k_a3)`` plane along the ``l1`` line.
 
-        Returns ``(k3_at_l1_hat, k3_at_l1_low, k3_at_l1_high)`` for each ``k2`` (the region
-        ``l1_hat - k sigma < l1(k2, k3) < l1_hat + k sigma``, clipped to ``l1 > 0``).
+        The region ``l1_hat - k sigma < l1(k2, k3) < l1_hat + k sigma``, clipped to ``l1 > 0``.
+
+        Parameters
+        ----------
+        k2_values : array_like
+            Values of ``k2``.
+        k : float, default 2.0
+            Number of standard deviations.
+
+        Returns
+        -------
+        k3_centre, k3_low, k3_high : ndarray
+            ``k3`` on the line ``l1 = l1_hat`` and the band's edges, for each ``k2``.
         """
         m = self.forward._l1
         k2v = np.atleast_1d(np.asarray(k2_values, dtype=float))
@@ -315,7 +540,20 @@ class NonlinearFit:
         return c, np.minimum(a, b), np.maximum(a, b)
 
     def contains(self, k2: float, k3: float, k: float = 2.0) -> bool:
-        """Whether ``(k2, k3)`` lies in the ``k``-sigma confidence region (band or ellipse)."""
+        """Whether ``(k2, k3)`` lies in the ``k``-sigma confidence region (band or ellipse).
+
+        Parameters
+        ----------
+        k2, k3 : float
+            The point.
+        k : float, default 2.0
+            Number of standard deviations.
+
+        Returns
+        -------
+        bool
+            True inside the region.
+        """
         if not self.identifiable:
             l1 = self.forward._l1.l1(k2, k3)
             return abs(l1 - self.l1) <= k * self.l1_std
@@ -323,9 +561,28 @@ class NonlinearFit:
         return float(d @ np.linalg.solve(self.covariance, d)) <= k**2
 
     def predict(self, U) -> np.ndarray:
+        """Amplitudes of the forward model at the estimate.
+
+        Parameters
+        ----------
+        U : array_like
+            Wind speeds (m/s).
+
+        Returns
+        -------
+        ndarray
+            Predicted amplitudes.
+        """
         return self.forward(U, *self.estimate)
 
     def table(self) -> str:
+        """The estimate as text: ``l1``, both parameters, correlation and condition.
+
+        Returns
+        -------
+        str
+            A few lines.
+        """
         lines = [f"{self.label}: l1 = {self.l1:.5g} +- {self.l1_std:.2g} (subcritical l1 > 0), "
                  f"sigma = {1e3 * self.sigma:.3g} mm, dof {self.dof}"]
         for n, v, s in zip(self.names, self.estimate, self.stderr):
@@ -339,6 +596,13 @@ class NonlinearFit:
         return f"NonlinearFit({self.table()})"
 
     def to_dict(self) -> dict:
+        """The fit as plain data (JSON-serialisable), with the convention.
+
+        Returns
+        -------
+        dict
+            Parameters, ``l1``, identifiability, residuals and data.
+        """
         return {"forward": self.label, "parameters": {n: {"estimate": float(v), "std": float(s)}
                                                       for n, v, s in zip(self.names, self.estimate, self.stderr)},
                 "l1": {"estimate": self.l1, "std": self.l1_std}, "identifiable": self.identifiable,
@@ -353,20 +617,46 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
                        k2_reference: float | None = None, identifiability_tol: float = 1e-6,
                        diff_step: float = 1e-5, l1_min: float = 1e-12, progress: bool | Callable = False,
                        **forward_options) -> NonlinearFit:
-    """Fit the nonlinear stiffness to measured unstable-LCO amplitudes, (5.13)-(5.14).
+    """Fit the nonlinear stiffness to measured unstable-LCO amplitudes, (5.13)-(5.14) of paper 001.
+
+    Minimises the prediction error (5.13) ``sum_M (A(U_M, theta) - A_M)^2`` under the
+    subcriticality constraint (5.14) ``l1 > 0``, imposed exactly by fitting in the coordinates
+    ``u = (k_a2, l1)`` with the bound ``l1 > 0``.  At order 3 only ``l1`` is identifiable; the fit
+    then holds ``k_a2`` at ``k2_reference`` and reports the band (:meth:`NonlinearFit.band`).
 
     Parameters
     ----------
-    model : System (its linear part, e.g. from :meth:`FreeDecayFit.identified_model`)
-    meas : LCOMeasurements of unstable LCOs (heave amplitudes, m)
-    forward : ``"normal_form"`` (order ``order``), ``"simplest"``, ``"continuation"``, or a
-        forward-model object (a ``NormalFormForward`` / ``ContinuationForward``; reuse one to
-        avoid rebuilding the kernel)
-    start : start values ``{k2: .., k3: ..}`` (default: the model's defaults); must be subcritical
-    k2_reference : value at which ``k2`` is held when only ``l1`` is identifiable (default: start)
-    identifiability_tol : the ``k2`` direction counts as unidentifiable when the column-scaled
-        Jacobian's smallest singular value is below this times the largest
-    progress : True prints the cost of each evaluation (continuation); a callable gets a dict
+    model : System
+        The model with its identified linear part (e.g. :meth:`FreeDecayFit.identified_model`).
+    meas : LCOMeasurements
+        Unstable LCOs (heave amplitudes, m).
+    forward : {"normal_form", "simplest", "continuation"} or forward model, default "normal_form"
+        The forward model, or a :class:`NormalFormForward` / :class:`ContinuationForward`
+        (reuse one to avoid rebuilding the kernel).
+    order : int, default 3
+        Order of the normal-form forward model.
+    symbolic : sequence of two str, default ("k_a2", "k_a3")
+        The fitted (quadratic, cubic) coefficients.
+    start : mapping of str to float, optional
+        Start values ``{k2: .., k3: ..}`` (default the model's defaults); must be subcritical.
+    k2_reference : float, optional
+        Value at which ``k2`` is held when only ``l1`` is identifiable (default the start).
+    identifiability_tol : float, default 1e-6
+        The ``k2`` direction counts as unidentifiable when the column-scaled Jacobian's smallest
+        singular value is below this times the largest.
+    diff_step : float, default 1e-5
+        Relative finite-difference step of the Jacobian.
+    l1_min : float, default 1e-12
+        Lower bound of ``l1`` (the constraint (5.14)).
+    progress : bool or callable, default False
+        True prints the cost of each evaluation (continuation); a callable gets a dict.
+    **forward_options
+        Options of the forward model built from a string.
+
+    Returns
+    -------
+    NonlinearFit
+        Estimate, ``l1``, identifiability and covariance.
 
     Raises
     ------
@@ -374,6 +664,34 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
         Fewer LCO points than fitted parameters + 1.
     ConvergenceError
         The optimiser failed, or (continuation) the branch cannot be computed at the start.
+
+    See Also
+    --------
+    fit_lco_branch : the robust fit of any structure by continuation.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import NormalFormForward, fit_lco_amplitudes, lco_measurements
+    >>> fw = NormalFormForward(rig)  # order 3, symbolic k_a2, k_a3
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> meas = lco_measurements(U, fw(U, 750.0, 5000.0) * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> fit = fit_lco_amplitudes(rig, meas, fw)
+    >>> fit.identifiable
+    False
+    >>> lo, hi = fit.interval("l1")
+    >>> lo < fw.l1(750.0, 5000.0) < hi
+    True
     """
     if isinstance(forward, str):
         if forward in ("normal_form", "classical"):
@@ -512,13 +830,46 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
 class BranchPrediction:
     """The full LCO branch of the identified model, with a delta-method confidence band.
 
+    Built by :func:`predict_branch` from a :class:`NonlinearFit`.
+
     Attributes
     ----------
-    branch : Branch at the estimate (from the Hopf point through the fold up to ``to``)
-    fold_speed, fold_speed_std, fold_amplitude, fold_amplitude_std : the fold (LP)
-    grid : ndarray of speeds; unstable, stable : first-harmonic amplitudes there (NaN where absent)
-    unstable_std, stable_std : their standard deviations
-    fit : the NonlinearFit
+    branch : Branch
+        The branch at the estimate (from the Hopf point through the fold up to ``to``).
+    fold_speed, fold_speed_std : float
+        Wind speed of the fold (LP) and its standard deviation.
+    fold_amplitude, fold_amplitude_std : float
+        Amplitude at the fold and its standard deviation.
+    grid : ndarray
+        Wind speeds of the band.
+    unstable, stable : ndarray
+        First-harmonic amplitudes on the grid (NaN where absent).
+    unstable_std, stable_std : ndarray
+        Their standard deviations.
+    fit : NonlinearFit
+        The fit.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import NormalFormForward, fit_lco_amplitudes, lco_measurements
+    >>> fw = NormalFormForward(rig)  # order 3, symbolic k_a2, k_a3
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> meas = lco_measurements(U, fw(U, 750.0, 5000.0) * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> from normalform.identify import predict_branch
+    >>> pred = predict_branch(fit_lco_amplitudes(rig, meas, fw), grid=[11.0, 12.0], to=13.0)
+    >>> round(pred.fold_speed, 2), pred.fold_speed_std  # order 3: only l1 known, no band
+    (10.39, inf)
     """
 
     branch: Any = field(repr=False)
@@ -534,6 +885,18 @@ class BranchPrediction:
     fit: Any = field(repr=False)
 
     def stable_at(self, U: float) -> tuple[float, float]:
+        """The stable amplitude and its standard deviation at the grid speed nearest ``U``.
+
+        Parameters
+        ----------
+        U : float
+            Wind speed (m/s).
+
+        Returns
+        -------
+        tuple of float
+            ``(amplitude, std)``.
+        """
         i = int(np.argmin(np.abs(self.grid - U)))
         return float(self.stable[i]), float(self.stable_std[i])
 
@@ -542,7 +905,22 @@ class BranchPrediction:
                 f"{1e3 * self.fold_amplitude:.2f} +- {1e3 * self.fold_amplitude_std:.2f} mm; {self.fit.label})")
 
     def plot(self, ax=None, measured_stable=None, state_label="heave amplitude (mm)"):
-        """Bifurcation diagram: branch, 2-sigma band, measured unstable LCOs (and stable ones if given)."""
+        """Bifurcation diagram: branch, 2-sigma band, measured unstable LCOs (and stable ones if given).
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw in (default a new figure).
+        measured_stable : tuple of array_like, optional
+            ``(speeds, amplitudes)`` of measured stable LCOs.
+        state_label : str, default "heave amplitude (mm)"
+            Label of the amplitude axis.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (not shown).
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -597,6 +975,53 @@ def predict_branch(fit: NonlinearFit, grid=None, to: float | None = None, rel_st
     The band is the delta method on central differences in the fit coordinates ``(k2, l1)``
     (both identifiable fits only; an order-3 normal-form fit fixes only ``l1``, so its fold is
     undetermined: the band is infinite, use :meth:`NonlinearFit.band` and sweep ``k2``).
+
+    Parameters
+    ----------
+    fit : NonlinearFit
+        The fit of (5.14).
+    grid : array_like, optional
+        Wind speeds of the band (default 25 points between the fold and the flutter speed).
+    to : float, optional
+        End of the continuation (default ``U_f + 0.5``).
+    rel_step : float, default 1e-4
+        Relative step of the central differences.
+    forward : ContinuationForward, optional
+        Continuation forward model to reuse (default the fit's, or one built from it).
+    **settings
+        Options of a :class:`ContinuationForward` built here.
+
+    Returns
+    -------
+    BranchPrediction
+        Branch, fold and bands.
+
+    Raises
+    ------
+    ConvergenceError
+        No fold on the branch up to ``to``.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import NormalFormForward, fit_lco_amplitudes, lco_measurements
+    >>> fw = NormalFormForward(rig)  # order 3, symbolic k_a2, k_a3
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> meas = lco_measurements(U, fw(U, 750.0, 5000.0) * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> from normalform.identify import predict_branch
+    >>> pred = predict_branch(fit_lco_amplitudes(rig, meas, fw), grid=[11.0, 12.0], to=13.0)
+    >>> pred  # doctest: +ELLIPSIS
+    BranchPrediction(fold at U = 10.39... m/s, heave 12.5... mm; normal form (classical, order 3))
     """
     if forward is None:
         fwd = fit.forward if isinstance(fit.forward, ContinuationForward) else ContinuationForward(
