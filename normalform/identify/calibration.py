@@ -59,22 +59,63 @@ CALIBRATIONS = ("aero-factor", "wind-speed", "none")  # and "auto", which picks 
 
 @dataclass(frozen=True)
 class Calibration:
-    """A flutter-speed calibration (module docstring).
+    """A flutter-speed calibration: the identified model's flutter speed made equal to CBC's.
+
+    Paper 001 (Fig. 8, Section 5) identifies the structure from a zero-wind free decay and
+    measures the flutter speed by CBC; a calibration is the one-parameter correction that makes
+    them agree (``"aero-factor"``: ``rho -> kappa rho``; ``"wind-speed"``: ``U_model = s U``;
+    ``"none"``), with its delta-method uncertainty.  Built by :func:`calibrate_flutter`.
 
     Attributes
     ----------
-    method : ``"aero-factor"``, ``"wind-speed"`` or ``"none"``
-    parameter : the corrected quantity (``"rho"``, ``"U_scale"`` or ``None``)
-    factor, std : the correction factor (``kappa`` or ``s``; 1 for none) and its standard deviation
-    base_value : the uncorrected value of ``parameter`` (``rho``; 1 for ``U_scale``)
-    model : the calibrated System (``rho`` set for the aero factor; unchanged otherwise)
-    scale : model speed per measured speed (``s`` for wind-speed, else 1)
-    hopf : the calibrated model's Hopf point (model speed units)
-    flutter_cbc : FlutterEstimate from the LCOs
-    linear_speed, linear_std : the identified linear model's flutter speed and its std
-    gradient : ``{"theta": dc/dtheta (by linear_names), "cbc": dc/dU_cbc}``
-    linear_names : the identified linear parameters
-    comparison : tuple of dict, one per method
+    method : str
+        ``"aero-factor"``, ``"wind-speed"`` or ``"none"``.
+    parameter : str or None
+        The corrected quantity (``"rho"``, ``"U_scale"`` or ``None``).
+    factor, std : float
+        The correction factor (``kappa`` or ``s``; 1 for none) and its standard deviation.
+    base_value : float
+        The uncorrected value of ``parameter`` (``rho``; 1 for ``U_scale``).
+    model : System
+        The calibrated model (``rho`` set for the aero factor; unchanged otherwise).
+    scale : float
+        Model speed per measured speed (``s`` for wind-speed, else 1).
+    hopf : HopfPoint
+        The calibrated model's Hopf point (model speed units).
+    flutter_cbc : FlutterEstimate
+        The flutter speed from the LCOs.
+    linear_speed, linear_std : float
+        The identified linear model's flutter speed and its standard deviation.
+    gradient : mapping
+        ``{"theta": dc/dtheta (by linear_names), "cbc": dc/dU_cbc}``.
+    linear_names : tuple of str
+        The identified linear parameters.
+    comparison : tuple of dict
+        One per method (factor, flutter frequency, order-3 rms).
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import calibrate_flutter, flutter_from_lcos, lco_measurements
+    >>> U = np.array([11.5, 12.0, 12.5, 12.8])  # synthetic CBC LCOs that put U_f near 13 m/s
+    >>> meas = lco_measurements(U, np.sqrt(2e-5 * (13.0 - U)) * np.array([1.01, 0.99, 1.0, 1.005]),
+    ...                         [2.37, 2.38, 2.39, 2.395])
+    >>> cbc = flutter_from_lcos(meas)
+    >>> cal = calibrate_flutter(rig, cbc, linear_speed=12.3867, linear_std=0.01, meas=meas)
+    >>> cal.method, round(cal.factor, 4), round(cal.flutter_speed, 3)
+    ('aero-factor', 0.9006, 12.99)
+    >>> round(cal.apply_to(rig).defaults["rho"], 4)
+    1.0843
     """
 
     method: str
@@ -101,27 +142,60 @@ class Calibration:
     start_factor: float | None = field(repr=False, default=None)
 
     def apply(self, c: float) -> tuple[float, dict]:
-        """``(scale, extra parameter values)`` of the calibration with factor ``c`` (for ``"none"``
-        the factor scales ``rho`` too: the way the linear model's flutter-speed uncertainty is moved)."""
+        """``(scale, extra parameter values)`` of the calibration with factor ``c``.
+
+        For ``"none"`` the factor scales ``rho`` too: the way the linear model's flutter-speed
+        uncertainty is moved.
+
+        Parameters
+        ----------
+        c : float
+            A value of the factor.
+
+        Returns
+        -------
+        scale : float
+            Model speed per measured speed.
+        extra : dict
+            Parameter values to set (``{"rho": c * rho}`` or empty).
+        """
         if self.method == "wind-speed":
             return float(c), {}
         return 1.0, {self.perturbed: float(c) * self.base_value}
 
     @property
     def propagation_std(self) -> float:
-        """Standard deviation of the factor that moves the calibrated flutter speed by its own
-        uncertainty (:attr:`flutter_std`): what the predicted branch carries on.
+        """Standard deviation of the factor that moves the calibrated flutter speed by its own uncertainty.
 
-        The factor's full variance also holds the linear parameters' part, which only compensates
-        their effect on the flutter speed (the calibrated flutter speed is CBC's whatever they are),
-        so it is not propagated into the branch; see :func:`calibrate_flutter`.
+        The uncertainty :attr:`flutter_std` is what the predicted branch carries on.  The factor's
+        full variance also holds the linear parameters' part, which only compensates their effect on
+        the flutter speed (the calibrated flutter speed is CBC's whatever they are), so it is not
+        propagated into the branch; see :func:`calibrate_flutter`.
+
+        Returns
+        -------
+        float
+            ``|dc/dU_f| * flutter_std``.
         """
         return float(abs(self.dfactor_dflutter) * self.flutter_std)
 
     def apply_to(self, system):
-        """``system`` with the calibration built in: ``rho`` scaled (aero factor), or ``U`` replaced by
-        ``U_scale * U`` in the equations with the new parameter ``U_scale = s`` (wind speed), so
-        that the model's speed is the measured one."""
+        """``system`` with the calibration built in.
+
+        ``rho`` scaled (aero factor), or ``U`` replaced by ``U_scale * U`` in the equations with
+        the new parameter ``U_scale = s`` (wind speed), so that the model's speed is the measured
+        one; unchanged for ``"none"``.
+
+        Parameters
+        ----------
+        system : System
+            The model to calibrate.
+
+        Returns
+        -------
+        System
+            The calibrated model.
+        """
         if self.method == "aero-factor":
             return system.with_defaults(**{self.parameter: self.factor * self.base_value})
         if self.method != "wind-speed":
@@ -130,12 +204,24 @@ class Calibration:
 
     @property
     def flutter_speed(self) -> float:
-        """The calibrated model's flutter speed in measured wind-speed units."""
+        """The calibrated model's flutter speed in measured wind-speed units.
+
+        Returns
+        -------
+        float
+            ``hopf.value / scale`` (m/s).
+        """
         return float(self.hopf.value / self.scale)
 
     @property
     def flutter_std(self) -> float:
-        """The calibrated flutter speed's standard deviation: CBC's, or the linear model's for ``"none"``."""
+        """The calibrated flutter speed's standard deviation: CBC's, or the linear model's for ``"none"``.
+
+        Returns
+        -------
+        float
+            The standard deviation (m/s).
+        """
         if self.joint_std is not None:
             return float(self.joint_std)
         g = self.flutter_sources
@@ -146,11 +232,24 @@ class Calibration:
 
     @property
     def frequency_hz(self) -> float:
+        """The calibrated model's flutter frequency.
+
+        Returns
+        -------
+        float
+            Frequency (Hz).
+        """
         return float(self.hopf.frequency_hz)
 
     @property
     def consistency_z(self) -> float:
-        """``(U_f,model - U_cbc) / sqrt(sd_model^2 + sd_cbc^2)``: is a correction needed at all?"""
+        """``(U_f,model - U_cbc) / sqrt(sd_model^2 + sd_cbc^2)``: is a correction needed at all?
+
+        Returns
+        -------
+        float
+            The z-score.
+        """
         f = self.flutter_cbc
         return float((self.linear_speed - f.speed) / math.hypot(self.linear_std, f.speed_std))
 
@@ -161,6 +260,13 @@ class Calibration:
                 f"z = {self.consistency_z:+.2f}))")
 
     def table(self) -> str:
+        """The comparison of the methods as a text table.
+
+        Returns
+        -------
+        str
+            One line per method: factor, flutter speed and frequency, frequency z-score, order-3 rms.
+        """
         lines = [f"{'method':<12} {'factor':>10} {'+-':>8} {'U_f (m/s)':>10} {'f_f (Hz)':>9} {'z(f)':>6} {'NF3 rms (mm)':>12}"]
         for r in self.comparison:
             if not r["feasible"]:
@@ -172,6 +278,13 @@ class Calibration:
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
+        """The calibration as plain data (JSON-serialisable).
+
+        Returns
+        -------
+        dict
+            Method, flutter speeds, factor, decision, propagated uncertainty and comparison.
+        """
         f = self.flutter_cbc
 
         def fin(x):
@@ -244,28 +357,86 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
                       linear_covariance=None, method: str = "aero-factor", hopf=None, parameter: str = "rho",
                       bracket=None, meas=None, compare: bool = True, z_threshold: float = 2.0,
                       tol: float = 1e-10) -> Calibration:
-    """Make the identified linear ``model`` agree with the CBC flutter speed (module docstring).
+    """Make the identified linear ``model`` agree with the CBC flutter speed (paper 001, Fig. 8).
+
+    ``"aero-factor"`` solves ``U_f(kappa) = U_cbc`` with ``rho -> kappa rho`` by the secant
+    method on refined Hopf points; ``"wind-speed"`` sets ``s = U_f,model / U_cbc``.  The
+    factor's variance is ``(dc/dU_cbc)^2 var U_cbc + grad_theta c . Sigma_theta . grad_theta c``
+    with ``dc/dtheta = -(dU_f/dtheta) / (dU_f/dc)`` (delta method, finite differences of refined
+    Hopf points).
 
     Parameters
     ----------
-    model : System, the identified linear model (nonlinear terms irrelevant)
-    flutter : FlutterEstimate from the unstable LCOs (:func:`~normalform.identify.flutter_from_lcos`)
-    linear_speed, linear_std : the model's flutter speed and its standard deviation (free-decay fit)
-    linear_names, linear_covariance : identified linear parameters and their covariance (for the
-        factor's variance through ``U_f,model``)
-    method : ``"aero-factor"`` (default), ``"wind-speed"``, ``"none"``, or ``"auto"``
-        (``"aero-factor"`` when the two flutter speeds differ by ``z_threshold`` combined standard
-        deviations or more, or when an LCO lies above the model's flutter speed; else ``"none"``)
-    parameter : the aerodynamic quantity scaled by the factor (default ``"rho"``)
-    meas : LCOMeasurements, for the order-3 comparison and the check that every LCO lies below
-        the calibrated flutter speed
+    model : System
+        The identified linear model (nonlinear terms irrelevant).
+    flutter : FlutterEstimate
+        The flutter speed from the unstable LCOs (:func:`~normalform.identify.flutter_from_lcos`).
+    linear_speed : float
+        The model's flutter speed (free-decay fit, :meth:`FreeDecayFit.hopf`).
+    linear_std : float
+        Its standard deviation.
+    linear_names : sequence of str, default ()
+        Identified linear parameters (for the factor's variance through ``U_f,model``).
+    linear_covariance : array_like, optional
+        Their covariance.
+    method : {"aero-factor", "wind-speed", "none", "auto"}, default "aero-factor"
+        ``"auto"``: ``"aero-factor"`` when the two flutter speeds differ by ``z_threshold``
+        combined standard deviations or more, or when an LCO lies above the model's flutter
+        speed; else ``"none"``.
+    hopf : HopfPoint, optional
+        The model's Hopf point (default :func:`find_hopf`).
+    parameter : str, default "rho"
+        The aerodynamic quantity scaled by the factor.
+    bracket : sequence of two floats, optional
+        Hopf bracket (default the model's, widened).
+    meas : LCOMeasurements, optional
+        For the order-3 comparison and the check that every LCO lies below the calibrated
+        flutter speed.
+    compare : bool, default True
+        Compute every method for :attr:`Calibration.comparison`.
+    z_threshold : float, default 2.0
+        Threshold of ``"auto"``.
+    tol : float, default 1e-10
+        Tolerance of the secant iteration.
+
+    Returns
+    -------
+    Calibration
+        Factor, calibrated model and Hopf point, uncertainty and comparison.
 
     Raises
     ------
+    ParameterError
+        Unknown ``method``, or ``parameter`` is not a parameter of the model.
     FlutterSpeedMismatchError
         ``method="none"`` and a measured unstable LCO lies at or above the model's flutter speed.
     ConvergenceError
         The aero factor could not be solved for (no Hopf point near the target).
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import calibrate_flutter, flutter_from_lcos, lco_measurements
+    >>> U = np.array([11.5, 12.0, 12.5, 12.8])  # synthetic CBC LCOs that put U_f near 13 m/s
+    >>> meas = lco_measurements(U, np.sqrt(2e-5 * (13.0 - U)) * np.array([1.01, 0.99, 1.0, 1.005]),
+    ...                         [2.37, 2.38, 2.39, 2.395])
+    >>> cbc = flutter_from_lcos(meas)
+    >>> cal = calibrate_flutter(rig, cbc, linear_speed=12.3867, linear_std=0.01, meas=meas)
+    >>> cal  # doctest: +NORMALIZE_WHITESPACE
+    Calibration(aero-factor: rho x 0.90059 +- 0.00353; flutter 12.9902 m/s (CBC 12.9902 +- 0.0209;
+    linear model 12.3867 +- 0.0100, z = -26.09))
+    >>> [r["method"] for r in cal.comparison]
+    ['aero-factor', 'wind-speed', 'none']
     """
     from .flutter import find_hopf
 
