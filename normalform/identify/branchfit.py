@@ -80,15 +80,44 @@ def _reporter(progress):
 # ---------------------------------------------------------------------- evaluations
 @dataclass(frozen=True)
 class LCOEvaluation:
-    """One forward evaluation at the measured speeds.
+    """One forward evaluation of the fit (5.13) of paper 001 at the measured speeds.
 
     Attributes
     ----------
-    speeds : model speeds (``scale * U``)
-    amplitude : first-harmonic amplitudes on the unstable branch (NaN where there is none)
-    fold_speed, fold_amplitude : the first fold of the branch (model speed; NaN if not reached)
-    hopf_speed : the Hopf (flutter) speed of the evaluated model
-    ok : a branch was computed; message : why not, or ``""``
+    speeds : ndarray
+        Model speeds (``scale * U``).
+    amplitude : ndarray
+        First-harmonic amplitudes on the unstable branch (NaN where there is none).
+    fold_speed, fold_amplitude : float
+        The first fold of the branch (model speed; NaN if not reached).
+    hopf_speed : float
+        The Hopf (flutter) speed of the evaluated model.
+    ok : bool
+        A branch was computed.
+    message : str
+        Why not, or ``""``.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, fit_lco_branch, lco_measurements
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
+    >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> ev = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U)
+    >>> ev.feasible, round(ev.hopf_speed, 4)
+    (True, 12.3867)
     """
 
     speeds: np.ndarray
@@ -101,11 +130,32 @@ class LCOEvaluation:
 
     @property
     def feasible(self) -> bool:
-        """Every measured speed lies on the computed unstable branch."""
+        """Every measured speed lies on the computed unstable branch.
+
+        Returns
+        -------
+        bool
+            True when the branch was computed and covers every speed.
+        """
         return bool(self.ok and np.all(np.isfinite(self.amplitude)))
 
     def predicted(self, measured) -> np.ndarray:
-        """Amplitudes with the continuous penalty where the branch misses a speed (module docstring)."""
+        """Amplitudes with the continuous penalty where the branch misses a speed.
+
+        A speed below the fold is predicted as the fold amplitude growing steeply with the distance
+        below the fold (doubling every 0.5 % of the flutter speed); a speed at or above the flutter
+        speed as 0; no branch at all as ``10 max A``.
+
+        Parameters
+        ----------
+        measured : array_like
+            The measured amplitudes (for the size of the penalty).
+
+        Returns
+        -------
+        ndarray
+            The amplitudes entering the residual.
+        """
         A = np.asarray(measured, dtype=float)
         big = 10.0 * float(np.max(A)) + 1e-3
         if not self.ok:
@@ -148,16 +198,56 @@ class BranchQuantities:
 class BranchForward:
     """LCO amplitudes by continuation of the full model, every evaluation protected.
 
+    The continuation forward model of the fit (5.13) of paper 001: each evaluation runs
+    :func:`normalform.continue_from_hopf` from the Hopf point with the coefficients set, and
+    locates the orbits at exactly the measured speeds.  ``extra`` parameter values (e.g. a
+    calibrated ``rho``) change the linear part: the Hopf point is then refined by Newton from
+    the cached one.
+
     Parameters
     ----------
-    model : System (with the structure's terms, :func:`~normalform.identify.augment_model`)
-    names : the fitted coefficients
-    state : measured state (``"h"``); amplitudes are its first harmonic
-    hopf : HopfPoint of the model (independent of the nonlinear coefficients); default found
-    settings : continuation settings (default :data:`FORWARD_SETTINGS`)
+    model : System
+        The model, with the structure's terms (:func:`~normalform.identify.augment_model`).
+    names : sequence of str
+        The fitted coefficients.
+    state : str, default "h"
+        Measured state; amplitudes are its first harmonic.
+    hopf : HopfPoint, optional
+        Hopf point of the model (independent of the nonlinear coefficients); default found.
+    settings : mapping, optional
+        Continuation settings (default ``ntst=16, ncol=4, ds=0.1, ds_max=2.0, adapt=0``).
+    bracket : sequence of two floats, optional
+        Hopf bracket when ``hopf`` is not given.
 
-    ``extra`` parameter values (e.g. a calibrated ``rho``) change the linear part: the Hopf
-    point is then refined by Newton from the cached one.
+    Raises
+    ------
+    ParameterError
+        A name is not a parameter of the model.
+
+    See Also
+    --------
+    KernelForward : the normal-form forward model (fast, accurate near the Hopf point only).
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, fit_lco_branch, lco_measurements
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
+    >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> np.round(1e3 * A, 3).tolist()
+    [6.376, 5.397, 4.192, 2.951]
     """
 
     kind = "continuation"
@@ -190,6 +280,18 @@ class BranchForward:
         return nl, ex
 
     def hopf_for(self, extra: Mapping[str, float] | None = None):
+        """The Hopf point at changed linear parameters ``extra`` (refined from the cached one).
+
+        Parameters
+        ----------
+        extra : mapping of str to float, optional
+            Values of linear parameters (e.g. ``rho``).
+
+        Returns
+        -------
+        HopfPoint
+            The Hopf point.
+        """
         from ..linear import refine_hopf
 
         key = tuple(sorted((extra or {}).items()))
@@ -226,7 +328,24 @@ class BranchForward:
         return br, msg
 
     def unstable(self, theta, speeds, *, scale: float = 1.0, extra: Mapping[str, float] | None = None) -> LCOEvaluation:
-        """Amplitudes on the unstable branch at measured ``speeds`` (model speeds ``scale * speeds``)."""
+        """Amplitudes on the unstable branch at measured ``speeds`` (model speeds ``scale * speeds``).
+
+        Parameters
+        ----------
+        theta : array_like
+            Values of the fitted coefficients.
+        speeds : array_like
+            Measured wind speeds.
+        scale : float, default 1.0
+            Model speed per measured speed.
+        extra : mapping of str to float, optional
+            Other parameter values.
+
+        Returns
+        -------
+        LCOEvaluation
+            Amplitudes (NaN off the branch) with the fold and Hopf speeds.
+        """
         U = scale * np.atleast_1d(np.asarray(speeds, dtype=float))
         try:
             Uf = float(self.hopf_for(self._split(theta, extra)[1]).value)
@@ -258,7 +377,27 @@ class BranchForward:
 
     def full(self, theta, speeds, *, scale: float = 1.0, extra: Mapping[str, float] | None = None,
              to: float | None = None) -> BranchQuantities:
-        """The branch from the Hopf point through the fold and back up; orbits at ``scale * speeds``."""
+        """The branch from the Hopf point through the fold and back up; orbits at ``scale * speeds``.
+
+        Parameters
+        ----------
+        theta : array_like
+            Values of the fitted coefficients.
+        speeds : array_like
+            Measured wind speeds.
+        scale : float, default 1.0
+            Model speed per measured speed.
+        extra : mapping of str to float, optional
+            Other parameter values.
+        to : float, optional
+            End of the continuation (default 0.5 above the larger of the flutter speed and the
+            speeds).
+
+        Returns
+        -------
+        BranchQuantities
+            Unstable and stable amplitudes at the speeds, fold and Hopf speeds.
+        """
         U = scale * np.atleast_1d(np.asarray(speeds, dtype=float))
         hp = self.hopf_for(self._split(theta, extra)[1])
         Uf = float(hp.value)
@@ -307,9 +446,50 @@ class KernelForward:
     """LCO amplitudes from the lambdified normal form of the structure (``"normal-form"`` / ``"simplest"``).
 
     The classical Hopf normal form of order ``order`` (``normal_form(model, order,
-    symbolic=names).lco().kernel("amplitude", state)``), or P. Yu's simplest normal form; NaN
-    where the normal form has no LCO.  Milliseconds per evaluation, accurate near the Hopf point
-    only; the fold and the stable branch are always predicted by continuation.
+    symbolic=names).lco().kernel("amplitude", state)``; at order 3 the corrected (5.12) of
+    paper 001), or P. Yu's simplest normal form; NaN where the normal form has no LCO.
+    Milliseconds per evaluation, accurate near the Hopf point only; the fold and the stable
+    branch are always predicted by continuation.
+
+    Parameters
+    ----------
+    model : System
+        The model with the structure's terms.
+    names : sequence of str
+        The fitted coefficients.
+    state : str, default "h"
+        Measured state.
+    hopf : HopfPoint, optional
+        Hopf point of the model; default found.
+    order : int, default 5
+        Order of the normal form.
+    form : {"classical", "simplest"}, default "classical"
+        Which normal form.
+    bracket : sequence of two floats, optional
+        Hopf bracket when ``hopf`` is not given.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, fit_lco_branch, lco_measurements
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
+    >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> from normalform.identify import KernelForward
+    >>> kf = KernelForward(soft, ["k_a3"], order=3)
+    >>> np.round(1e3 * kf.unstable([-8000.0], U).amplitude, 3).tolist()
+    [6.535, 5.512, 4.25, 2.971]
     """
 
     kind = "normal_form"
@@ -332,6 +512,18 @@ class KernelForward:
         return f"KernelForward({self.form}, order {self.order}, {list(self.names)})"
 
     def hopf_for(self, extra=None):
+        """The Hopf point at changed linear parameters ``extra`` (refined from the cached one).
+
+        Parameters
+        ----------
+        extra : mapping of str to float, optional
+            Values of linear parameters (e.g. ``rho``).
+
+        Returns
+        -------
+        HopfPoint
+            The Hopf point.
+        """
         return BranchForward.hopf_for(self, extra)
 
     def _kernel(self, key):
@@ -368,6 +560,24 @@ class KernelForward:
         return self._kernels[key]
 
     def unstable(self, theta, speeds, *, scale: float = 1.0, extra=None) -> LCOEvaluation:
+        """Normal-form amplitudes at measured ``speeds`` (model speeds ``scale * speeds``).
+
+        Parameters
+        ----------
+        theta : array_like
+            Values of the fitted coefficients.
+        speeds : array_like
+            Measured wind speeds.
+        scale : float, default 1.0
+            Model speed per measured speed.
+        extra : mapping of str to float, optional
+            Other parameter values.
+
+        Returns
+        -------
+        LCOEvaluation
+            Amplitudes (NaN where the normal form has no LCO or at and above the flutter speed).
+        """
         t0 = time.perf_counter()
         self.calls += 1
         U = scale * np.atleast_1d(np.asarray(speeds, dtype=float))
@@ -384,6 +594,23 @@ class KernelForward:
         return LCOEvaluation(U, a, hopf_speed=Uf, ok=True)
 
     def full(self, *args, **kwargs):  # pragma: no cover - the pipeline predicts by continuation
+        """Not available: the normal-form forward model predicts only unstable amplitudes.
+
+        Parameters
+        ----------
+        *args, **kwargs
+            Ignored.
+
+        Returns
+        -------
+        None
+            Never returns.
+
+        Raises
+        ------
+        ModelError
+            Always; use :meth:`BranchForward.full`.
+        """
         raise ModelError("the normal-form forward model predicts only unstable amplitudes; use BranchForward.full.")
 
 
@@ -414,7 +641,33 @@ class Order3Band:
 
 def order3_band(model, hopf, meas: LCOMeasurements, names: Sequence[str], *, scale: float = 1.0,
                 state: str = "h") -> Order3Band:
-    """:class:`Order3Band` of ``names`` (and of the cubic companions of quintic terms) on ``meas``.
+    """The order-3 estimate of ``l1`` from the amplitudes, and ``l1(theta)`` of the structure.
+
+    At order 3, ``A_i = g_i / sqrt(l1)`` with ``g = 2 |q_h| sqrt(Re lambda' (U_f - U) / omega)``
+    (Kuznetsov's normalisation; the corrected (5.12) of paper 001), so
+    ``l1_hat = (g.g / g.A)^2`` by linear least squares in ``l1^-1/2``; ``l1(theta)`` is the
+    first Lyapunov coefficient of the order-3 normal form with ``names`` (and the cubic
+    companions of quintic terms) symbolic.  The start band of :func:`fit_lco_branch`.
+
+    Parameters
+    ----------
+    model : System
+        The model with the structure's terms.
+    hopf : HopfPoint
+        Its Hopf point.
+    meas : LCOMeasurements
+        Unstable LCOs.
+    names : sequence of str
+        The coefficients of the structure.
+    scale : float, default 1.0
+        Model speed per measured speed.
+    state : str, default "h"
+        Measured state.
+
+    Returns
+    -------
+    Order3Band
+        ``l1``, its standard deviation and the polynomial ``l1(theta)``.
 
     Raises
     ------
@@ -423,6 +676,29 @@ def order3_band(model, hopf, meas: LCOMeasurements, names: Sequence[str], *, sca
         subcritical Hopf point cannot exist there.
     DegenerateError
         The measured amplitudes give no positive ``l1`` (not a subcritical family).
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, fit_lco_branch, lco_measurements
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
+    >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> from normalform.identify import order3_band
+    >>> band = order3_band(soft, nf.hopf_point(soft), meas, ["k_a3"])
+    >>> round(band.l1, 3), round(band.l1_of({"k_a3": -8000.0}), 3)
+    (0.443, 0.427)
     """
     from ..errors import DegenerateError
     from ..hopf import normal_form
@@ -462,21 +738,67 @@ def order3_band(model, hopf, meas: LCOMeasurements, names: Sequence[str], *, sca
 # ---------------------------------------------------------------------- results
 @dataclass(frozen=True)
 class BranchFit:
-    """Result of :func:`fit_lco_branch`.
+    """Result of :func:`fit_lco_branch`: the estimate of (5.13) of paper 001 with its uncertainty.
 
     Attributes
     ----------
-    names, estimate, stderr, covariance : fitted coefficients (``s^2 (J^T J)^+``)
-    profile : mapping name -> (lower, upper) likelihood-ratio interval at 2 sigma (empty until
-        :meth:`with_profile`); ``profile_points`` the parameter vectors at its ends
-    sigma, dof, rss : residual standard deviation ``sqrt(RSS / (M - p))``
-    prediction, residual : at the measured speeds
-    jacobian, singular_values, condition, rank : of the column-scaled Jacobian
-    band : Order3Band (the start); starts : tuple of dict (every start tried, its RSS, feasible)
-    start_method : ``"given"``, ``"multi-start"`` or ``"homotopy"``
-    forward : the forward model; scale : wind-speed normalisation; extra : other parameter values
-    model : the System fitted (structure terms present); fixed : nonlinear coefficients held at 0
+    names : tuple of str
+        The fitted coefficients.
+    estimate, stderr : ndarray
+        Estimate and Gauss-Newton standard errors.
+    covariance : ndarray
+        ``s^2 (J^T J)^+``.
+    profile : mapping
+        Name -> (lower, upper) likelihood-ratio interval at 2 sigma (empty until
+        :meth:`with_profile`); ``profile_points`` the parameter vectors at its ends.
+    sigma, dof, rss : float, int, float
+        Residual standard deviation ``sqrt(RSS / (M - p))``, ``M - p``, RSS.
+    prediction, residual : ndarray
+        At the measured speeds.
+    jacobian, singular_values, condition, rank
+        Of the column-scaled Jacobian.
+    band : Order3Band
+        The start.
+    starts : tuple of dict
+        Every start tried, its RSS, feasible.
+    start_method : str
+        ``"given"``, ``"multi-start"`` or ``"homotopy"``.
+    forward : BranchForward or KernelForward
+        The forward model.
+    scale : float
+        Wind-speed normalisation.
+    extra : mapping
+        Other parameter values.
+    model : System
+        The model fitted (structure terms present).
+    fixed : tuple of str
+        Nonlinear coefficients held at 0.
     nfev, elapsed, message
+        Solver figures.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, fit_lco_branch, lco_measurements
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
+    >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> fit = fit_lco_branch(soft, meas, ["k_a3"], forward="normal-form")  # order 5
+    >>> round(fit.value("k_a3"), -2), fit.names
+    (-7900.0, ('k_a3',))
+    >>> 1e3 * fit.rms < 0.1
+    True
     """
 
     names: tuple
@@ -511,19 +833,58 @@ class BranchFit:
     message: str = field(repr=False, default="")
 
     def value(self, name: str) -> float:
+        """The estimate of one coefficient.
+
+        Parameters
+        ----------
+        name : str
+            One of ``names``.
+
+        Returns
+        -------
+        float
+            Its estimate.
+        """
         return float(self.estimate[self.names.index(name)])
 
     @property
     def rms(self) -> float:
-        """Root mean square of the amplitude residuals (m)."""
+        """Root mean square of the amplitude residuals (m).
+
+        Returns
+        -------
+        float
+            The rms.
+        """
         return float(math.sqrt(np.mean(np.asarray(self.residual) ** 2)))
 
     def values(self) -> dict:
+        """The estimate by name.
+
+        Returns
+        -------
+        dict of str to float
+            Coefficient -> estimate.
+        """
         return {n: float(v) for n, v in zip(self.names, self.estimate)}
 
     def residuals(self, theta, meas=None) -> np.ndarray:
-        """Residual vector ``A(theta) - A`` (with the penalty where infeasible), and the flutter-speed
-        prior's row ``s_A (U_f(theta) - U_0) / sd_0`` when the fit has one."""
+        """Residual vector ``A(theta) - A`` (with the penalty where infeasible), and the prior's row.
+
+        The flutter-speed prior's row is ``s_A (U_f(theta) - U_0) / sd_0`` when the fit has one.
+
+        Parameters
+        ----------
+        theta : array_like
+            Values of the coefficients.
+        meas : LCOMeasurements, optional
+            Data (default the fitted ones).
+
+        Returns
+        -------
+        ndarray
+            The residuals.
+        """
         m = self.measurements if meas is None else meas
         ev = self.forward.unstable(theta, m.wind_speed, scale=self.scale, extra=self.extra)
         r = ev.predicted(m.amplitude) - m.amplitude
@@ -531,10 +892,23 @@ class BranchFit:
 
     @property
     def flutter_speed(self) -> float:
-        """The fitted model's flutter speed (model units; it moves when a linear parameter is fitted)."""
+        """The fitted model's flutter speed (model units; it moves when a linear parameter is fitted).
+
+        Returns
+        -------
+        float
+            The flutter speed.
+        """
         return float(self.forward.hopf_for(self.forward._split(self.estimate, self.extra)[1]).value)
 
     def table(self) -> str:
+        """The fit as text: figures of merit and one line per coefficient.
+
+        Returns
+        -------
+        str
+            A few lines.
+        """
         lines = [f"{self.forward.kind} fit of {'+'.join(self.names)} to {self.measurements.n} unstable LCOs: "
                  f"rms {1e3 * self.rms:.3f} mm, sigma {1e3 * self.sigma:.3f} mm, "
                  f"dof {self.dof}, condition {self.condition:.3g}, start {self.start_method}, {self.nfev} evaluations, "
@@ -552,7 +926,18 @@ class BranchFit:
 
     # -- profile likelihood
     def threshold(self, k: float = 2.0) -> float:
-        """``RSS_min + k^2 s^2``: the likelihood-ratio region at the level of ``+- k sigma``."""
+        """``RSS_min + k^2 s^2``: the likelihood-ratio region at the level of ``+- k sigma``.
+
+        Parameters
+        ----------
+        k : float, default 2.0
+            Number of standard deviations.
+
+        Returns
+        -------
+        float
+            The RSS threshold.
+        """
         return float(self.rss + k**2 * self.sigma**2)
 
     def profile_end(self, name: str, sign: int, *, k: float = 2.0, max_points: int = 8, inner: int = 3,
@@ -563,13 +948,36 @@ class BranchFit:
         coefficients at each ``t`` (Gauss-Newton with a Broyden-updated Jacobian, started from the
         extrapolated profile trace), until the profile RSS crosses :meth:`threshold`; the crossing
         is refined by regula falsi in ``sqrt(RSS - RSS_min)`` (until within 5 % of the threshold or
-        a tenth of a standard deviation) and interpolated.  The first step goes to the delta-method end
-        (``k`` standard deviations); later steps adapt to the profile's growth.  The canonical quadratic coefficient
-        (``k_a2 >= 0``) stops at 0: the region then contains the mirror point.
+        a tenth of a standard deviation) and interpolated.  The first step goes to the delta-method
+        end (``k`` standard deviations); later steps adapt to the profile's growth.  The canonical
+        quadratic coefficient (``k_a2 >= 0``) stops at 0: the region then contains the mirror point.
 
-        Returns ``(end, theta_at_end, how)`` with ``how`` ``"crossing"``, ``"symmetry"`` (reached 0)
-        or ``"unbounded"`` (no crossing within ``max_points`` or 50 standard deviations: ``+-inf``).
-        ``fixed`` names coefficients held at the estimate (a conditional profile).
+        Parameters
+        ----------
+        name : str
+            The profiled coefficient.
+        sign : {-1, 1}
+            Lower or upper end.
+        k : float, default 2.0
+            Level in standard deviations.
+        max_points : int, default 8
+            Largest number of profile points.
+        inner : int, default 3
+            Gauss-Newton steps per profile point.
+        refine : int, default 1
+            Regula-falsi refinements of the crossing.
+        fixed : sequence of str, default ()
+            Coefficients held at the estimate (a conditional profile).
+
+        Returns
+        -------
+        end : float
+            The end (``+-inf`` if unbounded).
+        theta : ndarray or None
+            The parameter vector there.
+        how : str
+            ``"crossing"``, ``"symmetry"`` (reached 0) or ``"unbounded"`` (no crossing within
+            ``max_points`` or 50 standard deviations).
         """
         i = self.names.index(name)
         o = [j for j in range(len(self.names)) if j != i and self.names[j] not in fixed]
@@ -682,10 +1090,27 @@ class BranchFit:
         return (math.inf if sign > 0 else -math.inf), None, "unbounded"
 
     def refit_without(self, mask, *, iterations: int = 4, tol: float = 1e-3):
-        """The fit to the records ``mask`` (boolean), from the estimate, by Gauss-Newton steps with a
-        Broyden-updated Jacobian (one forward run per step; the final Jacobian's accuracy does not
-        matter for the minimiser).  Returns ``(theta, residual_all)``: the residuals at *all*
-        measured speeds, so a left-out record's prediction comes with the same run.
+        """The fit to the records ``mask``, from the estimate (for leave-one-out).
+
+        Gauss-Newton steps with a Broyden-updated Jacobian (one forward run per step; the final
+        Jacobian's accuracy does not matter for the minimiser).
+
+        Parameters
+        ----------
+        mask : array_like of bool
+            The records kept.
+        iterations : int, default 4
+            Largest number of steps.
+        tol : float, default 1e-3
+            Relative step size at which to stop.
+
+        Returns
+        -------
+        theta : ndarray
+            The refitted coefficients.
+        residual_all : ndarray
+            The residuals at *all* measured speeds, so a left-out record's prediction comes with the
+            same run.
         """
         mask = np.asarray(mask, dtype=bool)
         if self.prior is not None:
@@ -711,8 +1136,24 @@ class BranchFit:
         return th, r
 
     def boundary_along(self, d, *, k: float = 2.0, max_iter: int = 6):
-        """The point ``theta_hat + s d`` (``s > 0``) where the RSS reaches :meth:`threshold` (secant on
-        ``sqrt(RSS - RSS_min)``, from the linearised crossing); ``None`` if not found."""
+        """The point ``theta_hat + s d`` (``s > 0``) where the RSS reaches :meth:`threshold`.
+
+        Secant on ``sqrt(RSS - RSS_min)``, from the linearised crossing.
+
+        Parameters
+        ----------
+        d : array_like
+            Direction in coefficient space.
+        k : float, default 2.0
+            Level in standard deviations.
+        max_iter : int, default 6
+            Secant iterations.
+
+        Returns
+        -------
+        ndarray or None
+            The point, or ``None`` if not found.
+        """
         d = np.asarray(d, dtype=float)
         thr = self.threshold(k)
         qstar = math.sqrt(max(thr - self.rss, 0.0))
@@ -780,8 +1221,24 @@ class BranchFit:
 
     def with_profile(self, k: float = 2.0, names: Sequence[str] | None = None, progress=None,
                      fixed: Sequence[str] = ()) -> "BranchFit":
-        """A copy with profile-likelihood intervals of the coefficients at ``+- k sigma`` (:meth:`profile_end`;
-        ``fixed``: coefficients held at the estimate, e.g. a jointly fitted calibration factor)."""
+        """A copy with profile-likelihood intervals of the coefficients at ``+- k sigma`` (:meth:`profile_end`).
+
+        Parameters
+        ----------
+        k : float, default 2.0
+            Level in standard deviations.
+        names : sequence of str, optional
+            Coefficients profiled (default all).
+        progress : callable, optional
+            Receives a dict per interval.
+        fixed : sequence of str, default ()
+            Coefficients held at the estimate, e.g. a jointly fitted calibration factor.
+
+        Returns
+        -------
+        BranchFit
+            The fit with ``profile`` and ``profile_points`` filled in.
+        """
         report = _reporter(progress)
         prof, pts = dict(self.profile), dict(self.profile_points)
         for n in (names or self.names):
@@ -794,6 +1251,13 @@ class BranchFit:
         return replace(self, profile=prof, profile_points=pts)
 
     def to_dict(self) -> dict:
+        """The fit as plain data (JSON-serialisable).
+
+        Returns
+        -------
+        dict
+            Coefficients with standard errors and profiles, residuals, starts and figures.
+        """
         def f(x):
             return float(x) if math.isfinite(x) else None
 
@@ -911,32 +1375,62 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
                    settings: Mapping | None = None, bracket=None, need_covariance: bool = True,
                    calibrate: str | None = None, prior: tuple[float, float] | None = None,
                    progress: bool | Callable = False) -> BranchFit:
-    """Fit the nonlinear coefficients of ``structure`` to unstable-LCO amplitudes (robust; module docstring).
+    """Fit the nonlinear coefficients of ``structure`` to unstable-LCO amplitudes, (5.13) of paper 001.
+
+    ``min_theta sum_i (A(s U_i; theta) - A_i)^2`` by a trust-region Gauss-Newton method
+    (:func:`scipy.optimize.least_squares`, ``trf``), the amplitudes by continuation of the full
+    model (or a normal form); robust through an order-3 band start (:func:`order3_band`),
+    multi-start, homotopy in the data and protected evaluations.  The paper's (5.14) constraint
+    ``S > 0`` (subcritical) holds on every feasible start.
 
     Parameters
     ----------
-    model : System, the (calibrated) linear model; the structure's terms are added if missing
-        and the other nonlinear coefficients held at 0 (:func:`~normalform.identify.augment_model`)
-    meas : LCOMeasurements of unstable LCOs (first-harmonic heave amplitudes, m)
-    structure : names of the fitted coefficients
-    scale : wind-speed normalisation (model speed per measured speed)
-    extra : other parameter values (e.g. a calibrated ``rho``), applied to the model first
-    hopf : HopfPoint of the model (default: found, bracket widened)
-    forward : ``"continuation"`` (default), ``"normal-form"`` (order ``order``), ``"simplest"``,
-        or a forward-model object with ``.unstable(theta, U, scale=, extra=)`` (reuse it)
-    start : start values by name; default (and when infeasible) the order-3 band multi-start
-    max_nfev : evaluation budget of the trust-region solver per stage
-    need_covariance : compute the final Jacobian and covariance
-    calibrate : a parameter of the linear part fitted with the coefficients (``"rho"``: the
-        aerodynamic correction factor identified from the LCO amplitudes, which carry the flutter
-        speed); it starts at the model's value
-    prior : ``(U_0, sd_0)``, an independent estimate of the flutter speed (the free-decay
-        model's) added as one more residual ``s_A (U_f(theta) - U_0) / sd_0``, with ``s_A`` the
-        amplitude noise level (from the order-3 fit, then from the fit itself)
+    model : System
+        The (calibrated) linear model; the structure's terms are added if missing and the other
+        nonlinear coefficients held at 0 (:func:`~normalform.identify.augment_model`).
+    meas : LCOMeasurements
+        Unstable LCOs (first-harmonic heave amplitudes, m).
+    structure : sequence of str, default ("k_a2", "k_a3")
+        Names of the fitted coefficients.
+    scale : float, default 1.0
+        Wind-speed normalisation (model speed per measured speed).
+    extra : mapping of str to float, optional
+        Other parameter values (e.g. a calibrated ``rho``), applied to the model first.
+    hopf : HopfPoint, optional
+        Hopf point of the model (default found, bracket widened).
+    forward : {"continuation", "normal-form", "simplest"} or forward model, default "continuation"
+        The forward model, or an object with ``.unstable(theta, U, scale=, extra=)`` (reuse it).
+    order : int, default 5
+        Order of a normal-form forward model.
+    start : mapping of str to float, optional
+        Start values by name; default (and when infeasible) the order-3 band multi-start.
+    multistart : bool, default True
+        Try the band's starts and begin at the best feasible one.
+    homotopy : bool, default True
+        When no start is feasible, add the records one at a time from the flutter speed down.
+    max_nfev : int, default 40
+        Evaluation budget of the trust-region solver per stage.
+    settings : mapping, optional
+        Continuation settings of the forward model.
+    bracket : sequence of two floats, optional
+        Hopf bracket.
+    need_covariance : bool, default True
+        Compute the final Jacobian and covariance.
+    calibrate : str, optional
+        A parameter of the linear part fitted with the coefficients (``"rho"``: the aerodynamic
+        correction factor identified from the LCO amplitudes, which carry the flutter speed); it
+        starts at the model's value.
+    prior : tuple of two floats, optional
+        ``(U_0, sd_0)``, an independent estimate of the flutter speed (the free-decay model's)
+        added as one more residual ``s_A (U_f(theta) - U_0) / sd_0``, with ``s_A`` the amplitude
+        noise level.
+    progress : bool or callable, default False
+        True prints the stages; a callable receives dicts.
 
     Returns
     -------
     BranchFit
+        Estimate, covariance, residuals, starts and diagnostics.
 
     Raises
     ------
@@ -946,6 +1440,37 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
         Neither a start nor the homotopy gives a computable unstable branch through the data.
     DataError
         Fewer records than coefficients + 1.
+
+    See Also
+    --------
+    predict_lco_branch : the fitted model's branch through the fold, with bands.
+    compare_structures : which nonlinear terms the data support.
+
+    Examples
+    --------
+    Recover a softening cubic pitch spring from four synthetic unstable LCOs (the rig's,
+    :func:`normalform.datasets.flutter_rig_lcos`, are fitted the same way, in about a minute):
+
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, fit_lco_branch, lco_measurements
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
+    >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> fit = fit_lco_branch(soft, meas, ["k_a3"])
+    >>> lo, hi = fit.value("k_a3") - 2 * fit.stderr[0], fit.value("k_a3") + 2 * fit.stderr[0]
+    >>> bool(lo < -8000.0 < hi), fit.start_method
+    (True, 'multi-start')
     """
     from .flutter import find_hopf
     from .structure import augment_model
@@ -1148,16 +1673,52 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
 class LCOPrediction:
     """The identified model's LCO branch at given (measured) speeds, with 2-sigma delta-method bands.
 
+    Built by :func:`predict_lco_branch`.
+
     Attributes
     ----------
-    speeds : measured wind speeds (m/s)
-    unstable, stable : first-harmonic amplitudes (m; NaN where there is no such LCO)
-    unstable_std, stable_std : their standard deviations (fit covariance and calibration)
-    fold_speed, fold_std, fold_amplitude, fold_amplitude_std : first fold (measured speed units)
-    fold_profile : (lower, upper) likelihood-ratio interval of the fold speed (or None)
-    hopf_speed : flutter speed of the identified model (measured units)
-    quantities : BranchQuantities at the estimate (its ``branch`` for plots)
-    gradient : d(quantities)/d(theta) and, when calibrated, the total d/d(calibration factor)
+    speeds : ndarray
+        Measured wind speeds (m/s).
+    unstable, stable : ndarray
+        First-harmonic amplitudes (m; NaN where there is no such LCO).
+    unstable_std, stable_std : ndarray
+        Their standard deviations (fit covariance and calibration).
+    fold_speed, fold_std, fold_amplitude, fold_amplitude_std : float
+        First fold (measured speed units).
+    hopf_speed : float
+        Flutter speed of the identified model (measured units).
+    fold_profile : tuple of two floats or None
+        Likelihood-ratio interval of the fold speed.
+    quantities : BranchQuantities
+        At the estimate (its ``branch`` for plots).
+    gradient : mapping
+        ``d(quantities)/d(theta)`` and, when calibrated, the total ``d/d(calibration factor)``.
+    fit : BranchFit
+        The fit.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, fit_lco_branch, lco_measurements
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
+    >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> from normalform.identify import predict_lco_branch
+    >>> fit = fit_lco_branch(soft, meas, ["k_a3"], forward="normal-form")
+    >>> pred = predict_lco_branch(fit, [11.0])  # by continuation of the full model
+    >>> round(pred.fold_speed, 2), round(1e3 * pred.at(11.0)[0], 1)
+    (10.05, 13.8)
     """
 
     speeds: np.ndarray
@@ -1176,12 +1737,37 @@ class LCOPrediction:
     fit: Any = field(repr=False, default=None)
 
     def at(self, U: float, kind: str = "stable") -> tuple[float, float]:
-        """``(amplitude, std)`` at one of the prediction speeds."""
+        """``(amplitude, std)`` at one of the prediction speeds.
+
+        Parameters
+        ----------
+        U : float
+            One of ``speeds``.
+        kind : {"stable", "unstable"}, default "stable"
+            Which LCO.
+
+        Returns
+        -------
+        tuple of float
+            Amplitude (m) and standard deviation.
+        """
         i = int(np.flatnonzero(np.isclose(self.speeds, U, rtol=0, atol=1e-9))[0])
         a, s = (self.stable, self.stable_std) if kind == "stable" else (self.unstable, self.unstable_std)
         return float(a[i]), float(s[i])
 
     def branch_rows(self, k: float = 2.0) -> list:
+        """The prediction as rows ``{"U", "stable", "unstable"}`` with ``k``-sigma bounds.
+
+        Parameters
+        ----------
+        k : float, default 2.0
+            Number of standard deviations of the bounds.
+
+        Returns
+        -------
+        list of dict
+            One row per speed; an LCO is ``None`` where absent.
+        """
         rows = []
         for i, U in enumerate(self.speeds):
             row = {"U": float(U)}
@@ -1215,6 +1801,54 @@ def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2
     (:meth:`BranchFit.with_profile` first) and the two points along the delta method's extremal
     direction of the fold (:meth:`BranchFit.boundary_along`), widened by the calibration's
     contribution in quadrature.
+
+    Parameters
+    ----------
+    fit : BranchFit
+        The fit.
+    speeds : array_like
+        Wind speeds of the prediction (measured units).
+    calibration : Calibration, optional
+        The flutter-speed calibration whose uncertainty is added.
+    k : float, default 2.0
+        Level of the profile interval in standard deviations.
+    profile : bool, default False
+        Compute the fold's likelihood-ratio interval.
+    progress : callable, optional
+        Receives a dict per stage.
+
+    Returns
+    -------
+    LCOPrediction
+        Amplitudes, fold and bands.
+
+    Raises
+    ------
+    ConvergenceError
+        The identified model's branch has no fold up to the prediction range.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, fit_lco_branch, lco_measurements
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
+    >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> from normalform.identify import predict_lco_branch
+    >>> pred = predict_lco_branch(fit_lco_branch(soft, meas, ["k_a3"], forward="normal-form"), [11.0])
+    >>> pred.fold_std < 1e-6  # a pure cubic spring scales the amplitudes, not the fold speed
+    True
     """
     report = _reporter(progress)
     fwd = fit.forward
