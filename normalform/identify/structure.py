@@ -58,13 +58,27 @@ _NAME = re.compile(r"^(k|c)_([A-Za-z][A-Za-z0-9]*?)(\d+)$")
 class Term:
     """One candidate nonlinear term ``name * variable**power`` in the equation of ``coordinate``.
 
+    A term of the nonlinear part ``N(q, q')`` of ``M q'' + D q' + K q + N = 0`` (paper 001,
+    (5.1)-(5.2): the rig's ``k_a2 alpha^2 + k_a3 alpha^3``).  Built by :func:`parse_term`.
+
     Attributes
     ----------
-    name : parameter name (``"k_a5"``)
-    coordinate : the mechanical coordinate whose equation holds the term (``"alpha"``)
-    variable : the state in the monomial (the coordinate, or its velocity for damping)
-    power : int (>= 2)
-    kind : ``"stiffness"`` or ``"damping"``
+    name : str
+        Parameter name (``"k_a5"``).
+    coordinate : str
+        The mechanical coordinate whose equation holds the term (``"alpha"``).
+    variable : str
+        The state in the monomial (the coordinate, or its velocity for damping).
+    power : int
+        The power (>= 2).
+    kind : str
+        ``"stiffness"`` or ``"damping"``.
+
+    Examples
+    --------
+    >>> from normalform.identify import Term
+    >>> Term("k_a5", "alpha", "alpha", 5, "stiffness").description
+    'quintic pitch stiffness k_a5 alpha^5'
     """
 
     name: str
@@ -75,21 +89,74 @@ class Term:
 
     @property
     def description(self) -> str:
+        """The term in words (from :data:`CATALOGUE`, or built from the naming rule).
+
+        Returns
+        -------
+        str
+            The description.
+        """
         return CATALOGUE.get(self.name, f"{self.kind} {self.name} {self.variable}^{self.power}")
 
     def expr(self, model) -> sp.Expr:
+        """The monomial ``name * variable**power`` as a sympy expression.
+
+        Parameters
+        ----------
+        model : System
+            The model whose state symbol is used.
+
+        Returns
+        -------
+        sympy.Expr
+            The term.
+        """
         return sp.Symbol(self.name, real=True) * model.state(self.variable) ** self.power
 
 
 def parse_term(model, name: str) -> Term:
     """The :class:`Term` a candidate name stands for in ``model`` (a mechanical model).
 
+    Names are ``k_<q><n>`` (stiffness ``k q^n`` in the equation of coordinate ``q``) or
+    ``c_<q><n>`` (damping ``c q'^n``), with ``<q>`` a coordinate's name or its first letter.
+
+    Parameters
+    ----------
+    model : System
+        A model built by :meth:`~normalform.System.from_mechanical`.
+    name : str
+        The candidate name (``"k_a5"``, ``"c_a3"``, ``"k_h3"``).
+
+    Returns
+    -------
+    Term
+        The term.
+
     Raises
     ------
     ParameterError
-        The name does not follow ``k_<q><n>`` / ``c_<q><n>`` or names no coordinate.
+        The name does not follow ``k_<q><n>`` / ``c_<q><n>``, names no coordinate, or has a
+        power below 2.
     ModelError
         The model has no mechanical form (its ``N`` is not known).
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.identify import parse_term
+    >>> parse_term(rig, "c_a3")
+    Term(name='c_a3', coordinate='alpha', variable='alpha_dot', power=3, kind='damping')
+    >>> parse_term(rig, "k_a5").expr(rig)
+    alpha**5*k_a5
     """
     m = _NAME.match(name)
     if not m:
@@ -115,7 +182,34 @@ def parse_term(model, name: str) -> Term:
 
 
 def nonlinear_parameters(model) -> tuple[str, ...]:
-    """Parameters of a mechanical model that appear in ``N`` and not in ``M, D, K`` (its nonlinear coefficients)."""
+    """Parameters of a mechanical model that appear in ``N`` and not in ``M, D, K`` (its nonlinear coefficients).
+
+    Parameters
+    ----------
+    model : System
+        The model.
+
+    Returns
+    -------
+    tuple of str
+        The nonlinear coefficients (empty for a model without mechanical form).
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.identify import nonlinear_parameters
+    >>> nonlinear_parameters(rig)
+    ('k_a2', 'k_a3')
+    """
     mech = model.mechanical
     if mech is None:
         return ()
@@ -129,12 +223,46 @@ def augment_model(model, structure: Sequence[str], *, zero_others: bool = True):
     """The model with every term of ``structure`` present (new ones added to ``N`` with default 0).
 
     With ``zero_others`` the nonlinear coefficients not in ``structure`` are set to 0 (the
-    structure is the model's nonlinearity).  Returns ``(system, added, zeroed)``.
+    structure is the model's nonlinearity).
+
+    Parameters
+    ----------
+    model : System
+        A mechanical model.
+    structure : sequence of str
+        Nonlinear coefficients: parameters of the model or candidate names (:func:`parse_term`).
+    zero_others : bool, default True
+        Set the other nonlinear coefficients to 0.
+
+    Returns
+    -------
+    system : System
+        The augmented model.
+    added : tuple of str
+        Terms added to ``N``.
+    zeroed : tuple of str
+        Coefficients set to 0.
+
+    Raises
+    ------
+    ParameterError
+        An empty or repeating structure, or a name :func:`parse_term` refuses.
+    ModelError
+        A new term for a model without mechanical form.
 
     Examples
     --------
-    >>> from normalform import load_model
-    >>> rig = load_model("models/flutter_rig.py")
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.identify import augment_model
     >>> sys5, added, zeroed = augment_model(rig, ["k_a3", "k_a5"])
     >>> added, zeroed, float(sys5.defaults["k_a5"]), float(sys5.defaults["k_a2"])
     (('k_a5',), ('k_a2',), 0.0, 0.0)
@@ -181,15 +309,47 @@ class StructureComparison:
 
     Attributes
     ----------
-    rows : tuple of dict, best first: ``structure``, ``parameters`` (count), ``rss``, ``rms``
-        (m), ``loo_rms`` (m, leave-one-out prediction error), ``loo_errors``, ``aic``, ``aicc``
-        (``inf`` when the records are too few for the parameters), ``bic``, ``estimate``,
-        ``stderr``, ``feasible`` (the fit converged), ``message``
+    rows : tuple of dict
+        Best first: ``structure``, ``parameters`` (count), ``rss``, ``rms`` (m), ``loo_rms``
+        (m, leave-one-out prediction error), ``loo_errors``, ``aic``, ``aicc`` (``inf`` when the
+        records are too few for the parameters), ``bic``, ``estimate``, ``stderr``, ``feasible``
+        (the fit converged), ``message``.
     n_records : int
-    supported : the structure the data support (lowest LOO error, ties by AICc)
-    indistinguishable : structures the data cannot tell from it
-    verdict : the plain statement
-    fits : mapping structure -> BranchFit
+        Number of LCO records.
+    supported : tuple of str
+        The structure the data support (lowest LOO error, ties by AICc).
+    indistinguishable : tuple of tuple
+        Structures the data cannot tell from it.
+    verdict : str
+        The plain statement.
+    fits : mapping
+        Structure -> BranchFit.
+    elapsed : float
+        Seconds spent.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, fit_lco_branch, lco_measurements
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
+    >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> from normalform.identify import compare_structures
+    >>> cmp = compare_structures(soft, meas, [("k_a3",), ("k_a3", "k_a5")],
+    ...                          fit_options={"forward": "normal-form"})
+    >>> cmp.supported, cmp.n_records
+    (('k_a3',), 4)
     """
 
     rows: tuple
@@ -201,6 +361,13 @@ class StructureComparison:
     elapsed: float = field(repr=False, default=0.0)
 
     def table(self) -> str:
+        """The ranking as a text table.
+
+        Returns
+        -------
+        str
+            One line per structure: parameters, rms, LOO rms, AICc, BIC.
+        """
         lines = [f"{'structure':<24} {'p':>2} {'rms (mm)':>9} {'LOO rms (mm)':>12} {'AICc':>9} {'BIC':>9}"]
         for r in self.rows:
             lines.append(f"{'+'.join(r['structure']):<24} {r['parameters']:>2} {1e3 * r['rms']:9.3f} "
@@ -212,6 +379,13 @@ class StructureComparison:
         return f"StructureComparison({self.n_records} LCO records)\n{self.table()}\n{self.verdict}"
 
     def to_dict(self) -> dict:
+        """The comparison as plain data (JSON-serialisable).
+
+        Returns
+        -------
+        dict
+            Records, table rows, supported and indistinguishable structures, verdict.
+        """
         def clean(x):
             if isinstance(x, float):
                 return x if math.isfinite(x) else None
@@ -244,20 +418,72 @@ def compare_structures(model, meas, structures: Sequence[Sequence[str]] = DEFAUL
                        fits: dict | None = None, progress: bool | Callable = False) -> StructureComparison:
     """Fit each structure and rank them by leave-one-out prediction error and AICc.
 
-    Each structure is fitted to all ``M`` records (:func:`~normalform.identify.fit_lco_branch`;
-    ``fit_options`` are passed on, e.g. ``scale``, ``hopf``, ``forward``); then, for each record
-    ``i``, refitted without it (:meth:`BranchFit.refit_without`: Gauss-Newton from the full fit with
-    a Broyden-updated Jacobian, one continuation run per step) and the left-out amplitude
-    predicted from the same run: ``LOO rms = sqrt(mean_i (A_i - A_hat_(-i)(U_i))^2)``.  An
-    infeasible left-out prediction (no unstable LCO at ``U_i``) counts with the forward model's
-    continuous penalty.  ``fits`` may hold fits already done (structure -> BranchFit) for reuse.
+    Each structure is fitted to all ``M`` records by (5.13) of paper 001
+    (:func:`~normalform.identify.fit_lco_branch`); then, for each record ``i``, refitted without
+    it (:meth:`BranchFit.refit_without`: Gauss-Newton from the full fit with a Broyden-updated
+    Jacobian, one continuation run per step) and the left-out amplitude predicted from the same
+    run: ``LOO rms = sqrt(mean_i (A_i - A_hat_(-i)(U_i))^2)``.  An infeasible left-out
+    prediction (no unstable LCO at ``U_i``) counts with the forward model's continuous penalty.
     ``AICc = M ln(RSS/M) + 2k + 2k(k+1)/(M-k-1)`` with ``k = p + 1`` (the noise variance
-    counted); infinite when ``M <= k + 1``.
+    counted); infinite when ``M <= k + 1``.  The structure the data support is the one with the
+    lowest LOO error (AICc breaking ties).  Structures the data cannot distinguish from it: AICc
+    within ``delta_aicc`` of the best finite AICc, or a LOO error within one standard error of
+    the best's (the LOO errors' scatter over the records).
 
-    The structure the data support is the one with the lowest LOO error (AICc breaking ties).
-    Structures the data cannot distinguish from it: AICc within ``delta_aicc`` of the best finite
-    AICc, or a LOO error within one standard error of the best's (the LOO errors' scatter
-    over the records).
+    Parameters
+    ----------
+    model : System
+        The (calibrated) linear model.
+    meas : LCOMeasurements
+        Unstable LCOs.
+    structures : sequence of sequence of str, default DEFAULT_STRUCTURES
+        The structures compared.
+    fit_options : dict, optional
+        Passed on to :func:`fit_lco_branch` (e.g. ``scale``, ``hopf``, ``forward``).
+    loo : bool, default True
+        Compute the leave-one-out errors (otherwise rank by AICc).
+    delta_aicc : float, default 2.0
+        AICc difference below which structures are indistinguishable.
+    fits : dict, optional
+        Fits already done (structure -> BranchFit), reused.
+    progress : bool or callable, default False
+        True prints the stages; a callable receives dicts.
+
+    Returns
+    -------
+    StructureComparison
+        The ranking and verdict.
+
+    Raises
+    ------
+    ConvergenceError
+        No structure could be fitted.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, fit_lco_branch, lco_measurements
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
+    >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
+    >>> from normalform.identify import compare_structures
+    >>> cmp = compare_structures(soft, meas, [("k_a3",), ("k_a3", "k_a5")],
+    ...                          fit_options={"forward": "normal-form"})
+    >>> [r["structure"] for r in cmp.rows]
+    [('k_a3',), ('k_a3', 'k_a5')]
+    >>> cmp.verdict  # doctest: +ELLIPSIS
+    'The data (4 LCO records) support k_a3: ...'
     """
     from .branchfit import fit_lco_branch
 
