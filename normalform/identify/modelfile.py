@@ -133,15 +133,65 @@ def model_to_toml(system, *, floats: Mapping[str, float] | None = None, header: 
 
 def write_identified_model(path: str | Path, system, *, parameters: Sequence[str], values: Sequence[float],
                            covariance, method: str, data: Sequence[str], header: str = "") -> Path:
-    """Write an identified model file (module docstring) and check that it loads back.
+    """Write an identified model file and check that it loads back.
 
-    ``system`` holds the identified values as defaults already; ``values`` must equal them.
+    A TOML model (``[parameters]`` with the fitted values as defaults, the ``[mechanical]`` form
+    ``M, D, K, N`` when the model has one, ``[hopf]``) with an ``[identification]`` table:
+    ``method``, ``parameters``, ``values``, ``stderr``, ``covariance`` (SI units) and ``data``
+    (provenance).  :func:`normalform.load_model` reads it; :func:`read_identification` reads the
+    table.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.toml`` file to write (folders are created).
+    system : System
+        The model, holding the identified values as defaults already.
+    parameters : sequence of str
+        The identified parameters (the order of the covariance rows).
+    values : sequence of float
+        Their values; must equal the model's defaults.
+    covariance : array_like (p, p)
+        Their covariance, finite, symmetric positive semi-definite.
+    method : str
+        What was fitted how (free text).
+    data : sequence of str
+        Provenance (file names, configuration).
+    header : str, default ""
+        Comment lines at the top of the file.
+
+    Returns
+    -------
+    Path
+        The path written.
 
     Raises
     ------
     ModelFileError
-        The path is not ``.toml``, the covariance is not a finite symmetric positive
-        semi-definite ``p x p`` matrix, or the written file does not load back.
+        The path is not ``.toml``, a parameter is unknown or its value differs from the
+        default, the covariance is not a finite symmetric positive semi-definite ``p x p``
+        matrix, or the written file does not load back.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import tempfile, pathlib
+    >>> from normalform.identify import read_identification, write_identified_model
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "section.toml"
+    >>> _ = write_identified_model(path, rig.with_defaults(k_a=54.2), parameters=["k_a"], values=[54.2],
+    ...                            covariance=[[0.04]], method="example", data=["free_decay.csv"])
+    >>> import normalform as nf
+    >>> float(nf.load_model(path).defaults["k_a"])
+    54.2
     """
     path = Path(path)
     if path.suffix != ".toml":
@@ -195,10 +245,39 @@ class Identification:
 
     Attributes
     ----------
-    names : identified parameters (the order of the covariance rows)
+    names : tuple of str
+        Identified parameters (the order of the covariance rows).
     values, stderr : ndarray (p,)
-    covariance : ndarray (p, p), symmetric positive semi-definite, SI units
-    method : str; data : tuple of str (provenance); path : str
+        Values and standard errors.
+    covariance : ndarray (p, p)
+        Symmetric positive semi-definite, SI units.
+    method : str
+        What was fitted how.
+    data : tuple of str
+        Provenance.
+    path : str
+        The file read.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import tempfile, pathlib
+    >>> from normalform.identify import read_identification, write_identified_model
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "section.toml"
+    >>> _ = write_identified_model(path, rig.with_defaults(k_a=54.2), parameters=["k_a"], values=[54.2],
+    ...                            covariance=[[0.04]], method="example", data=["free_decay.csv"])
+    >>> ident = read_identification(path)
+    >>> ident.as_dict(), ident.sample(3, rng=0).shape
+    ({'k_a': 54.2}, (3, 1))
     """
 
     names: tuple
@@ -210,16 +289,46 @@ class Identification:
     path: str = ""
 
     def as_dict(self) -> dict:
+        """The identified values by name.
+
+        Returns
+        -------
+        dict of str to float
+            Parameter -> value.
+        """
         return {n: float(v) for n, v in zip(self.names, self.values)}
 
     def sample(self, n: int, rng=None) -> np.ndarray:
-        """``n`` draws from ``N(values, covariance)``, shape ``(n, p)``."""
+        """``n`` draws from ``N(values, covariance)``, shape ``(n, p)``.
+
+        Parameters
+        ----------
+        n : int
+            Number of draws.
+        rng : int or numpy.random.Generator, optional
+            Seed or generator.
+
+        Returns
+        -------
+        ndarray (n, p)
+            The draws.
+        """
         rng = np.random.default_rng(rng)
         return rng.multivariate_normal(self.values, self.covariance, size=n, method="eigh")
 
 
 def read_identification(path: str | Path) -> Identification:
     """Read and check the ``[identification]`` table of an identified model file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file written by :func:`write_identified_model` (or ``normalform identify run``).
+
+    Returns
+    -------
+    Identification
+        Names, values, standard errors, covariance and provenance.
 
     Raises
     ------
@@ -228,17 +337,30 @@ def read_identification(path: str | Path) -> Identification:
         semi-definite, stderr not its diagonal's square root, or values that differ from the
         ``[parameters]`` defaults.
 
+    See Also
+    --------
+    normalform.sweep.read_identified_model : the model and its distribution, for sweeps.
+
     Examples
     --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
     >>> import tempfile, pathlib
-    >>> from normalform import load_model
-    >>> rig = load_model("models/flutter_rig.py").with_defaults(k_a=54.2)
-    >>> p = pathlib.Path(tempfile.mkdtemp()) / "rig.toml"
-    >>> _ = write_identified_model(p, rig, parameters=["k_a"], values=[54.2], covariance=[[0.04]],
-    ...                            method="example", data=["x.csv"])
-    >>> ident = read_identification(p)
-    >>> ident.names, float(ident.stderr[0])
-    (('k_a',), 0.2)
+    >>> from normalform.identify import read_identification, write_identified_model
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "section.toml"
+    >>> _ = write_identified_model(path, rig.with_defaults(k_a=54.2), parameters=["k_a"], values=[54.2],
+    ...                            covariance=[[0.04]], method="example", data=["free_decay.csv"])
+    >>> ident = read_identification(path)
+    >>> ident.names, float(ident.stderr[0]), ident.method
+    (('k_a',), 0.2, 'example')
     """
     path = Path(path)
     if not path.exists():
