@@ -52,18 +52,79 @@ def _f(x):
 
 @dataclass(frozen=True)
 class IdentificationRun:
-    """Result of :func:`identify_run` (module docstring); every stage's result is kept.
+    """Result of :func:`identify_run`; every stage's result is kept.
+
+    The chain of paper 001, Section 5: the linear fit (5.7)-(5.10), the flutter speed from the
+    LCOs (Fig. 8), the calibration, the nonlinear fit (5.13) and the predicted branch.
 
     Attributes
     ----------
-    model : the System given; linear : FreeDecayFit; linear_hopf : LinearHopfEstimate
-    flutter : FlutterEstimate from the LCOs; calibration : Calibration
-    fit : BranchFit; prediction : LCOPrediction; comparison : StructureComparison or None
-    measurements : the unstable LCOs fitted; stable_measurements : measured stable LCOs (not
-    fitted; for comparison) or None; record : the free-decay segment
-    nonlinear_covariance : covariance of the structure's coefficients including the calibration's
-    identified_model : the System with every identified value as its default
-    timings : seconds per stage; sources : provenance strings
+    model : System
+        The model given.
+    linear : FreeDecayFit
+        The free-decay fit.
+    linear_hopf : LinearHopfEstimate
+        Its flutter speed with uncertainty.
+    flutter : FlutterEstimate
+        The flutter speed from the LCOs.
+    calibration : Calibration
+        The flutter-speed calibration.
+    fit : BranchFit
+        The nonlinear fit.
+    prediction : LCOPrediction
+        The predicted branch.
+    comparison : StructureComparison or None
+        The structure comparison, when asked for.
+    measurements : LCOMeasurements
+        The unstable LCOs fitted.
+    stable_measurements : LCOMeasurements or None
+        Measured stable LCOs (not fitted; for comparison).
+    record : FreeDecayRecord
+        The free-decay segment.
+    nonlinear_covariance : ndarray
+        Covariance of the structure's coefficients including the calibration's part.
+    identified_model : System
+        The model with every identified value as its default.
+    joint_names, joint_covariance : tuple, ndarray
+        All identified parameters and their covariance (the model file's table).
+    timings : mapping
+        Seconds per stage.
+    sources : tuple of str
+        Provenance.
+    fit_forward : str
+        The nonlinear fit's forward model.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import pathlib, tempfile
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, identify_run, simulate_free_decay
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> folder = pathlib.Path(tempfile.mkdtemp())  # synthetic measurements in the shipped CSV formats
+    >>> rec = simulate_free_decay(soft, {}, {"h": 0.01, "alpha": 0.02}, N=2000, Ts=2e-3,
+    ...                           noise=(1e-5, 1e-4), rng=0, method="expm")
+    >>> np.savetxt(folder / "free_decay.csv", np.column_stack([rec.t, rec.y]), delimiter=",",
+    ...            header="t_s,heave_m,pitch_rad", comments="")
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude * [1.01, 0.99, 1.005, 0.995]
+    >>> np.savetxt(folder / "lco.csv", np.column_stack([U, A, [2.37, 2.375, 2.38, 2.385]]), delimiter=",",
+    ...            header="wind_speed_m_s,heave_amp_cbc_m,frequency_cbc_hz", comments="")
+    >>> run = identify_run(soft, folder / "free_decay.csv", folder / "lco.csv", structure=["k_a3"],
+    ...                    forward="normal-form", calibration="none", profile=False, predict_at=[11.0])
+    >>> run.structure, run.calibration.method
+    (('k_a3',), 'none')
+    >>> sorted(run.to_dict())[:4]
+    ['calibration', 'convention', 'data', 'linear']
     """
 
     model: Any = field(repr=False)
@@ -87,15 +148,39 @@ class IdentificationRun:
 
     @property
     def structure(self) -> tuple:
-        """The nonlinear coefficients (the fit's names without a jointly fitted calibration factor)."""
+        """The nonlinear coefficients (the fit's names without a jointly fitted calibration factor).
+
+        Returns
+        -------
+        tuple of str
+            The coefficient names.
+        """
         return tuple(n for n in self.fit.names if n != self.calibration.parameter or self.calibration.joint_std is None)
 
     @property
     def nonlinear_stderr(self) -> np.ndarray:
+        """Standard errors of the structure's coefficients, including the calibration's part.
+
+        Returns
+        -------
+        ndarray
+            Square roots of the diagonal of ``nonlinear_covariance``.
+        """
         return np.sqrt(np.maximum(np.diag(self.nonlinear_covariance), 0.0))
 
     def nonlinear_value(self, name: str) -> tuple[float, float]:
-        """``(value, stderr)`` of a structure coefficient (stderr including the calibration's part)."""
+        """``(value, stderr)`` of a structure coefficient (stderr including the calibration's part).
+
+        Parameters
+        ----------
+        name : str
+            One of :attr:`structure`.
+
+        Returns
+        -------
+        tuple of float
+            Value and standard error.
+        """
         i = self.structure.index(name)
         return float(self.fit.value(name)), float(self.nonlinear_stderr[i])
 
@@ -109,6 +194,14 @@ class IdentificationRun:
 
     # ------------------------------------------------------------------ JSON
     def to_dict(self) -> dict:
+        """The run as plain data (JSON-serialisable; the ``normalform identify run --json`` document).
+
+        Returns
+        -------
+        dict
+            Keys ``linear``, ``calibration``, ``nonlinear``, ``prediction`` (and ``structures``
+            when compared), with the convention and provenance.
+        """
         lin, hp = self.linear, self.linear_hopf
         p = len(lin.greybox.par.free)
         lin_pars = {}
@@ -168,6 +261,13 @@ class IdentificationRun:
 
     # ------------------------------------------------------------------ Markdown
     def to_markdown(self) -> str:
+        """The run as a Markdown report, one section per stage.
+
+        Returns
+        -------
+        str
+            The report.
+        """
         d = self.to_dict()
         L = ["# Identification of the rig configuration", ""]
         lin = d["linear"]
@@ -216,7 +316,18 @@ class IdentificationRun:
 
     # ------------------------------------------------------------------ plot
     def plot(self, fig=None):
-        """Bifurcation diagram: the identified branch with its 2-sigma band and the measured LCOs (a new figure)."""
+        """Bifurcation diagram: the identified branch with its 2-sigma band and the measured LCOs.
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            Figure to draw in (default a new one).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (not shown).
+        """
         import matplotlib.pyplot as plt
 
         fig = fig or plt.figure(figsize=(7, 4.5))
@@ -252,7 +363,23 @@ class IdentificationRun:
 
     # ------------------------------------------------------------------ model file
     def write_model(self, path: str | Path) -> Path:
-        """Write the identified model (TOML, :func:`~normalform.identify.write_identified_model`)."""
+        """Write the identified model (TOML, :func:`~normalform.identify.write_identified_model`).
+
+        Parameters
+        ----------
+        path : str or Path
+            The ``.toml`` file.
+
+        Returns
+        -------
+        Path
+            The path written.
+
+        Raises
+        ------
+        ModelFileError
+            The path is not ``.toml`` or a covariance is not finite (a parameter not identifiable).
+        """
         from .modelfile import write_identified_model
 
         sysm = self.identified_model
@@ -294,33 +421,118 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
                  predict_at: Sequence[float] | None = None, calibration: str = "aero-factor", bracket=None,
                  branch: str | None = None, segment: str = "auto", records=None, profile: bool = True,
                  column: str = "heave_amp_cbc_m", max_nfev: int = 40, progress: bool | Callable = False) -> IdentificationRun:
-    """Free decay -> linear model -> flutter calibration -> nonlinear fit -> predicted branch (module docstring).
+    """Free decay -> linear model -> flutter calibration -> nonlinear fit -> predicted branch.
+
+    The whole identification of paper 001, Section 5, in one call (``normalform identify
+    run``): the linear grey-box fit (5.7)-(5.10) of the free decay, the flutter speed of the
+    identified model and of the LCOs (Fig. 8), the calibration, the fit (5.13) of the nonlinear
+    coefficients to the unstable LCOs, and the predicted branch through the fold with 2-sigma
+    bands.
 
     Parameters
     ----------
-    model : System or model file (the rig's structure; its values start the fits)
-    free_decay : free-decay CSV (``t_s, heave_m, pitch_rad[, in_id_segment][, rig_configuration]``)
-    lco : LCO CSV (``wind_speed_m_s, heave_amp_cbc_m[, frequency_cbc_hz][, rig_configuration, branch]``)
-    configuration : keep the rows of this ``rig_configuration`` (both files)
-    free : identified linear parameters by name (default: stiffness and damping of both degrees
-        of freedom); ``parametrisation`` a :class:`GreyBoxParametrisation` instead
-    forward : ``"continuation"`` (default), ``"normal-form"`` (order ``order``) or ``"simplest"``:
-        the nonlinear fit's forward model (the branch is always predicted by continuation)
-    structure : the fitted nonlinear coefficients (default the paper's ``k_a2, k_a3``)
-    compare : structures to compare (``True``: :data:`~normalform.identify.DEFAULT_STRUCTURES`)
-    predict_at : measured wind speeds of the predicted branch (default: the measured speeds and a
-        0.5 m/s grid up to the flutter speed)
-    calibration : ``"aero-factor"`` (default), ``"wind-speed"``, ``"none"`` or ``"auto"`` (the aero
-        factor only when the free-decay model's flutter speed differs significantly from CBC's)
-    bracket : Hopf bracket (default: the model's, widened until the flutter speed is found)
-    branch : LCO branch filter (default ``unstable`` when the file has a ``branch`` column)
-    profile : compute the profile-likelihood intervals (coefficients and fold)
-    progress : True prints the stages; a callable receives dicts
+    model : System or str or Path
+        The rig's structure (a System or a model file); its values start the fits.
+    free_decay : str or Path
+        Free-decay CSV (``t_s, heave_m, pitch_rad[, in_id_segment][, rig_configuration]``).
+    lco : str or Path
+        LCO CSV (``wind_speed_m_s, heave_amp_cbc_m, frequency_cbc_hz[, rig_configuration,
+        branch]``).
+    configuration : str, optional
+        Keep the rows of this ``rig_configuration`` (both files).
+    free : sequence of str, optional
+        Identified linear parameters by name (default: stiffness and damping of both degrees
+        of freedom).
+    parametrisation : GreyBoxParametrisation, optional
+        The linear unknowns instead of ``free``.
+    forward : {"continuation", "normal-form", "simplest"}, default "continuation"
+        The nonlinear fit's forward model (the branch is always predicted by continuation).
+    order : int, default 5
+        Order of a normal-form forward model.
+    structure : sequence of str, default ("k_a2", "k_a3")
+        The fitted nonlinear coefficients (the paper's).
+    compare : sequence of sequence of str or bool, optional
+        Structures to compare (``True``: :data:`~normalform.identify.DEFAULT_STRUCTURES`).
+    predict_at : sequence of float, optional
+        Wind speeds of the predicted branch (default: the measured speeds and a 0.5 m/s grid up
+        to the flutter speed).
+    calibration : {"aero-factor", "wind-speed", "none", "auto"}, default "aero-factor"
+        ``"auto"``: the aero factor only when the free-decay model's flutter speed differs
+        significantly from CBC's.
+    bracket : sequence of two floats, optional
+        Hopf bracket (default: the model's, widened until the flutter speed is found).
+    branch : {"unstable", "stable"}, optional
+        LCO branch filter (default ``unstable`` when the file has a ``branch`` column).
+    segment : str, default "auto"
+        Free-decay segment (see :func:`load_free_decay`).
+    records : str or Path, optional
+        The free-decay records file (see :func:`load_free_decay`).
+    profile : bool, default True
+        Compute the profile-likelihood intervals (coefficients and fold).
+    column : str, default "heave_amp_cbc_m"
+        Amplitude column of the LCO file.
+    max_nfev : int, default 40
+        Evaluation budget of the nonlinear fit per stage.
+    progress : bool or callable, default False
+        True prints the stages; a callable receives dicts.
+
+    Returns
+    -------
+    IdentificationRun
+        Every stage's result, the identified model and the timings.
 
     Raises
     ------
-    DataError, FlutterSpeedMismatchError, InfeasibleStartError, HopfNotFoundError, ...
-        (all :class:`~normalform.errors.NormalFormError`) with what to do.
+    DataError
+        Unreadable or inconsistent data (see :func:`load_free_decay`,
+        :func:`load_lco_measurements`).
+    FlutterSpeedMismatchError
+        A measured unstable LCO lies at or above the (calibrated) model's flutter speed.
+    InfeasibleStartError
+        No start gives a computable unstable branch through the data.
+    HopfNotFoundError
+        The identified model has no Hopf point in the widened bracket.
+
+    See Also
+    --------
+    fit_free_decay, calibrate_flutter, fit_lco_branch, predict_lco_branch
+
+    Examples
+    --------
+    A cheap run on synthetic measurements (normal-form forward model, one predicted speed, no
+    profiles, a few seconds); the rig's shipped data (``datasets.path("flutter_rig", ...)``) with
+    the rig model take a few minutes:
+
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import pathlib, tempfile
+    >>> import numpy as np
+    >>> from normalform.identify import BranchForward, identify_run, simulate_free_decay
+    >>> soft = rig.with_defaults(k_a2=0.0)  # a softening cubic pitch spring only
+    >>> folder = pathlib.Path(tempfile.mkdtemp())  # synthetic measurements in the shipped CSV formats
+    >>> rec = simulate_free_decay(soft, {}, {"h": 0.01, "alpha": 0.02}, N=2000, Ts=2e-3,
+    ...                           noise=(1e-5, 1e-4), rng=0, method="expm")
+    >>> np.savetxt(folder / "free_decay.csv", np.column_stack([rec.t, rec.y]), delimiter=",",
+    ...            header="t_s,heave_m,pitch_rad", comments="")
+    >>> U = np.array([11.0, 11.4, 11.8, 12.1])
+    >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude * [1.01, 0.99, 1.005, 0.995]
+    >>> np.savetxt(folder / "lco.csv", np.column_stack([U, A, [2.37, 2.375, 2.38, 2.385]]), delimiter=",",
+    ...            header="wind_speed_m_s,heave_amp_cbc_m,frequency_cbc_hz", comments="")
+    >>> run = identify_run(soft, folder / "free_decay.csv", folder / "lco.csv", structure=["k_a3"],
+    ...                    forward="normal-form", calibration="none", profile=False, predict_at=[11.0])
+    >>> run.linear_hopf.value > run.prediction.fold_speed
+    True
+    >>> value, std = run.nonlinear_value("k_a3")
+    >>> abs(value + 8000.0) < 2 * std
+    True
     """
     from ..model import load_model
     from .calibration import calibrate_flutter, joint_calibration
