@@ -140,7 +140,7 @@ class LCOEvaluation:
         return bool(self.ok and np.all(np.isfinite(self.amplitude)))
 
     def predicted(self, measured) -> np.ndarray:
-        """Amplitudes with the continuous penalty where the branch misses a speed.
+        """Return the amplitudes with the continuous penalty where the branch misses a speed.
 
         A speed below the fold is predicted as the fold amplitude growing steeply with the distance
         below the fold (doubling every 0.5 % of the flutter speed); a speed at or above the flutter
@@ -328,7 +328,7 @@ class BranchForward:
         return br, msg
 
     def unstable(self, theta, speeds, *, scale: float = 1.0, extra: Mapping[str, float] | None = None) -> LCOEvaluation:
-        """Amplitudes on the unstable branch at measured ``speeds`` (model speeds ``scale * speeds``).
+        """Compute the amplitudes on the unstable branch at measured ``speeds`` (model speeds ``scale * speeds``).
 
         Parameters
         ----------

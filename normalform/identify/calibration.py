@@ -243,7 +243,7 @@ class Calibration:
 
     @property
     def consistency_z(self) -> float:
-        """``(U_f,model - U_cbc) / sqrt(sd_model^2 + sd_cbc^2)``: is a correction needed at all?
+        """Say whether a correction is needed: ``(U_f,model - U_cbc) / sqrt(sd_model^2 + sd_cbc^2)``.
 
         Returns
         -------

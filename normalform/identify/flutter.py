@@ -196,7 +196,7 @@ class FlutterEstimate:
 
     def compare(self, speed: float, speed_std: float = 0.0, frequency_hz: float | None = None,
                 frequency_std_hz: float = 0.0) -> dict:
-        """Differences from a model's Hopf point and the z-scores (combined standard deviations).
+        """Compare with a model's Hopf point: differences and z-scores (combined standard deviations).
 
         Parameters
         ----------

@@ -541,7 +541,7 @@ class LinearGreyBox:
         return pv, np.concatenate([np.asarray(extra, dtype=float), self.const_values])
 
     def model_values(self, theta) -> dict[str, float]:
-        """Values of the free model parameters and the tied ones for ``theta``.
+        """Compute the values of the free model parameters and the tied ones for ``theta``.
 
         Parameters
         ----------
@@ -581,7 +581,7 @@ class LinearGreyBox:
         return np.asarray(self._J(self.x0 if x is None else x, pv, ex), dtype=float).reshape(self.n, self.n)
 
     def dB(self, theta, pvec=None, x=None) -> list[np.ndarray]:
-        """Derivatives ``dB/dtheta_j`` of the Jacobian, one per free parameter.
+        """Compute the derivatives ``dB/dtheta_j`` of the Jacobian, one per free parameter.
 
         Parameters
         ----------
@@ -602,7 +602,7 @@ class LinearGreyBox:
         return [np.asarray(k(xx, pv, ex), dtype=float).reshape(self.n, self.n) for k in self._dJ]
 
     def df(self, theta, pvec=None, x=None) -> list[np.ndarray]:
-        """Derivatives ``df/dtheta_j`` of the right-hand side, one per free parameter.
+        """Compute the derivatives ``df/dtheta_j`` of the right-hand side, one per free parameter.
 
         Parameters
         ----------

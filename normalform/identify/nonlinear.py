@@ -561,7 +561,7 @@ class NonlinearFit:
         return float(d @ np.linalg.solve(self.covariance, d)) <= k**2
 
     def predict(self, U) -> np.ndarray:
-        """Amplitudes of the forward model at the estimate.
+        """Predict the amplitudes with the forward model at the estimate.
 
         Parameters
         ----------

@@ -182,7 +182,7 @@ def parse_term(model, name: str) -> Term:
 
 
 def nonlinear_parameters(model) -> tuple[str, ...]:
-    """Parameters of a mechanical model that appear in ``N`` and not in ``M, D, K`` (its nonlinear coefficients).
+    """The parameters of a mechanical model that appear in ``N`` and not in ``M, D, K`` (its nonlinear coefficients).
 
     Parameters
     ----------
