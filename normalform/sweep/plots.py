@@ -77,9 +77,42 @@ def criticality_map(df, x: str | None = None, y: str | None = None, *, ax=None):
     blue cells supercritical (``l1 < 0``); the black line is the ``l1 = 0`` contour (a
     Bautin curve, where the criticality changes).
 
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A :func:`sweep` over two axes with the ``l1`` column.
+    x, y : str, optional
+        The grid parameters (default the sweep's first two).
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw in (default a new figure).
+
     Returns
     -------
     matplotlib.figure.Figure
+        The figure (not shown).
+
+    Raises
+    ------
+    OptionError
+        The frame is not a full grid of ``x`` and ``y``, or lacks ``l1``.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.sweep import criticality_map, sweep
+    >>> df = sweep(rig, ["k_a2=0:1500:4", "k_a3=-2000:6000:5"], quantities="l1")
+    >>> fig = criticality_map(df)
+    >>> fig.axes[0].get_xlabel(), fig.axes[0].get_ylabel()
+    ('k_a2', 'k_a3')
     """
     from matplotlib.colors import TwoSlopeNorm
     from matplotlib.lines import Line2D
@@ -110,9 +143,44 @@ def flutter_boundary_map(df, x: str | None = None, y: str | None = None, *, spee
     (designs on its low side flutter there); when the sweep has ``fold`` the dashed line is
     where the fold-of-cycles speed equals ``speed`` (LCOs exist on its low side).
 
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A :func:`sweep` over two axes with the ``hopf`` column.
+    x, y : str, optional
+        The grid parameters (default the sweep's first two).
+    speed : float, optional
+        An operating speed whose boundary is drawn.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw in (default a new figure).
+
     Returns
     -------
     matplotlib.figure.Figure
+        The figure (not shown).
+
+    Raises
+    ------
+    OptionError
+        The frame is not a full grid of ``x`` and ``y``, or lacks ``hopf``.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.sweep import flutter_boundary_map, sweep
+    >>> df = sweep(rig, ["k_a=50:60:2", "rho=1.1:1.3:2"], quantities="hopf", scheduler="synchronous")
+    >>> fig = flutter_boundary_map(df, speed=12.5)
+    >>> fig.axes[0].get_title()
+    'Flutter-boundary map of typical_section'
     """
     from matplotlib.lines import Line2D
 
@@ -150,9 +218,50 @@ def margin_histogram(dist: Any, quantity: str = "fold", *, bins: int | None = No
     density ``N(Q(theta0), sd^2)`` is scaled to the counts.  For ``fold`` the dotted line marks
     the speed the LCO onset exceeds with 95 % probability (sampled).
 
+    Parameters
+    ----------
+    dist : MarginDistribution
+        The result of :func:`margin_distribution`.
+    quantity : str, default "fold"
+        The quantity plotted.
+    bins : int, optional
+        Number of bins (default chosen from the sample size).
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw in (default a new figure).
+
     Returns
     -------
     matplotlib.figure.Figure
+        The figure (not shown).
+
+    Raises
+    ------
+    OptionError
+        The distribution has no such quantity.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import pathlib, tempfile
+    >>> from normalform.identify import write_identified_model
+    >>> from normalform.sweep import margin_distribution, read_identified_model
+    >>> path = write_identified_model(pathlib.Path(tempfile.mkdtemp()) / "section.toml", rig,
+    ...                               parameters=["k_a3"], values=[5000.0], covariance=[[500.0**2]],
+    ...                               method="example", data=["lco.csv"])
+    >>> from normalform.sweep import margin_histogram
+    >>> md = margin_distribution(None, path, 50, quantities="l1")
+    >>> fig = margin_histogram(md, "l1")
+    >>> len(fig.axes[0].patches) > 0
+    True
     """
     if quantity not in dist.stats:
         raise OptionError(f"no statistics for {quantity!r}; the distribution has {list(dist.stats)}.")

@@ -68,9 +68,37 @@ class Executor:
 def executor(scheduler: Any = None, workers: int | None = None, *, ui: Interface = Interface()):
     """A context yielding an :class:`Executor`; a local cluster it started is shut down on exit.
 
-    ``scheduler``: ``None`` (local cluster of ``workers`` processes, default one per core),
-    ``"synchronous"`` (this process), ``"tcp://HOST:PORT"`` (a running cluster) or a
-    ``distributed.Client``.
+    Parameters
+    ----------
+    scheduler : None or str or distributed.Client, default None
+        ``None`` (a local ``distributed.LocalCluster`` of ``workers`` processes, default one per
+        core), ``"synchronous"`` (this process), ``"tcp://HOST:PORT"`` (a running cluster) or a
+        ``distributed.Client`` (used as it is).
+    workers : int, optional
+        Size of a local cluster.
+    ui : Interface, default Interface("python")
+        How the caller names options, for messages (``"cli"``: ``--scheduler``).
+
+    Yields
+    ------
+    Executor
+        ``client`` (``None`` for this process), ``kind``, ``dashboard`` link and ``workers``.
+
+    Raises
+    ------
+    OptionError
+        A scheduler that is none of the above.
+    MissingDependencyError
+        dask or distributed are not installed (the ``sweep`` extra).
+    ClusterError
+        The scheduler cannot be reached.
+
+    Examples
+    --------
+    >>> from normalform.sweep import executor
+    >>> with executor("synchronous") as ex:
+    ...     ex.kind, ex.client
+    ('in-process', None)
     """
     scheduler = parse_scheduler(scheduler, ui)
     if scheduler == "synchronous":
@@ -238,32 +266,66 @@ def sweep(
 ):
     """Compute Hopf, normal-form and fold quantities over many parameter samples (on Dask).
 
+    For every sample: the Hopf (flutter) speed and frequency, the Lyapunov coefficients
+    ``l_j = Re c_j / omega`` of the Hopf normal form (Kuznetsov's convention,
+    ``normalform.CONVENTION``), the criticality, the fold-of-cycles speed and the LCO amplitude,
+    each the cheapest correct way: one compiled normal-form kernel vectorised over all samples
+    for parameters of the nonlinear terms, the engine per sample (Newton from the neighbouring
+    sample's Hopf point) for parameters of the linear part, one continuation per sample for the
+    fold.
+
     Parameters
     ----------
-    model : model file path or System
-    over : grid axes, ``"NAME=LO:HI:N"`` strings or ``{name: (lo, hi, n)}`` (Cartesian product,
-        the first axis varying slowest)
-    samples : CSV/Parquet path, DataFrame or mapping of columns (one row per sample)
-    distribution, n, seed : an identified model file (:func:`read_identified_model`) and the
-        number of normal samples of its parameters to draw (seeded; default seed 0)
-    quantities : ``"hopf,omega,l1,l2,criticality,fold,amplitude@U"`` (any subset, or a list)
-    order : normal-form order (default: the smallest the quantities need: 3, or 5 for l2)
-    state : the state whose LCO amplitude ``amplitude@U`` reports (default: the first state)
-    parameter, bracket : the bifurcation parameter and the bracket scanned for a Hopf point
-        (defaults: the model's ``[hopf]`` table)
-    scheduler, workers : see :func:`executor`; ``workers`` sizes the local cluster only
-    output, resume, format : write each chunk into directory ``output`` as Parquet (inputs
-        and toolkit version in the metadata) or CSV as it finishes; ``resume`` keeps the
-        chunks already there and computes only the missing ones
-    chunk_size : samples per chunk (one Dask task and one output file per chunk)
-    vectorise : ``False`` sends every sample through the engine even when kernels would do
-        (for cross-checks and benchmarks)
-    continuation : :class:`normalform.ContinuationSettings` fields for the fold continuation
-    fold_window : the fold run continues until ``hopf + fold_window`` (default 2 % of the
-        Hopf speed); the branch is confined to ``(bracket lo, hopf + 2 fold_window)``
-    progress : a tqdm bar on stderr (``None``: only when stderr is a terminal); the Dask
-        dashboard link is printed when a cluster is used
-    on_chunk : called with a dict (index, rows, path, worker, ...) after each chunk is written
+    model : str or Path or System
+        Model file path or System (an identified model file works too).
+    over : sequence of str or mapping, optional
+        Grid axes, ``"NAME=LO:HI:N"`` strings or ``{name: (lo, hi, n)}`` (Cartesian product, the
+        first axis varying slowest).
+    samples : str or Path or DataFrame or mapping, optional
+        CSV/Parquet path, DataFrame or mapping of columns (one row per sample).
+    distribution : str or Path or IdentifiedModel, optional
+        An identified model file (:func:`read_identified_model`) whose parameters are drawn.
+    n : int, optional
+        Number of normal draws from ``distribution``.
+    seed : int, optional
+        Seed of the draws (default 0).
+    quantities : str or sequence of str, default "hopf,omega,l1,criticality"
+        Any subset of ``"hopf,omega,l1,l2,criticality,fold,amplitude@U"``, or a list.
+    order : int, optional
+        Normal-form order (default: the smallest the quantities need: 3, or 5 for l2).
+    state : str, optional
+        The state whose LCO amplitude ``amplitude@U`` reports (default: the first state).
+    parameter : str, optional
+        The bifurcation parameter (default the model's ``[hopf]`` table).
+    bracket : sequence of two floats, optional
+        The bracket scanned for a Hopf point (default the model's).
+    scheduler : None or str or distributed.Client, default None
+        See :func:`executor`.
+    workers : int, optional
+        Size of a local cluster (only).
+    output : str or Path, optional
+        Directory into which each chunk is written as it finishes.
+    resume : bool, default False
+        Keep the chunks already in ``output`` and compute only the missing ones.
+    format : {"parquet", "csv"}, default "parquet"
+        Chunk format (Parquet keeps the inputs and toolkit version in its metadata).
+    chunk_size : int, optional
+        Samples per chunk (one Dask task and one output file per chunk).
+    vectorise : bool, default True
+        ``False`` sends every sample through the engine even when kernels would do (for
+        cross-checks and benchmarks).
+    continuation : mapping, optional
+        :class:`normalform.ContinuationSettings` fields for the fold continuation.
+    fold_window : float, optional
+        The fold run continues until ``hopf + fold_window`` (default 2 % of the Hopf speed); the
+        branch is confined to ``(bracket lo, hopf + 2 fold_window)``.
+    progress : bool, optional
+        A tqdm bar on stderr (``None``: only when stderr is a terminal); the Dask dashboard link
+        is printed when a cluster is used.
+    on_chunk : callable, optional
+        Called with a dict (index, rows, path, worker, ...) after each chunk is written.
+    _ui : Interface, default Interface("python")
+        Internal: how the caller names options (the CLI passes ``Interface("cli")``).
 
     Returns
     -------
@@ -277,17 +339,43 @@ def sweep(
     ------
     OptionError, ParameterError, DataError, OutputPathError, ModelFileError
         Bad inputs, detected before any work starts.
+    MissingDependencyError
+        The ``sweep`` extra is not installed.
     ClusterError
         The scheduler cannot be reached.
 
+    See Also
+    --------
+    read_sweep : read an output directory back.
+    margin_distribution : the flutter margin from an identification's covariance.
+    criticality_map, flutter_boundary_map : figures of a grid sweep.
+
     Examples
     --------
+    A grid over the nonlinear stiffness runs from one compiled kernel, in this process:
+
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
     >>> from normalform.sweep import sweep
-    >>> df = sweep("models/flutter_rig.py", ["k_a2=0:1500:4", "k_a3=0:6000:3"], quantities="l1,criticality")
+    >>> df = sweep(rig, ["k_a2=0:1500:4", "k_a3=0:6000:3"], quantities="l1,criticality")
     >>> df.shape
     (12, 5)
-    >>> str(df.loc[0, "criticality"])
-    'degenerate'
+    >>> df.loc[0, "criticality"], df.loc[1, "criticality"], round(float(df.loc[1, "l1"]), 4)
+    ('degenerate', 'supercritical', -0.1602)
+
+    A parameter of the linear part needs the engine per sample (here in this process):
+
+    >>> df = sweep(rig, {"k_a": (50, 60, 3)}, quantities="hopf,omega", scheduler="synchronous")
+    >>> df["hopf"].round(3).tolist()
+    [11.352, 12.621, 13.96]
     """
     t_start = time.perf_counter()
     ui = _ui

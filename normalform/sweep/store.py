@@ -157,11 +157,40 @@ def read_sweep(directory: str | Path):
     Chunks not yet written are missing from the frame; ``attrs["normalform"]["chunks_present"]``
     counts those present.
 
+    Parameters
+    ----------
+    directory : str or Path
+        The ``output`` directory of :func:`sweep`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The samples written so far, with the sweep's manifest in ``attrs["normalform"]``.
+
+    Raises
+    ------
+    OutputPathError
+        The directory is not a sweep directory (no manifest).
+
     Examples
     --------
-    >>> df = read_sweep("sweep_out")            # doctest: +SKIP
-    >>> df.attrs["normalform"]["version"]       # doctest: +SKIP
-    '0.1.0'
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import pathlib, tempfile
+    >>> from normalform.sweep import read_sweep, sweep
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "sweep"
+    >>> _ = sweep(rig, ["k_a3=0:6000:4"], quantities="l1", output=out)
+    >>> df = read_sweep(out)
+    >>> len(df), df.attrs["normalform"]["chunks_present"] >= 1
+    (4, True)
     """
     import pandas as pd
 

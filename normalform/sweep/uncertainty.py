@@ -41,15 +41,51 @@ __all__ = ["IdentifiedModel", "read_identified_model", "load_sweep_model", "Marg
 class IdentifiedModel:
     """A model with the identified parameters' estimates and covariance.
 
-    Attributes
+    Read from an identified model file by :func:`read_identified_model`; the distribution
+    ``N(values, covariance)`` that :func:`margin_distribution` samples.
+
+    Parameters
     ----------
-    system : System (the model, defaults = the fitted values)
+    system : System
+        The model (defaults = the fitted values).
     method : str
-    parameters : tuple of str (the covariance's row order)
+        How the parameters were identified.
+    parameters : tuple of str
+        The covariance's row order.
     values, stderr : ndarray (p,)
-    covariance : ndarray (p, p), symmetric positive semi-definite
-    data : tuple of str
-    path, sha256 : where it was read from, and its content hash
+        Estimates and standard errors (read-only).
+    covariance : ndarray (p, p)
+        Symmetric positive semi-definite (read-only).
+    data : tuple of str, default ()
+        The measurements used.
+    path : str, optional
+        Where it was read from.
+    sha256 : str, default ""
+        The file's content hash.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import pathlib, tempfile
+    >>> from normalform.identify import write_identified_model
+    >>> from normalform.sweep import margin_distribution, read_identified_model
+    >>> path = write_identified_model(pathlib.Path(tempfile.mkdtemp()) / "section.toml", rig,
+    ...                               parameters=["k_a3"], values=[5000.0], covariance=[[500.0**2]],
+    ...                               method="example", data=["lco.csv"])
+    >>> ident = read_identified_model(path)
+    >>> ident.parameters, ident.stderr.tolist()
+    (('k_a3',), [500.0])
+    >>> ident.sample(4, seed=1).shape
+    (4, 1)
     """
 
     system: Any = field(repr=False)
@@ -73,6 +109,18 @@ class IdentifiedModel:
 
         ``theta = values + V sqrt(Lambda) z`` with ``C = V Lambda V^T`` (negative round-off
         eigenvalues set to zero), so a rank-deficient covariance is sampled exactly.
+
+        Parameters
+        ----------
+        n : int
+            Number of draws.
+        seed : int, default 0
+            Random seed.
+
+        Returns
+        -------
+        ndarray (n, p)
+            The draws.
         """
         lam, V = np.linalg.eigh(self.covariance)
         L = V * np.sqrt(np.clip(lam, 0.0, None))
@@ -85,7 +133,18 @@ def _fail(where: str, msg: str) -> ModelFileError:
 
 
 def read_identified_model(path: str | Path) -> IdentifiedModel:
-    """Read an identified model file (module docstring) and check its [identification] table.
+    """Read an identified model file and check its ``[identification]`` table.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML model file with an ``[identification]`` table (written by
+        :func:`normalform.identify.write_identified_model` or ``normalform identify``).
+
+    Returns
+    -------
+    IdentifiedModel
+        The model with the estimates and covariance.
 
     Raises
     ------
@@ -93,6 +152,32 @@ def read_identified_model(path: str | Path) -> IdentifiedModel:
         Not a model file, no ``[identification]`` table, or an inconsistent one: unknown
         parameter names, lengths that differ, a covariance that is not symmetric positive
         semi-definite, ``stderr`` not ``sqrt(diag(covariance))``, ``values`` not the defaults.
+
+    See Also
+    --------
+    normalform.identify.read_identification : the table alone.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import pathlib, tempfile
+    >>> from normalform.identify import write_identified_model
+    >>> from normalform.sweep import margin_distribution, read_identified_model
+    >>> path = write_identified_model(pathlib.Path(tempfile.mkdtemp()) / "section.toml", rig,
+    ...                               parameters=["k_a3"], values=[5000.0], covariance=[[500.0**2]],
+    ...                               method="example", data=["lco.csv"])
+    >>> ident = read_identified_model(path)
+    >>> ident.method, float(ident.system.defaults["k_a3"])
+    ('example', 5000.0)
     """
     from ..model import system_from_dict
 
@@ -214,17 +299,56 @@ def _normal_ppf(p: float) -> float:
 class MarginDistribution:
     """The flutter margin's distribution: sampled quantiles beside the delta-method band.
 
-    Attributes
+    Built by :func:`margin_distribution`.
+
+    Parameters
     ----------
     identification : IdentifiedModel
-    samples : DataFrame (one row per draw: parameters, quantities, error)
-    delta_samples : DataFrame (theta0 and theta0 +- h_i e_i, the finite-difference points)
-    level : float (two-sided band, e.g. 0.9: the 5 % and 95 % quantiles)
-    stats : dict quantity -> {"sampled": {n, mean, sd, lo, median, hi}, "delta": {value, sd, gradient, lo, hi}}
-    p_subcritical : {"sampled", "delta", "n"}  (P(l1 > 0))
-    fold_exceeded : {"probability", "sampled", "delta"}: the speed the LCO onset (fold, or the
-        Hopf speed where no fold lies below it) exceeds with that probability
-    n_failed : samples with an error (left out of the statistics)
+        The distribution sampled.
+    samples : pandas.DataFrame
+        One row per draw: parameters, quantities, error.
+    delta_samples : pandas.DataFrame
+        ``theta0`` and ``theta0 +- h_i e_i``, the finite-difference points.
+    level : float
+        Two-sided band, e.g. 0.9: the 5 % and 95 % quantiles.
+    stats : dict
+        Quantity -> ``{"sampled": {n, mean, sd, lo, median, hi}, "delta": {value, sd, gradient,
+        lo, hi}}``.
+    p_subcritical : dict
+        ``{"sampled", "delta", "n"}``: ``P(l1 > 0)``.
+    fold_exceeded : dict
+        ``{"probability", "sampled", "delta"}``: the speed the LCO onset (fold, or the Hopf speed
+        where no fold lies below it) exceeds with that probability.
+    n_failed : int
+        Samples with an error (left out of the statistics).
+    seed : int
+        Seed of the draws.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import pathlib, tempfile
+    >>> from normalform.identify import write_identified_model
+    >>> from normalform.sweep import margin_distribution, read_identified_model
+    >>> path = write_identified_model(pathlib.Path(tempfile.mkdtemp()) / "section.toml", rig,
+    ...                               parameters=["k_a3"], values=[5000.0], covariance=[[500.0**2]],
+    ...                               method="example", data=["lco.csv"])
+    >>> md = margin_distribution(None, path, 50, quantities="hopf,l1")
+    >>> [round(q, 4) for q in md.quantiles]
+    [0.05, 0.95]
+    >>> lo, hi = md.band("l1")
+    >>> dlo, dhi = md.band("l1", "delta")
+    >>> round(lo, 2), round(hi, 2), round(dlo, 2), round(dhi, 2)
+    (0.38, 0.46, 0.38, 0.47)
     """
 
     identification: IdentifiedModel = field(repr=False)
@@ -239,15 +363,43 @@ class MarginDistribution:
 
     @property
     def quantiles(self) -> tuple[float, float]:
+        """The lower and upper quantile levels of the band, ``((1 - level) / 2, (1 + level) / 2)``.
+
+        Returns
+        -------
+        tuple of float
+            The two probabilities.
+        """
         a = (1 - self.level) / 2
         return a, 1 - a
 
     def band(self, quantity: str, kind: str = "sampled") -> tuple[float, float]:
-        """The ``(lo, hi)`` band of a quantity, ``kind`` ``"sampled"`` or ``"delta"``."""
+        """The ``(lo, hi)`` band of a quantity, ``kind`` ``"sampled"`` or ``"delta"``.
+
+        Parameters
+        ----------
+        quantity : str
+            A quantity of the sweep (``"hopf"``, ``"l1"``, ``"fold"``...).
+        kind : {"sampled", "delta"}, default "sampled"
+            Sampled quantiles or the delta-method band.
+
+        Returns
+        -------
+        tuple of float
+            ``(lo, hi)``.
+        """
         s = self.stats[quantity][kind]
         return s["lo"], s["hi"]
 
     def to_dict(self) -> dict:
+        """The distribution as plain data (JSON-serialisable), with the convention.
+
+        Returns
+        -------
+        dict
+            Model, identification, samples, level, statistics, ``P(l1 > 0)`` and the fold speed
+            exceeded.
+        """
         from ..linear import CONVENTION
 
         ident = self.identification
@@ -287,7 +439,20 @@ class MarginDistribution:
         return "\n".join(lines)
 
     def plot(self, quantity: str = "fold", ax=None):
-        """The margin histogram of ``quantity`` (:func:`normalform.sweep.margin_histogram`)."""
+        """The margin histogram of ``quantity`` (:func:`normalform.sweep.margin_histogram`).
+
+        Parameters
+        ----------
+        quantity : str, default "fold"
+            The quantity.
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw in (default a new figure).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (not shown).
+        """
         from .plots import margin_histogram
 
         return margin_histogram(self, quantity, ax=ax)
@@ -324,25 +489,79 @@ def margin_distribution(
 ) -> MarginDistribution:
     """Distribution of the flutter speed, l1 and fold speed given an identification's covariance.
 
+    Draws ``theta ~ N(values, covariance)`` (a semi-definite covariance is sampled through its
+    eigen-decomposition, so tied parameters move together), sweeps the samples
+    (:func:`normalform.sweep.sweep`), and compares the sampled quantiles with the linearised
+    band ``Q(theta0) +- z sd``, ``sd^2 = g^T C g``, ``g = dQ/dtheta`` by central differences with
+    steps ``delta_step * stderr`` (the delta method).
+
     Parameters
     ----------
-    model : model file or System, or ``None`` to use the identified model file itself
-    distribution : identified model file (or :class:`IdentifiedModel`)
-    n, seed : number of draws of ``N(values, covariance)`` and the random seed
-    quantities : as :func:`normalform.sweep.sweep` (default ``"hopf,l1,fold"``)
-    level : the two-sided band compared (0.9: 5 % and 95 % quantiles)
-    delta_step : finite-difference step of the delta method, in standard errors
-    scheduler, workers, output, resume, progress, options : passed to :func:`sweep` (the
-        draws go to ``output``, the delta-method points to ``output/delta``)
+    model : str or Path or System or None
+        Model file or System, or ``None`` to use the identified model file itself.
+    distribution : str or Path or IdentifiedModel
+        The identified model file.
+    n : int
+        Number of draws of ``N(values, covariance)``.
+    seed : int, default 0
+        Random seed.
+    quantities : str or sequence of str, default "hopf,l1,fold"
+        As :func:`normalform.sweep.sweep`.
+    level : float, default 0.9
+        The two-sided band compared (0.9: 5 % and 95 % quantiles).
+    delta_step : float, default 0.01
+        Finite-difference step of the delta method, in standard errors.
+    scheduler : None or str or distributed.Client, default None
+        See :func:`executor`.
+    workers : int, optional
+        Size of a local cluster.
+    output : str or Path, optional
+        Directory of the draws (the delta-method points go to ``output/delta``).
+    resume : bool, default False
+        Keep chunks already written.
+    progress : bool, optional
+        A progress bar (see :func:`sweep`).
+    _ui : Interface, default Interface("python")
+        Internal: how the caller names options.
+    **options
+        Further options of :func:`sweep`.
 
     Returns
     -------
     MarginDistribution
+        Sampled and delta-method statistics.
+
+    Raises
+    ------
+    OptionError
+        ``level`` outside (0, 1) or a non-positive ``delta_step``; and what :func:`sweep` raises.
+    ModelFileError
+        See :func:`read_identified_model`.
 
     Examples
     --------
-    >>> md = margin_distribution(None, "identified.toml", 200, quantities="hopf,l1")   # doctest: +SKIP
-    >>> print(md)                                                                      # doctest: +SKIP
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import pathlib, tempfile
+    >>> from normalform.identify import write_identified_model
+    >>> from normalform.sweep import margin_distribution, read_identified_model
+    >>> path = write_identified_model(pathlib.Path(tempfile.mkdtemp()) / "section.toml", rig,
+    ...                               parameters=["k_a3"], values=[5000.0], covariance=[[500.0**2]],
+    ...                               method="example", data=["lco.csv"])
+    >>> md = margin_distribution(None, path, 50, quantities="hopf,l1")
+    >>> md.p_subcritical["sampled"], md.n_failed
+    (1.0, 0)
+    >>> print(md)  # doctest: +ELLIPSIS
+    Flutter margin of typical_section from the identification (example; k_a3): 50 samples (seed 0), 0 failed
+    ...
     """
     import pandas as pd
 
