@@ -53,7 +53,43 @@ def linear_part_parameters(system, names: Sequence[str], hopf=None, values: Mapp
     enters the linear part iff it occurs in the Jacobian at ``x = 0``.  Otherwise the residual
     ``f(x*, p')`` and the Jacobian ``A(x*, p')`` at the Hopf equilibrium ``x*`` are compared
     with their values at ``p`` for the probe values ``p'`` (the sweep's extreme samples): a
-    parameter that changes either (relative 1e-12) enters the linear part.
+    parameter that changes either (relative 1e-12) enters the linear part.  Those need the
+    engine per sample; the others are swept by the compiled normal-form kernel.
+
+    Parameters
+    ----------
+    system : System
+        The model.
+    names : sequence of str
+        Candidate parameters.
+    hopf : HopfPoint, optional
+        The reference Hopf point (without one and without an equilibrium at the origin, all
+        names count as linear: always correct, only slower).
+    values : mapping of str to float, optional
+        Other parameter values.
+    probes : sequence of mapping, default ()
+        Parameter values to probe.
+
+    Returns
+    -------
+    tuple of str
+        The names that enter the linear part.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.sweep import linear_part_parameters
+    >>> linear_part_parameters(rig, ["k_a", "k_a3", "rho"])
+    ('k_a', 'rho')
     """
     names = tuple(names)
     if not names:
@@ -92,12 +128,49 @@ class KernelQuantities:
 
     The normal form is computed once at ``hopf`` with ``symbolic`` kept as symbols
     (parameters of the nonlinear terms only); calling the object with arrays of those
-    parameters evaluates the compiled kernels for all samples at once.
+    parameters evaluates the compiled kernels for all samples at once
+    (``l_j = Re c_j / omega``, Kuznetsov's convention).
 
     Criticality: ``"subcritical"`` where ``l1 > t``, ``"supercritical"`` where ``l1 < -t``,
-    ``"degenerate"`` otherwise, with ``t = degeneracy_rtol * sum_k |l1 term_k|`` (the terms of
-    ``l1`` as a polynomial in the symbolic parameters): ``l1`` is zero relative to the size
-    of its parts, the rule of :attr:`NormalForm.criticality`.
+    ``"degenerate"`` otherwise, with ``t`` a relative tolerance times ``sum_k |l1 term_k|`` (the
+    terms of ``l1`` as a polynomial in the symbolic parameters): ``l1`` is zero relative to the
+    size of its parts, the rule of :attr:`NormalForm.criticality`.  The result holds the index
+    into :data:`CRITICALITY`.
+
+    Parameters
+    ----------
+    system : System
+        The model.
+    hopf : HopfPoint
+        The Hopf point (independent of the symbolic parameters).
+    order : int
+        Normal-form order.
+    symbolic : sequence of str
+        Parameters of the nonlinear terms kept symbolic.
+    quantities : sequence of Quantity
+        The quantities (those needing the normal form are compiled).
+    state : str
+        State of ``amplitude@U``.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> import numpy as np
+    >>> from normalform.sweep import CRITICALITY, KernelQuantities, parse_quantities
+    >>> kq = KernelQuantities(rig, nf.hopf_point(rig), 3, ["k_a2", "k_a3"],
+    ...                       parse_quantities("l1,criticality"), "h")
+    >>> out = kq({"k_a2": np.array([0.0, 750.0]), "k_a3": np.array([3000.0, 5000.0])}, 2)
+    >>> out["l1"].round(4).tolist(), [CRITICALITY[c] for c in out["criticality"]]
+    ([-0.1602, 0.424], ['supercritical', 'subcritical'])
     """
 
     def __init__(self, system, hopf, order: int, symbolic: Sequence[str], quantities: Sequence[Quantity],
@@ -164,11 +237,45 @@ def fold_speed(system, hopf: HopfPoint, *, window: float, lo: float, settings) -
     sees the located ``LP``); a supercritical one reaches ``U_H + window`` without a fold (NaN:
     LCOs start at the Hopf speed).  A fold found before the continuation failed still counts.
 
+    Parameters
+    ----------
+    system : System
+        The model.
+    hopf : HopfPoint
+        The Hopf point.
+    window : float
+        How far above the Hopf speed the branch may run.
+    lo : float
+        Lower end of the parameter window.
+    settings : ContinuationSettings or None
+        Continuation settings (``None``: defaults).
+
+    Returns
+    -------
+    float
+        The fold speed, or NaN for a supercritical branch.
+
     Raises
     ------
     ContinuationError
         The branch ended (corrector failure, step budget, or the window's lower end ``lo``
         reached by a subcritical branch) before any fold.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
+    >>> rig = nf.System.from_mechanical(
+    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
+    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.sweep import fold_speed
+    >>> round(fold_speed(rig, nf.hopf_point(rig), window=0.25, lo=5.0, settings=None), 3)
+    10.379
     """
     from ..continuation import ContinuationError, continue_from_hopf
 

@@ -59,7 +59,26 @@ def _number(text: str, what: str) -> float:
 
 @dataclass(frozen=True)
 class Axis:
-    """One swept parameter of a grid: ``n`` equally spaced values from ``lo`` to ``hi``."""
+    """One swept parameter of a grid: ``n`` equally spaced values from ``lo`` to ``hi``.
+
+    Built by :func:`parse_over`.
+
+    Parameters
+    ----------
+    name : str
+        The parameter.
+    lo, hi : float
+        First and last value.
+    n : int
+        Number of values.
+
+    Examples
+    --------
+    >>> from normalform.sweep import Axis
+    >>> ax = Axis("k_a", 50.0, 58.0, 5)
+    >>> ax.values.tolist(), str(ax)
+    ([50.0, 52.0, 54.0, 56.0, 58.0], 'k_a=50:58:5')
+    """
 
     name: str
     lo: float
@@ -68,9 +87,23 @@ class Axis:
 
     @property
     def values(self) -> np.ndarray:
+        """The axis values, ``numpy.linspace(lo, hi, n)``.
+
+        Returns
+        -------
+        ndarray
+            The ``n`` values.
+        """
         return np.linspace(self.lo, self.hi, self.n)
 
     def to_dict(self) -> dict:
+        """The axis as plain data.
+
+        Returns
+        -------
+        dict
+            ``name``, ``lo``, ``hi``, ``n``.
+        """
         return {"name": self.name, "lo": self.lo, "hi": self.hi, "n": self.n}
 
     def __str__(self) -> str:
@@ -80,8 +113,26 @@ class Axis:
 def parse_over(items: Any, ui: Interface = Interface()) -> tuple[Axis, ...]:
     """Parse grid axes: ``"NAME=LO:HI:N"`` strings, or (Python) a mapping ``name -> (lo, hi, n)``.
 
+    Parameters
+    ----------
+    items : str or sequence of str or mapping or None
+        The axes (``None``: none).
+    ui : Interface, default Interface("python")
+        How the caller names options, for messages (``--over`` for the CLI).
+
+    Returns
+    -------
+    tuple of Axis
+        The axes, in the order given (the first varies slowest in the grid).
+
+    Raises
+    ------
+    OptionError
+        A malformed entry, a non-number, ``N < 1``, or a repeated name.
+
     Examples
     --------
+    >>> from normalform.sweep import parse_over
     >>> parse_over(["k_a2=0:1500:31", "k_a3=-2000:8000:21"])[1]
     Axis(name='k_a3', lo=-2000.0, hi=8000.0, n=21)
     >>> parse_over({"k_a": (50, 58, 5)})[0].values
@@ -148,8 +199,27 @@ def parse_over(items: Any, ui: Interface = Interface()) -> tuple[Axis, ...]:
 class Quantity:
     """A column the sweep computes.
 
-    ``kind`` is ``"hopf"``, ``"omega"``, ``"lyapunov"`` (``j``), ``"criticality"``, ``"fold"`` or
-    ``"amplitude"`` (at parameter value ``at``).
+    ``kind`` is ``"hopf"``, ``"omega"``, ``"lyapunov"`` (``l_j = Re c_j / omega``, Kuznetsov),
+    ``"criticality"``, ``"fold"`` or ``"amplitude"`` (at parameter value ``at``).  Built by
+    :func:`parse_quantities`.
+
+    Parameters
+    ----------
+    column : str
+        Column name (``"l1"``, ``"amplitude@16.4"``).
+    kind : str
+        The kind above.
+    j : int, default 0
+        Index of a Lyapunov coefficient.
+    at : float, default nan
+        Parameter value of an amplitude.
+
+    Examples
+    --------
+    >>> from normalform.sweep import parse_quantities
+    >>> q = parse_quantities("l2")[0]
+    >>> q.kind, q.j, q.needs_normal_form, q.min_order
+    ('lyapunov', 2, True, 5)
     """
 
     column: str
@@ -159,18 +229,50 @@ class Quantity:
 
     @property
     def needs_normal_form(self) -> bool:
+        """Whether the quantity comes from the normal form (Lyapunov coefficients, criticality, amplitude).
+
+        Returns
+        -------
+        bool
+            True for normal-form quantities.
+        """
         return self.kind in ("lyapunov", "criticality", "amplitude")
 
     @property
     def min_order(self) -> int:
+        """The smallest normal-form order that gives the quantity (``2 j + 1`` for ``l_j``, else 3).
+
+        Returns
+        -------
+        int
+            The order.
+        """
         return 2 * self.j + 1 if self.kind == "lyapunov" else 3
 
 
 def parse_quantities(spec: str | Sequence[str], ui: Interface = Interface()) -> tuple[Quantity, ...]:
     """Parse ``"hopf,omega,l1,l2,criticality,fold,amplitude@16.4"`` (or a list of such names).
 
+    Parameters
+    ----------
+    spec : str or sequence of str
+        Comma-separated names, or a list.
+    ui : Interface, default Interface("python")
+        How the caller names options, for messages (``--quantities`` for the CLI).
+
+    Returns
+    -------
+    tuple of Quantity
+        The quantities, in the order given.
+
+    Raises
+    ------
+    OptionError
+        An empty or unknown entry, a repeated one, or none at all.
+
     Examples
     --------
+    >>> from normalform.sweep import parse_quantities
     >>> [q.column for q in parse_quantities("hopf,l1,amplitude@16.4")]
     ['hopf', 'l1', 'amplitude@16.4']
     """
@@ -204,6 +306,26 @@ class SampleSet:
 
     ``kind`` is ``"grid"`` (``shape`` the grid shape, C order: the first axis varies slowest),
     ``"file"`` or ``"distribution"``; ``spec`` describes the source for the output metadata.
+
+    Parameters
+    ----------
+    kind : str
+        ``"grid"``, ``"file"`` or ``"distribution"``.
+    names : tuple of str
+        The swept parameters.
+    values : array_like (n, len(names))
+        The samples (stored read-only).
+    spec : mapping
+        Description of the source.
+    shape : tuple of int, optional
+        The grid shape.
+
+    Examples
+    --------
+    >>> from normalform.sweep import SampleSet
+    >>> s = SampleSet("file", ("k_a",), [[50.0], [55.0]], {})
+    >>> s.n, s.column("k_a").tolist()
+    (2, [50.0, 55.0])
     """
 
     kind: str
@@ -219,9 +341,28 @@ class SampleSet:
 
     @property
     def n(self) -> int:
+        """Number of samples.
+
+        Returns
+        -------
+        int
+            Rows of ``values``.
+        """
         return int(self.values.shape[0])
 
     def column(self, name: str) -> np.ndarray:
+        """The values of one parameter over the samples.
+
+        Parameters
+        ----------
+        name : str
+            One of ``names``.
+
+        Returns
+        -------
+        ndarray
+            One value per sample.
+        """
         return self.values[:, self.names.index(name)]
 
 
