@@ -124,7 +124,7 @@ def linear_part_parameters(system, names: Sequence[str], hopf=None, values: Mapp
 
 # ---------------------------------------------------------------------- kernels
 class KernelQuantities:
-    """l_j, criticality and ``amplitude@U`` of many samples from one normal form, vectorised.
+    """Lyapunov coefficients, criticality and ``amplitude@U`` of many samples from one normal form, vectorised.
 
     The normal form is computed once at ``hopf`` with ``symbolic`` kept as symbols
     (parameters of the nonlinear terms only); calling the object with arrays of those
