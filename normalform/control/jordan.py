@@ -74,18 +74,26 @@ def _fmt_matrix(M: np.ndarray, digits: int = 6) -> str:
 
 @dataclass(frozen=True)
 class JordanBlock:
-    """One Jordan block of J (9): eigenvalue, size and the columns of U it occupies.
+    """One Jordan block of J (paper 000, (9)): eigenvalue, size and the columns of U it occupies.
 
-    Attributes
+    Parameters
     ----------
     eigenvalue : complex
+        The eigenvalue.
     size : int
         Length m of the chain u_1..u_m (1 for a semi-simple eigenvalue).
     columns : tuple of int
         Indices of u_1..u_m in U (and of v_1..v_m in V); ``columns[-1]`` is the position of the
         last chain vector, whose entry of b1 decides controllability (Section 3.2).
-    conjugate : int or None
+    conjugate : int or None, default None
         Index (in ``ModalBasis.blocks``) of the block of the conjugate eigenvalue, if paired.
+
+    Examples
+    --------
+    >>> from normalform.control import JordanBlock
+    >>> blk = JordanBlock(0.6731888j, 2, (0, 1), conjugate=1)
+    >>> blk.size, blk.last
+    (2, 1)
     """
 
     eigenvalue: complex
@@ -95,14 +103,23 @@ class JordanBlock:
 
     @property
     def last(self) -> int:
+        """Column of the last chain vector u_m (its entry of b1 decides controllability).
+
+        Returns
+        -------
+        int
+            ``columns[-1]``.
+        """
         return self.columns[-1]
 
 
 @dataclass(frozen=True)
 class ModalBasis:
-    """Right and left generalised modal matrices of A, (7), (19)-(23).
+    """Right and left generalised modal matrices of A, paper 000, (7), (19)-(23).
 
-    Attributes
+    Built by :func:`jordan_chains` (or :meth:`ExactModalBasis.numeric`).
+
+    Parameters
     ----------
     A : ndarray
         The matrix analysed.
@@ -111,6 +128,7 @@ class ModalBasis:
     J : ndarray
         Jordan form (ones on the super-diagonal of each block), (8)-(9).
     blocks : tuple of JordanBlock
+        The Jordan blocks, in the order of the columns of U.
     normalization : str
         ``"unit"``, ``"paper"`` or ``"none"`` (see the module docstring), or ``"transformed"``
         after :meth:`transformed`.
@@ -123,11 +141,25 @@ class ModalBasis:
         ||V^H U - I||.
     condition : float
         2-norm condition number of U (large near, but not at, a defective point).
-    rank_singular_values : tuple
+    rank_singular_values : tuple, default ()
         Per cluster, the singular values of the powers of the restricted nilpotent part used for the
         rank decisions (diagnostic: shows how clear-cut the decisions were).
-    warnings : tuple of str
+    warnings : tuple of str, default ()
         Ill-conditioning messages (also issued as :class:`IllConditionedWarning`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import jordan_chains
+    >>> basis = jordan_chains(A, normalization="paper", tol=1e-6, cluster_tol=1e-3)
+    >>> [(blk.size, round(blk.eigenvalue.imag, 8)) for blk in basis.blocks]
+    [(2, 0.67318887), (2, -0.67318887)]
+    >>> basis.is_semisimple, basis.residual < 1e-8
+    (False, True)
     """
 
     A: np.ndarray
@@ -146,35 +178,101 @@ class ModalBasis:
 
     @property
     def n(self) -> int:
+        """Dimension of A.
+
+        Returns
+        -------
+        int
+            Number of rows of A.
+        """
         return self.A.shape[0]
 
     @property
     def eigenvalues(self) -> np.ndarray:
-        """Diagonal of J, in the order of the columns of U."""
+        """Diagonal of J, in the order of the columns of U.
+
+        Returns
+        -------
+        ndarray
+            The eigenvalues, repeated by block size.
+        """
         return np.diag(self.J).copy()
 
     @property
     def is_semisimple(self) -> bool:
-        """True when every block has size 1 (A diagonalisable)."""
+        """True when every block has size 1 (A diagonalisable).
+
+        Returns
+        -------
+        bool
+            Whether A is diagonalisable.
+        """
         return all(b.size == 1 for b in self.blocks)
 
     @property
     def modal_matrix(self) -> np.ndarray:
-        """V^H A U: equals J up to :attr:`residual`; used where exactness matters (Potter)."""
+        """V^H A U: equals J up to :attr:`residual`; used where exactness matters (Potter).
+
+        Returns
+        -------
+        ndarray
+            The modal form of A.
+        """
         return self.V.conj().T @ self.A @ self.U
 
     def modal_input(self, b: Any) -> np.ndarray:
-        """b1 = V^H b of (26)."""
+        """The modal input b1 = V^H b of (26).
+
+        Parameters
+        ----------
+        b : array_like (n,) or (n, r)
+            Input vector or matrix.
+
+        Returns
+        -------
+        ndarray
+            b1.
+        """
         return self.V.conj().T @ np.asarray(b)
 
     def controllability(self, b: Any, tol: float = 1e-9) -> "ModalControllability":
-        """Controllability of every Jordan block by the input b (Section 3.2)."""
+        """Controllability of every Jordan block by the input b (Section 3.2).
+
+        Parameters
+        ----------
+        b : array_like (n,) or (n, r)
+            Input vector or matrix.
+        tol : float, default 1e-9
+            Relative threshold of :func:`modal_controllability`.
+
+        Returns
+        -------
+        ModalControllability
+            Per block, the decisive entry of b1 and the verdict.
+        """
         return modal_controllability(self, b, tol=tol)
 
     def transformed(self, T: Any, check: bool = True) -> "ModalBasis":
         """The same Jordan form with U -> U T (T must commute with J), V -> V T^{-H}.
 
         Use it to change normalisations; invariants of the control design must not change.
+
+        Parameters
+        ----------
+        T : array_like (n, n)
+            A matrix commuting with J (:func:`admissible_transform`).
+        check : bool, default True
+            Check that T commutes with J.
+
+        Returns
+        -------
+        ModalBasis
+            The basis with normalisation ``"transformed"``.
+
+        Raises
+        ------
+        ControlDesignError
+            T does not commute with J.
         """
         T = np.asarray(T, dtype=complex)
         if check:
@@ -210,21 +308,38 @@ class ModalBasis:
 
 @dataclass(frozen=True)
 class ModalControllability:
-    """Controllability of each Jordan block by the input, Section 3.2.
+    """Controllability of each Jordan block by the input, paper 000, Section 3.2.
 
     A Jordan block is controllable iff the entry of b1 = V^H b at its *last* chain vector is non-zero
     (for several blocks of one eigenvalue: those rows of b1 must be linearly independent).
 
-    Attributes
+    Parameters
     ----------
     b1 : ndarray
         Modal input V^H b (26).
+    blocks : tuple of JordanBlock
+        The Jordan blocks.
     last_entries : tuple
         Per block, the row of b1 at the block's last chain vector.
     measure : tuple of float
         Per block, |b1[last]| / ||b1|| (relative; multi-block eigenvalues: smallest singular value of
         the stacked rows, relative).
     controllable : tuple of bool
+        Per block, the verdict.
+    tol : float
+        The relative threshold used.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import jordan_chains, modal_controllability
+    >>> c = modal_controllability(jordan_chains(A, tol=1e-6, cluster_tol=1e-3), b)
+    >>> c.controllable, c.uncontrollable_blocks()
+    ((True, True), [])
     """
 
     b1: np.ndarray
@@ -236,9 +351,23 @@ class ModalControllability:
 
     @property
     def all_controllable(self) -> bool:
+        """Whether every Jordan block is controllable.
+
+        Returns
+        -------
+        bool
+            ``all(controllable)``.
+        """
         return all(self.controllable)
 
     def uncontrollable_blocks(self) -> list[int]:
+        """Indices of the blocks the input cannot control.
+
+        Returns
+        -------
+        list of int
+            Indices into ``blocks``.
+        """
         return [k for k, c in enumerate(self.controllable) if not c]
 
     def __str__(self) -> str:
@@ -395,15 +524,42 @@ def admissible_transform(basis: "ModalBasis", coefficients: Sequence[Sequence[co
                          rng: np.random.Generator | None = None, keep_conjugate: bool = True) -> np.ndarray:
     """A matrix T commuting with J: block diagonal, upper-triangular Toeplitz per Jordan block.
 
+    The freedom in the Jordan chains of paper 000, (19)-(23): U T is again a modal matrix for
+    any such T, so the invariants of the design (G0, G1, K, A1) must not change under it.
+
     Parameters
     ----------
     basis : ModalBasis
-    coefficients : sequence, optional
+        The basis whose J is kept.
+    coefficients : sequence of sequence of complex, optional
         Per block the Toeplitz coefficients a_0..a_{m-1} (a_0 != 0).  Random when omitted.
-    rng : numpy Generator, optional
+    rng : numpy.random.Generator, optional
         For random coefficients.
-    keep_conjugate : bool
+    keep_conjugate : bool, default True
         If True, conjugate blocks get the conjugate coefficients (keeps U's conjugate structure).
+
+    Returns
+    -------
+    ndarray (n, n)
+        The transform T (complex).
+
+    Raises
+    ------
+    ControlDesignError
+        Coefficients that do not match the blocks, or a zero a_0.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import admissible_transform, jordan_chains
+    >>> basis = jordan_chains(A, tol=1e-6, cluster_tol=1e-3)
+    >>> T = admissible_transform(basis, rng=np.random.default_rng(0))
+    >>> bool(np.allclose(T @ basis.J, basis.J @ T))
+    True
     """
     rng = np.random.default_rng() if rng is None else rng
     n = basis.n
@@ -457,35 +613,64 @@ def jordan_chains(
     cluster_tol: float | None = None,
     cond_warn: float = 1e3,
 ) -> ModalBasis:
-    """Jordan chains and left/right modal matrices of a square matrix, (7)-(9), (19)-(23).
+    """Jordan chains and left/right modal matrices of a square matrix, paper 000, (7)-(9), (19)-(23).
+
+    A U = U J with J in Jordan form (blocks of size m for a non-semi-simple eigenvalue:
+    A u_1 = lambda u_1, A u_k = lambda u_k + u_{k-1}) and V = U^{-H}, found by rank decisions on the
+    powers of the restricted nilpotent part (never from :func:`numpy.linalg.eig`, which splits a
+    double defective eigenvalue by ~1e-8).
 
     Parameters
     ----------
-    A : array_like, (n, n)
-    tol : float
+    A : array_like (n, n)
+        The matrix.
+    tol : float, default 1e-9
         Rank tolerance: a singular value of the k-th power of the restricted nilpotent part counts
         as zero if it is <= tol * max(1, ||A||)^k.  At a genuinely defective point the decisive
         singular value is ~1e-16; raising ``tol`` (e.g. to 1e-4) treats a near-defective cluster as
         a Jordan block (the neglected splitting then shows in :attr:`ModalBasis.residual`).
-    normalization : {"unit", "paper", "none"}
+    normalization : {"unit", "paper", "none"}, default "unit"
         Chain normalisation (module docstring); ``"paper"`` reproduces U of (92).
     cluster_tol : float, optional
         Eigenvalues closer than this are analysed together (default 10 sqrt(tol) max(1, ||A||):
         a double eigenvalue split by 2 delta has a rank-decisive singular value ~delta^2, so this
         radius is consistent with ``tol``; it is well above the ~1e-8 splitting that rounding causes
         at a double defective eigenvalue).
-    cond_warn : float
+    cond_warn : float, default 1e3
         Issue :class:`IllConditionedWarning` when cond(U) exceeds this (modal quantities then lose
         about 2 log10(cond(U)) digits; the invariants computed from them lose fewer).
 
     Returns
     -------
     ModalBasis
+        U, V, J, the blocks and diagnostics.
 
     Raises
     ------
     ModelError
         A is not square or not finite.
+
+    See Also
+    --------
+    jordan_chains_exact : the same in exact arithmetic.
+
+    Examples
+    --------
+    The airfoil of paper 000 at its critical point has a double, non-semi-simple pair
+    ``+-0.67318887j`` (91); the printed (88) carries 8 digits, so the chains need a looser
+    rank tolerance:
+
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import jordan_chains
+    >>> basis = jordan_chains(A, normalization="paper", tol=1e-6, cluster_tol=1e-3)
+    >>> [blk.size for blk in basis.blocks], np.round(basis.eigenvalues.imag, 8).tolist()
+    ([2, 2], [0.67318887, 0.67318887, -0.67318887, -0.67318887])
+    >>> complex(np.round(basis.U[2, 0], 8))  # (92), first column: 0.15665366
+    (0.15665366+0j)
     """
     A = np.asarray(A)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
@@ -634,15 +819,36 @@ def _finish(A, U, V, J, blocks, normalization, tol, cluster_tol, svals, messages
 
 # ----------------------------------------------------------------------------- controllability
 def modal_controllability(basis: ModalBasis, b: Any, tol: float = 1e-9) -> ModalControllability:
-    """Controllability of each Jordan block by b: the last entry of b1 = V^H b (Section 3.2).
+    """Controllability of each Jordan block by b: the last entry of b1 = V^H b (paper 000, Section 3.2).
 
     Parameters
     ----------
     basis : ModalBasis
-    b : array_like, (n,) or (n, r)
-    tol : float
+        The modal matrices of A.
+    b : array_like (n,) or (n, r)
+        Input vector or matrix.
+    tol : float, default 1e-9
         A block is declared uncontrollable if |b1[last]| <= tol * ||b1|| (for several blocks of one
         eigenvalue: the smallest singular value of the stacked last rows, relative).
+
+    Returns
+    -------
+    ModalControllability
+        Per block, the decisive entry, its relative size and the verdict.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import jordan_chains, modal_controllability
+    >>> basis = jordan_chains(A, tol=1e-6, cluster_tol=1e-3)
+    >>> modal_controllability(basis, b).all_controllable
+    True
+    >>> modal_controllability(basis, [0, 0, 1.0, 0]).all_controllable  # a displacement input
+    True
     """
     b = np.asarray(b, dtype=complex)
     if b.ndim == 1:
@@ -672,6 +878,36 @@ def puiseux_coefficient(basis: ModalBasis, dA: Any, block: int = 0) -> complex:
     lambda ~ lambda_c + (eps v_m^H A_p u_1)^(1/m), where v_m is the left vector paired with u_m
     (v_m^H u_m = 1: the left eigenvector), u_1 the right eigenvector and A_p = dA/dp.  The product
     is independent of the chain normalisation.
+
+    Parameters
+    ----------
+    basis : ModalBasis
+        The modal matrices at p_c.
+    dA : array_like (n, n)
+        The derivative A_p = dA/dp at p_c.
+    block : int, default 0
+        Index of the Jordan block.
+
+    Returns
+    -------
+    complex
+        v_m^H A_p u_1.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import jordan_chains, puiseux_coefficient
+    >>> basis = jordan_chains(A, tol=1e-6, cluster_tol=1e-3)
+    >>> p = 1.32567735
+    >>> dA = np.zeros((4, 4))
+    >>> dA[:2, 2:] = -np.linalg.inv([[1, 0.25], [0.25, 0.5]]) @ [[0, 2 * p / 5], [0, -4 * p / 25]]
+    >>> c = puiseux_coefficient(basis, dA)
+    >>> round(c.real, 8), round(float(np.sqrt(0.001 * c.real)), 8)  # (93)-(94): +-0.0114059092
+    (0.13009476, 0.01140591)
     """
     blk = basis.blocks[block]
     u1 = basis.U[:, blk.columns[0]]
@@ -684,12 +920,24 @@ def puiseux_coefficient(basis: ModalBasis, dA: Any, block: int = 0) -> complex:
 class ExactModalBasis:
     """Exact (SymPy) Jordan chains: A U = U J and V = U^{-H}, verified symbolically.
 
-    Attributes
+    Built by :func:`jordan_chains_exact`.
+
+    Parameters
     ----------
     A, U, J, V : sympy.ImmutableMatrix
+        The matrix, the right modal matrix, the Jordan form and the left modal matrix.
     blocks : tuple of JordanBlock
-        Eigenvalues stored numerically (complex); exact ones in :attr:`eigenvalues`.
+        Eigenvalues stored numerically (complex); exact ones in ``eigenvalues``.
     eigenvalues : tuple of sympy.Expr
+        The exact eigenvalues, in the order of the columns of U.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from normalform.control import jordan_chains_exact
+    >>> ex = jordan_chains_exact(sp.Matrix([[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [-1, 0, -2, 0]]))
+    >>> ex.eigenvalues, [blk.size for blk in ex.blocks]
+    ((I, -I), [2, 2])
     """
 
     A: sp.ImmutableMatrix
@@ -700,7 +948,22 @@ class ExactModalBasis:
     eigenvalues: tuple
 
     def numeric(self, normalization: str = "unit", dps: int = 30, tol: float = 1e-9) -> ModalBasis:
-        """Evaluate to floating point (via ``dps`` digits) and apply a normalisation chain by chain."""
+        """Evaluate to floating point (via ``dps`` digits) and apply a normalisation chain by chain.
+
+        Parameters
+        ----------
+        normalization : {"unit", "paper", "none"}, default "unit"
+            Chain normalisation (see :func:`jordan_chains`).
+        dps : int, default 30
+            Decimal digits of the evaluation.
+        tol : float, default 1e-9
+            Rank tolerance recorded in the basis.
+
+        Returns
+        -------
+        ModalBasis
+            The numeric basis.
+        """
         U = np.array(sp.N(self.U, dps).tolist(), dtype=complex)
         A = np.array(sp.N(self.A, dps).tolist(), dtype=complex)
         if np.all(A.imag == 0):
@@ -720,16 +983,40 @@ class ExactModalBasis:
 
 
 def jordan_chains_exact(A: Any, simplify: bool = True) -> ExactModalBasis:
-    """Exact Jordan chains of a matrix with exact (SymPy) entries.
+    """Exact Jordan chains of a matrix with exact (SymPy) entries, paper 000, (7)-(9).
 
     Uses :meth:`sympy.Matrix.jordan_form` (whose chains satisfy A P = P J with J having ones on the
     super-diagonal), reorders the blocks as :func:`jordan_chains` does, and verifies A U - U J = 0
     and V^H U = I symbolically.
 
+    Parameters
+    ----------
+    A : array_like or sympy.Matrix (n, n)
+        A matrix with exact entries.
+    simplify : bool, default True
+        Simplify the chains and the verification.
+
+    Returns
+    -------
+    ExactModalBasis
+        Exact U, J, V and eigenvalues.
+
     Raises
     ------
+    ModelError
+        A is not square.
     ControlDesignError
         SymPy cannot find the Jordan form, or the verification fails.
+
+    Examples
+    --------
+    ``(s^2 + 1)^2``: a double, non-semi-simple pair ``+-i``:
+
+    >>> import sympy as sp
+    >>> from normalform.control import jordan_chains_exact
+    >>> ex = jordan_chains_exact(sp.Matrix([[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [-1, 0, -2, 0]]))
+    >>> ex.J[0, 1], ex.numeric().eigenvalues.round(12).tolist()
+    (1, [1j, 1j, -1j, -1j])
     """
     A = sp.Matrix(A)
     if A.shape[0] != A.shape[1]:
