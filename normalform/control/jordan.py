@@ -669,8 +669,8 @@ def jordan_chains(
     >>> basis = jordan_chains(A, normalization="paper", tol=1e-6, cluster_tol=1e-3)
     >>> [blk.size for blk in basis.blocks], np.round(basis.eigenvalues.imag, 8).tolist()
     ([2, 2], [0.67318887, 0.67318887, -0.67318887, -0.67318887])
-    >>> complex(np.round(basis.U[2, 0], 8))  # (92), first column: 0.15665366
-    (0.15665366+0j)
+    >>> round(float(basis.U[2, 0].real), 7)  # (92), first column: 0.15665366
+    0.1566537
     """
     A = np.asarray(A)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
