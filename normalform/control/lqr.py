@@ -45,12 +45,41 @@ def _as_input_matrix(b: Any, n: int) -> np.ndarray:
 
 
 def check_weights(Q: Any, R: Any, n: int, r: int, tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
-    """Validate the weights of (27): Q symmetric positive semi-definite (n x n), R symmetric positive definite.
+    """Validate the weights of (27) of paper 000: Q symmetric positive semi-definite (n x n), R symmetric positive definite.
+
+    Parameters
+    ----------
+    Q : array_like (n, n)
+        State weight.
+    R : float or array_like (r, r)
+        Input weight.
+    n : int
+        Number of states.
+    r : int
+        Number of inputs.
+    tol : float, default 1e-12
+        Relative tolerance of the symmetry test.
+
+    Returns
+    -------
+    Q, R : ndarray
+        The weights as 2-D float arrays.
 
     Raises
     ------
     ControlDesignError
         With a message naming the offending eigenvalue and what to change.
+
+    Examples
+    --------
+    >>> from normalform.control import check_weights
+    >>> Q, R = check_weights([[1, 0], [0, 2]], 1.0, 2, 1)
+    >>> R
+    array([[1.]])
+    >>> check_weights([[1, 0], [0, 2]], 0.0, 2, 1)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    normalform.errors.ControlDesignError: ...
     """
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     R = np.atleast_2d(np.asarray(R, dtype=float))
@@ -79,7 +108,38 @@ def check_weights(Q: Any, R: Any, n: int, r: int, tol: float = 1e-12) -> tuple[n
 
 
 def riccati_residual(A: np.ndarray, b: np.ndarray, Q: np.ndarray, R: np.ndarray, K: np.ndarray) -> float:
-    """Relative residual of (41): ||Q + A^T K + K A - K b R^-1 b^T K|| / (sum of the norms of the terms)."""
+    """Relative residual of (41) of paper 000: ||Q + A^T K + K A - K b R^-1 b^T K|| / (sum of the norms of the terms).
+
+    Parameters
+    ----------
+    A : ndarray (n, n)
+        State matrix.
+    b : ndarray (n,) or (n, r)
+        Input matrix.
+    Q : ndarray (n, n)
+        State weight.
+    R : ndarray (r, r)
+        Input weight.
+    K : ndarray (n, n)
+        A candidate Riccati solution.
+
+    Returns
+    -------
+    float
+        The relative residual (about machine precision for the solution).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import modal_lqr, riccati_residual
+    >>> K = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3).K
+    >>> riccati_residual(A, b, Q, np.eye(1), K) < 1e-12
+    True
+    """
     b = np.atleast_2d(b.T).T if b.ndim == 1 else b
     S = b @ np.linalg.solve(R, b.T)
     terms = [Q, A.T @ K, K @ A, K @ S @ K]
@@ -89,9 +149,9 @@ def riccati_residual(A: np.ndarray, b: np.ndarray, Q: np.ndarray, R: np.ndarray,
 
 @dataclass(frozen=True)
 class ModalLQR:
-    """Result of :func:`modal_lqr`: the zero-order optimal gain, (27)-(55).
+    """Result of :func:`modal_lqr`: the zero-order optimal gain, paper 000, (27)-(55).
 
-    Attributes
+    Parameters
     ----------
     basis : ModalBasis
         U, V, J of A (normalisation-dependent).
@@ -106,19 +166,19 @@ class ModalLQR:
     S : ndarray
         The retained eigenvalues J_C of (50) (positive real parts), sorted by decreasing real part.
     E1, F1 : ndarray
-        The corresponding eigenvectors (Potter) or Schur vectors (``method="schur"``), (49)-(50).
+        The retained eigenvectors of (50), split into their upper and lower halves.
     K1 : ndarray
-        Modal Riccati matrix E1 F1^{-1} = U^T K U (complex symmetric), (53).
+        Modal Riccati matrix F1 E1^{-1} (complex symmetric).
     K : ndarray
         Riccati matrix conj(V) K1 V^H (51), real symmetric for real data.
     g0 : ndarray
-        Modal gain, g0^T = -R^{-1} b1^T K1 (53); shape (n,) for a single input, (n, r) otherwise.
+        Modal gain (53).
     G0 : ndarray
-        Physical gain, G0^T = -R^{-1} b^T K (48); z0 = G0^T x (18).  Invariant.
+        Physical gain (48), z = G0^T x.  Invariant.
     H1 : ndarray
         Closed-loop modal matrix J + b1 g0^T (55).
     closed_loop_eigenvalues : ndarray
-        Eigenvalues of A + b G0^T (= -S), ordered as :func:`jordan_chains` orders them (102).
+        Eigenvalues of H1 (102).
     method : str
         ``"potter"`` (eigenvectors, as in the paper) or ``"schur"``.
     riccati_residual : float
@@ -127,10 +187,26 @@ class ModalLQR:
         :func:`scipy.linalg.solve_continuous_are` solution (independent cross-check).
     care_difference : float
         ||K - care_K|| / ||care_K||.
-    eigenvector_condition : float
-        Condition number of [E1; F1] (Potter) and of F1.
+    eigenvector_condition : tuple of float
+        Condition numbers of [E1; F1] (Potter) and of F1.
     imaginary_part : float
         ||Im K|| / ||K|| before K was made real (diagnostic of the conjugate symmetry).
+    warnings : tuple of str, default ()
+        Conditioning messages.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import modal_lqr
+    >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) has 8 digits
+    >>> lqr.single_input, lqr.care_difference < 1e-10
+    (True, True)
+    >>> bool(np.all(np.linalg.eigvals(lqr.closed_loop_matrix).real < 0))
+    True
     """
 
     basis: ModalBasis
@@ -160,11 +236,24 @@ class ModalLQR:
 
     @property
     def single_input(self) -> bool:
+        """Whether the design has one input (r = 1), as the multiple-scales correction needs.
+
+        Returns
+        -------
+        bool
+            ``b.shape[1] == 1``.
+        """
         return self.b.shape[1] == 1
 
     @property
     def closed_loop_matrix(self) -> np.ndarray:
-        """A + b G0^T (= A1 of (84))."""
+        """A + b G0^T (= A1 of (84)).
+
+        Returns
+        -------
+        ndarray (n, n)
+            The zero-order closed-loop matrix.
+        """
         G = self.G0[:, None] if self.G0.ndim == 1 else self.G0
         return self.A + self.b @ G.T
 
@@ -200,7 +289,13 @@ def modal_lqr(
     method: str = "potter",
     near_defective: bool = True,
 ) -> ModalLQR:
-    """Zero-order modal optimal gain by Potter's algorithm in Jordan coordinates, (27)-(55).
+    """Zero-order modal optimal gain by Potter's algorithm in Jordan coordinates, paper 000, (27)-(55).
+
+    Minimises (27) ``J = int (x^T Q x + z^T R z) dt`` for ``x' = A x + b z``: the modal Riccati
+    equation is solved through the stable invariant subspace of the modal Hamiltonian (50)
+    ``[[J^T, U^T Q U], [b1 R^-1 b1^T, -J]]``, which also holds at a non-semi-simple Hopf point,
+    and mapped back, ``K = conj(V) K1 V^H`` (51), ``G0 = -R^-1 b^T K`` (48); cross-checked with
+    :func:`scipy.linalg.solve_continuous_are`.
 
     Parameters
     ----------
@@ -210,17 +305,23 @@ def modal_lqr(
         Actuator distribution (10), (95).
     Q : array_like (n, n)
         State weight of (27), symmetric positive semi-definite.
-    R : float or array_like (r, r)
+    R : float or array_like (r, r), default 1.0
         Input weight of (27), symmetric positive definite.
     basis : ModalBasis or ExactModalBasis, optional
         Precomputed modal matrices of A (e.g. with another normalisation); computed by
         :func:`jordan_chains` with ``tol``, ``cluster_tol`` and ``normalization`` otherwise.
-    controllability_tol : float
+    normalization : {"unit", "paper", "none"}, default "unit"
+        Chain normalisation of a basis computed here.
+    tol : float, default 1e-9
+        Rank tolerance of a basis computed here.
+    cluster_tol : float, optional
+        Eigenvalue clustering radius of a basis computed here.
+    controllability_tol : float, default 1e-9
         Relative threshold of the Section 3.2 test.
-    method : {"potter", "schur"}
+    method : {"potter", "schur"}, default "potter"
         Eigenvectors of (50) (Potter, the paper's choice) or an ordered Schur basis of the same
         invariant subspace (robust when (50) itself is defective).
-    near_defective : bool
+    near_defective : bool, default True
         When the basis is computed here and its eigenvector matrix is ill-conditioned
         (cond(U) > 1e3: close to, but not at, a defective point), recompute it with the rank
         tolerance raised to 1e-4 so that near-defective clusters become Jordan blocks of the
@@ -230,6 +331,7 @@ def modal_lqr(
     Returns
     -------
     ModalLQR
+        Gains, Riccati matrix, closed-loop eigenvalues and diagnostics.
 
     Raises
     ------
@@ -238,6 +340,26 @@ def modal_lqr(
         detectable (the Hamiltonian has eigenvalues on the imaginary axis).
     UncontrollableError
         A Jordan block that is not asymptotically stable is not controllable by b (Section 3.2).
+
+    See Also
+    --------
+    first_order_correction : the first-order gain of the method of multiple scales.
+
+    Examples
+    --------
+    The design of paper 000, Section 5 (closed-loop eigenvalues (102)):
+
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import modal_lqr
+    >>> lqr = modal_lqr(A, b, Q, 1.0, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
+    >>> np.round(lqr.G0, 6).tolist()
+    [2.065023, -0.704254, -0.080565, -1.133306]
+    >>> sorted(np.round(lqr.closed_loop_eigenvalues, 6).tolist(), key=lambda z: (z.real, z.imag))
+    [(-1.084343-0.663583j), (-1.084343+0.663583j), (-0.310525-0.625549j), (-0.310525+0.625549j)]
     """
     A = np.asarray(A)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
