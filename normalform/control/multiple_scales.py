@@ -38,16 +38,16 @@ __all__ = ["FirstOrderCorrection", "MultipleScalesSolution", "first_order_correc
 
 @dataclass(frozen=True)
 class FirstOrderCorrection:
-    """Result of :func:`first_order_correction`, (58)-(84).
+    """Result of :func:`first_order_correction`, paper 000, (58)-(84).
 
-    Attributes
+    Parameters
     ----------
     lqr : ModalLQR
         The zero-order design (U, V, J, b1, g0, G0, H1, ...).
     closed_loop_basis : ModalBasis
         Modal matrices of H1: U1, V1, J1 (59), (63).
     U1, V1 : ndarray
-        Right/left eigenvectors of H1, V1^H U1 = I (normalisation-dependent).
+        Right and left eigenvector matrices of H1.
     closed_loop_eigenvalues : ndarray
         diag(J1), ordered as in (102): upper half-plane first, then the conjugates.
     b2 : ndarray
@@ -59,21 +59,36 @@ class FirstOrderCorrection:
     mu_e : ndarray
         Assigned and solved diagonal coefficients mu_ii (75), (104)-(108).
     assigned : tuple of int
-        Indices of mu_e given by the caller; the others were solved from Im(M2 mu_e) = 0 (80).
+        Indices of the assigned entries.
     g1 : ndarray
         Modal first-order gain M1 mu_e (76) (the paper's (114) prints eps * g1 and calls it M2 mu_e).
     G1 : ndarray
         Physical first-order gain M2 mu_e (78), real (the paper's (115) prints eps * G1).  Invariant.
     mu_matrix : ndarray
-        The full coupling matrix mu = b2 g1^T U1 of (66); its diagonal is mu_e.
+        The full mu = b2 g1^T U1 (66).
     A1 : ndarray
-        A + b g0^T V^H = A + b G0^T (84).  Invariant.
+        A + b g0^T V^H (84), real, with the eigenvalues (102).
     c : ndarray
-        b g1^T V^H = b G1^T (84) (the paper's (116) prints eps * c).
+        b g1^T V^H (84).
     imaginary_residual : float
         ||Im(M2 mu_e)|| / ||M2 mu_e|| before G1 was made real.
     conjugate_pairs : tuple of (int, int)
         Pairs of indices of conjugate closed-loop eigenvalues ((1,3), (2,4) in the paper, 1-based).
+    warnings : tuple of str, default ()
+        Conditioning messages.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
+    >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
+    >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
+    >>> corr.conjugate_pairs, np.round(corr.mu_e.real, 6).tolist()  # mu_33 = -1, mu_44 = -3 (108)
+    (((0, 2), (1, 3)), [-1.0, -3.0, -1.0, -3.0])
     """
 
     lqr: ModalLQR
@@ -97,12 +112,29 @@ class FirstOrderCorrection:
     warnings: tuple[str, ...] = ()
 
     def gain(self, eps: float) -> np.ndarray:
-        """Full-state gain G0 + eps G1 of (14): z = (G0 + eps G1)^T x."""
+        """Full-state gain G0 + eps G1 of (14): z = (G0 + eps G1)^T x.
+
+        Parameters
+        ----------
+        eps : float
+            The small parameter (0.1 in Section 5).
+
+        Returns
+        -------
+        ndarray (n,)
+            The gain.
+        """
         return self.lqr.G0 + eps * self.G1
 
     @property
     def W(self) -> np.ndarray:
-        """U U1: the modal matrix of A1 (A1 W = W J1)."""
+        """U U1: the modal matrix of A1 (A1 W = W J1).
+
+        Returns
+        -------
+        ndarray (n, n)
+            W of (112).
+        """
         return self.lqr.basis.U @ self.U1
 
     def __str__(self) -> str:
@@ -142,13 +174,17 @@ def first_order_correction(
     closed_loop_basis: ModalBasis | None = None,
     tol: float = 1e-9,
 ) -> FirstOrderCorrection:
-    """First-order modification of the gain by assignment of the mu_ii, (58)-(84).
+    """First-order modification of the gain by assignment of the mu_ii, paper 000, (58)-(84).
+
+    The method of multiple scales: the diagonal entries mu_ii of mu = b2 g1^T U1 (66) shift the
+    closed-loop exponents to lambda_1i + eps mu_ii (72); assigning them gives
+    g1 = M1 mu_e (76)-(77) and the real physical gain G1 = M2 mu_e (78)-(80).
 
     Parameters
     ----------
     lqr : ModalLQR
         Zero-order design from :func:`modal_lqr` (single input).
-    mu : mapping index -> value, or sequence with ``None`` for the free entries
+    mu : mapping of int to complex, or sequence of complex or None
         Assigned diagonal coefficients mu_ii (0-based indices in the order of
         ``closed_loop_eigenvalues``).  The paper assigns mu_11 = -1, mu_22 = -3 (104), i.e.
         ``{0: -1, 1: -3}``; the remaining entries are solved from Im(M2 mu_e) = 0 (80).
@@ -157,8 +193,13 @@ def first_order_correction(
         Eigenvectors of H1 to use (e.g. with another scaling); by default :func:`jordan_chains`
         of H1 with the ``"unit"`` normalisation (unit columns, largest entry real positive: the
         normalisation printed in (103)).
-    tol : float
+    tol : float, default 1e-9
         Tolerance for the solvability of (80) and for b2_i != 0.
+
+    Returns
+    -------
+    FirstOrderCorrection
+        mu_e, g1, G1, M1, M2, A1 and the closed-loop modal matrices.
 
     Raises
     ------
@@ -167,6 +208,21 @@ def first_order_correction(
         free entries.
     UncontrollableError
         Some b2_i = 0: that closed-loop mode cannot be shifted by g1 (74)-(76).
+
+    Examples
+    --------
+    G1 of paper 000, Section 5 (the printed (115) is eps times it, eps = 0.1):
+
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
+    >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
+    >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
+    >>> np.round(corr.G1, 6).tolist()
+    [21.285444, 1.821361, -0.760973, -8.190393]
     """
     if not lqr.single_input:
         raise ControlDesignError("the first-order correction (58)-(84) is derived for a single input; b has "
@@ -257,13 +313,18 @@ def first_order_correction(
 
 @dataclass(frozen=True)
 class MultipleScalesSolution:
-    """Zero-order multiple-scales solution x0(t) = U U1 zeta0(t), (72)-(73), (109)-(113).
+    """Zero-order multiple-scales solution x0(t) = U U1 zeta0(t), paper 000, (72)-(73), (109)-(113).
 
-    Attributes
+    Built by :func:`multiple_scales_solution`; calling it gives x0(t).
+
+    Parameters
     ----------
     correction : FirstOrderCorrection
+        The first-order design.
     eps : float
+        The small parameter.
     x_initial : ndarray
+        x(0).
     d : ndarray
         zeta0(0) = V1^H V^H x(0) (73), (110) (normalisation-dependent).
     exponents : ndarray
@@ -273,6 +334,20 @@ class MultipleScalesSolution:
     terms : tuple
         Closed form (113): per conjugate pair (sigma, omega, C, S) with the contribution
         exp(sigma t) (C cos(omega t) + S sin(omega t)); per real exponent (sigma, 0, C, 0).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
+    >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
+    >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
+    >>> sol = multiple_scales_solution(corr, [1, 0, 0, 0], 0.1)
+    >>> np.round(sol([0.0, 1.0]), 6)[:, 1].tolist()
+    [0.255924, 0.891896, 0.688702, 0.229608]
     """
 
     correction: FirstOrderCorrection
@@ -285,13 +360,30 @@ class MultipleScalesSolution:
 
     @property
     def matrix(self) -> np.ndarray:
-        """The linear system x0 solves: A1 + eps W diag(mu_e) W^{-1} (real)."""
+        """The linear system x0 solves: A1 + eps W diag(mu_e) W^{-1} (real).
+
+        Returns
+        -------
+        ndarray (n, n)
+            The matrix.
+        """
         W = self.W
         M = self.correction.A1 + self.eps * W @ np.diag(self.correction.mu_e) @ np.linalg.inv(W)
         return M.real if np.linalg.norm(M.imag) <= 1e-10 * np.linalg.norm(M) else M
 
     def zeta0(self, t: Any) -> np.ndarray:
-        """zeta0(t) of (109)/(111), shape (n, len(t))."""
+        """The modal coordinates zeta0(t) of (109)/(111), shape (n, len(t)).
+
+        Parameters
+        ----------
+        t : float or array_like
+            Times.
+
+        Returns
+        -------
+        ndarray (n, len(t))
+            ``d_i exp((lambda_1i + eps mu_ii) t)``.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         return self.d[:, None] * np.exp(np.outer(self.exponents, t))
 
@@ -301,7 +393,20 @@ class MultipleScalesSolution:
         return x.real
 
     def closed_form(self, names: Sequence[str] | None = None, digits: int = 6) -> str:
-        """(113) as text: each state as a sum of exp(sigma t)(C cos(omega t) + S sin(omega t))."""
+        """(113) as text: each state as a sum of exp(sigma t)(C cos(omega t) + S sin(omega t)).
+
+        Parameters
+        ----------
+        names : sequence of str, optional
+            State names (default ``x1, x2, ...``).
+        digits : int, default 6
+            Decimals printed.
+
+        Returns
+        -------
+        str
+            One line group per state.
+        """
         n = self.W.shape[0]
         names = list(names) if names is not None else [f"x{i + 1}" for i in range(n)]
         lines = []
@@ -324,15 +429,42 @@ class MultipleScalesSolution:
 
 
 def multiple_scales_solution(correction: FirstOrderCorrection, x_initial: Any, eps: float) -> MultipleScalesSolution:
-    """The zero-order multiple-scales solution x0(t) of (109)-(113) in closed form.
+    """The zero-order multiple-scales solution x0(t) of paper 000, (109)-(113), in closed form.
+
+    ``x0(t) = U U1 zeta0(t)``, ``zeta0_i = d_i exp((lambda_1i + eps mu_ii) t)``,
+    ``d = V1^H V^H x(0)`` (73): the solution of ``x' = (A1 + eps W diag(mu_e) W^{-1}) x``.  It is
+    *not* the response of the full-state law ``z = (G0 + eps G1)^T x`` (see
+    :func:`simulate_closed_loop`).
 
     Parameters
     ----------
     correction : FirstOrderCorrection
+        The first-order design.
     x_initial : array_like (n,)
         x(0); the paper uses [1, 0, 0, 0].
     eps : float
         The small parameter of (10) (0.1 in Section 5).
+
+    Returns
+    -------
+    MultipleScalesSolution
+        Callable ``x0(t)`` with its closed form.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
+    >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
+    >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
+    >>> sol = multiple_scales_solution(corr, [1, 0, 0, 0], 0.1)
+    >>> np.round(sol(0.0).ravel(), 12).tolist()
+    [1.0, 0.0, 0.0, 0.0]
+    >>> bool(np.all(sol.exponents.real < 0))
+    True
     """
     x_initial = np.asarray(x_initial, dtype=float).ravel()
     U = correction.lqr.basis.U
