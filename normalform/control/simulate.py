@@ -40,7 +40,23 @@ __all__ = [
 
 @dataclass(frozen=True)
 class FeedbackLaw:
-    """A control law z(t, x) with a description of what it is."""
+    """A control law z(t, x) with a description of what it is.
+
+    Parameters
+    ----------
+    func : callable
+        ``func(t, x) -> float``, the control input of (10) of paper 000.
+    description : str
+        What the law is (kept with the simulation).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from normalform.control import FeedbackLaw
+    >>> law = FeedbackLaw(lambda t, x: -float(x[0]), "z = -x1")
+    >>> law(0.0, np.array([2.0, 0.0]))
+    -2.0
+    """
 
     func: Callable[[float, np.ndarray], float]
     description: str
@@ -50,13 +66,62 @@ class FeedbackLaw:
 
 
 def state_feedback(G: Any, description: str | None = None) -> FeedbackLaw:
-    """z = G^T x (single input)."""
+    """The full-state law z = G^T x (single input), paper 000, (14).
+
+    Parameters
+    ----------
+    G : array_like (n,)
+        The gain (e.g. ``ModalLQR.G0`` or ``FirstOrderCorrection.gain(eps)``).
+    description : str, optional
+        Description (default names the gain).
+
+    Returns
+    -------
+    FeedbackLaw
+        The law.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from normalform.control import state_feedback
+    >>> law = state_feedback([1.0, -2.0])
+    >>> law(0.0, np.array([3.0, 1.0])), law.description
+    (1.0, 'state feedback z = G^T x, G = [1.0, -2.0]')
+    """
     G = np.asarray(G, dtype=float).ravel()
     return FeedbackLaw(lambda t, x: float(G @ x), description or f"state feedback z = G^T x, G = {np.round(G, 6).tolist()}")
 
 
 def paper_feedforward_law(correction: FirstOrderCorrection, solution: MultipleScalesSolution) -> FeedbackLaw:
-    """z = G0^T x + eps G1^T x0(t), the input of (82)-(83) (first-order term on the predicted x0(t))."""
+    """The input of paper 000, (82)-(83): z = G0^T x + eps G1^T x0(t) (first-order term on the predicted x0(t)).
+
+    Parameters
+    ----------
+    correction : FirstOrderCorrection
+        The first-order design (G0, G1).
+    solution : MultipleScalesSolution
+        The predicted x0(t) and eps.
+
+    Returns
+    -------
+    FeedbackLaw
+        The law.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
+    >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
+    >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
+    >>> from normalform.control import paper_feedforward_law
+    >>> law = paper_feedforward_law(corr, multiple_scales_solution(corr, [1, 0, 0, 0], 0.1))
+    >>> round(law(0.0, np.array([1.0, 0, 0, 0])), 6)  # (G0 + eps G1)^T x(0) at t = 0
+    4.193567
+    """
     G0 = np.asarray(correction.lqr.G0, dtype=float).ravel()
     G1 = correction.G1
     eps = solution.eps
@@ -69,11 +134,14 @@ def paper_feedforward_law(correction: FirstOrderCorrection, solution: MultipleSc
 
 @dataclass(frozen=True)
 class ClosedLoopSimulation:
-    """A simulated closed-loop trajectory.
+    """A simulated closed-loop trajectory of paper 000, (85) with (10).
 
-    Attributes
+    Built by :func:`simulate_closed_loop`.
+
+    Parameters
     ----------
     t : ndarray
+        Times.
     x : ndarray
         States, shape (n, len(t)).
     z : ndarray
@@ -83,7 +151,22 @@ class ClosedLoopSimulation:
     plant : str
         What right-hand side was integrated.
     success : bool
+        The integrator succeeded.
     message : str
+        The integrator's message.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import modal_lqr, simulate_closed_loop, state_feedback
+    >>> G0 = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3).G0
+    >>> sim = simulate_closed_loop(A, b, state_feedback(G0), [1, 0, 0, 0], (0, 20))
+    >>> sim.success, bool(np.abs(sim.x[:, -1]).max() < 1e-2)
+    (True, True)
     """
 
     t: np.ndarray
@@ -132,7 +215,7 @@ def simulate_closed_loop(
     atol: float = 1e-12,
     method: str = "DOP853",
 ) -> ClosedLoopSimulation:
-    """Integrate x' = f(x) + b z(t, x) with :func:`scipy.integrate.solve_ivp`, (85) with (10).
+    """Integrate x' = f(x) + b z(t, x) with :func:`scipy.integrate.solve_ivp`, paper 000, (85) with (10).
 
     Parameters
     ----------
@@ -142,10 +225,54 @@ def simulate_closed_loop(
         callable f(x).
     b : array_like (n,)
         Input vector.
-    law : FeedbackLaw or callable z(t, x)
+    law : FeedbackLaw or callable
+        The control input z(t, x).
     x_initial : array_like (n,)
-    t_span : (t0, t1)
+        x(0).
+    t_span : tuple of two floats
+        ``(t0, t1)``.
     t_eval : array_like, optional
+        Times at which the solution is stored (default the integrator's).
+    parameters : mapping of str to float, optional
+        Parameter values of a model.
+    rtol : float, default 1e-10
+        Relative tolerance.
+    atol : float, default 1e-12
+        Absolute tolerance.
+    method : str, default "DOP853"
+        Integrator of :func:`scipy.integrate.solve_ivp`.
+
+    Returns
+    -------
+    ClosedLoopSimulation
+        Times, states, inputs and what was integrated.
+
+    Raises
+    ------
+    ControlDesignError
+        ``b`` and ``x_initial`` differ in size.
+    ModelError
+        A model parameter has no value.
+
+    Examples
+    --------
+    The full-state law z = (G0 + eps G1)^T x is not the multiple-scales prediction x0(t) (it
+    keeps the off-diagonal entries of mu):
+
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
+    >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
+    >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
+    >>> from normalform.control import compare_with_prediction, simulate_closed_loop, state_feedback
+    >>> sol = multiple_scales_solution(corr, [1, 0, 0, 0], 0.1)
+    >>> sim = simulate_closed_loop(A, b, state_feedback(corr.gain(0.1)), [1, 0, 0, 0], (0, 10),
+    ...                            t_eval=np.linspace(0, 10, 201))
+    >>> round(compare_with_prediction(sim, sol).max_abs_overall, 2)
+    1.11
     """
     f, plant = _plant(system_or_rhs, parameters)
     b = np.asarray(b, dtype=float).ravel()
@@ -165,17 +292,37 @@ def simulate_closed_loop(
 
 @dataclass(frozen=True)
 class Comparison:
-    """Difference between a simulation and the multiple-scales prediction x0(t).
+    """Difference between a simulation and the multiple-scales prediction x0(t) of paper 000, (109)-(113).
 
-    Attributes
+    Built by :func:`compare_with_prediction`.
+
+    Parameters
     ----------
     max_abs : ndarray
         Per state, max_t |x_sim - x0|.
     max_abs_overall : float
+        Largest of ``max_abs``.
     relative : float
         max_abs_overall / max_t |x_sim|.
     description : str
         Which trajectory is which.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
+    >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
+    >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
+    >>> from normalform.control import compare_with_prediction, simulate_closed_loop
+    >>> sol = multiple_scales_solution(corr, [1, 0, 0, 0], 0.1)
+    >>> sim = simulate_closed_loop(sol.matrix, np.zeros(4), lambda t, x: 0.0, [1, 0, 0, 0], (0, 10),
+    ...                            t_eval=np.linspace(0, 10, 11))  # the system x0 solves
+    >>> compare_with_prediction(sim, sol).relative < 1e-8
+    True
     """
 
     max_abs: np.ndarray
@@ -189,7 +336,36 @@ class Comparison:
 
 
 def compare_with_prediction(simulation: ClosedLoopSimulation, prediction: MultipleScalesSolution) -> Comparison:
-    """max |x_sim(t) - x0(t)| on the simulation's time grid, with an honest description."""
+    """The difference max |x_sim(t) - x0(t)| on the simulation's time grid, with an honest description.
+
+    Parameters
+    ----------
+    simulation : ClosedLoopSimulation
+        The simulated trajectory.
+    prediction : MultipleScalesSolution
+        The zero-order multiple-scales solution x0(t).
+
+    Returns
+    -------
+    Comparison
+        Per-state and overall differences, relative size and description.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
+    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
+    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
+    >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
+    >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
+    >>> from normalform.control import compare_with_prediction, simulate_closed_loop, state_feedback
+    >>> sol = multiple_scales_solution(corr, [1, 0, 0, 0], 0.1)
+    >>> sim = simulate_closed_loop(A, b, state_feedback(corr.gain(0.1)), [1, 0, 0, 0], (0, 10))
+    >>> print(compare_with_prediction(sim, sol))  # doctest: +ELLIPSIS
+    simulation [linear x' = A x; state feedback ...] versus the zero-order multiple-scales solution x0(t) ...
+    """
     x0 = prediction(simulation.t)
     diff = np.abs(simulation.x - x0)
     per = diff.max(axis=1)
