@@ -361,7 +361,7 @@ class ModalControllability:
         return all(self.controllable)
 
     def uncontrollable_blocks(self) -> list[int]:
-        """Indices of the blocks the input cannot control.
+        """List the blocks the input cannot control.
 
         Returns
         -------
