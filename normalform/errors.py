@@ -52,64 +52,127 @@ __all__ = [
 
 
 class NormalFormError(Exception):
-    """Base class of every error raised by :mod:`normalform`."""
+    """Base class of every error raised by :mod:`normalform`.
+
+    Catch it to handle every deliberate error of the toolkit at once; each subclass names one
+    cause and its message says what to do.  The command line prints it as one line
+    ``normalform: error: ...`` and exits with status 2.
+    """
 
 
 class ModelError(NormalFormError, ValueError):
-    """A model definition is inconsistent (shapes, names, singular mass matrix, ...)."""
+    """A model definition is inconsistent (shapes, names, singular mass matrix, ...).
+
+    Raised when a :class:`~normalform.System` is built or used: matrices of the wrong shape, a
+    name used twice, a mass matrix that cannot be inverted, a model without the form an analysis
+    needs (e.g. no mechanical ``M, D, K`` for an identification).  Fix the model definition as
+    the message says.
+    """
 
 
 class ModelFileError(ModelError):
-    """A model file cannot be read: bad syntax, missing keys, unparsable expressions."""
+    """A model file cannot be read: bad syntax, missing keys, unparsable expressions.
+
+    Raised by :func:`~normalform.load_model` and the readers of identified model files; the
+    message names the file and the construct.  Fix the file (or the path).
+    """
 
 
 class UnknownSymbolError(ModelError):
-    """An expression uses a symbol that is neither a state nor a parameter of the model."""
+    """An expression uses a symbol that is neither a state nor a parameter of the model.
+
+    Declare the symbol as a parameter (with a default) or correct its spelling.
+    """
 
 
 class UnknownNameError(UnknownSymbolError, ModelFileError):
-    """Text (a model file's expression, an option value) uses a name the expression language does not know."""
+    """Text (a model file's expression, an option value) uses a name the expression language does not know.
+
+    Raised by the safe expression parser, which never evaluates Python; the message lists the
+    names it accepts.  Use one of those, or declare the name as a parameter.
+    """
 
 
 class ParameterError(ModelError, KeyError):
-    """A parameter named by the caller is not a parameter of the model."""
+    """A parameter named by the caller is not a parameter of the model.
+
+    Also raised for parameter values that cannot be used (circular tied expressions, a fitted
+    coefficient that is not in the model).  The message lists the model's parameters; use one of
+    them.
+    """
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0]) if self.args else ""
 
 
 class NonSmoothError(ModelError):
-    """The right-hand side is not smooth at the point of expansion (Abs, sign, Piecewise, ...)."""
+    """The right-hand side is not smooth at the point of expansion (Abs, sign, Piecewise, ...).
+
+    A Taylor expansion (center manifold, normal form) needs derivatives there.  Expand about
+    another point, or replace the non-smooth term by a smooth model of it.
+    """
 
 
 class HopfNotFoundError(NormalFormError):
-    """No Hopf point was found where one was asked for (e.g. in a parameter bracket)."""
+    """No Hopf point was found where one was asked for (e.g. in a parameter bracket).
+
+    Raised by :func:`~normalform.hopf_point` and the searches built on it (the identified model's
+    flutter speed, a sweep sample).  Widen or move the bracket (``--bracket LO HI``), or check
+    that the model flutters at all.
+    """
 
 
 class NotAHopfPointError(NormalFormError):
-    """The linearisation at the given point has no simple purely imaginary pair."""
+    """The linearisation at the given point has no simple purely imaginary pair.
+
+    Raised when a normal form, center manifold or continuation is asked for at a point that is
+    not a (simple) Hopf point.  Locate the Hopf point first (:func:`~normalform.hopf_point`).
+    """
 
 
 class DefectivePairError(NotAHopfPointError):
-    """The imaginary pair is non-semi-simple (a Jordan block): the simple-Hopf theory does not apply."""
+    """The imaginary pair is non-semi-simple (a Jordan block): the simple-Hopf theory does not apply.
+
+    At such a point (paper 000's airfoil at ``p_c``) use the modal analysis of
+    :mod:`normalform.control` (:func:`~normalform.control.jordan_chains`) instead.
+    """
 
 
 class ResonanceError(NotAHopfPointError):
-    """Another eigenvalue lies on the imaginary axis (zero, or a multiple of i*omega)."""
+    """Another eigenvalue lies on the imaginary axis (zero, or a multiple of i*omega).
+
+    The point is a higher-codimension bifurcation; the simple-Hopf normal form does not exist
+    there.  Move the parameters away from the resonance.
+    """
 
 
 class DegenerateError(NormalFormError):
-    """A coefficient the analysis divides by vanishes (e.g. l1 = 0: go to a higher order)."""
+    """A coefficient the analysis divides by vanishes (e.g. l1 = 0: go to a higher order).
+
+    Also raised when an unknown of a fit does not affect the data (a zero Jacobian column).
+    Do what the message says: a higher order, another parametrisation, or other data.
+    """
 
 
 class ConvergenceError(NormalFormError):
-    """An iterative solver (Newton, continuation, fit) did not converge."""
+    """An iterative solver (Newton, continuation, fit) did not converge.
+
+    The message names the solver and where it stopped; give a better start, a smaller step or
+    a larger budget, as it says.
+    """
 
 
 class ContinuationError(ConvergenceError):
     """Continuation stopped before its target; ``.branch`` holds the part computed so far.
 
     ``.branch.status`` says why (``"newton_failed"``, ``"left_bracket"``, ``"max_steps"``).
+
+    Parameters
+    ----------
+    message : str
+        What happened and what to do.
+    branch : Branch, optional
+        The part of the branch computed before the stop.
     """
 
     def __init__(self, message: str, branch=None):
@@ -118,72 +181,140 @@ class ContinuationError(ConvergenceError):
 
 
 class BranchLeftBracketError(ContinuationError):
-    """The branch left the parameter bracket before reaching the target value."""
+    """The branch left the parameter bracket before reaching the target value.
+
+    Widen the bracket (``window=``) or choose a target inside it; ``.branch`` holds the part
+    computed.
+    """
 
 
 class MaxStepsError(ContinuationError):
-    """The step budget ran out before the target value was reached."""
+    """The step budget ran out before the target value was reached.
+
+    Raise ``max_steps`` or the step size; ``.branch`` holds the part computed.
+    """
 
 
 class OptionError(NormalFormError, ValueError):
-    """An option or argument has an invalid value (``order=2``, ``--samples 0``, an unknown kind)."""
+    """An option or argument has an invalid value (``order=2``, ``--samples 0``, an unknown kind).
+
+    Raised before any computation starts; the message names the option in the terms of the
+    interface called (a keyword for Python, a flag for the command line) and the accepted values.
+    """
 
 
 class OptionTypeError(OptionError, TypeError):
-    """An unknown keyword option, or an argument of the wrong type."""
+    """An unknown keyword option, or an argument of the wrong type.
+
+    Check the spelling of the keyword against the function's signature.
+    """
 
 
 class OutputPathError(OptionError):
-    """An output file cannot be written (missing directory, a directory, no permission, disk full)."""
+    """An output file cannot be written (missing directory, a directory, no permission, disk full).
+
+    Checked before the computation starts; choose a writable path.
+    """
 
 
 class MissingDependencyError(NormalFormError, ImportError):
-    """An optional dependency is not installed; the message names the extra to install."""
+    """An optional dependency is not installed; the message names the extra to install.
+
+    For example ``pip install 'normalform[sweep]'`` for :mod:`normalform.sweep` or
+    ``'normalform[plots]'`` for figures.
+    """
 
 
 class StateError(ModelError, KeyError):
-    """A state named by the caller is not a state of the model."""
+    """A state named by the caller is not a state of the model.
+
+    The message lists the model's states; use one of them.
+    """
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0]) if self.args else ""
 
 
 class DataError(NormalFormError, ValueError):
-    """Measured data are unusable as given (NaNs, too short, inconsistent units or sampling)."""
+    """Measured data are unusable as given (NaNs, too short, inconsistent units or sampling).
+
+    Raised by the readers and validators of :mod:`normalform.identify` (e.g.
+    :func:`~normalform.identify.load_free_decay`, :func:`~normalform.identify.lco_measurements`)
+    and by fits that need more data than given.  Clean, convert or select the data as the
+    message says.
+    """
 
 
 class IdentificationError(DataError):
-    """The model cannot explain the data as asked (e.g. LCOs measured where the model has none)."""
+    """The model cannot explain the data as asked (e.g. LCOs measured where the model has none).
+
+    Change the model structure or the calibration, or check the data.
+    """
 
 
 class ControlDesignError(NormalFormError, ValueError):
-    """A controller cannot be designed as asked (weights not definite, wrong shapes, ...)."""
+    """A controller cannot be designed as asked (weights not definite, wrong shapes, ...).
+
+    Raised by :mod:`normalform.control` (e.g. :func:`~normalform.control.modal_lqr`,
+    :func:`~normalform.control.check_weights`); the message names the offending weight or
+    matrix and what to change.
+    """
 
 
 class UncontrollableError(ControlDesignError):
-    """A mode (Jordan block) cannot be influenced by the input."""
+    """A mode (Jordan block) cannot be influenced by the input.
+
+    Raised by :func:`~normalform.control.modal_lqr` when an unstable or critical Jordan block
+    has a zero entry of ``b1 = V^H b`` at its last chain vector (paper 000, Section 3.2), and by
+    :func:`~normalform.control.first_order_correction` when a closed-loop mode cannot be
+    shifted.  Move or add an actuator.
+    """
 
 
 class InternalError(NormalFormError, RuntimeError):
-    """A consistency check of the toolkit itself failed: a bug, please report it (with ``--debug``)."""
+    """A consistency check of the toolkit itself failed: a bug, please report it (with ``--debug``).
+
+    The command line exits with status 1 and asks for the traceback (``--debug``).
+    """
 
 
 class IllConditionedWarning(UserWarning):
-    """A computation is ill-conditioned (e.g. eigenvectors near a defective eigenvalue)."""
+    """A computation is ill-conditioned (e.g. eigenvectors near a defective eigenvalue).
+
+    Issued by :func:`~normalform.control.jordan_chains` and the designs built on it; modal
+    quantities then lose about ``2 log10(cond)`` digits.  Treat the near-defective cluster as a
+    Jordan block (a larger ``tol``) or check the results' invariants.
+    """
 
 
 class EquilibriumWarning(UserWarning):
-    """The equilibrium branch folds, or is lost, inside the parameter window: results cover part of it."""
+    """The equilibrium branch folds, or is lost, inside the parameter window: results cover part of it.
+
+    Issued when equilibria are followed in a parameter (e.g. in a Hopf search); check the
+    window, or follow the other branch from the reported point.
+    """
 
 
 class ClusterError(NormalFormError, ConnectionError):
-    """A Dask cluster cannot be reached or started (wrong scheduler address, no workers)."""
+    """A Dask cluster cannot be reached or started (wrong scheduler address, no workers).
+
+    Raised by :func:`~normalform.sweep.sweep` before any work; check ``scheduler=`` (or
+    ``--scheduler``), or use ``scheduler="synchronous"`` to run in this process.
+    """
 
 
 class WrongSideError(NormalFormError, ValueError):
     """The requested parameter window lies on the side of a bifurcation point where no branch is born.
 
-    ``.branch`` holds what was computed (the start point only).
+    ``.branch`` holds what was computed (the start point only).  Continue to the other side of
+    the Hopf point (or fold) instead.
+
+    Parameters
+    ----------
+    message : str
+        What happened and what to do.
+    branch : Branch, optional
+        What was computed.
     """
 
     def __init__(self, message: str, branch=None):
@@ -195,6 +326,13 @@ class CurveError(ConvergenceError):
     """A two-parameter curve (Hopf, fold of cycles) stopped before its target.
 
     ``.curve`` holds the part computed so far; ``.curve.status`` says why.
+
+    Parameters
+    ----------
+    message : str
+        What happened and what to do.
+    curve : object, optional
+        The part of the curve computed before the stop.
     """
 
     def __init__(self, message: str, curve=None):
@@ -203,25 +341,45 @@ class CurveError(ConvergenceError):
 
 
 class UnsupportedFunctionError(ModelError):
-    """The right-hand side uses a function the Taylor (jet) expansion cannot expand."""
+    """The right-hand side uses a function the Taylor (jet) expansion cannot expand.
+
+    Rewrite the term with supported elementary functions, or give its series.
+    """
 
 
 class ValidityWarning(UserWarning):
-    """A result holds only in a small neighbourhood (near-resonance, weakly damped modes)."""
+    """A result holds only in a small neighbourhood (near-resonance, weakly damped modes).
+
+    Issued with normal forms whose range of validity is small; check the prediction against
+    continuation or simulation.
+    """
 
 
 class CrossCheckWarning(UserWarning):
-    """Two independent computations of the same coefficient disagree, or a certificate failed."""
+    """Two independent computations of the same coefficient disagree, or a certificate failed.
+
+    Do not trust the coefficient; the warning says which computations disagree and by how much.
+    """
 
 
 # ---------------------------------------------------------------------- identification (issue 13)
 class FlutterSpeedMismatchError(DataError):
-    """Measured unstable LCOs lie at or above the model's flutter speed: the model cannot produce them
-    (calibrate the flutter speed, e.g. ``identify run --calibration aero-factor``)."""
+    """Measured unstable LCOs lie at or above the model's flutter speed: the model cannot produce them.
+
+    Raised by the nonlinear fits of :mod:`normalform.identify` (e.g.
+    :func:`~normalform.identify.fit_lco_branch`, :func:`~normalform.identify.calibrate_flutter`
+    with ``method="none"``): an unstable LCO of a subcritical Hopf point exists only below the
+    flutter speed.  Calibrate the flutter speed (``identify run --calibration aero-factor``,
+    ``calibration="aero-factor"``) or check the linear identification.
+    """
 
 
 class InfeasibleStartError(ConvergenceError):
-    """No start of a fit (multi-start or homotopy) gives a computable prediction of the data."""
+    """No start of a fit (multi-start or homotopy) gives a computable prediction of the data.
+
+    Raised by :func:`~normalform.identify.fit_lco_branch`; give start values (``start=``), another
+    structure, or check that the data are unstable LCOs of this model.
+    """
 
 
 __all__ += ["FlutterSpeedMismatchError", "InfeasibleStartError"]
