@@ -82,7 +82,7 @@ def _reporter(progress):
 class LCOEvaluation:
     """One forward evaluation of the fit (5.13) of paper 001 at the measured speeds.
 
-    Attributes
+    Parameters
     ----------
     speeds : ndarray
         Model speeds (``scale * U``).
@@ -740,7 +740,7 @@ def order3_band(model, hopf, meas: LCOMeasurements, names: Sequence[str], *, sca
 class BranchFit:
     """Result of :func:`fit_lco_branch`: the estimate of (5.13) of paper 001 with its uncertainty.
 
-    Attributes
+    Parameters
     ----------
     names : tuple of str
         The fitted coefficients.
@@ -773,6 +773,17 @@ class BranchFit:
         The model fitted (structure terms present).
     fixed : tuple of str
         Nonlinear coefficients held at 0.
+    measurements : LCOMeasurements
+        The data fitted.
+    profile_points : mapping
+        Name -> the parameter vectors at the ends of its profile interval and how each was
+        found.
+    scales : ndarray
+        Scale of each coefficient (from the order-3 band; finite-difference steps).
+    prior : tuple of two floats or None
+        ``(U_0, sd_0)`` of a flutter-speed prior.
+    residual_full : ndarray
+        Residuals including the prior's row.
     nfev, elapsed, message
         Solver figures.
 
@@ -1675,7 +1686,7 @@ class LCOPrediction:
 
     Built by :func:`predict_lco_branch`.
 
-    Attributes
+    Parameters
     ----------
     speeds : ndarray
         Measured wind speeds (m/s).

@@ -66,7 +66,7 @@ class Calibration:
     them agree (``"aero-factor"``: ``rho -> kappa rho``; ``"wind-speed"``: ``U_model = s U``;
     ``"none"``), with its delta-method uncertainty.  Built by :func:`calibrate_flutter`.
 
-    Attributes
+    Parameters
     ----------
     method : str
         ``"aero-factor"``, ``"wind-speed"`` or ``"none"``.
@@ -92,6 +92,24 @@ class Calibration:
         The identified linear parameters.
     comparison : tuple of dict
         One per method (factor, flutter frequency, order-3 rms).
+    flutter_sources : mapping
+        ``{"theta": ..., "cbc": ...}``: the calibrated flutter speed's sensitivity to the linear
+        parameters and to ``U_cbc`` (what :attr:`flutter_std` is made of).
+    dfactor_dflutter : float
+        ``dc/dU_f``: how the factor moves the calibrated flutter speed.
+    perturbed : str, default "rho"
+        The parameter the factor scales when the uncertainty is propagated.
+    decision : str
+        Why this method was chosen (``"auto"``).
+    linear_covariance : ndarray, optional
+        Covariance of the identified linear parameters.
+    linear_gradient : ndarray, optional
+        ``dU_f,model/dtheta``.
+    joint_std : float, optional
+        Standard deviation of the flutter speed when the factor was fitted jointly with the
+        nonlinear coefficients (``joint_calibration``).
+    start_factor : float, optional
+        The factor from CBC's flutter speed that started a joint fit.
 
     Examples
     --------

@@ -85,7 +85,7 @@ class FreeDecayRecord:
     step ``Ts``.  Build one with :func:`free_decay_record` (arrays) or :func:`load_free_decay`
     (a CSV file); both validate the data.
 
-    Attributes
+    Parameters
     ----------
     t : ndarray (N,)
         Time (s), uniform with step ``Ts``.
@@ -524,7 +524,7 @@ class LCOMeasurements:
     first-harmonic amplitudes.  Build one with :func:`lco_measurements` (arrays) or
     :func:`load_lco_measurements` (a CSV file).
 
-    Attributes
+    Parameters
     ----------
     wind_speed : ndarray (M,)
         Wind speeds (m/s).

@@ -121,7 +121,7 @@ class FlutterEstimate:
     001) vanishes at ``U_f = -a / b``; ``f = c + d U`` gives ``f(U_f)``.  Built by
     :func:`flutter_from_lcos`.
 
-    Attributes
+    Parameters
     ----------
     speed, speed_std : float
         ``U_f`` (m/s) where the fitted ``A^2`` line crosses zero, and its standard deviation

@@ -706,7 +706,7 @@ class Whiteness:
     The residual of a good output-error fit (5.9) of paper 001 is white; :func:`whiteness_test`
     builds this result.
 
-    Attributes
+    Parameters
     ----------
     lags : ndarray
         Lags ``0..max_lag``.
@@ -809,7 +809,7 @@ class LinearHopfEstimate:
     the standard deviations are ``sqrt(g^T cov g)`` with the fit's covariance of (5.10).
     Built by :meth:`FreeDecayFit.hopf`.
 
-    Attributes
+    Parameters
     ----------
     hopf : HopfPoint
         The identified model's Hopf point.
@@ -885,7 +885,7 @@ class LinearHopfEstimate:
 class FreeDecayFit:
     """Result of :func:`fit_free_decay`: the estimate of (5.10) of paper 001 with its diagnostics.
 
-    Attributes
+    Parameters
     ----------
     names : tuple of str
         Free parameters, then estimated initial states (``"h_dot(0)"``).

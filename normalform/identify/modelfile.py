@@ -243,7 +243,7 @@ def write_identified_model(path: str | Path, system, *, parameters: Sequence[str
 class Identification:
     """The ``[identification]`` table of an identified model file (:func:`read_identification`).
 
-    Attributes
+    Parameters
     ----------
     names : tuple of str
         Identified parameters (the order of the covariance rows).

@@ -372,7 +372,7 @@ class ContinuationForward:
 class NonlinearFit:
     """Result of :func:`fit_lco_amplitudes`: the estimate of (5.14) of paper 001.
 
-    Attributes
+    Parameters
     ----------
     forward : NormalFormForward or ContinuationForward
         The forward model.
@@ -832,7 +832,7 @@ class BranchPrediction:
 
     Built by :func:`predict_branch` from a :class:`NonlinearFit`.
 
-    Attributes
+    Parameters
     ----------
     branch : Branch
         The branch at the estimate (from the Hopf point through the fold up to ``to``).

@@ -57,7 +57,7 @@ class IdentificationRun:
     The chain of paper 001, Section 5: the linear fit (5.7)-(5.10), the flutter speed from the
     LCOs (Fig. 8), the calibration, the nonlinear fit (5.13) and the predicted branch.
 
-    Attributes
+    Parameters
     ----------
     model : System
         The model given.

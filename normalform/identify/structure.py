@@ -61,7 +61,7 @@ class Term:
     A term of the nonlinear part ``N(q, q')`` of ``M q'' + D q' + K q + N = 0`` (paper 001,
     (5.1)-(5.2): the rig's ``k_a2 alpha^2 + k_a3 alpha^3``).  Built by :func:`parse_term`.
 
-    Attributes
+    Parameters
     ----------
     name : str
         Parameter name (``"k_a5"``).
@@ -307,7 +307,7 @@ def augment_model(model, structure: Sequence[str], *, zero_others: bool = True):
 class StructureComparison:
     """Structures ranked on the LCO data (:func:`compare_structures`).
 
-    Attributes
+    Parameters
     ----------
     rows : tuple of dict
         Best first: ``structure``, ``parameters`` (count), ``rss``, ``rms`` (m), ``loo_rms``
