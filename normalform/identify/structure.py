@@ -347,7 +347,7 @@ class StructureComparison:
     >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
     >>> from normalform.identify import compare_structures
     >>> cmp = compare_structures(soft, meas, [("k_a3",), ("k_a3", "k_a5")],
-    ...                          fit_options={"forward": "normal-form"})
+    ...                          fit_options={"forward": "normal-form"}, loo=False)  # AICc only
     >>> cmp.supported, cmp.n_records
     (('k_a3',), 4)
     """
