@@ -755,17 +755,13 @@ def whiteness_test(e, max_lag: int = 50) -> Whiteness:
     e : array_like
         A residual channel.
     max_lag : int, default 50
-        Largest lag ``L``.
+        Largest lag ``L`` (reduced to ``N // 3`` for a residual of fewer than ``3 * max_lag``
+        samples).
 
     Returns
     -------
     Whiteness
         The autocorrelation, the band and the test.
-
-    Raises
-    ------
-    DataError
-        The residual has fewer than ``3 * max_lag`` samples.
 
     Examples
     --------

@@ -661,7 +661,14 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
     Raises
     ------
     DataError
-        Fewer LCO points than fitted parameters + 1.
+        Fewer than 2 LCO points (3 for two identifiable parameters).
+    ParameterError
+        The start is supercritical (``l1 <= 0``).
+    IdentificationError
+        LCOs measured on the unstable side of the model's flutter point, where the model has
+        no unstable LCO.
+    OptionError
+        Unknown ``forward``.
     ConvergenceError
         The optimiser failed, or (continuation) the branch cannot be computed at the start.
 
