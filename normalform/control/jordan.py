@@ -546,7 +546,7 @@ def admissible_transform(basis: "ModalBasis", coefficients: Sequence[Sequence[co
     Raises
     ------
     ControlDesignError
-        Coefficients that do not match the blocks, or a zero a_0.
+        A leading coefficient a_0 is zero.
 
     Examples
     --------

@@ -288,11 +288,6 @@ def paper_parametrisation(model, w_a: float | None = None) -> GreyBoxParametrisa
     GreyBoxParametrisation
         Free ``I_a, c_a, c_h``; tied ``k_a = I_a w_a^2``; initial ``h_dot, alpha_dot``.
 
-    Raises
-    ------
-    KeyError
-        The model lacks ``k_a`` or ``I_a`` (when ``w_a`` is not given).
-
     See Also
     --------
     authors_parametrisation, free_parametrisation
@@ -336,11 +331,6 @@ def authors_parametrisation(model, w_a: float | None = None) -> GreyBoxParametri
     -------
     GreyBoxParametrisation
         Free ``r_a, c_a, c_h``; tied ``I_a`` and ``k_a``; initial ``h, h_dot, alpha, alpha_dot``.
-
-    Raises
-    ------
-    KeyError
-        The model lacks one of ``I_a``, ``k_a``, ``m_w``, ``b``.
 
     See Also
     --------

@@ -128,7 +128,8 @@ def parse_over(items: Any, ui: Interface = Interface()) -> tuple[Axis, ...]:
     Raises
     ------
     OptionError
-        A malformed entry, a non-number, ``N < 1``, or a repeated name.
+        A malformed entry, a name that is not a parameter name, a non-number, ``N < 1``,
+        ``N = 1`` with ``LO != HI`` (or ``N > 1`` with ``LO = HI``), or a repeated name.
 
     Examples
     --------
