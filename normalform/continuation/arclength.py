@@ -339,39 +339,44 @@ class _Engine:
         self.n_lu = 0
         self.n_residuals = 0
 
-    # weighted inner product
-    def wdot(self, a: np.ndarray, b: np.ndarray) -> float:
-        c = self.coll
-        tx, tT, tp = self.s.weights
-        Xa, Xb = a[:-2].reshape(c.nnodes, c.n).T, b[:-2].reshape(c.nnodes, c.n).T
-        return tx * c.inner(Xa, Xb) + tT * a[-2] * b[-2] + tp * a[-1] * b[-1]
-
+    # weighted inner product <a, b>_W = theta_x int a_x . b_x dtau + theta_T a_T b_T + theta_p a_p b_p,
+    # through the mesh's Gram matrix (one sparse product)
     def wgrad(self, t: np.ndarray) -> np.ndarray:
         """Gradient of u -> <t, u>_W."""
-        c = self.coll
         tx, tT, tp = self.s.weights
-        Xt = t[:-2].reshape(c.nnodes, c.n).T
-        return np.concatenate([tx * c.inner_gradient(Xt), [tT * t[-2], tp * t[-1]]])
+        g = np.empty(t.size)
+        g[:-2] = self.coll._gram @ t[:-2]
+        if tx != 1.0:
+            g[:-2] *= tx
+        g[-2] = tT * t[-2]
+        g[-1] = tp * t[-1]
+        return g
+
+    def wdot(self, a: np.ndarray, b: np.ndarray) -> float:
+        return float(a @ self.wgrad(b))
 
     def wnorm(self, a):
         return math.sqrt(max(self.wdot(a, a), 0.0))
 
     def phase(self, uref):
-        Xref = uref[:-2].reshape(self.coll.nnodes, self.coll.n).T
-        g = self.coll.phase_gradient(Xref)
+        """Gradient and value at ``uref`` of the integral phase condition relative to ``uref``."""
+        g = self.coll._phase_matrix @ uref[:-2]
         return g, float(g @ uref[:-2])
 
     # linearisation
-    def linearize(self, u: np.ndarray, border: np.ndarray) -> _Linearization:
+    def linearize(self, u: np.ndarray, border: np.ndarray, general: bool = True) -> _Linearization:
         """Factorise the Jacobian at ``u`` bordered by ``border`` (2 rows).
 
         The collocation and periodicity residuals at ``u``, computed on the way, are kept
-        (``.core_residual``) so that the corrector does not evaluate them again.
+        (``.core_residual``) so that the corrector does not evaluate them again.  ``general``
+        (condensed solver): Newton steps will be solved (see
+        :class:`~.condensation.CondensedLU`); ``False`` at a converged point, whose
+        factorisation serves the tangent and the multipliers first.
         """
         self.n_lu += 1
         c = self.coll
         if self.solver == "condensed":
-            R, lu = c.condensed(u, border)
+            R, lu = c._condensed(u, border, general)
             lin = _Linearization(lu.solve, border, lambda: lu.monodromy)
             lin.core_residual = R
             return lin
@@ -387,11 +392,24 @@ class _Engine:
 
     def full_residual(self, core, u, pg, pref, row, c0) -> np.ndarray:
         """The corrector's residual from the collocation + periodicity part ``core``."""
-        return np.concatenate([core, [pg @ u[:-2] - pref, row @ u - c0]])
+        F = np.empty(u.size)
+        F[:-2] = core
+        F[-2] = pg @ u[:-2] - pref
+        F[-1] = row @ u - c0
+        return F
 
     def residual(self, u, pg, pref, row, c0) -> np.ndarray:
+        """Collocation, periodicity, phase and arclength residuals at ``u``."""
         self.n_residuals += 1
-        return np.append(self.coll.residual(u, pg, pref), row @ u - c0)
+        c = self.coll
+        n, nx = c.n, u.size - 2
+        X, T, p = c.split(u)
+        F = np.empty(u.size)
+        F[:nx - n] = c.colloc_residual(X, T, c.params(p))
+        F[nx - n:nx] = u[nx - n:nx] - u[:n]
+        F[-2] = pg @ u[:-2] - pref
+        F[-1] = row @ u - c0
+        return F
 
     def correct(self, upred, direction, uref, lin: _Linearization | None = None):
         """Newton on F(u) = 0, <direction, u - upred>_W = 0 with phase reference ``uref``.
@@ -454,7 +472,7 @@ class _Engine:
         return None
 
     def _finish(self, u, it, pg, pref, row, c0, border):
-        lin = self.linearize(u, border)
+        lin = self.linearize(u, border, general=False)  # for the tangent and the multipliers first
         Fend = self.full_residual(lin.core_residual, u, pg, pref, row, c0)
         if not np.all(np.isfinite(Fend)):
             return None
@@ -591,14 +609,12 @@ class _Record:
         eng = problem.engine
         s = eng.s
         sysm = eng.system
-        rows = []
-        for pt in self.points:
-            c = pt.coll
-            X, T, p = c.split(pt.u)
-            mx, mn = c.extrema(X)
-            rows.append(dict(value=p, period=T, amp=0.5 * (mx - mn), harm=c.first_harmonic(X), mean=c.mean(X),
-                             mesh_error=float(c.error_monitor(X).max()), nodes=X.copy(), mesh=c.mesh.copy()))
         P = self.points
+        X = np.array([pt.u[:-2].reshape(pt.coll.nnodes, pt.coll.n).T for pt in P])  # (points, n, nodes)
+        meas = Collocation._orbit_measures([pt.coll for pt in P], X)  # all points in one batched pass
+        rows = [dict(value=float(pt.u[-1]), period=float(pt.u[-2]), amp=meas["amplitude"][i],
+                     harm=meas["harmonic"][i], mean=meas["mean"][i], mesh_error=float(meas["mesh_error"][i]),
+                     nodes=X[i], mesh=pt.coll.mesh.copy()) for i, pt in enumerate(P)]
         return Branch(
             parameter=eng.parameter,
             state_names=tuple(sysm.state_names),
@@ -736,9 +752,11 @@ def _step(problem: _Problem, state: _State, rec: _Record) -> None:
     events = _events(problem, state, un, tn, dn, tests_n)
     located = []
     for kind, fn, *target in events:
-        loc = _locate(eng, state, fn, ds, un, tn, dn)
-        if target:
-            loc = _pin(eng, loc, u, target[0]) or loc
+        loc = _pin_between(eng, state, ds, un, lin_n, target[0]) if target else None
+        if loc is None:
+            loc = _locate(eng, state, fn, ds, un, tn, dn)
+            if target:
+                loc = _pin(eng, loc, u, target[0]) or loc
         located.append((loc[0], kind, loc))
     located.sort(key=lambda r: (r[0], r[1] == "EP"))
     for sval, kind, (_, uu, tt, dd, it2, res2, test) in located:
@@ -850,6 +868,32 @@ def _locate(eng: _Engine, state: _State, fn, ds, ub, tb, db):
         sb, fb = sc, fc
     sc, uc, tc, dc, it, res, fc = best
     return sc, uc, tc, dc, it, res, float(fc)
+
+
+def _pin_between(eng: _Engine, state: _State, ds, un, lin_n, value):
+    """The orbit at parameter ``value`` between the state and ``un``, by one corrector.
+
+    A test function linear in the parameter (an end of the window, a ``values`` entry, a
+    bracket edge) needs no root finding: the predictor interpolates linearly between the two
+    points at the crossing fraction ``theta``, and the corrector pins the parameter (border
+    row ``e_p``, phase relative to the state's orbit, as :func:`_pin`), starting with the
+    factorisation of the nearer point (chord steps; the border change enters by
+    Sherman-Morrison-Woodbury).  Returns what :func:`_locate` returns, or ``None`` (the
+    caller then locates and pins).
+    """
+    if eng.s.weights[2] == 0:
+        return None
+    u = state.u
+    theta = (value - u[-1]) / (un[-1] - u[-1])
+    up = u + theta * (un - u)
+    up[-1] = value
+    e = np.zeros(u.size)
+    e[-1] = 1.0
+    out = eng.correct(up, e, u, lin_n if theta >= 0.5 else state.lin)
+    if out is None:
+        return None
+    uu, it, res, lin = out
+    return theta * ds, uu, None, eng.multipliers(lin), it, res, float(uu[-1] - value)
 
 
 def _pin(eng: _Engine, loc, uref, value):

@@ -170,6 +170,49 @@ def _broadcast_rows(vals: np.ndarray, rows: int, npts: int) -> np.ndarray:
     return vals
 
 
+def _kernel_rows(kernel, points: np.ndarray, pv: np.ndarray) -> np.ndarray:
+    """A compiled kernel's outputs at ``points`` (n, npts) as one float array (nout, npts).
+
+    Calls the lambdified function directly and writes each output into its row (constant
+    outputs broadcast): :class:`~normalform.kernels.Kernel`'s generic call also finds the
+    common shape and dtype, which at NTST = 40 costs a quarter of the evaluation.
+    """
+    vals = kernel.func(points, pv)
+    out = np.empty((len(vals), points.shape[1]))
+    for i, v in enumerate(vals):
+        out[i] = v
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _interval_pair_pattern(n: int, m: int, N: int):
+    """CSR structure of a node-major operator assembled from (m+1) x (m+1) interval blocks.
+
+    The operator acts state by state (the block entry ``B_j[i, i']`` couples component ``a``
+    of node ``j m + i`` with component ``a`` of node ``j m + i'``); blocks of neighbouring
+    intervals overlap at their shared node.  Returns ``(indptr, indices, position)`` with
+    ``position`` mapping every entry of the ``(N, m+1, m+1, n)`` block array to its CSR slot
+    (duplicates summed by ``np.bincount``).
+    """
+    j, i, i2, a = np.meshgrid(np.arange(N), np.arange(m + 1), np.arange(m + 1), np.arange(n), indexing="ij")
+    size = n * (N * m + 1)
+    rows = ((j * m + i) * n + a).ravel()
+    cols = ((j * m + i2) * n + a).ravel()
+    keys, position = np.unique(rows * size + cols, return_inverse=True)  # sorted: row-major = CSR order
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(keys // size, minlength=size))]).astype(np.int32)
+    return indptr, (keys % size).astype(np.int32), position.ravel()
+
+
+def _assemble_interval_operator(blocks: np.ndarray, n: int) -> sps.csr_matrix:
+    """The node-major sparse operator of the interval blocks ``blocks`` (N, m+1, m+1)."""
+    N, m1, _ = blocks.shape
+    indptr, indices, position = _interval_pair_pattern(n, m1 - 1, N)
+    size = n * (N * (m1 - 1) + 1)
+    vals = np.broadcast_to(blocks[..., None], blocks.shape + (n,)).ravel()
+    data = np.bincount(position, weights=vals, minlength=indices.size)
+    return sps.csr_matrix((data, indices, indptr), shape=(size, size))
+
+
 class BorderedPattern:
     """A fixed CSC sparsity pattern ``[[core, dense columns], [dense rows]]``, filled in place.
 
@@ -333,23 +376,42 @@ class Collocation:
         """``int_0^1 <x, y> dtau`` by Gauss quadrature."""
         return float(np.sum(self.at_colloc(X) * self.at_colloc(Y) * self.quad_weights))
 
+    @cached_property
+    def _gram(self) -> sps.csr_matrix:
+        """The Gauss-quadrature Gram matrix on flat node-major vectors: ``int <x, y> dtau = x^T M y``.
+
+        Assembled from the interval blocks ``h_j L^T diag(w) L`` (``L`` the Lagrange values
+        at the Gauss points, ``w`` their weights), exactly the quadrature of :meth:`inner`.
+        """
+        _, w, _, L, _ = self._basis
+        ref = L.T @ (w[:, None] * L)
+        return _assemble_interval_operator(self.h[:, None, None] * ref[None], self.n)
+
+    @cached_property
+    def _phase_matrix(self) -> sps.csr_matrix:
+        """The phase-condition operator: ``phase_gradient(X_ref) = Phi x_ref`` (flat, node-major).
+
+        Interval blocks ``L^T diag(w) D`` (``D`` the Lagrange derivatives in local ``s``; the
+        width ``h_j`` cancels against ``dtau = h_j ds``), the same on every interval.
+        """
+        _, w, _, L, D = self._basis
+        ref = L.T @ (w[:, None] * D)
+        return _assemble_interval_operator(np.broadcast_to(ref, (self.ntst,) + ref.shape), self.n)
+
     def inner_gradient(self, Y: np.ndarray) -> np.ndarray:
         """Gradient wrt the node values of ``int <x, y>``, as a flat (node-major) vector."""
-        return self._apply_T(self._basis[3], self.at_colloc(Y) * self.quad_weights).T.ravel()
+        return self._gram @ np.ascontiguousarray(Y.T).ravel()
 
     def phase_gradient(self, Xref: np.ndarray) -> np.ndarray:
         """Gradient of ``int <x, x_ref'> dtau`` (the phase condition is linear in ``x``)."""
-        dref = self.d_colloc(Xref)  # d/ds at colloc points; h cancels against dtau = h ds
-        wq = np.tile(self._basis[1], self.ntst)
-        return self._apply_T(self._basis[3], dref * wq).T.ravel()
+        return self._phase_matrix @ np.ascontiguousarray(Xref.T).ravel()
 
     # ---------------------------------------------------------------- residual / Jacobian
     def colloc_residual(self, X: np.ndarray, T: float, pv: np.ndarray) -> np.ndarray:
         """Collocation residuals ``D x - h T f(x)`` at every collocation point, (N m n,) point-major."""
-        Xc = self.at_colloc(X)
-        F = _broadcast_rows(self.kernels.f(Xc, pv), self.n, Xc.shape[1])
-        R = self.d_colloc(X) - T * self._hc[None, :] * F
-        return R.T.ravel()
+        F = _kernel_rows(self.kernels.f, self.at_colloc(X), pv)
+        F *= T * self._hc
+        return (self.d_colloc(X) - F).T.ravel()
 
     def residual(self, u: np.ndarray, phase_grad: np.ndarray, phase_ref: float) -> np.ndarray:
         """Collocation, periodicity and phase residuals (length ``size - 1``)."""
@@ -384,28 +446,30 @@ class Collocation:
         """
         n, m, N = self.n, self.ncol, self.ntst
         nc = N * m
-        Xc = self.at_colloc(X)
-        L = self._basis[3]
+        q = len(dp)
         jk = self.kernels.jac
-        vals = fused_kernel(self.kernels, tuple(dp))(Xc, pv)
-        if vals.ndim == 1:
-            vals = np.broadcast_to(vals[:, None], (vals.shape[0], nc))
-        elif vals.shape[1] != nc:
-            vals = np.broadcast_to(vals, (vals.shape[0], nc))
-        F = vals[:n]
-        R = (self.d_colloc(X) - T * self._hc[None, :] * F).T.ravel()
+        vals = _kernel_rows(fused_kernel(self.kernels, tuple(dp)), self.at_colloc(X), pv)  # f, f_x, f_p rows
+        hc = self._hc
+        # G: -h f (the T column) and -h T f_p (parameter columns), point-major rows
+        Fs = vals[np.r_[0:n, n + jk.nnz:n + jk.nnz + q * n]].reshape(1 + q, n, nc)
+        Fs *= hc
+        Fs[1:] *= T
+        G = np.negative(Fs.transpose(2, 1, 0)).reshape(N, m * n, 1 + q)
+        R = (self.d_colloc(X) - T * Fs[0]).T.ravel()
+        # C = D (x) I - h T L (x) f_x, assembled in (N, m, n, m+1, n) and viewed as interval blocks
         Jd = np.zeros((nc, n * n))
         if jk.nnz:
-            Jd[:, jk.index[:, 0] * n + jk.index[:, 1]] = vals[n:n + jk.nnz].T
-        Jd = Jd.reshape(N, m, n, n)
-        hT = (T * self.h)[:, None, None, None, None]
-        C = (self._DI[None] - hT * L[None, :, None, :, None] * Jd[:, :, :, None, :]).reshape(N, m * n, (m + 1) * n)
-        G = np.empty((N, m * n, 1 + len(dp)))
-        G[:, :, 0] = (-self._hc[None, :] * F).T.reshape(N, m * n)
-        for r in range(len(dp)):
-            Fp = vals[n + jk.nnz + r * n:n + jk.nnz + (r + 1) * n]
-            G[:, :, 1 + r] = (-T * self._hc[None, :] * Fp).T.reshape(N, m * n)
-        return R, C, G
+            Jd[:, self._jac_flat] = vals[n:n + jk.nnz].T
+        hTL = (T * self.h)[:, None, None] * self._basis[3][None]  # (N, m, m+1)
+        C = np.multiply(hTL[:, :, None, :, None], Jd.reshape(N, m, n, 1, n))
+        np.subtract(self._DI, C, out=C)
+        return R, C.reshape(N, m * n, (m + 1) * n), G
+
+    @cached_property
+    def _jac_flat(self) -> np.ndarray:
+        """Flat positions ``a n + b`` of the compiled Jacobian entries."""
+        idx = self.kernels.jac.index
+        return idx[:, 0] * self.n + idx[:, 1]
 
     @cached_property
     def _DI(self) -> np.ndarray:
@@ -435,12 +499,17 @@ class Collocation:
     def condensed(self, u: np.ndarray, border: np.ndarray):
         """Residual of the collocation + periodicity rows and a :class:`~.condensation.CondensedLU`
         of the Jacobian bordered by ``border`` (2 rows over all unknowns)."""
+        return self._condensed(u, border, True)
+
+    def _condensed(self, u: np.ndarray, border: np.ndarray, general: bool):
+        """:meth:`condensed`; ``general=False`` defers ``C1_j^-1`` (``CondensedLU._lazy``)."""
         from .condensation import CondensedLU
 
         X, T, p = self.split(u)
         R, C, G = self.blocks(X, T, self.params(p), (self.pindex,))
         n = self.n
-        lu = CondensedLU(C[:, :, :n], C[:, :, n:], G, border)
+        make = CondensedLU if general else CondensedLU._lazy
+        lu = make(C[:, :, :n], C[:, :, n:], G, border)
         return np.concatenate([R, X[:, -1] - X[:, 0]]), lu
 
     # ---------------------------------------------------------------- Floquet
@@ -530,6 +599,19 @@ class Collocation:
     def mean(self, X: np.ndarray) -> np.ndarray:
         return self.at_colloc(X) @ self.quad_weights
 
+    def _monitor_from_coefficients(self, C: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """:meth:`error_monitor` from interval coefficients ``C`` (..., n, NTST, NCOL+1) and widths ``h`` (..., NTST)."""
+        import math
+
+        m = self.ncol
+        hb = h[..., None, :]
+        dm = C[..., m] * math.factorial(m) / hb ** m  # d^m x / dtau^m
+        hm = 0.5 * (h + np.roll(h, -1, axis=-1))
+        jump = np.abs(np.roll(dm, -1, axis=-1) - dm) / hm[..., None, :]  # between j and j+1 (periodic)
+        d = 0.5 * (jump + np.roll(jump, 1, axis=-1))
+        d = np.sqrt(np.sum(d ** 2, axis=-2))
+        return d * h ** (m + 1)
+
     # ---------------------------------------------------------------- mesh
     def error_monitor(self, X: np.ndarray) -> np.ndarray:
         """Per-interval estimate of ``|x^(NCOL+1)|`` from jumps of the NCOL-th derivative.
@@ -540,17 +622,7 @@ class Collocation:
         1978, SIAM J. Numer. Anal. 15, 59-80).  Returns the local error indicator
         ``h_j^(NCOL+1) |x^(NCOL+1)|_j`` (in tau units) per interval.
         """
-        import math
-
-        m = self.ncol
-        C = self.interval_coefficients(X)
-        dm = C[:, :, m] * math.factorial(m) / self.h[None, :] ** m  # d^m x / dtau^m
-        dm_next = np.roll(dm, -1, axis=1)
-        hm = 0.5 * (self.h + np.roll(self.h, -1))
-        jump = np.abs(dm_next - dm) / hm[None, :]  # between j and j+1 (periodic)
-        d = 0.5 * (jump + np.roll(jump, 1, axis=1))
-        d = np.sqrt(np.sum(d ** 2, axis=0))
-        return d * self.h ** (m + 1)
+        return self._monitor_from_coefficients(self.interval_coefficients(X), self.h)
 
     def adapted_mesh(self, X: np.ndarray, ntst: int | None = None) -> np.ndarray:
         """A mesh equidistributing ``|x^(NCOL+1)|^(1/(NCOL+1))`` (de Boor's criterion)."""
@@ -573,3 +645,28 @@ class Collocation:
     def interpolate_to(self, X: np.ndarray, other: "Collocation") -> np.ndarray:
         """Node values of this orbit on the nodes of ``other``."""
         return np.concatenate([self.evaluate(X, other.node_times[:-1]), X[:, -1:]], axis=1)
+
+    @staticmethod
+    def _orbit_measures(colls, X: np.ndarray) -> dict:
+        """Half-range amplitude, first harmonic, mean and largest mesh error of many orbits at once.
+
+        ``colls[i]`` is the discretisation of orbit ``i`` (all with the same ``ntst`` and
+        ``ncol``; the meshes may differ) and ``X`` (P, n, nnodes) its node values.  Row ``i``
+        of each result is what :meth:`extrema` (half range), :meth:`first_harmonic`,
+        :meth:`mean` and :meth:`error_monitor` (its maximum) give for orbit ``i``: the
+        interval polynomials are mesh-free (local ``s``) and batched over all orbits; the mesh
+        enters through the stacked widths and quadrature weights.
+        """
+        c0 = colls[0]
+        P, n, nodes = X.shape
+        mx, mn = c0.extrema(X.reshape(P * n, nodes))
+        h = np.array([c.h for c in colls])  # (P, NTST)
+        w = np.array([c.quad_weights for c in colls])  # (P, NTST NCOL)
+        e = np.exp(-2j * np.pi * np.array([c.colloc_times for c in colls])) * w
+        Xi = X[:, :, c0._interval_nodes]  # (P, n, NTST, NCOL + 1)
+        Xc = (Xi @ c0._basis[3].T).reshape(P, n, -1)  # values at the Gauss points
+        coef = np.einsum("ci,pnji->pnjc", c0._vander_inv, Xi)
+        return dict(amplitude=(0.5 * (mx - mn)).reshape(P, n),
+                    harmonic=2.0 * np.abs(np.einsum("pnc,pc->pn", Xc, e)),
+                    mean=np.einsum("pnc,pc->pn", Xc, w),
+                    mesh_error=c0._monitor_from_coefficients(coef, h).max(axis=-1))
