@@ -920,8 +920,8 @@ def _adapt(eng: _Engine, state: _State) -> None:
         return
     nc = c.remesh(X, new_mesh)
     Xt, tT, tp = c.split(state.t)
-    Xn = c.interpolate_to(X, nc)
-    Xtn = c.interpolate_to(Xt, nc)
+    both = c.interpolate_to(np.vstack([X, Xt]), nc)  # the orbit and the tangent in one evaluation
+    Xn, Xtn = both[:c.n], both[c.n:]
     eng.coll = nc
     state.u = nc.join(Xn, T, p)
     tn = nc.join(Xtn, tT, tp)

@@ -58,18 +58,20 @@ def lagrange_matrices(nodes: np.ndarray, points: np.ndarray, derivative: bool = 
     points = np.asarray(points, float)
     m1 = nodes.size
     diff = points[:, None] - nodes[None, :]  # (K, m1)
-    L = np.ones((points.size, m1))
-    D = np.zeros((points.size, m1)) if derivative else None
+    eye = np.eye(m1, dtype=bool)
+    denoms = np.prod(np.where(eye, 1.0, nodes[:, None] - nodes[None, :]), axis=1)
+    # L[:, i] = prod_{r != i} diff[:, r] / denoms[i], all i at once (the factor 1 at r = i is exact)
+    L = np.prod(np.where(eye[None], 1.0, diff[:, None, :]), axis=2) / denoms
+    if not derivative:
+        return L, None
+    D = np.zeros((points.size, m1))
     for i in range(m1):
         others = [r for r in range(m1) if r != i]
-        denom = np.prod(nodes[i] - nodes[others])
-        L[:, i] = np.prod(diff[:, others], axis=1) / denom
-        if derivative:
-            acc = np.zeros(points.size)
-            for r in others:
-                rest = [q for q in others if q != r]
-                acc += np.prod(diff[:, rest], axis=1) if rest else 1.0
-            D[:, i] = acc / denom
+        acc = np.zeros(points.size)
+        for r in others:
+            rest = [q for q in others if q != r]
+            acc += np.prod(diff[:, rest], axis=1) if rest else 1.0
+        D[:, i] = acc / denoms[i]
     return L, D
 
 
@@ -211,6 +213,14 @@ def _assemble_interval_operator(blocks: np.ndarray, n: int) -> sps.csr_matrix:
     vals = np.broadcast_to(blocks[..., None], blocks.shape + (n,)).ravel()
     data = np.bincount(position, weights=vals, minlength=indices.size)
     return sps.csr_matrix((data, indices, indptr), shape=(size, size))
+
+
+@functools.lru_cache(maxsize=32)
+def _f_and_fp_rows(n: int, nnz: int, q: int) -> np.ndarray:
+    """Rows of ``f`` and of the ``q`` parameter derivatives ``f_p`` among a fused kernel's outputs."""
+    out = np.r_[0:n, n + nnz:n + nnz + q * n]
+    out.setflags(write=False)
+    return out
 
 
 class BorderedPattern:
@@ -451,7 +461,7 @@ class Collocation:
         vals = _kernel_rows(fused_kernel(self.kernels, tuple(dp)), self.at_colloc(X), pv)  # f, f_x, f_p rows
         hc = self._hc
         # G: -h f (the T column) and -h T f_p (parameter columns), point-major rows
-        Fs = vals[np.r_[0:n, n + jk.nnz:n + jk.nnz + q * n]].reshape(1 + q, n, nc)
+        Fs = vals[_f_and_fp_rows(n, jk.nnz, q)].reshape(1 + q, n, nc)
         Fs *= hc
         Fs[1:] *= T
         G = np.negative(Fs.transpose(2, 1, 0)).reshape(N, m * n, 1 + q)
@@ -461,7 +471,9 @@ class Collocation:
         if jk.nnz:
             Jd[:, self._jac_flat] = vals[n:n + jk.nnz].T
         hTL = (T * self.h)[:, None, None] * self._basis[3][None]  # (N, m, m+1)
-        C = np.multiply(hTL[:, :, None, :, None], Jd.reshape(N, m, n, 1, n))
+        # the outer products h T L[k, i] f_x(z_jk)[a, b] by one einsum (a broadcast multiply over
+        # these short axes costs twice as much), then D (x) I minus them
+        C = np.einsum("ci,cab->caib", hTL.reshape(nc, m + 1), Jd.reshape(nc, n, n)).reshape(N, m, n, m + 1, n)
         np.subtract(self._DI, C, out=C)
         return R, C.reshape(N, m * n, (m + 1) * n), G
 
@@ -500,6 +512,13 @@ class Collocation:
         """Residual of the collocation + periodicity rows and a :class:`~.condensation.CondensedLU`
         of the Jacobian bordered by ``border`` (2 rows over all unknowns)."""
         return self._condensed(u, border, True)
+
+    def _condensed_blocks(self, C: np.ndarray, G: np.ndarray, border: np.ndarray):
+        """A :class:`~.condensation.CondensedLU` from :meth:`blocks` ``C``, ``G`` (any number of
+        globals) and ``border`` (as many rows as globals)."""
+        from .condensation import CondensedLU
+
+        return CondensedLU(C[:, :, :self.n], C[:, :, self.n:], G, border)
 
     def _condensed(self, u: np.ndarray, border: np.ndarray, general: bool):
         """:meth:`condensed`; ``general=False`` defers ``C1_j^-1`` (``CondensedLU._lazy``)."""

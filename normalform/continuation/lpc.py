@@ -249,6 +249,26 @@ class FoldOfCyclesSystem:
         self.b = w / np.linalg.norm(w)
 
 
+def _newton_factorisation(fs: FoldOfCyclesSystem, u, pg, blocks, grad, row):
+    """The Newton matrix of the fold-curve corrector, factorised (anything with ``.solve``).
+
+    It is the collocation Jacobian with the globals ``(T, alpha_1, alpha_2)`` bordered by the
+    phase, ``g_u`` and arclength rows, so up to ``CONDENSED_MAX_STATES`` states it is factorised
+    by condensation of parameters (:mod:`.condensation`, as the periodic-orbit corrector),
+    beyond by SuperLU on :meth:`FoldOfCyclesSystem.newton_matrix`.
+    """
+    from .arclength import CONDENSED_MAX_STATES
+
+    if fs.n > CONDENSED_MAX_STATES:
+        K = fs.newton_matrix(u, pg, blocks, grad, row)
+        return spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1)
+    border = np.zeros((3, u.size))
+    border[0, :fs.nx] = pg
+    border[1] = grad
+    border[2] = row
+    return fs.coll._condensed_blocks(blocks[1], blocks[2], border)
+
+
 def _amplitude(fs: FoldOfCyclesSystem, u) -> np.ndarray:
     X, _, _ = fs.split(u)
     mx, mn = fs.coll.extrema(X)
@@ -308,17 +328,16 @@ class _FoldRun:
                     R = np.concatenate([blocks[0], X[:, -1] - X[:, 0], [pg @ u[:fs.nx] - pref, g, row @ u - c0]])
                     if not np.all(np.isfinite(R)):
                         return None
-                    K = fs.newton_matrix(u, pg, blocks, grad, row)
-                    lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1)
+                    lu = _newton_factorisation(fs, u, pg, blocks, grad, row)
                     du = lu.solve(-R)
-                except (RuntimeError, ValueError):
+                except (RuntimeError, ValueError, np.linalg.LinAlgError):
                     return None
                 if not np.all(np.isfinite(du)):
                     return None
                 u = u + du
                 step = np.abs(du).max()
                 if step <= s.newton_tol * (1.0 + np.abs(u).max()):
-                    res = float(np.abs(fs.residual(u, pg, pref)[:-1]).max())
+                    res = float(np.abs(fs.residual(u, pg, pref, g=0.0)[:-1]).max())  # g (dropped) needs no factorisation
                     return u, it, res, lu, (v, w)
                 if it >= 3 and step > 2 * last:
                     return None
