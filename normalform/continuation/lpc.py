@@ -57,7 +57,7 @@ import scipy.sparse.linalg as spla
 from ..errors import CurveError, DegenerateError, OptionError, OptionTypeError, WrongSideError
 from ..kernels import system_kernels
 from ..linear import _index, _newton_equilibrium, _resolve_parameter
-from .arclength import parameter_window
+from .arclength import CONDENSED_MAX_STATES, parameter_window
 from .branch import Branch, Orbit, SpecialPoint
 from .collocation import Collocation, _broadcast_rows
 from .curves import Curve, CurvePoint
@@ -257,7 +257,6 @@ def _newton_factorisation(fs: FoldOfCyclesSystem, u, pg, blocks, grad, row):
     by condensation of parameters (:mod:`.condensation`, as the periodic-orbit corrector),
     beyond by SuperLU on :meth:`FoldOfCyclesSystem.newton_matrix`.
     """
-    from .arclength import CONDENSED_MAX_STATES
 
     if fs.n > CONDENSED_MAX_STATES:
         K = fs.newton_matrix(u, pg, blocks, grad, row)
