@@ -124,6 +124,26 @@ class HopfSpec:
         A starting value (used when no bracket is given).
     equilibrium : mapping, optional
         Starting guess ``{state: value}`` for the equilibrium (default: the origin).
+
+    Raises
+    ------
+    ModelError
+        The bracket is not two numbers ``lo < hi``, or neither a bracket nor a guess is given.
+
+    See Also
+    --------
+    System.from_equations : takes a ``HopfSpec`` (or a mapping of its fields) as ``hopf=``.
+    hopf_point : uses it to find the Hopf point.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> nf.HopfSpec("mu", bracket=(-1, 1))
+    HopfSpec(parameter='mu', bracket=(-1.0, 1.0), guess=None, equilibrium=None)
+    >>> nf.HopfSpec("mu")
+    Traceback (most recent call last):
+    ...
+    normalform.errors.ModelError: hopf: give a bracket = [lo, hi] or a guess = value for the bifurcation parameter.
     """
 
     parameter: str
@@ -165,22 +185,50 @@ class System:
     """An autonomous (or forced) ODE ``x' = f(x, p)`` stated symbolically.
 
     Build it with :meth:`from_equations`, :meth:`from_mechanical` or :func:`load_model`
-    rather than directly.
+    rather than directly.  The system is the ``x' = f(x, mu)`` of Kuznetsov (2004), Sec. 3.5,
+    with all parameters (``mu`` among them) kept as symbols and a default value for each.
 
     Attributes
     ----------
     name : str
+        Name used in reports.
     states : tuple of sympy.Symbol
         State variables in the order of the state vector.
     rhs : sympy.ImmutableMatrix
         Column of ``d(state)/dt`` expressions.
     parameters : tuple of sympy.Symbol
+        Parameters, in the order of the parameter vector of the compiled kernels.
     defaults : mapping str -> sympy.Expr
         Default value of every parameter (exact numbers stay exact).
     hopf : HopfSpec or None
         Where to look for the Hopf point (used by the CLI and :func:`normalform.hopf_point`).
     mechanical : MechanicalForm or None
         The mechanical matrices, when built from them.
+    description : str
+        One line describing the model (printed in reports), default ``""``.
+
+    See Also
+    --------
+    load_model : a system from a ``.toml`` or ``.py`` model file.
+    hopf_point : the next step of the pipeline.
+
+    Examples
+    --------
+    The planar oracle ``x' = mu x - y + x y^2``, ``y' = x + mu y + y^3`` (Hopf point at
+    ``mu = 0`` with ``omega = 1``):
+
+    >>> import normalform as nf
+    >>> model = nf.System.from_equations(
+    ...     ["x", "y"], ["mu*x - y + x*y**2", "x + mu*y + y**3"], {"mu": 0},
+    ...     name="planar", hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> model
+    System('planar', states=['x', 'y'], parameters={'mu': '0'})
+    >>> model.n, model.state_names, model.parameter_names
+    (2, ('x', 'y'), ('mu',))
+    >>> model.jacobian
+    Matrix([
+    [mu + y**2, 2*x*y - 1],
+    [        1, mu + 3*y**2]])
     """
 
     name: str
@@ -209,12 +257,39 @@ class System:
         Parameters
         ----------
         states : sequence of str or Symbol
+            Names of the states, in the order of the state vector.
         rhs : sequence of expressions (or strings), or mapping state name -> expression
-        parameters : mapping name -> default value (a number, a string such as ``"3/2"``
-            parsed exactly, or a SymPy number). A default may be ``None`` only if the caller
-            always supplies the value.
-        name : str
+            The right-hand sides; strings are parsed with SymPy.
+        parameters : mapping name -> default value, optional
+            A number, a string such as ``"3/2"`` (parsed exactly), or a SymPy number.  A
+            default may be ``None`` only if the caller always supplies the value.  Default: no
+            parameters.
+        name : str, default "model"
+            Name of the model.
         hopf : HopfSpec or mapping with its fields, optional
+            Where to look for the Hopf point.
+        description : str, default ""
+            One line describing the model.
+
+        Returns
+        -------
+        System
+            The checked system.
+
+        Raises
+        ------
+        ModelError
+            A right-hand side is missing, complex, non-finite or uses an unknown symbol; a
+            name is duplicated or invalid (:class:`~normalform.errors.UnknownSymbolError`
+            for unknown symbols, :class:`~normalform.errors.ParameterError` when
+            ``hopf.parameter`` is not a parameter).
+
+        Examples
+        --------
+        >>> import normalform as nf
+        >>> m = nf.System.from_equations(["x", "y"], {"y": "x + mu*y", "x": "mu*x - y"}, {"mu": "1/2"})
+        >>> m.rhs.T, m.defaults["mu"]
+        (Matrix([[mu*x - y, mu*y + x]]), 1/2)
         """
         state_names = [_check_name(s, "state") for s in states]
         par_names = [_check_name(p, "parameter") for p in (parameters or {})]
@@ -288,12 +363,44 @@ class System:
         coordinates : sequence of str
             Generalised coordinates ``q``.
         M, D, K : n x n matrices (nested lists, SymPy matrices or strings as entries)
+            Mass, damping and stiffness matrices; functions of the parameters only.
         N : length-n sequence, optional
             Nonlinear restoring and damping terms, functions of ``q`` and ``q'``.
         F : length-n sequence, optional
             Forcing, a function of the time symbol ``t`` (makes the system non-autonomous).
+        parameters : mapping name -> default value, optional
+            As in :meth:`from_equations`.
+        ordering : {"displacement_first", "velocity_first", "interleaved"}
+            Order of the state vector (see above), default ``"displacement_first"``.
         velocity_names : sequence of str, optional
             Names of ``q'``; default ``<q>_dot``.
+        name : str, default "model"
+            Name of the model.
+        hopf : HopfSpec or mapping with its fields, optional
+            Where to look for the Hopf point.
+        description : str, default ""
+            One line describing the model.
+
+        Returns
+        -------
+        System
+            The first-order system, with the matrices kept in :attr:`mechanical`.
+
+        Raises
+        ------
+        ModelError
+            Unknown ordering, wrong matrix shapes, a singular mass matrix, or an invalid
+            expression.
+
+        Examples
+        --------
+        The van der Pol oscillator ``x'' - (mu - x^2) x' + x = 0``:
+
+        >>> import normalform as nf
+        >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+        ...                                 parameters={"mu": 0}, name="vdp")
+        >>> vdp.state_names, vdp.rhs.T
+        (('x', 'x_dot'), Matrix([[x_dot, mu*x_dot - x**2*x_dot - x]]))
         """
         if ordering not in ORDERINGS:
             raise ModelError(f"ordering must be one of {ORDERINGS}, got {ordering!r}.")
@@ -404,10 +511,12 @@ class System:
 
     @property
     def state_names(self) -> tuple[str, ...]:
+        """Names of the states, in order."""
         return tuple(s.name for s in self.states)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
+        """Names of the parameters, in order."""
         return tuple(p.name for p in self.parameters)
 
     def _unknown_parameter(self, name: str, where: str = "parameter") -> ParameterError:
@@ -419,7 +528,23 @@ class System:
         )
 
     def parameter(self, name: str | sp.Symbol) -> sp.Symbol:
-        """The symbol of parameter ``name``; :class:`ParameterError` if there is none."""
+        """The symbol of parameter ``name``.
+
+        Parameters
+        ----------
+        name : str or sympy.Symbol
+            The parameter.
+
+        Returns
+        -------
+        sympy.Symbol
+            Its (real) symbol.
+
+        Raises
+        ------
+        ParameterError
+            ``name`` is not a parameter (the message suggests the closest name).
+        """
         key = name.name if isinstance(name, sp.Symbol) else name
         for p in self.parameters:
             if p.name == key:
@@ -427,7 +552,23 @@ class System:
         raise self._unknown_parameter(key)
 
     def state(self, name: str | sp.Symbol) -> sp.Symbol:
-        """The symbol of state ``name``."""
+        """The symbol of state ``name``.
+
+        Parameters
+        ----------
+        name : str or sympy.Symbol
+            The state.
+
+        Returns
+        -------
+        sympy.Symbol
+            Its (real) symbol.
+
+        Raises
+        ------
+        ModelError
+            ``name`` is not a state.
+        """
         key = name.name if isinstance(name, sp.Symbol) else name
         for s in self.states:
             if s.name == key:
@@ -435,7 +576,23 @@ class System:
         raise ModelError(f"{key!r} is not a state of model {self.name!r}; its states are {list(self.state_names)}.")
 
     def parameter_values(self, overrides: Mapping[str, Any] | None = None) -> dict[str, sp.Expr]:
-        """Default parameter values with ``overrides`` applied (names checked)."""
+        """Default parameter values with ``overrides`` applied (names checked).
+
+        Parameters
+        ----------
+        overrides : mapping name -> value, optional
+            Values replacing the defaults (numbers, exact strings such as ``"1/3"``).
+
+        Returns
+        -------
+        dict of str -> sympy.Expr
+            Every parameter's value.
+
+        Raises
+        ------
+        ParameterError
+            An override names no parameter.
+        """
         values = dict(self.defaults)
         for k, v in (overrides or {}).items():
             key = k.name if isinstance(k, sp.Symbol) else k
@@ -445,12 +602,24 @@ class System:
         return values
 
     def with_defaults(self, **values: Any) -> "System":
-        """A copy with some default parameter values changed."""
+        """A copy with some default parameter values changed.
+
+        Parameters
+        ----------
+        **values
+            New defaults, ``name=value``.
+
+        Returns
+        -------
+        System
+            The copy (this system is unchanged).
+        """
         return replace(self, defaults=types.MappingProxyType(self.parameter_values(values)))
 
     # ------------------------------------------------------------------ properties
     @cached_property
     def is_autonomous(self) -> bool:
+        """True if the right-hand side does not depend on the time ``t``."""
         return not self.rhs.has(TIME)
 
     @cached_property
@@ -494,6 +663,23 @@ class System:
         """The same system in coordinates ``y`` with ``x = T y`` (T invertible, constant).
 
         Useful to check that coefficients and predictions are coordinate invariant.
+
+        Parameters
+        ----------
+        T : n x n matrix
+            Constant invertible matrix (nested lists or a SymPy matrix).
+        names : sequence of str, optional
+            Names of the new states; default ``y1..yn``.
+
+        Returns
+        -------
+        System
+            ``y' = T^{-1} f(T y, p)``, named ``<name>_transformed``.
+
+        Raises
+        ------
+        ModelError
+            ``T`` has the wrong shape or is singular.
         """
         T = sp.Matrix(T)
         if T.shape != (self.n, self.n):
@@ -570,10 +756,47 @@ def load_model(source: str | Path | System) -> System:
     evaluates Python, so loading a TOML file from anywhere runs no code; at worst it is
     refused with a :class:`ModelFileError` that names the construct.
 
+    Parameters
+    ----------
+    source : str, pathlib.Path or System
+        Path of a ``.py`` or ``.toml`` model file, or a :class:`System` (returned unchanged).
+
+    Returns
+    -------
+    System
+        The model.
+
     Raises
     ------
     ModelFileError
         The file does not exist, does not parse, or lacks required keys.
+
+    See Also
+    --------
+    System.from_equations : the same model built in Python.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> import normalform as nf
+    >>> text = '''
+    ... name = "planar"
+    ... states = ["x", "y"]
+    ... [parameters]
+    ... mu = 0
+    ... [equations]
+    ... x = "mu*x - y + x*y**2"
+    ... y = "x + mu*y + y**3"
+    ... [hopf]
+    ... parameter = "mu"
+    ... bracket = [-0.5, 0.5]
+    ... '''
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp) / "planar.toml"
+    ...     _ = path.write_text(text)
+    ...     model = nf.load_model(path)
+    >>> model, model.hopf.bracket
+    (System('planar', states=['x', 'y'], parameters={'mu': '0'}), (-0.5, 0.5))
     """
     if isinstance(source, System):
         return source

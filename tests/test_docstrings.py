@@ -37,7 +37,7 @@ from numpydoc.docscrape import get_doc_object  # noqa: E402
 
 import normalform  # noqa: E402
 
-SUMMARY = ("SS01", "SS02", "SS03", "SS06")
+SUMMARY = ("GL08", "SS01", "SS02", "SS03", "SS06")  # GL08: no docstring at all
 PARAMETERS = ("PR01", "PR02")
 FUNCTION_CODES = SUMMARY + PARAMETERS + ("RT01", "EX01")
 EXCEPTION_CODES = SUMMARY
