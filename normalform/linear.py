@@ -137,15 +137,44 @@ def equilibrium(
 ) -> np.ndarray:
     """Solve ``f(x, p) = 0`` by Newton's method with the exact Jacobian.
 
+    The Jacobian is the compiled symbolic ``f_x`` (:mod:`normalform.kernels`); the iteration
+    stops when ``|dx| <= tol (1 + |x|)``.
+
     Parameters
     ----------
+    system : System
+        The model.
+    parameter_values : mapping name -> value, optional
+        Parameter values overriding the model's defaults.
     guess : mapping state -> value or array, optional
         Starting point; default the model's ``hopf.equilibrium`` or the origin.
+    tol : float, default 1e-13
+        Relative step tolerance.
+    maxiter : int, default 50
+        Largest number of Newton steps.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        The equilibrium.
 
     Raises
     ------
     ConvergenceError
         Newton did not converge (singular Jacobian, or no equilibrium near the guess).
+    ModelError
+        The guess has the wrong number of entries.
+
+    Examples
+    --------
+    The Brusselator's equilibrium is ``(A, B / A)``:
+
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
+    ...     name="brusselator", hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
+    >>> nf.equilibrium(bru, {"B": 1.5}, guess=[1, 1])
+    array([1. , 1.5])
     """
     pv = parameter_vector(system, parameter_values)
     return _newton_equilibrium(system, pv, _initial_state(system, guess), tol, maxiter)
@@ -178,7 +207,32 @@ def _newton_equilibrium(system, pv, x, tol=1e-13, maxiter=50):
 
 
 def jacobian_at(system: System, x: Any, parameter_values: Mapping[str, Any] | None = None) -> np.ndarray:
-    """The dense Jacobian ``A = f_x(x, p)``."""
+    """The dense Jacobian ``A = f_x(x, p)``.
+
+    Parameters
+    ----------
+    system : System
+        The model.
+    x : array_like, shape (n,)
+        The state.
+    parameter_values : mapping name -> value, optional
+        Parameter values overriding the model's defaults.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, n)
+        The Jacobian, from the compiled symbolic derivative.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
+    ...     name="brusselator", hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
+    >>> nf.jacobian_at(bru, [1, 2])
+    array([[ 1.,  1.],
+           [-2., -1.]])
+    """
     pv = parameter_vector(system, parameter_values)
     return system_kernels(system).jacobian(np.asarray(x, dtype=float), pv)
 
@@ -195,6 +249,27 @@ class EigenvalueLoci:
     eigenvalues : ndarray, shape (N, n)
         Sorted at each value by decreasing real part, then imaginary part.
     equilibria : ndarray, shape (N, n)
+        The equilibrium at each value.
+    system_name : str
+        Name of the model.
+
+    See Also
+    --------
+    eigenvalue_loci : computes them.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
+    ...     name="brusselator", hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
+    >>> import numpy as np
+    >>> loci = nf.eigenvalue_loci(bru, "B", np.linspace(1.5, 2.5, 5), guess=[1, 2])
+    >>> loci
+    EigenvalueLoci(brusselator, B in [1.5, 2.5], 5 points, max Re = 0.25)
+    >>> fig = loci.plot()
+    >>> len(fig.axes)
+    2
     """
 
     system_name: str
@@ -208,6 +283,20 @@ class EigenvalueLoci:
 
         ``kind="parameter"``: real and imaginary parts against the parameter (paper 001,
         Fig. 9); ``kind="plane"``: paths in the complex plane (paper 000, Fig. 1).
+
+        Parameters
+        ----------
+        kind : {"parameter", "plane"}
+            Which plot, default ``"parameter"``.
+        ax : matplotlib Axes (or two Axes for ``kind="parameter"``), optional
+            Draw into these instead of a new figure.
+        **kwargs
+            Passed to :func:`normalform.plotting.plot_eigenvalue_loci` (e.g. ``points=``).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure.
         """
         from .plotting import plot_eigenvalue_loci
 
@@ -237,6 +326,46 @@ def eigenvalue_loci(
 
     The equilibrium is followed by Newton's method from one value to the next (the origin
     is used directly when it is an equilibrium for every parameter value).
+
+    Parameters
+    ----------
+    system : System
+        The model.
+    parameter : str, optional
+        The swept parameter; default the model's ``hopf.parameter``.
+    values : sequence of float, optional
+        Parameter values; default 201 points across the model's ``hopf.bracket``.
+    parameter_values : mapping name -> value, optional
+        Values of the other parameters (default: the model's defaults).
+    guess : mapping state -> value or array, optional
+        Starting point of the equilibrium.
+
+    Returns
+    -------
+    EigenvalueLoci
+        Values, sorted eigenvalues and equilibria.
+
+    Raises
+    ------
+    ModelError
+        No ``values`` and no ``hopf.bracket`` in the model.
+    ParameterError
+        ``parameter`` is not a parameter of the model.
+    ConvergenceError
+        No equilibrium is found near the guess.
+
+    Examples
+    --------
+    The Brusselator's pair ``(B - 2)/2 +- i sqrt(1 - ((B - 2)/2)^2)`` (``A = 1``) crosses the
+    axis at ``B = 2``:
+
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
+    ...     name="brusselator", hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
+    >>> loci = nf.eigenvalue_loci(bru, "B", [1.5, 2.0, 2.5], guess=[1, 2])
+    >>> [round(float(ev[0].real), 6) for ev in loci.eigenvalues]
+    [-0.25, 0.0, 0.25]
     """
     parameter = _resolve_parameter(system, parameter)
     if values is None:
@@ -276,13 +405,24 @@ class ImaginaryPair:
 
     Attributes
     ----------
-    parameter, value : the bifurcation parameter and its critical value
+    system : System
+        The model.
+    parameter : str
+        The bifurcation parameter.
+    value : float
+        Its critical value.
     omega : float, > 0
+        The frequency of the pair ``+-i omega``.
     equilibrium : ndarray (n,)
-    eigenvalues : ndarray (n,) of the Jacobian at the point
+        The equilibrium at the point.
+    eigenvalues : ndarray (n,)
+        Eigenvalues of the Jacobian at the point.
     jacobian : ndarray (n, n)
-    parameter_values : dict of all parameter values at the point
-    diagnostics : dict of residuals, orthogonality errors, condition numbers, iterations
+        The Jacobian ``A`` at the point.
+    parameter_values : dict
+        All parameter values at the point.
+    diagnostics : dict
+        Residuals, orthogonality errors, condition numbers, iterations.
     """
 
     system: System = field(repr=False)
@@ -299,6 +439,7 @@ class ImaginaryPair:
 
     @property
     def frequency_hz(self) -> float:
+        """The frequency ``omega / (2 pi)`` in Hz."""
         return self.omega / (2 * math.pi)
 
     def to_dict(self) -> dict:
@@ -329,11 +470,59 @@ class ImaginaryPair:
 class HopfPoint(ImaginaryPair):
     """A simple Hopf point: one simple pair ``+-i omega`` on the imaginary axis.
 
-    Attributes (besides those of :class:`ImaginaryPair`)
+    Found by Newton's method on the defining system of Kuznetsov (2004), Sec. 10.2.2 (module
+    docstring).  The eigenvectors follow :data:`CONVENTION`: ``A q = i omega q``,
+    ``A^T p = -i omega p``, ``<q, q> = 1``, ``<p, q> = 1`` (Kuznetsov (3.17)-(3.18) with
+    ``<a, b> = conj(a).b``), the largest component of ``q`` real and positive.
+
+    Attributes
     ----------
-    q, p : ndarray (n,) complex right/left eigenvectors, normalised as in :data:`CONVENTION`
-    eigenvalue_derivative : complex, ``d lambda / d parameter`` along the equilibrium branch,
-        ``<p, A_p q + B(q, x_p)>`` with ``x_p = -A^{-1} f_p``
+    system : System
+        The model.
+    parameter : str
+        The bifurcation parameter.
+    value : float
+        Its critical value.
+    omega : float, > 0
+        The frequency of the pair ``+-i omega``.
+    equilibrium : ndarray (n,)
+        The equilibrium at the point.
+    eigenvalues : ndarray (n,)
+        Eigenvalues of the Jacobian at the point.
+    jacobian : ndarray (n, n)
+        The Jacobian ``A`` at the point.
+    parameter_values : dict
+        All parameter values at the point.
+    diagnostics : dict
+        Residuals, orthogonality errors, condition numbers, iterations.
+    q, p : ndarray (n,) complex
+        Right and left eigenvectors, normalised as in :data:`CONVENTION`.
+    eigenvalue_derivative : complex
+        ``d lambda / d parameter`` along the equilibrium branch,
+        ``<p, A_p q + B(q, x_p)>`` with ``x_p = -A^{-1} f_p``.
+
+    See Also
+    --------
+    hopf_point, hopf_points : find it.
+    center_manifold, normal_form : the next steps.
+
+    Examples
+    --------
+    The Brusselator with ``A = 1`` has its Hopf point at ``B = 1 + A^2 = 2`` with
+    ``omega = A = 1`` and ``d Re(lambda)/dB = 1/2``:
+
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
+    ...     name="brusselator", hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
+    >>> hp = nf.hopf_point(bru)
+    >>> print(hp)
+    Hopf point of brusselator: B = 2, omega = 1 rad/s (0.159155 Hz), dRe(lambda)/dB = 0.5
+    >>> round(hp.value, 9), round(hp.omega, 9), round(hp.transversality, 9)
+    (2.0, 1.0, 0.5)
+    >>> import numpy as np
+    >>> round(float(abs(np.vdot(hp.q, hp.q))), 12), round(float(abs(np.vdot(hp.p, hp.q))), 12)
+    (1.0, 1.0)
     """
 
     q: np.ndarray
@@ -349,12 +538,15 @@ class HopfPoint(ImaginaryPair):
 
     @property
     def resonances(self) -> list[str]:
+        """Descriptions of the resonances found when the point was located (may be empty)."""
         return list(self.diagnostics.get("resonances", []))
 
     @property
     def validity_warnings(self) -> list[dict]:
-        """Near-resonances ``k i omega`` (k = 1..4) and weakly damped modes, with their relative
-        distance (:func:`normalform.validity.validity_warnings`)."""
+        """Near-resonances ``k i omega`` (k = 1..4) and weakly damped modes.
+
+        Each entry gives the relative distance (:func:`normalform.validity.validity_warnings`).
+        """
         from .validity import validity_warnings
 
         return validity_warnings(self.eigenvalues, self.omega, self.transversality)
@@ -378,11 +570,50 @@ class DefectiveHopfPoint(ImaginaryPair):
     pair splits as ``lambda ~ i omega +- sqrt(c (parameter - value))`` with the Puiseux
     coefficient ``c = v2^H A' u1`` (``A'`` the total derivative of the Jacobian).
 
-    Attributes (besides those of :class:`ImaginaryPair`)
+    Attributes
     ----------
-    u1, u2 : right Jordan chain, ``A u1 = lambda u1``, ``A u2 = lambda u2 + u1``, ``|u2| = 1``, ``u1 ⟂ u2``
-    v1, v2 : left chain with ``V^H U = I`` on the block (``v2`` a left eigenvector)
-    eigenvalue : the double eigenvalue (its real part is a residual, ~0 on the axis)
+    system : System
+        The model.
+    parameter : str
+        The bifurcation parameter.
+    value : float
+        Its critical value.
+    omega : float, > 0
+        The imaginary part of the double eigenvalue.
+    equilibrium : ndarray (n,)
+        The equilibrium at the point.
+    eigenvalues : ndarray (n,)
+        Eigenvalues of the Jacobian at the point.
+    jacobian : ndarray (n, n)
+        The Jacobian ``A`` at the point.
+    parameter_values : dict
+        All parameter values at the point.
+    diagnostics : dict
+        Residuals, condition numbers, iterations.
+    eigenvalue : complex
+        The double eigenvalue (its real part is a residual, ~0 on the axis).
+    u1, u2 : ndarray (n,) complex
+        Right Jordan chain, ``A u1 = lambda u1``, ``A u2 = lambda u2 + u1``, ``|u2| = 1``,
+        ``u1`` orthogonal to ``u2``.
+    v1, v2 : ndarray (n,) complex
+        Left chain with ``V^H U = I`` on the block (``v2`` a left eigenvector).
+    puiseux_coefficient : complex
+        ``c`` of the splitting ``lambda ~ i omega +- sqrt(c (parameter - value))``.
+
+    Examples
+    --------
+    Two oscillators coupled by a follower force, ``q'' + K q = 0`` with
+    ``K = [[1, mu], [-mu, 2]]``: the frequencies ``omega^2 = (3 +- sqrt(1 - 4 mu^2)) / 2``
+    coalesce at ``mu = 1/2`` with ``omega^2 = 3/2``, and ``(lambda - i omega)^2 ~ (mu - 1/2) / 6``:
+
+    >>> import normalform as nf
+    >>> m = nf.System.from_mechanical(["q1", "q2"], [[1, 0], [0, 1]], [[0, 0], [0, 0]],
+    ...                               [[1, "mu"], ["-mu", 2]], parameters={"mu": 0})
+    >>> d = nf.hopf_points(m, "mu", (0, 1))[0]
+    >>> type(d).__name__, round(d.value, 9), round(d.omega**2, 9), round(d.puiseux_coefficient.real, 9)
+    ('DefectiveHopfPoint', 0.5, 1.5, 0.166666667)
+    >>> d.transversality is None
+    True
     """
 
     eigenvalue: complex
@@ -455,9 +686,26 @@ def hopf_points(
     where two imaginary eigenvalues collide and leave the axis is located as a
     :class:`DefectiveHopfPoint` (non-semi-simple pair).
 
+    Parameters
+    ----------
+    system : System
+        The model (autonomous and smooth).
+    parameter : str, optional
+        The bifurcation parameter; default the model's ``hopf.parameter``.
+    bracket : (float, float), optional
+        The interval ``(lo, hi)`` to search; default the model's ``hopf.bracket``.
+    parameter_values : mapping name -> value, optional
+        Values of the other parameters (default: the model's defaults).
+    guess : mapping state -> value or array, optional
+        Starting point of the equilibrium; default the model's ``hopf.equilibrium`` or the
+        origin.
+    samples : int, default 201
+        Sets the largest parameter step of the equilibrium continuation.
+
     Returns
     -------
     list of HopfPoint or DefectiveHopfPoint
+        The points found, in increasing parameter order.
 
     Raises
     ------
@@ -465,6 +713,26 @@ def hopf_points(
         No complex pair crosses the imaginary axis in the bracket.
     ParameterError
         ``parameter`` is not a parameter of the model.
+    ModelError
+        No bracket (and none in the model), ``lo >= hi``, or a forced model.
+    NonSmoothError
+        The right-hand side is not smooth in the states.
+    ConvergenceError
+        No equilibrium near the guess.
+
+    See Also
+    --------
+    hopf_point : the first of them.
+    continue_equilibria : the whole equilibrium branch with its special points.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
+    ...     name="brusselator", hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
+    >>> [(type(h).__name__, round(h.value, 9)) for h in nf.hopf_points(bru, "B", (1, 3))]
+    [('HopfPoint', 2.0)]
     """
     parameter = _resolve_parameter(system, parameter)
     system.check_smooth()
@@ -496,8 +764,46 @@ def hopf_points(
 def hopf_point(system: System, parameter: str | None = None, bracket: Sequence[float] | None = None, **kwargs):
     """The first Hopf point in ``bracket`` (see :func:`hopf_points`).
 
-    With ``guess=`` a parameter value and no bracket (or a model whose ``[hopf]`` gives only
-    a guess), Newton starts there directly (:func:`refine_hopf`).
+    The point solves the defining system of Kuznetsov (2004), Sec. 10.2.2 (module docstring)
+    to machine precision.  When no bracket is given and the model's ``[hopf]`` gives only a
+    guess of the parameter, Newton starts there directly (:func:`refine_hopf`).
+
+    Parameters
+    ----------
+    system : System
+        The model.
+    parameter : str, optional
+        The bifurcation parameter; default the model's ``hopf.parameter``.
+    bracket : (float, float), optional
+        The interval to search; default the model's ``hopf.bracket``.
+    **kwargs
+        Passed to :func:`hopf_points` (``parameter_values``, ``guess`` (an equilibrium
+        guess), ``samples``) or to :func:`refine_hopf`.
+
+    Returns
+    -------
+    HopfPoint or DefectiveHopfPoint
+        The point of lowest parameter value in the bracket (a non-semi-simple pair is
+        returned as a :class:`DefectiveHopfPoint`).
+
+    Raises
+    ------
+    HopfNotFoundError
+        No complex pair crosses the imaginary axis in the bracket.
+    ParameterError, ModelError, ConvergenceError
+        As :func:`hopf_points`.
+
+    Examples
+    --------
+    The Brusselator's Hopf point is ``B = 1 + A^2`` with ``omega = A`` (here ``A = 1``):
+
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
+    ...     name="brusselator", hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
+    >>> hp = nf.hopf_point(bru)
+    >>> round(hp.value, 9), round(hp.omega, 9), round(hp.transversality, 9)
+    (2.0, 1.0, 0.5)
     """
     if bracket is None and system.hopf is not None and system.hopf.bracket is None:
         return refine_hopf(system, parameter, system.hopf.guess, **kwargs)
