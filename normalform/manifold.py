@@ -76,21 +76,68 @@ class CenterManifold:
 
     Attributes
     ----------
-    system, hopf : the model and its Hopf point
-    order, mu_weight, style : truncation (weighted degree), weight of mu, free-part choice
-    symbolic : tuple of sympy.Symbol kept symbolic
-    H : list of Series (one per state), R : Series
-    q0, p0 : critical eigenvectors used (numpy arrays, or SymPy matrices when exact)
-    q_norm2 : <q0, q0>
+    system : System
+        The model.
+    hopf : HopfPoint
+        Its Hopf point.
+    order : int
+        Truncation (weighted degree).
+    mu_weight : int
+        Weight of ``mu``.
+    style : {"normal_form", "graph"}
+        Choice of the free parts (module docstring).
+    symbolic : tuple of sympy.Symbol
+        Parameters kept symbolic.
+    H : tuple of Series
+        The manifold ``H(z, zbar, mu)``, one series per state.
+    R : Series
+        The reduced dynamics ``R(z, zbar, mu)``.
+    q0, p0 : numpy arrays, or SymPy matrices when exact
+        Critical eigenvectors used.
+    q_norm2 : number
+        ``<q0, q0>``.
     exact : bool
-    residual : float, max |coefficient| of the invariance-equation residual up to ``order``
-        (exactly 0 for exact models); a consistency check of the series against the
-        *expansion*, see :meth:`certificate` for the check against the model's own ``f``
-    taylor : the expansion ``G`` of ``f(x0 + y, p0 + mu)`` minus its linear part (per equation,
-        ``alpha -> Series``), as the recursion used it
-    point : ``(x0, p0)`` in floating point, the expansion point (the snapped exact point when
-        exact)
-    parameter_values : every parameter's value at the point (symbolic ones at their defaults)
+        Whether the series were computed in exact arithmetic.
+    residual : float
+        Max ``|coefficient|`` of the invariance-equation residual up to ``order`` (exactly 0
+        for exact models); a consistency check of the series against the *expansion*, see
+        :meth:`certificate` for the check against the model's own ``f``.
+    ring : SeriesRing
+        The truncated series ring the series live in.
+    omega_expr : sympy.Expr or None
+        ``omega`` as an expression (symbolic when the linear part is).
+    diagnostics : mapping
+        Timings, condition numbers of the linear solves.
+    taylor : tuple
+        The expansion ``G`` of ``f(x0 + y, p0 + mu)`` minus its linear part (per equation,
+        ``alpha -> Series``), as the recursion used it.
+    point : tuple
+        ``(x0, p0)`` in floating point, the expansion point (the snapped exact point when
+        exact).
+    parameter_values : mapping
+        Every parameter's value at the point (symbolic ones at their defaults).
+
+    See Also
+    --------
+    center_manifold : computes it.
+    normal_form : reads the normal form from it.
+
+    Examples
+    --------
+    For the planar oracle the reduced dynamics is ``z' = (mu + i) z + c1 z^2 zbar`` with
+    ``c1 = 1`` for ``<q, q> = 1`` (Guckenheimer-Holmes (3.4.11) gives ``l1 = 1``):
+
+    >>> import normalform as nf
+    >>> planar = nf.System.from_equations(
+    ...     ["x", "y"], ["mu*x - y + x*y**2", "x + mu*y + y**3"], {"mu": 0},
+    ...     name="planar", hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> cm = nf.center_manifold(planar, 3)
+    >>> cm.exact, cm.residual, cm.parameter, cm.omega
+    (True, 0.0, 'mu', 1.0)
+    >>> cm.normalised_coefficient(cm.R, 2, 1, 0, reduced=True)
+    1
+    >>> cm.certificate()["ok"]
+    True
     """
 
     system: System = field(repr=False)
@@ -115,6 +162,7 @@ class CenterManifold:
 
     @property
     def parameter(self) -> str:
+        """The bifurcation parameter."""
         return self.hopf.parameter
 
     # numeric views -------------------------------------------------------------------
@@ -137,8 +185,21 @@ class CenterManifold:
         return complex(v)
 
     def numeric_terms(self, series: Series, absolute: bool = False) -> dict:
-        """``{(j, k, l): coefficient}`` with symbolic parameters at their defaults (complex;
-        with ``absolute=True`` the sum of the absolute values of the parameter monomials)."""
+        """``{(j, k, l): coefficient}`` with symbolic parameters at their defaults.
+
+        Parameters
+        ----------
+        series : Series
+            One of :attr:`H` or :attr:`R`.
+        absolute : bool, default False
+            Give the sum of the absolute values of the parameter monomials instead of the
+            complex coefficient.
+
+        Returns
+        -------
+        dict of (int, int, int) -> complex or float
+            Coefficient of ``z^j zbar^k mu^l`` (internal parametrisation ``q0``).
+        """
         ring = series.ring
         defaults = [float(self.system.defaults[s.name]) for s in ring.params]
         out: dict = {}
@@ -234,10 +295,26 @@ class CenterManifold:
         the expansion or the equilibrium (degree 0..2) are always far above; small errors in
         the top coefficients are the cross-check's business (:func:`normalform.hopf.invariant_cross_check`).
 
+        Parameters
+        ----------
+        eps_max : float, default 0.5
+            Largest ``eps``.
+        n_eps : int, default 30
+            Number of ``eps`` values.
+        n_theta : int, default 7
+            Number of angles ``theta``.
+        mu_multipliers : sequence of float, default (-1, 0, 1)
+            The values ``m`` of ``mu = m eps^mu_weight``.
+        margin : float, default 100
+            Points below ``margin`` times the round-off floor are not used.
+        window : int, default 4
+            Number of smallest usable ``eps`` in the fit.
+
         Returns
         -------
-        dict with ``eps``, ``residual`` (the fitted window), ``observed_order``,
-        ``expected_order``, ``ok``, ``floor`` and ``note``.
+        dict
+            ``eps``, ``residual`` (the fitted window), ``observed_order``,
+            ``expected_order``, ``ok``, ``floor`` and ``note``.
         """
         from .kernels import system_kernels
 
@@ -338,10 +415,27 @@ class CenterManifold:
 
     @property
     def omega(self):
+        """The Hopf frequency ``omega``."""
         return self.hopf.omega
 
     def normalised_coefficient(self, series: Series, j: int, k: int, l: int, reduced: bool) -> sp.Expr:
-        """Coefficient of ``z^j zbar^k mu^l`` for ``<q, q> = 1`` as a SymPy expression."""
+        """Coefficient of ``z^j zbar^k mu^l`` for ``<q, q> = 1`` as a SymPy expression.
+
+        Parameters
+        ----------
+        series : Series
+            One of :attr:`H` or :attr:`R`.
+        j, k, l : int
+            Powers of ``z``, ``zbar`` and ``mu``.
+        reduced : bool
+            True for a coefficient of ``R`` (scales by ``q_norm2^((1 - j - k)/2)``), False for
+            one of ``H`` (``q_norm2^(-(j + k)/2)``).
+
+        Returns
+        -------
+        sympy.Expr
+            The coefficient in the pinned convention.
+        """
         c = series.coefficient(j, k, l).param_expr()
         s = self.ring.field.to_sympy(self.q_norm2)
         power = sp.Rational(1 - j - k, 2) if reduced else sp.Rational(-(j + k), 2)
@@ -690,13 +784,44 @@ def center_manifold(
         Exact arithmetic (Gaussian rationals) when the Hopf point is rational: ``"auto"``
         uses it when possible, ``True`` requires it, ``False`` forces floating point.
 
+    Returns
+    -------
+    CenterManifold
+        ``H``, ``R``, the eigenvectors and the checks.
+
     Raises
     ------
     DefectivePairError
         The imaginary pair is non-semi-simple (e.g. paper 000's airfoil at p_c).
     ResonanceError
         Another eigenvalue on the imaginary axis (zero, or k i omega).
-    NonSmoothError, ParameterError, NotAHopfPointError
+    NonSmoothError
+        The right-hand side is not smooth in the states.
+    ParameterError
+        A name in ``symbolic`` is not a parameter.
+    NotAHopfPointError
+        ``hopf`` is not a Hopf point of this model.
+
+    See Also
+    --------
+    normal_form : the classical normal form read from ``R``.
+    simplest_normal_form : P. Yu's simplest normal form.
+
+    Examples
+    --------
+    The planar oracle ``x' = mu x - y + x y^2``, ``y' = x + mu y + y^3``:
+    ``R = (mu + i) z + 2 z^2 zbar`` in the internal parametrisation (``<q0, q0> = 2``), i.e.
+    ``c1 = 1`` for ``<q, q> = 1``.  The series ``R`` holds the terms beyond ``i omega z``:
+
+    >>> import normalform as nf
+    >>> planar = nf.System.from_equations(
+    ...     ["x", "y"], ["mu*x - y + x*y**2", "x + mu*y + y**3"], {"mu": 0},
+    ...     name="planar", hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> cm = nf.center_manifold(planar, 3)
+    >>> cm.reduced_dynamics()
+    mu*z + 2*z**2*zbar
+    >>> complex(cm.q_norm2)
+    (2+0j)
     """
     if style not in ("normal_form", "graph"):
         raise OptionError(f"style must be 'normal_form' or 'graph', got {style!r}.")
