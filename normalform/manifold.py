@@ -820,8 +820,8 @@ def center_manifold(
     >>> cm = nf.center_manifold(planar, 3)
     >>> cm.reduced_dynamics()
     mu*z + 2*z**2*zbar
-    >>> complex(cm.q_norm2)
-    (2+0j)
+    >>> cm.normalised_coefficient(cm.R, 2, 1, 0, reduced=True)  # c1 = 2 / <q0, q0>
+    1
     """
     if style not in ("normal_form", "graph"):
         raise OptionError(f"style must be 'normal_form' or 'graph', got {style!r}.")
