@@ -60,19 +60,28 @@ def _imag_part(e: sp.Expr) -> sp.Expr:
 class NormalForm:
     """The classical Hopf normal form ``w' = lambda(mu) w + sum_j c_j(mu) w|w|^{2j}``.
 
+    The Poincare normal form of Kuznetsov (2004), Sec. 3.5 and Sec. 8.7 (``c_2`` as in
+    Kuznetsov 1999, SIAM J. Numer. Anal. 36), read from the reduced dynamics of the
+    center manifold; ``l_j = Re c_j(0) / omega`` (:data:`CONVENTION`).
+
     Attributes
     ----------
     manifold : CenterManifold
         The center manifold it was read from (keeps ``H``, ``q``, ``p``).
     parameter : str
+        The bifurcation parameter.
     value : float
         Critical value ``p_c``; ``mu = parameter - p_c``.
     omega : float
+        The Hopf frequency.
     eigenvalue : tuple of sympy.Expr
         Coefficients of ``mu^l`` in ``lambda(mu)`` (``l = 0`` gives ``i omega``).
     coefficients : dict (j, l) -> sympy.Expr
         Coefficient of ``mu^l`` in ``c_j(mu)`` (normalised ``<q, q> = 1``).
     symbolic : tuple of sympy.Symbol
+        Parameters kept symbolic.
+    defaults : mapping sympy.Symbol -> float
+        Default values of the symbolic parameters (used by :meth:`evaluate`).
     degeneracy_rtol : float
         ``l_j`` counts as zero below this times the size of its terms (:mod:`normalform.criticality`).
     checks : mapping
@@ -80,6 +89,25 @@ class NormalForm:
         (:meth:`CenterManifold.certificate`); ``"invariant_formulas"``: ``c1`` (and ``c2`` at
         order >= 5) recomputed by Kuznetsov's invariant formulas (:mod:`normalform.invariant`),
         ``{"c1_rel_diff", "c2_rel_diff", "tolerance", "ok"}``.  Empty with ``checks=False``.
+
+    See Also
+    --------
+    normal_form : computes it.
+    LCOPrediction : the limit cycles it predicts (:meth:`lco`).
+
+    Examples
+    --------
+    For ``x'' - (mu - x^2) x' + x = 0``, ``c1 = -1/4`` and ``Re lambda'(0) = 1/2``:
+
+    >>> import normalform as nf
+    >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+    ...                                 parameters={"mu": 0}, name="vdp",
+    ...                                 hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> form = nf.normal_form(vdp)
+    >>> form.c(1), form.lyapunov(1), form.criticality, form.transversality
+    (-1/4, -1/4, 'supercritical', 0.5)
+    >>> form.checks["invariant_formulas"]["ok"], form.checks["certificate"]["ok"]
+    (True, True)
     """
 
     manifold: CenterManifold = field(repr=False)
@@ -95,27 +123,50 @@ class NormalForm:
 
     @property
     def order(self) -> int:
+        """The weighted order of the center manifold."""
         return self.manifold.order
 
     @property
     def system(self) -> System:
+        """The model."""
         return self.manifold.system
 
     @property
     def hopf(self) -> HopfPoint:
+        """The Hopf point."""
         return self.manifold.hopf
 
     @property
     def exact(self) -> bool:
+        """Whether the coefficients were computed in exact arithmetic."""
         return self.manifold.exact
 
     @property
     def max_j(self) -> int:
+        """The largest ``j`` with a computed ``c_j``."""
         return max((j for j, _ in self.coefficients), default=0)
 
     # coefficients ------------------------------------------------------------------
     def c(self, j: int, mu_power: int = 0) -> sp.Expr:
-        """Coefficient of ``mu^mu_power`` in ``c_j(mu)`` (0 if beyond the computed order)."""
+        """Coefficient of ``mu^mu_power`` in ``c_j(mu)`` (0 if beyond the computed order).
+
+        Parameters
+        ----------
+        j : int
+            Which coefficient, ``j >= 1``.
+        mu_power : int, default 0
+            Power of ``mu``.
+
+        Returns
+        -------
+        sympy.Expr
+            The coefficient (``<q, q> = 1``), in the symbolic parameters.
+
+        Raises
+        ------
+        OptionError
+            ``j < 1``, or ``c_j`` needs a higher order than computed.
+        """
         if j < 1:
             raise OptionError(f"j must be >= 1 (c_1, c_2, ...), got {j}.")
         if (j, 0) not in self.coefficients and 2 * j + 1 > self.order:
@@ -123,21 +174,68 @@ class NormalForm:
         return self.coefficients.get((j, mu_power), sp.Integer(0))
 
     def c_series(self, j: int) -> sp.Expr:
-        """``c_j(mu)`` as a polynomial in ``mu`` (the symbol ``normalform.hopf.MU``)."""
+        """``c_j(mu)`` as a polynomial in ``mu`` (the symbol ``normalform.hopf.MU``).
+
+        Parameters
+        ----------
+        j : int
+            Which coefficient.
+
+        Returns
+        -------
+        sympy.Expr
+            The polynomial.
+        """
         return sp.Add(*[c * MU**l for (jj, l), c in self.coefficients.items() if jj == j])
 
     def eigenvalue_series(self) -> sp.Expr:
+        """``lambda(mu)`` as a polynomial in ``mu``.
+
+        Returns
+        -------
+        sympy.Expr
+            ``i omega + lambda'(0) mu + ...``.
+        """
         return sp.Add(*[c * MU**l for l, c in enumerate(self.eigenvalue)])
 
     def lyapunov(self, j: int = 1) -> sp.Expr:
-        """``l_j = Re c_j(0) / omega`` as an expression in the symbolic parameters."""
+        """``l_j = Re c_j(0) / omega`` as an expression in the symbolic parameters.
+
+        Parameters
+        ----------
+        j : int, default 1
+            Which Lyapunov coefficient.
+
+        Returns
+        -------
+        sympy.Expr
+            ``l_j`` (Kuznetsov's convention).
+        """
         return _real_part(self.c(j)) / self._omega_expr()
 
     def _omega_expr(self):
         return self.manifold.omega_expr
 
     def evaluate(self, expr: sp.Expr, **values: Any) -> complex:
-        """Evaluate an expression at the model's defaults (overridden by ``values``)."""
+        """Evaluate an expression at the model's defaults (overridden by ``values``).
+
+        Parameters
+        ----------
+        expr : sympy.Expr
+            An expression in the symbolic parameters (e.g. ``self.c(1)``).
+        **values
+            Values of symbolic parameters, ``name=value``.
+
+        Returns
+        -------
+        complex
+            The value.
+
+        Raises
+        ------
+        ParameterError
+            A name is not a symbolic parameter of this normal form.
+        """
         subs = dict(self.defaults)
         for k, v in values.items():
             sym = next((s for s in self.symbolic if s.name == k), None)
@@ -147,6 +245,20 @@ class NormalForm:
         return complex(sp.N(sp.sympify(expr).xreplace(subs)))
 
     def lyapunov_value(self, j: int = 1, **values: Any) -> float:
+        """The value of ``l_j`` at the defaults (overridden by ``values``).
+
+        Parameters
+        ----------
+        j : int, default 1
+            Which Lyapunov coefficient.
+        **values
+            Values of symbolic parameters, ``name=value``.
+
+        Returns
+        -------
+        float
+            ``l_j``.
+        """
         return self.evaluate(self.lyapunov(j), **values).real
 
     @property
@@ -160,6 +272,21 @@ class NormalForm:
         ``name`` is ``"l<j>"`` (Lyapunov coefficient), ``"c<j>"`` (``c_j(0)``, complex) or
         ``"transversality"``; the callable takes the symbolic parameters as keywords (defaults:
         the model's values), e.g. ``nf.kernel("l1")(k_a2=k2_array, k_a3=k3_array)``.
+
+        Parameters
+        ----------
+        name : str, default "l1"
+            The coefficient.
+
+        Returns
+        -------
+        callable
+            ``f(**symbolic_values) -> ndarray`` (real for ``l<j>`` and transversality).
+
+        Raises
+        ------
+        OptionError
+            Unknown ``name``.
         """
         if name == "transversality":
             expr = _real_part(self.eigenvalue[1])
@@ -185,7 +312,18 @@ class NormalForm:
 
     # criticality --------------------------------------------------------------------
     def lyapunov_entry(self, j: int) -> Coefficient:
-        """``l_j`` as the criticality rule sees it: value, size of its terms, exact zero or not."""
+        """``l_j`` as the criticality rule sees it: value, size of its terms, exact zero or not.
+
+        Parameters
+        ----------
+        j : int
+            Which Lyapunov coefficient.
+
+        Returns
+        -------
+        Coefficient
+            The entry for :func:`normalform.criticality.classify`.
+        """
         expr = self.lyapunov(j)
         val = self.lyapunov_value(j)
         scale = self.manifold.coefficient_scales().get((j + 1, j, 0), 0.0) / self.omega
@@ -206,8 +344,10 @@ class NormalForm:
 
     @property
     def criticality_info(self) -> Criticality:
-        """The verdict of the one criticality rule (:func:`normalform.criticality.classify`) on
-        ``l_1 .. l_J`` (all computed ones)."""
+        """The verdict of the one criticality rule on ``l_1 .. l_J`` (all computed ones).
+
+        See :func:`normalform.criticality.classify`.
+        """
         cached = self.__dict__.get("_criticality_info")
         if cached is None:
             coeffs = [self.lyapunov_entry(j) for j in range(1, max(self.max_j, 1) + 1)]
@@ -217,8 +357,11 @@ class NormalForm:
 
     @property
     def criticality(self) -> str:
-        """``"supercritical"`` or ``"subcritical"`` (the first non-vanishing ``l_j``), or
-        ``"degenerate"`` when every computed ``l_j`` vanishes (:mod:`normalform.criticality`)."""
+        """``"supercritical"``, ``"subcritical"`` or ``"degenerate"``.
+
+        Decided by the first non-vanishing ``l_j``; ``"degenerate"`` when every computed
+        ``l_j`` vanishes (:mod:`normalform.criticality`).
+        """
         return self.criticality_info.verdict
 
     @property
@@ -227,6 +370,13 @@ class NormalForm:
         return self.criticality_info.degeneracy
 
     def criticality_note(self) -> str:
+        """A one-line statement of the verdict, e.g. ``"subcritical (l1 = 1)"``.
+
+        Returns
+        -------
+        str
+            The note printed in reports.
+        """
         return self.criticality_info.note
 
     @property
@@ -236,11 +386,23 @@ class NormalForm:
 
     # predictor ------------------------------------------------------------------------
     def lco(self) -> "LCOPrediction":
-        """The limit-cycle predictor (radius, frequency, per-state amplitudes as series in mu)."""
+        """The limit-cycle predictor (radius, frequency, per-state amplitudes as series in mu).
+
+        Returns
+        -------
+        LCOPrediction
+            The prediction.
+        """
         return _lco(self)
 
     def to_dict(self) -> dict:
-        """The ``"normal_form"``, ``"lyapunov"``, ``"criticality"`` and ``"lco"`` report entries."""
+        """The ``"normal_form"``, ``"lyapunov"``, ``"criticality"`` and ``"lco"`` report entries.
+
+        Returns
+        -------
+        dict
+            JSON-ready entries.
+        """
         return _report_entries(self)
 
     def __str__(self) -> str:
@@ -273,14 +435,27 @@ def normal_form(
 ) -> NormalForm:
     """The classical Hopf normal form to weighted order ``order`` (any ``order >= 3``).
 
+    ``w' = lambda(mu) w + sum_j c_j(mu) w |w|^{2j}`` (Kuznetsov 2004, Sec. 3.5 and Sec. 8.7):
+    the reduced dynamics of :func:`center_manifold` with the ``"normal_form"`` choice of free
+    parts, normalised to ``<q, q> = 1``, ``<p, q> = 1``; ``l_j = Re c_j(0) / omega``.  By
+    default ``c_1`` (and ``c_2``) are cross-checked by Kuznetsov's invariant formulas
+    (``c1 = <p, C(q,q,qbar) + B(qbar,h20) + 2 B(q,h11)>/2``, :mod:`normalform.invariant`) and the
+    center manifold is certified against the model's own ``f``.
+
     Parameters
     ----------
     system : System
-    order : int
+        The model.
+    order : int, default 3
         ``c_j`` is available for ``2 j + 1 <= order``.
-    symbolic : parameter names kept as symbols (e.g. ``"k_a2,k_a3"``)
-    hopf : HopfPoint, optional (default: the model's first Hopf point)
-    mu_weight, exact : see :func:`normalform.center_manifold`
+    symbolic : str or sequence of str, optional
+        Parameter names kept as symbols (e.g. ``"k_a2,k_a3"``).
+    hopf : HopfPoint, optional
+        The Hopf point (default: the model's first Hopf point).
+    mu_weight : int, default 1
+        See :func:`normalform.center_manifold`.
+    exact : bool or "auto", default "auto"
+        See :func:`normalform.center_manifold`.
     degeneracy_rtol : float
         ``l_j`` counts as zero when ``|l_j|`` is below this times the size of its terms.
     checks : bool
@@ -289,10 +464,46 @@ def normal_form(
         (:class:`~normalform.errors.CrossCheckWarning`); a near-resonance or weakly damped mode
         warns too (:class:`~normalform.errors.ValidityWarning`).
 
+    Returns
+    -------
+    NormalForm
+        The coefficients, with their checks.
+
+    Raises
+    ------
+    OptionError
+        ``order < 3``.
+    DefectivePairError, ResonanceError, NonSmoothError, ParameterError, NotAHopfPointError
+        As :func:`center_manifold`.
+
+    Warns
+    -----
+    CrossCheckWarning
+        The certificate or the invariant-formula cross-check failed.
+    ValidityWarning
+        A near-resonance or a weakly damped mode.
+
+    See Also
+    --------
+    invariant_coefficients : ``c1``, ``c2`` by the invariant formulas alone.
+    numeric_lyapunov : floating-point ``l1``, ``l2`` for large models.
+
     Examples
     --------
-    >>> nf = normal_form(load_model("models/flutter_rig.py"), 3, symbolic="k_a2,k_a3")
-    >>> nf.lyapunov(1)          # -4.5501e-5 k_a3 + 8.4150e-7 k_a2**2
+    The planar system ``x' = mu x - y + a x y^2``, ``y' = x + mu y + y^3`` has
+    ``l1 = (a + 3) / 4`` (Guckenheimer-Holmes (3.4.11): ``l1 = 2 a_GH / omega`` with
+    ``a_GH = (f_xyy + g_yyy) / 16``):
+
+    >>> import normalform as nf
+    >>> m = nf.System.from_equations(["x", "y"], ["mu*x - y + a*x*y**2", "x + mu*y + y**3"],
+    ...                              {"mu": 0, "a": 1}, hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> form = nf.normal_form(m, symbolic="a")
+    >>> form.lyapunov(1)
+    a/4 + 3/4
+    >>> form.lyapunov_value(1, a=3), form.criticality
+    (1.5, 'subcritical')
+    >>> form.kernel("l1")(a=[1, 2, 3])
+    array([1.  , 1.25, 1.5 ])
     """
     if order < 3:
         raise OptionError(f"the normal form needs order >= 3 (c1 is cubic), got {order}.")
@@ -404,7 +615,35 @@ def _from_manifold(cm: CenterManifold, degeneracy_rtol: float = DEFAULT_RTOL, ch
 
 
 def lyapunov_coefficients(system: System, order: int = 3, **kwargs) -> dict:
-    """``{"l1": expr, "l2": expr, ...}`` (convenience wrapper over :func:`normal_form`)."""
+    """``{"l1": expr, "l2": expr, ...}`` (convenience wrapper over :func:`normal_form`).
+
+    Parameters
+    ----------
+    system : System
+        The model.
+    order : int, default 3
+        ``l_j`` is computed for ``2 j + 1 <= order``.
+    **kwargs
+        Passed to :func:`normal_form` (``symbolic``, ``hopf``, ``exact``, ...).
+
+    Returns
+    -------
+    dict of str -> sympy.Expr
+        ``l_j = Re c_j(0) / omega``.
+
+    Raises
+    ------
+    NormalFormError
+        As :func:`normal_form`.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> m = nf.System.from_equations(["x", "y"], ["mu*x - y + a*x*y**2", "x + mu*y + y**3"],
+    ...                              {"mu": 0, "a": 1}, hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> nf.lyapunov_coefficients(m, symbolic="a")
+    {'l1': a/4 + 3/4}
+    """
     nf = normal_form(system, order, **kwargs)
     return {f"l{j}": nf.lyapunov(j) for j in range(1, nf.max_j + 1)}
 
@@ -414,8 +653,14 @@ def lyapunov_coefficients(system: System, order: int = 3, **kwargs) -> dict:
 class LCOPrediction:
     """Limit cycles born at the Hopf point, as series in ``mu = parameter - p_c``.
 
+    From the normal form in polar coordinates, ``r' = r (Re lambda(mu) + sum_j Re c_j(mu)
+    r^{2j})``: ``r^2 = -Re lambda'(0) mu / Re c1(0) + ...`` (Kuznetsov 2004, Sec. 3.5); the
+    state's first harmonic is ``2 r |q_i|`` to leading order (paper 001, Sec. 3).
+
     Attributes
     ----------
+    normal_form : NormalForm
+        The normal form it was computed from.
     side : {"above", "below"}
         The LCO exists for ``parameter > p_c`` ("above") or ``< p_c`` ("below").
     stable : bool
@@ -437,6 +682,25 @@ class LCOPrediction:
         ``r^4 = -Re lambda'(0) mu / Re c2(0)`` to leading order, amplitude ~ ``|mu|^(1/4)``,
         Kuznetsov, *Elements*, Sec. 8.3).  For ``power > 1`` only the leading term is given
         (``radius_squared = (rho_1,)``, ``frequency = (omega,)``, harmonics ``q``).
+
+    See Also
+    --------
+    NormalForm.lco : computes it.
+    continue_from_hopf : the cycles by collocation, to check the prediction.
+
+    Examples
+    --------
+    ``x'' - (mu - x^2) x' + x = 0`` has a stable cycle of amplitude ``2 sqrt(mu)``:
+
+    >>> import normalform as nf
+    >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+    ...                                 parameters={"mu": 0}, name="vdp",
+    ...                                 hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> lco = nf.normal_form(vdp).lco()
+    >>> lco.side, lco.stable, lco.amplitude_expr("x")
+    ('above', True, 2*sqrt(mu))
+    >>> round(float(lco.amplitude("x", 0.04)), 9)
+    0.4
     """
 
     normal_form: NormalForm = field(repr=False)
@@ -467,10 +731,33 @@ class LCOPrediction:
         return e if self.power == 1 else e ** sp.Rational(1, self.power)
 
     def frequency_expr(self) -> sp.Expr:
+        """``Omega(mu)``, the cycle's angular frequency, as a series in mu.
+
+        Returns
+        -------
+        sympy.Expr
+            ``omega + Omega_1 mu + ...``.
+        """
         return self._mu_series(self.frequency)
 
     def amplitude_expr(self, state: str) -> sp.Expr:
-        """First-harmonic amplitude ``2 sqrt(rho(mu)) |S_i(mu)|`` as an expression in mu."""
+        """First-harmonic amplitude ``2 sqrt(rho(mu)) |S_i(mu)|`` as an expression in mu.
+
+        Parameters
+        ----------
+        state : str
+            A state name.
+
+        Returns
+        -------
+        sympy.Expr
+            The amplitude.
+
+        Raises
+        ------
+        ParameterError
+            ``state`` is not a state.
+        """
         if state not in self.harmonics:
             raise ParameterError(f"{state!r} is not a state; states are {list(self.harmonics)}.")
         return 2 * sp.sqrt(self.radius_squared_expr()) * sp.Abs(self._mu_series(self.harmonics[state]))
@@ -480,6 +767,25 @@ class LCOPrediction:
 
         ``what`` is ``"amplitude"`` (first harmonic of ``state``), ``"radius"`` or
         ``"frequency"``.  NaN where no LCO exists (``rho(mu) < 0``: the wrong side of p_c).
+
+        Parameters
+        ----------
+        what : {"amplitude", "radius", "frequency"}
+            The quantity, default ``"amplitude"``.
+        state : str, optional
+            The state (needed for ``"amplitude"``).
+
+        Returns
+        -------
+        callable
+            ``f(parameter_value, **symbolic_values) -> ndarray``.
+
+        Raises
+        ------
+        ParameterError
+            ``state`` is not a state.
+        OptionError
+            Unknown ``what``.
         """
         nf = self.normal_form
         if what == "amplitude" and state not in self.harmonics:
@@ -517,10 +823,32 @@ class LCOPrediction:
         return f
 
     def amplitude(self, state: str, parameter_value, **values):
-        """First-harmonic amplitude of ``state`` at the given parameter value(s)."""
+        """First-harmonic amplitude of ``state`` at the given parameter value(s).
+
+        Parameters
+        ----------
+        state : str
+            A state name.
+        parameter_value : float or array_like
+            Value(s) of the bifurcation parameter (not ``mu``).
+        **values
+            Values of symbolic parameters.
+
+        Returns
+        -------
+        ndarray
+            The amplitude, NaN on the side without cycles.
+        """
         return self.kernel("amplitude", state)(parameter_value, **values)
 
     def to_dict(self) -> dict:
+        """The ``"lco"`` entry of the JSON report.
+
+        Returns
+        -------
+        dict
+            Side, stability, power, exponent, coefficients and the series.
+        """
         nf = self.normal_form
         return {
             "side": self.side,

@@ -472,7 +472,7 @@ class HopfPoint(ImaginaryPair):
 
     Found by Newton's method on the defining system of Kuznetsov (2004), Sec. 10.2.2 (module
     docstring).  The eigenvectors follow :data:`CONVENTION`: ``A q = i omega q``,
-    ``A^T p = -i omega p``, ``<q, q> = 1``, ``<p, q> = 1`` (Kuznetsov (3.17)-(3.18) with
+    ``A^T p = -i omega p``, ``<q, q> = 1``, ``<p, q> = 1`` (Kuznetsov 2004, Sec. 3.5, with
     ``<a, b> = conj(a).b``), the largest component of ``q`` real and positive.
 
     Attributes
