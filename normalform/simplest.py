@@ -412,7 +412,46 @@ def simplest_from_series(
     closure : bool
         Run the recursion two orders further (needs ``a`` numeric); otherwise the top angular
         coefficient is fixed by a vanishing time-rescaling coefficient.
-    weights : values of the symbolic parameters used to weigh the certificate residual.
+    weights : sequence of float, optional
+        Values of the symbolic parameters used to weigh the certificate residual.
+    progress : callable, optional
+        Receives ``{"stage", "degree", "of"}`` dicts as the recursion proceeds.
+
+    Returns
+    -------
+    SNFCore
+        The SNF ``u' = g(u, ubar, v)``, the transformations ``Phi``, ``T``, ``P`` and the
+        certificate residual, in the coordinates of ``F``.
+
+    Raises
+    ------
+    OptionError
+        Unknown ``angular``, ``order < 3``, a ring without ``mu_weight = 2`` or of too low
+        an order, or a linear part other than ``i z``.
+    DegenerateError
+        ``sigma = 0`` or ``a = 0`` (a Bautin point), where the recursion divides by them.
+
+    See Also
+    --------
+    simplest_normal_form : the same from a model.
+
+    Examples
+    --------
+    The planar oracle's reduced dynamics (``omega = 1``) from a center manifold in the
+    ``"graph"`` style with ``deg mu = 2``; with ``<q0, q0> = 2`` the coefficient ``a`` is
+    ``l1 <q0, q0> = 2``, and ``sigma = Re lambda'(0) / omega = 1``:
+
+    >>> import sympy as sp
+    >>> import normalform as nf
+    >>> planar = nf.System.from_equations(
+    ...     ["x", "y"], ["mu*x - y + x*y**2", "x + mu*y + y**3"], {"mu": 0},
+    ...     hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> cm = nf.center_manifold(planar, 5, style="graph", mu_weight=2)
+    >>> ring = cm.R.ring
+    >>> F = cm.R + ring.monomial(1, 0, 0, ring.field.from_sympy(sp.I))  # add i z
+    >>> core = nf.simplest_from_series(F, 3)
+    >>> core.a.param_expr(), core.sigma.param_expr(), core.residual
+    (2, 1, 0.0)
     """
     import time
 
@@ -552,21 +591,60 @@ class SimplestNormalForm:
 
     Attributes
     ----------
-    manifold : CenterManifold (style "graph", mu_weight 2) the SNF was computed from
-    core : SNFCore (series in the manifold's internal parametrisation ``q0``)
+    manifold : CenterManifold
+        The center manifold (style "graph", mu_weight 2) the SNF was computed from.
+    core : SNFCore
+        The series in the manifold's internal parametrisation ``q0``.
     order : int
-    sigma : sympy.Expr, ``a_1101 = Re lambda'(0) / omega``
-    a : sympy.Expr, ``a = l1`` (for ``<q, q> = 1``)
+        Odd weighted order (``deg v = 2``).
+    angular : {"parameter", "yu"}
+        Form of the angular equation.
+    closure : bool
+        Whether the recursion ran two orders further (invariant top angular coefficient).
+    sigma : sympy.Expr
+        ``a_1101 = Re lambda'(0) / omega``.
+    a : sympy.Expr
+        ``a = l1`` (for ``<q, q> = 1``).
     b : tuple of sympy.Expr
         "parameter": coefficients of ``v^m`` in ``b(v)``; "yu": ``b_k`` of ``R^{2k}`` (``k = 1, ...``).
-    p : tuple of sympy.Expr, ``mu = v + p_2 v^2 + ...`` (``p[0]`` is the coefficient of ``v``)
-    residual : float, the certificate (0.0 exactly for exact models)
+    p : tuple of sympy.Expr
+        ``mu = v + p_2 v^2 + ...`` (``p[0]`` is the coefficient of ``v``).
+    residual : float
+        The certificate (0.0 exactly for exact models).
+    exact : bool
+        Whether the series were computed in exact arithmetic.
+    symbolic : tuple of sympy.Symbol
+        Parameters kept symbolic.
+    defaults : mapping
+        Default values of the symbolic parameters.
+    states : mapping str -> sympy.Expr
+        The states on the manifold as expressions (used by :meth:`orbit_exprs`).
     criticality_info : normalform.criticality.Criticality
         The one criticality rule applied to ``a = l1`` (``a`` is nonzero by construction: at a
         point where it vanishes :func:`simplest_normal_form` raises DegenerateError).
     checks : mapping
         ``"certificate"``: the center manifold's invariance equation against the model's own
         ``f`` (:meth:`CenterManifold.certificate`).
+
+    See Also
+    --------
+    simplest_normal_form : computes it.
+    NormalForm : the classical (Poincare) normal form.
+
+    Examples
+    --------
+    For the Brusselator with ``A = 1``: ``a = l1 = -(A^2 + 2) / (2 A (2 A^2 + 1)) = -1/2``,
+    ``sigma = Re lambda'(0) / omega = 1/2`` and the orbital invariant ``b(0) / a = 5/27``:
+
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
+    ...     name="brusselator", hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
+    >>> snf = nf.simplest_normal_form(bru, 3)
+    >>> snf.a, snf.sigma, snf.b[0] / snf.a
+    (-1/2, 1/2, 5/27)
+    >>> snf.polar_form()
+    (-R**3/2 + R*v/2, 1 - 5*R**2/54)
     """
 
     manifold: CenterManifold = field(repr=False)
@@ -596,21 +674,26 @@ class SimplestNormalForm:
 
     @property
     def validity_warnings(self) -> list[dict]:
+        """Near-resonances and weakly damped modes of the Hopf point (:mod:`normalform.validity`)."""
         return self.hopf.validity_warnings
     @property
     def system(self) -> System:
+        """The model."""
         return self.manifold.system
 
     @property
     def hopf(self) -> HopfPoint:
+        """The Hopf point."""
         return self.manifold.hopf
 
     @property
     def parameter(self) -> str:
+        """The bifurcation parameter."""
         return self.hopf.parameter
 
     @property
     def omega(self) -> float:
+        """The Hopf frequency."""
         return float(self.hopf.omega)
 
     @property
@@ -621,6 +704,25 @@ class SimplestNormalForm:
         return self.manifold.omega_expr
 
     def evaluate(self, expr, **values) -> complex:
+        """Evaluate an expression at the defaults of the symbolic parameters (or ``values``).
+
+        Parameters
+        ----------
+        expr : sympy.Expr
+            An expression in the symbolic parameters.
+        **values
+            Values of symbolic parameters, ``name=value``.
+
+        Returns
+        -------
+        complex
+            The value.
+
+        Raises
+        ------
+        ParameterError
+            A name is not a symbolic parameter.
+        """
         subs = dict(self.defaults)
         for k, val in values.items():
             sym = next((s for s in self.symbolic if s.name == k), None)
@@ -699,8 +801,10 @@ class SimplestNormalForm:
         return self._omega_expr() * (1 + self._b_on_cycle(s)) / (1 + Texpr)
 
     def floquet_log_expr(self) -> sp.Expr:
-        """``ln m`` of the nontrivial Floquet multiplier predicted by the SNF:
-        ``2 pi (-2 sigma v) / (1 + b(v) R^2)`` (the orbital check of the SNF)."""
+        """``ln m`` of the nontrivial Floquet multiplier predicted by the SNF.
+
+        ``2 pi (-2 sigma v) / (1 + b(v) R^2)`` (the orbital check of the SNF).
+        """
         return 2 * sp.pi * (-2 * self.sigma * V) / (1 + self._b_on_cycle(self._s_star()))
 
     def orbit_exprs(self) -> dict:
@@ -720,6 +824,21 @@ class SimplestNormalForm:
         ``p_c + P(v)``; ``"orbit"``: ``f(v, theta)`` with the states stacked on axis 0 (the LCO in
         the original coordinates, through the inverse transformations). Keyword arguments
         override the symbolic parameters.
+
+        Parameters
+        ----------
+        what : {"amplitude", "frequency", "parameter", "orbit"}
+            The quantity, default ``"amplitude"``.
+
+        Returns
+        -------
+        callable
+            ``f(v, **symbolic_values)`` (``f(v, theta, ...)`` for ``"orbit"``).
+
+        Raises
+        ------
+        OptionError
+            Unknown ``what``.
         """
         syms = list(self.symbolic)
         th = sp.Symbol("theta", real=True)
@@ -753,9 +872,23 @@ class SimplestNormalForm:
         return f
 
     def v_of_parameter(self, values, **params) -> np.ndarray:
-        """``v`` on the SNF branch for parameter value(s): the root of ``P(v) = value - p_c`` on the
-        segment from ``v = 0`` to the first extremum of ``P`` (the SNF's fold); NaN beyond it or on
-        the side without an LCO."""
+        """``v`` on the SNF branch for parameter value(s).
+
+        The root of ``P(v) = value - p_c`` on the segment from ``v = 0`` to the first extremum
+        of ``P`` (the SNF's fold); NaN beyond it or on the side without an LCO.
+
+        Parameters
+        ----------
+        values : float or array_like
+            Values of the bifurcation parameter.
+        **params
+            Values of symbolic parameters.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``v`` for each value.
+        """
         vals = np.atleast_1d(np.asarray(values, dtype=float))
         coeffs = [0.0] + [self.evaluate(c, **params).real for c in self.p]
         poly = np.polynomial.Polynomial(coeffs)
@@ -774,8 +907,23 @@ class SimplestNormalForm:
         return out
 
     def lco(self, values, n_theta: int = 256, **params) -> dict:
-        """LCO at parameter value(s): ``v``, ``R``, physical frequency and the half peak-to-peak
-        amplitude of every state (NaN where the SNF branch has no point)."""
+        """LCO at parameter value(s) predicted by the SNF.
+
+        Parameters
+        ----------
+        values : float or array_like
+            Values of the bifurcation parameter.
+        n_theta : int, default 256
+            Number of phase points on each orbit.
+        **params
+            Values of symbolic parameters.
+
+        Returns
+        -------
+        dict
+            ``values``, ``v``, ``R``, physical ``frequency`` and ``amplitudes`` (the half
+            peak-to-peak amplitude of every state; NaN where the SNF branch has no point).
+        """
         v = self.v_of_parameter(values, **params)
         th = np.linspace(0.0, 2 * np.pi, n_theta, endpoint=False)
         orb = self.kernel("orbit")(v[:, None], th[None, :], **params)
@@ -789,7 +937,20 @@ class SimplestNormalForm:
         return (self.order - 1) // 2
 
     def harmonic_amplitude_squared_series(self, state: str, n: int | None = None) -> sp.Expr:
-        """Squared first-harmonic amplitude of ``state`` on the LCO as a series in ``mu`` through ``mu^n``."""
+        """Squared first-harmonic amplitude of ``state`` on the LCO as a series in ``mu``.
+
+        Parameters
+        ----------
+        state : str
+            A state name.
+        n : int, optional
+            Highest power of ``mu``; default the number of consistent terms.
+
+        Returns
+        -------
+        sympy.Expr
+            The series through ``mu^n``.
+        """
         n = self._n_terms() if n is None else n
         S = self.states[state]
         ring = S.ring
@@ -807,13 +968,31 @@ class SimplestNormalForm:
         return _truncate_mu(sq.xreplace({V: vm}), n)
 
     def frequency_series(self, n: int | None = None) -> sp.Expr:
-        """Physical LCO frequency as a series in ``mu`` through ``mu^n``."""
+        """Physical LCO frequency as a series in ``mu`` through ``mu^n``.
+
+        Parameters
+        ----------
+        n : int, optional
+            Highest power of ``mu``; default the number of consistent terms.
+
+        Returns
+        -------
+        sympy.Expr
+            The series.
+        """
         n = self._n_terms() if n is None else n
         f = sp.series(self.frequency_expr(), V, 0, n + 1).removeO()
         vm = _v_of_mu(sp.expand(self.parameter_rescaling()), n)
         return _truncate_mu(sp.expand(f).xreplace({V: vm}), n)
 
     def to_dict(self) -> dict:
+        """The ``"simplest_normal_form"`` entries of the JSON report.
+
+        Returns
+        -------
+        dict
+            JSON-ready entries.
+        """
         return _entries(self)
 
     def __str__(self) -> str:
@@ -842,26 +1021,60 @@ def simplest_normal_form(
 ) -> SimplestNormalForm:
     """Simplest normal form (paper 001 (3.5)-(3.10); Yu and Leung 2003) to order ``order``.
 
+    With time rescaled by ``omega(mu)`` and the parameter by ``mu = P(v)``, the form is
+    ``R' = sigma v R + a R^3`` exactly and ``theta' = 1 + b(v) R^2`` (paper 001 (3.10)), with
+    ``a = l1`` for ``<q, q> = 1`` and ``b(0) = Im c1 / omega - Re c2 / Re c1``.
+
     Parameters
     ----------
     system : System
-    order : int
+        The model.
+    order : int, default 3
         Odd weighted order ``K >= 3`` (``deg v = 2``); even orders are rounded down.
-    symbolic : parameters kept as symbols (e.g. ``"k_a2,k_a3"``); beyond order 3 the recursion
+    symbolic : str or sequence of str, optional
+        Parameters kept as symbols (e.g. ``"k_a2,k_a3"``); beyond order 3 the recursion
         divides by ``a = l1``, which must then be numeric.
     hopf : HopfPoint, optional
+        The Hopf point (default: the model's first).
     angular : {"parameter", "yu"}
-        ``theta' = 1 + b(v) R^2`` or Yu-Leung's ``1 + sum_k b_k R^{2k}``.
-    closure : bool or "auto"
+        ``theta' = 1 + b(v) R^2`` (default) or Yu-Leung's ``1 + sum_k b_k R^{2k}``.
+    closure : bool or "auto", default "auto"
         Run the recursion two orders further so the top angular coefficient is the invariant
         one ("auto": when ``a`` is numeric).
-    exact : see :func:`normalform.center_manifold`.
-    progress : optional callable receiving ``{"stage", "degree", "of"}`` dicts.
+    exact : bool or "auto", default "auto"
+        See :func:`normalform.center_manifold`.
+    progress : callable, optional
+        Receives ``{"stage", "degree", "of"}`` dicts.
+
+    Returns
+    -------
+    SimplestNormalForm
+        The coefficients, transformations and certificate.
+
+    Raises
+    ------
+    DegenerateError
+        ``a = l1 = 0`` (a Bautin point: the SNF divides by ``a``).
+    OptionError
+        Invalid ``angular`` or ``order``.
+    DefectivePairError, ResonanceError, NonSmoothError, ParameterError
+        As :func:`center_manifold`.
+
+    See Also
+    --------
+    normal_form : the classical normal form.
 
     Examples
     --------
-    >>> snf = simplest_normal_form(load_model("models/flutter_rig.py"), 3, symbolic="k_a2,k_a3")
-    >>> snf.polar_form()     # (sigma v R + (alpha k_a3 + beta k_a2^2) R^3, 1 + b0 R^2)
+    The Brusselator (``A = 1``): ``a = l1 = -1/2``, ``sigma = 1/2``, ``b(0) / a = 5/27``:
+
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
+    ...     name="brusselator", hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
+    >>> snf = nf.simplest_normal_form(bru, 3)
+    >>> snf.a, snf.sigma, snf.b[0] / snf.a, snf.criticality
+    (-1/2, 1/2, 5/27, 'supercritical')
     """
     if not isinstance(order, (int, np.integer)) or order < 3:
         raise OptionError(f"the simplest normal form needs an integer order >= 3, got {order!r}.")
