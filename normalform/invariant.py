@@ -129,6 +129,26 @@ class InvariantCoefficients:
         ``c1_terms_scale`` and ``c2_terms_scale``: the sums of the absolute values of the
         projected terms of K3 and K9 (``/2``, ``/12``), the size against which a vanishing
         ``c1`` or ``c2`` is judged (:mod:`normalform.criticality`).
+
+    See Also
+    --------
+    invariant_coefficients : computes them.
+    NormalForm : the same coefficients from the center manifold.
+
+    Examples
+    --------
+    The Stuart-Landau oscillator ``z' = (mu + i) z + c3 z|z|^2 + c5 z|z|^4`` in Cartesian form
+    (``z = x + i y``) has ``l1 = 2 Re c3`` and ``l2 = 4 Re c5`` for ``<q, q> = 1``; here
+    ``c3 = -1``, ``c5 = 1/2``:
+
+    >>> import normalform as nf
+    >>> r2 = "(x**2 + y**2)"
+    >>> sl = nf.System.from_equations(
+    ...     ["x", "y"], [f"mu*x - y - x*{r2} + x*{r2}**2/2", f"x + mu*y - y*{r2} + y*{r2}**2/2"],
+    ...     {"mu": 0}, name="stuart_landau")
+    >>> ic = nf.invariant_coefficients(sl, [0, 0], None, 1.0)
+    >>> round(ic.l1, 9), round(ic.l2, 9)
+    (-2.0, 2.0)
     """
 
     c1: complex
@@ -153,6 +173,7 @@ class InvariantCoefficients:
 
     @property
     def convention(self) -> str:
+        """The convention and formulas these coefficients follow (printed in reports)."""
         qq = float(np.vdot(self.q, self.q).real)
         norm = "<q,q> = 1" if abs(qq - 1.0) <= 1e-12 else f"<q,q> = {qq:.12g} (caller's q, not renormalised)"
         return f"{CONVENTION.rstrip('.')}; formulas: {FORMULA_NOTE}; {norm}"
@@ -540,6 +561,26 @@ def invariant_coefficients(
     (:func:`normalform.kernels.system_kernels`, once per system) usually dominates.
     ``Re c2`` is independent of the normalisation of ``h21``; ``Im c2`` is Kuznetsov's
     (``<p, h21> = 0``).
+
+    See Also
+    --------
+    normal_form : the center-manifold path (cross-checked against this one).
+    numeric_lyapunov : ``l1`` of a model given by numeric callables.
+
+    Examples
+    --------
+    The Stuart-Landau oscillator ``z' = (mu + i) z + c3 z|z|^2 + c5 z|z|^4`` in Cartesian form
+    (``z = x + i y``) has ``l1 = 2 Re c3`` and ``l2 = 4 Re c5`` for ``<q, q> = 1``; here
+    ``c3 = -1``, ``c5 = 1/2``:
+
+    >>> import normalform as nf
+    >>> r2 = "(x**2 + y**2)"
+    >>> sl = nf.System.from_equations(
+    ...     ["x", "y"], [f"mu*x - y - x*{r2} + x*{r2}**2/2", f"x + mu*y - y*{r2} + y*{r2}**2/2"],
+    ...     {"mu": 0}, name="stuart_landau")
+    >>> ic = nf.invariant_coefficients(sl, [0, 0], None, 1.0)
+    >>> round(ic.c1.real, 9), round(ic.c2.real, 9), round(ic.l1, 9), round(ic.l2, 9)
+    (-2.0, 2.0, -2.0, 2.0)
     """
     if order not in (1, 2) or isinstance(order, bool):
         raise OptionError(f"order must be 1 (c1, l1) or 2 (c1, c2, l1, l2), got {order!r}.")
