@@ -121,6 +121,23 @@ class NumericModel:
         Whether ``f`` accepts ``(n, m)`` arrays (default True).
     system : normalform.System, optional
         The SymPy model this was built from (set by :meth:`from_system`).
+
+    See Also
+    --------
+    numeric_lyapunov, multilinear_form : use it.
+
+    Examples
+    --------
+    ``f(x) = (x0^2, x0 x1)`` given by callables only:
+
+    >>> import numpy as np
+    >>> import normalform as nf
+    >>> quad = nf.NumericModel(lambda x, p: np.array([x[0]**2, x[0]*x[1]]),
+    ...                        lambda x, p: np.array([[2*x[0], 0], [x[1], x[0]]]), 2)
+    >>> quad
+    NumericModel(name='numeric_model', n=2, parameters={})
+    >>> quad.evaluate(np.array([2.0, 3.0]), quad.parameter_vector())
+    array([4., 6.])
     """
 
     f: Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -164,6 +181,16 @@ class NumericModel:
         Meant for small models (compiling is the bottleneck for large ones) and for checking
         the numeric path against the symbolic one.  Parameters without a default get NaN
         and must be passed to :func:`numeric_lyapunov`.
+
+        Parameters
+        ----------
+        system : System
+            The SymPy model.
+
+        Returns
+        -------
+        NumericModel
+            Compiled ``f`` and sparse Jacobian, with the model's parameter defaults.
         """
         from .kernels import system_kernels
 
@@ -190,7 +217,18 @@ class NumericModel:
 
     # ------------------------------------------------------------------ evaluation
     def parameter_vector(self, params: Mapping[str, float] | Sequence[float] | None = None) -> np.ndarray:
-        """Parameter values as a float vector: defaults, a mapping of overrides, or a full sequence."""
+        """Parameter values as a float vector: defaults, a mapping of overrides, or a full sequence.
+
+        Parameters
+        ----------
+        params : mapping name -> float, sequence of float, or None
+            Overrides of the defaults, or every value in order; None: the defaults.
+
+        Returns
+        -------
+        numpy.ndarray
+            The vector, in the order of :attr:`parameters`.
+        """
         names = list(self.parameters)
         if params is None or isinstance(params, Mapping):
             vals = dict(self.parameters)
@@ -211,7 +249,22 @@ class NumericModel:
         return vec
 
     def evaluate(self, x: np.ndarray, pvec: np.ndarray) -> np.ndarray:
-        """``f`` at ``x`` of shape ``(n,)`` or ``(n, m)``, shape-checked (columns one by one if not vectorised)."""
+        """``f`` at ``x`` of shape ``(n,)`` or ``(n, m)``, shape-checked.
+
+        Columns are evaluated one by one if ``f`` is not vectorised.
+
+        Parameters
+        ----------
+        x : numpy.ndarray, shape (n,) or (n, m)
+            State(s), real or complex.
+        pvec : numpy.ndarray
+            Parameter vector (:meth:`parameter_vector`).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``f(x)``, the shape of ``x``.
+        """
         x = np.asarray(x)
         if x.shape[0] != self.n:
             raise OptionError(f"x must have {self.n} rows, got shape {x.shape}.")
@@ -228,7 +281,20 @@ class NumericModel:
         return out
 
     def jacobian_at(self, x: np.ndarray, pvec: np.ndarray) -> sps.csc_matrix:
-        """The Jacobian at a real ``x`` as a real CSC matrix (shape-checked)."""
+        """The Jacobian at a real ``x`` as a real CSC matrix (shape-checked).
+
+        Parameters
+        ----------
+        x : numpy.ndarray, shape (n,)
+            A real state.
+        pvec : numpy.ndarray
+            Parameter vector (:meth:`parameter_vector`).
+
+        Returns
+        -------
+        scipy.sparse.csc_matrix
+            ``df/dx``, shape ``(n, n)``.
+        """
         J = self.jacobian(np.asarray(x, dtype=float), pvec)
         J = sps.csc_matrix(J) if not sps.issparse(J) else J.tocsc()
         if J.shape != (self.n, self.n):
@@ -264,6 +330,22 @@ class FormEvaluation:
         ``|f| / r^k`` of the coefficients): ``relative_error`` is relative to it, so a form
         that vanishes (``C = 0`` for a quadratic ``f``) has a relative error ~ eps, not 0/0.
     order, radius, points, evaluations : int, float, int, int
+        The form's order ``k``, the circle's radius and samples, and the number of ``f``
+        evaluations.
+
+    See Also
+    --------
+    multilinear_form : computes it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import normalform as nf
+    >>> quad = nf.NumericModel(lambda x, p: np.array([x[0]**2, x[0]*x[1]]),
+    ...                        lambda x, p: np.array([[2*x[0], 0], [x[1], x[0]]]), 2)
+    >>> fe = nf.multilinear_form(quad, [0, 0], [np.array([1.0, 0.0]), np.array([0.0, 1.0])])
+    >>> fe.order, np.round(fe.value.real, 12), fe.relative_error < 1e-12
+    (2, array([0., 1.]), True)
     """
 
     value: np.ndarray
@@ -278,6 +360,7 @@ class FormEvaluation:
 
     @property
     def relative_error(self) -> float:
+        """``error / size``, the error estimate relative to the natural size of the form."""
         return self.error / self.size if self.size > 0 else self.error
 
     @property
@@ -445,9 +528,44 @@ def multilinear_form(
     spectrally accurate for analytic ``f``.  The form is also evaluated at ``radius / 2``;
     ``error`` is the difference.
 
+    Parameters
+    ----------
+    model : NumericModel
+        The model.
+    x0 : sequence of float
+        The point ``x0``.
+    vectors : sequence of numpy.ndarray
+        ``v1, ..., vk`` (complex allowed).
+    params : mapping or sequence, optional
+        Parameter values (mapping: overrides of the defaults; sequence: all, in order).
+    radius : float, default 0.2
+        Radius of the circles, in units of ``scale``.
+    points : int, default 16
+        Samples per circle.
+    scale : float or sequence of float, optional
+        Size of each state's direction; default ``max(1, ||x0||_inf)``.
+
     Returns
     -------
     FormEvaluation
+        The value with its error estimate and round-off bound.
+
+    Raises
+    ------
+    OptionError
+        Invalid ``radius``, ``points`` or ``scale``, or ``x0`` of the wrong shape.
+
+    Examples
+    --------
+    ``B(u, v) = (2 u0 v0, u0 v1 + u1 v0)`` for ``f(x) = (x0^2, x0 x1)``, so ``B(e0, e1) = (0, 1)``:
+
+    >>> import numpy as np
+    >>> import normalform as nf
+    >>> quad = nf.NumericModel(lambda x, p: np.array([x[0]**2, x[0]*x[1]]),
+    ...                        lambda x, p: np.array([[2*x[0], 0], [x[1], x[0]]]), 2)
+    >>> fe = nf.multilinear_form(quad, [0, 0], [np.array([1.0, 0.0]), np.array([0.0, 1.0])])
+    >>> np.round(fe.value.real, 12)
+    array([0., 1.])
     """
     x0 = _point(model, x0)
     pvec = model.parameter_vector(params)
@@ -578,6 +696,25 @@ class NumericLyapunov:
         a vanishing ``c1`` is judged).
     timings : mapping str -> float
         Wall seconds: ``"eigenvectors"``, ``"forms"``, ``"solves"``, ``"total"``.
+    model : NumericModel
+        The model.
+    x0 : ndarray
+        The equilibrium at the Hopf point.
+
+    See Also
+    --------
+    numeric_lyapunov : computes it.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> r2 = "(x**2 + y**2)"
+    >>> sl = nf.System.from_equations(
+    ...     ["x", "y"], [f"mu*x - y - x*{r2} + x*{r2}**2/2", f"x + mu*y - y*{r2} + y*{r2}**2/2"],
+    ...     {"mu": 0}, name="stuart_landau")
+    >>> res = nf.numeric_lyapunov(nf.NumericModel.from_system(sl), [0, 0], omega=1.0)
+    >>> round(res.l1, 9), res.criticality
+    (-2.0, 'supercritical')
     """
 
     c1: complex
@@ -596,12 +733,14 @@ class NumericLyapunov:
 
     @property
     def convention(self) -> str:
+        """The convention the coefficients follow (:data:`normalform.CONVENTION`)."""
         return CONVENTION
 
     @property
     def criticality_info(self):
-        """The one criticality rule (:mod:`normalform.criticality`) on ``l1``: it vanishes when
-        ``|l1|`` is below ``DEFAULT_RTOL`` times the size of its terms
+        """The one criticality rule (:mod:`normalform.criticality`) applied to ``l1``.
+
+        ``l1`` vanishes when ``|l1|`` is below ``DEFAULT_RTOL`` times the size of its terms
         (``diagnostics["c1_terms_scale"] / omega``) or below the path's own uncertainty
         ``|c1(r) - c1(r/2)| / omega``.  This path computes ``l1`` only, so a vanishing ``l1`` is
         "degenerate" with the advice to compute ``l2`` elsewhere."""
@@ -616,12 +755,15 @@ class NumericLyapunov:
 
     @property
     def criticality(self) -> str:
-        """``"supercritical"``, ``"subcritical"`` or ``"degenerate"`` (l1 vanishes; see
-        :attr:`criticality_info`)."""
+        """``"supercritical"``, ``"subcritical"`` or ``"degenerate"``.
+
+        ``"degenerate"`` when l1 vanishes (see :attr:`criticality_info`).
+        """
         return self.criticality_info.verdict
 
     @property
     def degeneracy(self) -> dict | None:
+        """``{"vanishing": ["l1"], ...}`` when ``l1`` vanishes; None otherwise."""
         return self.criticality_info.degeneracy
 
     def __repr__(self) -> str:
@@ -692,6 +834,7 @@ def numeric_lyapunov(
     Returns
     -------
     NumericLyapunov
+        ``c1``, ``l1``, the eigenvectors, ``h20``, ``h11`` and the diagnostics.
 
     Raises
     ------
@@ -712,6 +855,24 @@ def numeric_lyapunov(
     -----
     IllConditionedWarning
         A condition estimate exceeds 1e10.
+
+    See Also
+    --------
+    invariant_coefficients : the same formulas with symbolic derivatives (and ``l2``).
+
+    Examples
+    --------
+    The Stuart-Landau oscillator with ``c3 = -1`` has ``l1 = 2 Re c3 = -2``:
+
+    >>> import normalform as nf
+    >>> r2 = "(x**2 + y**2)"
+    >>> sl = nf.System.from_equations(
+    ...     ["x", "y"], [f"mu*x - y - x*{r2} + x*{r2}**2/2", f"x + mu*y - y*{r2} + y*{r2}**2/2"],
+    ...     {"mu": 0}, name="stuart_landau")
+    >>> model = nf.NumericModel.from_system(sl)
+    >>> res = nf.numeric_lyapunov(model, [0, 0])  # n <= 8: the pair nearest the axis
+    >>> round(res.l1, 9), round(res.omega, 9)
+    (-2.0, 1.0)
 
     Notes
     -----
