@@ -45,11 +45,28 @@ class Orbit:
     value : float
         Parameter value.
     period : float
+        The period.
     mesh : ndarray (NTST + 1,)
         Mesh on the unit interval.
     ncol : int
+        Collocation points per mesh interval.
     nodes : ndarray (n, NTST NCOL + 1)
         Values at the collocation nodes; ``x(t) = nodes`` evaluated at ``t / period``.
+
+    Examples
+    --------
+    The van der Pol cycle ``x ~ 2 sqrt(mu) cos t`` at ``mu = 0.04``:
+
+    >>> import normalform as nf
+    >>> from normalform.continuation import continue_from_hopf
+    >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+    ...                                 parameters={"mu": 0}, name="vdp",
+    ...                                 hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> branch = continue_from_hopf(vdp, to=0.04)
+    >>> orbit = branch.orbits[-1]
+    >>> x = orbit([0.0, orbit.period / 2])[0]
+    >>> round(float(abs(x[0] - x[1])) / 2, 2)
+    0.4
     """
 
     value: float
@@ -83,10 +100,26 @@ class SpecialPoint:
     index : int
         Position of the point in the branch arrays.
     value, period : float
-    amplitude : dict state -> half peak-to-peak amplitude
+        Parameter value and period at the point.
+    amplitude : dict state -> float
+        Half peak-to-peak amplitude of every state.
     multipliers : ndarray complex
+        Floquet multipliers at the point.
     test_value : float
         Value of the test function at the located point (zero up to the locator tolerance).
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> from normalform.continuation import continue_from_hopf
+    >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+    ...                                 parameters={"mu": 0}, name="vdp",
+    ...                                 hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> branch = continue_from_hopf(vdp, to=0.04)
+    >>> [(s.kind, round(s.value, 6)) for s in branch.special_points]
+    [('HB', 0.0), ('EP', 0.04)]
+    >>> branch.special_points[-1].description
+    'end point (an end of the parameter window reached, bracket left, or run stopped)'
     """
 
     kind: str
@@ -99,9 +132,17 @@ class SpecialPoint:
 
     @property
     def description(self) -> str:
+        """What the kind means, in words (:data:`SPECIAL_KINDS`)."""
         return SPECIAL_KINDS[self.kind]
 
     def to_dict(self) -> dict:
+        """JSON-ready dict of the point.
+
+        Returns
+        -------
+        dict
+            Kind, index, value, period, amplitudes, multipliers, test value, description.
+        """
         return {
             "kind": self.kind,
             "index": self.index,
@@ -164,6 +205,29 @@ class Branch:
         doubling).
     parent : SpecialPoint or None
         For a switched branch, the special point of the parent branch it starts at.
+    system : System
+        The model.
+
+    See Also
+    --------
+    continue_from_hopf : computes it.
+
+    Examples
+    --------
+    The van der Pol oscillator ``x'' - (mu - x^2) x' + x = 0``: amplitude ``2 sqrt(mu)``,
+    period ``2 pi (1 + mu^2 / 16 + O(mu^3))``, stable:
+
+    >>> import normalform as nf
+    >>> from normalform.continuation import continue_from_hopf
+    >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+    ...                                 parameters={"mu": 0}, name="vdp",
+    ...                                 hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> branch = continue_from_hopf(vdp, to=0.04)
+    >>> branch.status, round(float(branch.values[-1]), 9)
+    ('complete', 0.04)
+    >>> round(float(branch.amplitude("x")[-1]), 4), round(float(branch.periods[-1]), 4), bool(branch.stable[-1])
+    (0.4, 6.2838, True)
+    >>> fig = branch.plot("x")
     """
 
     parameter: str
@@ -192,6 +256,23 @@ class Branch:
         return int(self.values.size)
 
     def state_index(self, state: str | int) -> int:
+        """Index of a state given by name or index.
+
+        Parameters
+        ----------
+        state : str or int
+            The state.
+
+        Returns
+        -------
+        int
+            Its index.
+
+        Raises
+        ------
+        StateError
+            No such state.
+        """
         if isinstance(state, (int, np.integer)):
             return int(state)
         try:
@@ -200,7 +281,25 @@ class Branch:
             raise StateError(f"{state!r} is not a state; states are {list(self.state_names)}.") from None
 
     def amplitude(self, state: str | int, kind: str = "half_peak_to_peak") -> np.ndarray:
-        """Amplitude of one state along the branch: ``"half_peak_to_peak"`` or ``"harmonic"``."""
+        """Amplitude of one state along the branch.
+
+        Parameters
+        ----------
+        state : str or int
+            The state.
+        kind : {"half_peak_to_peak", "harmonic"}
+            Half peak-to-peak (default) or first-harmonic amplitude.
+
+        Returns
+        -------
+        numpy.ndarray
+            One value per point.
+
+        Raises
+        ------
+        OptionError
+            Unknown ``kind``.
+        """
         j = self.state_index(state)
         if kind in ("half_peak_to_peak", "peak"):
             return self.amplitudes[:, j]
@@ -209,6 +308,18 @@ class Branch:
         raise OptionError(f"kind must be 'half_peak_to_peak' or 'harmonic', got {kind!r}.")
 
     def special(self, kind: str) -> tuple[SpecialPoint, ...]:
+        """The special points of one kind.
+
+        Parameters
+        ----------
+        kind : str
+            ``"HB"``, ``"LP"``, ``"PD"``, ``"NS"``, ``"UZ"`` or ``"EP"``.
+
+        Returns
+        -------
+        tuple of SpecialPoint
+            The points, in branch order.
+        """
         return tuple(s for s in self.special_points if s.kind == kind)
 
     @property
@@ -229,7 +340,13 @@ class Branch:
 
     # ------------------------------------------------------------------ export
     def rows(self) -> list[dict]:
-        """One dict per point (the CSV rows)."""
+        """One dict per point (the CSV rows).
+
+        Returns
+        -------
+        list of dict
+            Parameter, period, amplitudes, stability, label.
+        """
         labels = {s.index: s.kind for s in self.special_points}
         out = []
         for k in range(len(self)):
@@ -255,7 +372,18 @@ class Branch:
         return float(np.abs(rest).max()) if rest.size else 0.0
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write one row per point (parameter, period, amplitudes, stability, label)."""
+        """Write one row per point (parameter, period, amplitudes, stability, label).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The CSV file.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written.
+        """
         path = Path(path)
         rows = self.rows()
         with path.open("w", newline="") as fh:
@@ -265,7 +393,13 @@ class Branch:
         return path
 
     def to_dict(self) -> dict:
-        """JSON-ready document: settings, points, multipliers, special points."""
+        """JSON-ready document: settings, points, multipliers, special points.
+
+        Returns
+        -------
+        dict
+            The document.
+        """
         return {
             "kind": "periodic_orbit_branch",
             "parameter": self.parameter,
@@ -285,6 +419,20 @@ class Branch:
         }
 
     def to_json(self, path: str | Path | None = None, indent: int = 1) -> str:
+        """The :meth:`to_dict` document as JSON text, optionally written to ``path``.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path, optional
+            File to write.
+        indent : int, default 1
+            JSON indentation.
+
+        Returns
+        -------
+        str
+            The JSON text.
+        """
         text = json.dumps(self.to_dict(), indent=indent)
         if path is not None:
             Path(path).write_text(text)
@@ -300,6 +448,30 @@ class Branch:
         a prediction (e.g. the normal-form amplitude): a callable ``values -> amplitudes`` or a
         pair ``(values, amplitudes)`` (dotted).  ``scale`` multiplies amplitudes (e.g. 1000 for
         mm).  Returns the matplotlib Figure (never shown).
+
+        Parameters
+        ----------
+        state : str or int, optional
+            The state; default the first.
+        kind : {"half_peak_to_peak", "harmonic"}
+            Which amplitude.
+        ax : matplotlib Axes, optional
+            Draw into it instead of a new figure.
+        predictor : callable or (values, amplitudes), optional
+            A prediction to overlay.
+        scale : float, default 1.0
+            Factor on the amplitudes.
+        label : str, optional
+            Legend label of the branch.
+        color : matplotlib color, optional
+            Line color.
+        annotate : bool, default True
+            Label the special points.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure.
         """
         import matplotlib
 
