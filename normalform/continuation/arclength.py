@@ -110,6 +110,17 @@ class ContinuationSettings:
     locate_tol : tolerance of the special-point locator (on the test function, relative)
     solver : ``"condensed"`` (condensation of parameters), ``"sparse"`` (SuperLU on the
         full system) or ``"auto"`` (condensed up to :data:`CONDENSED_MAX_STATES` states)
+
+    See Also
+    --------
+    continue_from_hopf : takes ``settings=`` (keyword options override single fields).
+
+    Examples
+    --------
+    >>> from normalform.continuation import ContinuationSettings
+    >>> s = ContinuationSettings(ntst=20, max_steps=100)
+    >>> s.ntst, s.ncol, s.max_steps
+    (20, 4, 100)
     """
 
     ntst: int = 40
@@ -166,10 +177,32 @@ def parameter_window(start: float, to: float | None = None, window: Sequence[flo
     ``to`` gives ``[min(start, to), max(start, to)]``; ``window`` is taken as given and must
     contain ``start``.  Neither: ``None`` (no window).
 
+    Parameters
+    ----------
+    start : float
+        The parameter value the branch starts at (the Hopf value).
+    to : float, optional
+        The other end of the window.
+    window : (float, float), optional
+        The window itself.
+    name : str, default "parameter"
+        Name used in error messages.
+
+    Returns
+    -------
+    (float, float) or None
+        ``(lo, hi)``, or None when neither ``to`` nor ``window`` is given.
+
     Raises
     ------
     OptionError
         Both are given, ``to`` equals ``start``, or ``start`` is outside ``window``.
+
+    Examples
+    --------
+    >>> from normalform.continuation import parameter_window
+    >>> parameter_window(2.0, to=1.5), parameter_window(2.0, window=(1, 3)), parameter_window(2.0)
+    ((1.5, 2.0), (1.0, 3.0), None)
     """
     if to is not None and window is not None:
         raise OptionError("give a target (to) or a window, not both: the target is one end of the window "
@@ -201,6 +234,26 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
     equilibrium there must have a complex pair with ``|Re lambda| <= rel_tol |lambda|``, then
     refined by Newton), or ``None`` (the first Hopf point in ``bracket`` or the model's).
 
+    Parameters
+    ----------
+    system : System
+        The model.
+    hopf : HopfPoint, float or None
+        The start (see above).
+    parameter : str, optional
+        The bifurcation parameter; default the model's ``hopf.parameter``.
+    bracket : (float, float), optional
+        Where to search when ``hopf`` is None.
+    parameter_values : mapping, optional
+        Values of the other parameters.
+    rel_tol : float, default 1e-3
+        How close to the axis a given parameter value's pair must be.
+
+    Returns
+    -------
+    HopfPoint
+        The checked (and refined) Hopf point.
+
     Raises
     ------
     NotAHopfPointError
@@ -208,6 +261,20 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
         imaginary axis.
     DefectivePairError
         The point is a defective (non-semi-simple) imaginary pair.
+
+    Examples
+    --------
+    A parameter value near the van der Pol Hopf point ``mu = 0`` is refined by Newton:
+
+    >>> import normalform as nf
+    >>> from normalform.continuation import continue_from_hopf
+    >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+    ...                                 parameters={"mu": 0}, name="vdp",
+    ...                                 hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> from normalform.continuation import resolve_hopf
+    >>> hp = resolve_hopf(vdp, 1e-4)
+    >>> abs(hp.value) < 1e-12, round(hp.omega, 9)
+    (True, 1.0)
     """
     k = system_kernels(system)
     if hopf is None:
@@ -926,6 +993,8 @@ def continue_from_hopf(
         point).  Use ``window`` for a normal stop.
     parameter_values : mapping, optional
         Values of the other parameters.
+    hopf_bracket : (lo, hi), optional
+        Where to locate the Hopf point when ``hopf`` is None (default: the model's).
     initial_guess : callable or tuple, optional
         Predictor for the first orbit, e.g. the normal-form LCO predictor: a callable
         ``g(tau) -> (X, period, value)`` with ``tau`` the node times in ``[0, 1]`` and
@@ -937,9 +1006,12 @@ def continue_from_hopf(
         length ``ds``).
     values : sequence of float
         Parameter values at which to locate and label orbits (``UZ``); inside the window.
-    settings : ContinuationSettings, optional; keyword ``options`` override its fields.
+    settings : ContinuationSettings, optional
+        Numerical settings (default ``ContinuationSettings()``).
     progress : bool or callable
         ``True`` prints one line per accepted point to stderr; a callable receives a dict.
+    **options
+        Fields of :class:`ContinuationSettings` overriding ``settings`` (e.g. ``ntst=20``).
 
     Returns
     -------
@@ -960,11 +1032,24 @@ def continue_from_hopf(
     BranchLeftBracketError
         The branch left ``bracket``.
 
+    See Also
+    --------
+    NormalForm.lco : the normal-form prediction the branch checks.
+    continue_from_period_doubling : switch at a period doubling.
+
     Examples
     --------
-    >>> rig = load_model("models/flutter_rig.py")
-    >>> b = continue_from_hopf(rig, to=14.0)   # down to the fold at 14.68, back up to U_f
-    >>> b.folds[0].value                        # 14.68215...
+    The van der Pol oscillator ``x'' - (mu - x^2) x' + x = 0``: amplitude ``2 sqrt(mu)``,
+    period ``2 pi (1 + mu^2 / 16 + O(mu^3))``:
+
+    >>> import normalform as nf
+    >>> from normalform.continuation import continue_from_hopf
+    >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+    ...                                 parameters={"mu": 0}, name="vdp",
+    ...                                 hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> branch = continue_from_hopf(vdp, to=0.04)
+    >>> print(f"{branch.values[-1]:.6f} {branch.amplitude('x')[-1]:.4f} {branch.periods[-1]:.4f}")
+    0.040000 0.4000 6.2838
     """
     settings = _settings(settings, options)
     if parameter is None and isinstance(hopf, HopfPoint):
