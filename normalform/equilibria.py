@@ -150,6 +150,17 @@ class EquilibriumSettings:
         ARPACK relative tolerance (sparse only).
     stability_tol : float
         An eigenvalue counts as unstable when ``Re lambda > stability_tol * max(1, |lambda|_max)``.
+
+    See Also
+    --------
+    continue_equilibria : takes ``settings=`` (or its fields as keywords).
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> s = nf.EquilibriumSettings(max_steps=200)
+    >>> s.max_steps, s.newton_tol
+    (200, 1e-11)
     """
 
     ds: float | None = None
@@ -686,20 +697,40 @@ class SpecialEquilibrium:
         ``"LP"``, ``"H"``, ``"BT"``, ``"ZH"``, ``"BP"`` or ``"EP"``.
     index : int
         The point lies between branch points ``index`` and ``index + 1`` (at ``index`` for EP).
-    parameter, value : the continuation parameter and its value at the point
-    state : ndarray (n,) the equilibrium
-    eigenvalues : ndarray of the Jacobian there (all for a System; those near the shifts otherwise)
-    omega : float or None (Hopf-type points)
+    parameter, value : str, float
+        The continuation parameter and its value at the point.
+    state : ndarray (n,)
+        The equilibrium.
+    eigenvalues : ndarray
+        Of the Jacobian there (all for a System; those near the shifts otherwise).
+    omega : float or None
+        The frequency at Hopf-type points.
     residual : float
         Max-norm of the defining system at the located point (``nan`` if not located).
     test_functions : mapping name -> float
         ``psi_BT`` (``w.v / (|w||v|)``), ``psi_ZH`` (relative distance of the other eigenvalue from
         the axis or from zero), ``transversality`` (``w.f_p / (|w||f_p|)`` at a fold; zero at a
         branch point), ``newton_iterations``.
-    parameter_values : mapping of every parameter value at the point
+    parameter_values : mapping
+        Every parameter value at the point.
     hopf : HopfPoint or None
         For a Hopf-type point of a System, the refined :class:`~normalform.linear.HopfPoint`.
     note : str
+        A remark from the locator (empty if none).
+
+    Examples
+    --------
+    The Brusselator's Hopf point ``B = 1 + A^2 = 2``, ``omega = A = 1`` (``A = 1``):
+
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2}, name="brusselator")
+    >>> br = nf.continue_equilibria(bru, "B", (1, 3), guess=[1, 2])
+    >>> h = br.hopf_points[0]
+    >>> h.type, round(h.value, 9), round(h.omega, 9), h.equilibrium
+    ('H', 2.0, 1.0, array([1., 2.]))
+    >>> h.description
+    'Hopf point: a complex pair crosses the imaginary axis'
     """
 
     type: str
@@ -721,13 +752,29 @@ class SpecialEquilibrium:
 
     @property
     def description(self) -> str:
+        """What the type means, in words (:data:`SPECIAL_TYPES`)."""
         return SPECIAL_TYPES[self.type]
 
     @property
     def equilibrium(self) -> np.ndarray:
+        """The equilibrium (same as :attr:`state`)."""
         return self.state
 
     def to_dict(self, state_names: Sequence[str] | None = None, include_state: bool = True) -> dict:
+        """JSON-ready dict of the point.
+
+        Parameters
+        ----------
+        state_names : sequence of str, optional
+            Names for the state entries (default ``x0, x1, ...``).
+        include_state : bool, default True
+            Include the equilibrium.
+
+        Returns
+        -------
+        dict
+            Type, index, value, omega, residual, state, eigenvalues, test functions.
+        """
         d = {"type": self.type, "index": int(self.index), self.parameter: float(self.value),
              "value": float(self.value)}
         if self.omega is not None:
@@ -777,8 +824,29 @@ class EquilibriumBranch:
     status : mapping ``{"backward": ..., "forward": ...}`` with ``"window_end"``, ``"lost"``,
         ``"max_steps"`` or ``"closed"``
     warnings : tuple of str
-    eigenvalue_note : str how the eigenvalues were computed
-    diagnostics : mapping (newton iterations and residual per point, step sizes, factorisations, time)
+        Folds, lost equilibria and the like, in words.
+    eigenvalue_note : str
+        How the eigenvalues were computed.
+    diagnostics : mapping
+        Newton iterations and residual per point, step sizes, factorisations, time.
+    labels : tuple of str
+        Label of every point (``""`` for plain points).
+
+    See Also
+    --------
+    continue_equilibria : computes it.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2}, name="brusselator")
+    >>> br = nf.continue_equilibria(bru, "B", (1, 3), guess=[1, 2])
+    >>> dict(br.status), [round(v, 9) for v in br.interval]
+    ({'backward': 'window_end', 'forward': 'window_end'}, [1.0, 3.0])
+    >>> [(s.type, round(s.value, 9)) for s in br.hopf_points]
+    [('H', 2.0)]
+    >>> fig = br.plot("y")
     """
 
     model: str
@@ -806,14 +874,27 @@ class EquilibriumBranch:
     # ------------------------------------------------------------------ access
     @property
     def n(self) -> int:
+        """Number of states."""
         return len(self.state_names)
 
     def of_type(self, *types: str) -> list[SpecialEquilibrium]:
-        """The special points of the given types, in branch order."""
+        """The special points of the given types, in branch order.
+
+        Parameters
+        ----------
+        *types : str
+            ``"LP"``, ``"H"``, ``"BT"``, ``"ZH"``, ``"BP"``, ``"EP"``.
+
+        Returns
+        -------
+        list of SpecialEquilibrium
+            The points.
+        """
         return [s for s in self.special_points if s.type in types]
 
     @property
     def folds(self) -> list[SpecialEquilibrium]:
+        """Folds (LP and BT points), in branch order."""
         return self.of_type("LP", "BT")
 
     @property
@@ -822,7 +903,18 @@ class EquilibriumBranch:
         return self.of_type("H", "ZH")
 
     def state(self, name: str | int) -> np.ndarray:
-        """One state along the branch."""
+        """One state along the branch.
+
+        Parameters
+        ----------
+        name : str or int
+            The state.
+
+        Returns
+        -------
+        numpy.ndarray
+            Its value at every point.
+        """
         return self.states[:, self._state_index(name)]
 
     def _state_index(self, name) -> int:
@@ -838,11 +930,23 @@ class EquilibriumBranch:
 
     @property
     def max_real_part(self) -> np.ndarray:
+        """The largest real part of the eigenvalues at every point."""
         return np.nanmax(self.eigenvalues.real, axis=1)
 
     # ------------------------------------------------------------------ export
     def rows(self, include_states: bool | None = None) -> list[dict]:
-        """One dict per point and per special point (inserted in branch order), for CSV."""
+        """One dict per point and per special point (inserted in branch order), for CSV.
+
+        Parameters
+        ----------
+        include_states : bool, optional
+            Include the states (default: when ``n <= 50``).
+
+        Returns
+        -------
+        list of dict
+            The rows.
+        """
         inc = self.n <= 50 if include_states is None else include_states
         rows = []
         sp_by_index: dict[int, list] = {}
@@ -870,7 +974,20 @@ class EquilibriumBranch:
         return r
 
     def to_csv(self, path: str | Path | None = None, include_states: bool | None = None) -> str:
-        """CSV of :meth:`rows` (written to ``path`` if given); returns the text."""
+        """CSV of :meth:`rows` (written to ``path`` if given); returns the text.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path, optional
+            File to write.
+        include_states : bool, optional
+            As :meth:`rows`.
+
+        Returns
+        -------
+        str
+            The CSV text.
+        """
         rows = self.rows(include_states)
         buf = io.StringIO()
         w = csv.DictWriter(buf, fieldnames=list(rows[0].keys()), lineterminator="\n")
@@ -882,7 +999,18 @@ class EquilibriumBranch:
         return text
 
     def to_dict(self, include_states: bool | None = None) -> dict:
-        """JSON-ready dict: points, special points, interval, status, warnings (stable keys)."""
+        """JSON-ready dict: points, special points, interval, status, warnings (stable keys).
+
+        Parameters
+        ----------
+        include_states : bool, optional
+            As :meth:`rows`.
+
+        Returns
+        -------
+        dict
+            The document.
+        """
         inc = self.n <= 50 if include_states is None else include_states
         pts = []
         for i in range(len(self)):
@@ -912,6 +1040,20 @@ class EquilibriumBranch:
         }
 
     def to_json(self, path: str | Path | None = None, include_states: bool | None = None) -> str:
+        """The :meth:`to_dict` document as JSON text, optionally written to ``path``.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path, optional
+            File to write.
+        include_states : bool, optional
+            As :meth:`rows`.
+
+        Returns
+        -------
+        str
+            The JSON text.
+        """
         text = json.dumps(self.to_dict(include_states), indent=1)
         if path is not None:
             Path(path).write_text(text + "\n")
@@ -919,9 +1061,22 @@ class EquilibriumBranch:
 
     # ------------------------------------------------------------------ plot
     def plot(self, state: str | int | None = None, ax=None):
-        """Bifurcation diagram: ``state`` (default the first, or the RMS norm for n > 50) against the
-        parameter; stable parts solid, unstable dashed; special points marked and labelled.
-        Returns the matplotlib Figure (never calls ``show``)."""
+        """Bifurcation diagram: ``state`` against the parameter.
+
+        Stable parts solid, unstable dashed; special points marked and labelled.
+
+        Parameters
+        ----------
+        state : str or int, optional
+            The state (default the first, or the RMS norm for n > 50).
+        ax : matplotlib Axes, optional
+            Draw into it instead of a new figure.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure (``show`` is never called).
+        """
         from .plotting import _pyplot
 
         plt = _pyplot()
@@ -1243,18 +1398,25 @@ def continue_equilibria(
     Parameters
     ----------
     model : System or NumericModel
-    parameter : str, optional (default the System's ``[hopf]`` parameter)
-    window : (lo, hi), optional (default the System's ``[hopf]`` bracket)
+        The model.
+    parameter : str, optional
+        The continuation parameter (default the System's ``[hopf]`` parameter).
+    window : (lo, hi), optional
+        The parameter window (default the System's ``[hopf]`` bracket).
     start : float, optional
         Where to start (clipped into the window).
     guess : mapping or array, optional
         Equilibrium guess at ``start`` (default the model's ``hopf.equilibrium`` or the origin).
     parameter_values : mapping, optional
         Other parameter values (and the start value of ``parameter``, if ``start`` is not given).
-    settings : EquilibriumSettings, optional; ``**options`` are its fields, as a shortcut.
-    progress : True (one line per point on stderr) or a callable.
-    locate : bool
-        Locate the special points by Newton (default); otherwise only detect them.
+    settings : EquilibriumSettings, optional
+        Numerical settings (default ``EquilibriumSettings()``).
+    progress : bool or callable, optional
+        True: one line per point on stderr; a callable receives a line of text.
+    locate : bool, default True
+        Locate the special points by Newton; otherwise only detect them.
+    **options
+        Fields of :class:`EquilibriumSettings`, as a shortcut (e.g. ``max_steps=200``).
 
     Returns
     -------
