@@ -364,7 +364,7 @@ def eigenvalue_loci(
     ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
     ...     name="brusselator", hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
     >>> loci = nf.eigenvalue_loci(bru, "B", [1.5, 2.0, 2.5], guess=[1, 2])
-    >>> [round(float(ev[0].real), 6) for ev in loci.eigenvalues]
+    >>> [round(float(ev[0].real), 6) + 0.0 for ev in loci.eigenvalues]
     [-0.25, 0.0, 0.25]
     """
     parameter = _resolve_parameter(system, parameter)

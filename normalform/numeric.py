@@ -344,7 +344,7 @@ class FormEvaluation:
     >>> quad = nf.NumericModel(lambda x, p: np.array([x[0]**2, x[0]*x[1]]),
     ...                        lambda x, p: np.array([[2*x[0], 0], [x[1], x[0]]]), 2)
     >>> fe = nf.multilinear_form(quad, [0, 0], [np.array([1.0, 0.0]), np.array([0.0, 1.0])])
-    >>> fe.order, np.round(fe.value.real, 12), fe.relative_error < 1e-12
+    >>> fe.order, np.round(fe.value.real, 12) + 0.0, fe.relative_error < 1e-12
     (2, array([0., 1.]), True)
     """
 
@@ -564,7 +564,7 @@ def multilinear_form(
     >>> quad = nf.NumericModel(lambda x, p: np.array([x[0]**2, x[0]*x[1]]),
     ...                        lambda x, p: np.array([[2*x[0], 0], [x[1], x[0]]]), 2)
     >>> fe = nf.multilinear_form(quad, [0, 0], [np.array([1.0, 0.0]), np.array([0.0, 1.0])])
-    >>> np.round(fe.value.real, 12)
+    >>> np.round(fe.value.real, 12) + 0.0
     array([0., 1.])
     """
     x0 = _point(model, x0)

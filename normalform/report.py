@@ -20,17 +20,53 @@ __all__ = ["Report", "build_report", "render", "render_markdown_hopf", "tex_code
 
 @dataclass(frozen=True)
 class Report:
-    """A model's coefficient report; ``document`` is the JSON document."""
+    """A model's coefficient report; ``document`` is the JSON document.
+
+    Attributes
+    ----------
+    document : mapping
+        The report document (see :func:`build_report` for its keys).
+
+    See Also
+    --------
+    build_report : assembles it.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> planar = nf.System.from_equations(
+    ...     ["x", "y"], ["mu*x - y + x*y**2", "x + mu*y + y**3"], {"mu": 0},
+    ...     name="planar", hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> report = nf.build_report(planar)
+    >>> report.document["lyapunov"]["l1"]["value"], report.document["criticality"]
+    (1.0, 'subcritical')
+    >>> print(report.to_markdown().splitlines()[0])
+    # normalform report: planar
+    """
 
     document: Mapping[str, Any]
 
     def to_json(self, indent: int = 2) -> str:
+        """The document as JSON text.
+
+        Parameters
+        ----------
+        indent : int, default 2
+            JSON indentation.
+
+        Returns
+        -------
+        str
+            The JSON text.
+        """
         return json.dumps(self.document, indent=indent)
 
     def to_markdown(self) -> str:
+        """The report as Markdown text."""
         return render(self.document, "md")
 
     def to_latex(self) -> str:
+        """The report as a LaTeX document."""
         return render(self.document, "tex")
 
     def _repr_markdown_(self) -> str:
@@ -53,8 +89,50 @@ def build_report(
 
     Keys: ``model``, ``convention``, ``parameters`` (values used), ``hopf`` (the first Hopf
     point: ``parameter, value, omega, equilibrium, eigenvalues, transversality``, plus
-    ``kind`` and diagnostics), ``hopf_points`` when there are several, and whatever the
-    registered sections add (``options`` are passed to them).
+    ``kind`` and diagnostics), ``hopf_points`` when there are several, and the entries of
+    :meth:`NormalForm.to_dict` (``lyapunov``, ``criticality``, ``normal_form``, ``lco``,
+    ``checks``, ...), or of the simplest normal form with ``normal_form="simplest"``.
+
+    Parameters
+    ----------
+    system : System
+        The model.
+    parameter : str, optional
+        The bifurcation parameter; default the model's ``hopf.parameter``.
+    bracket : (float, float), optional
+        Where to look for Hopf points; default the model's ``hopf.bracket``.
+    parameter_values : mapping, optional
+        Parameter values overriding the model's defaults.
+    samples : int, default 201
+        As :func:`hopf_points`.
+    **options
+        ``order`` (default 3; 0 for the Hopf point only), ``symbolic`` (parameters kept as
+        symbols) and ``normal_form`` (``"classical"``, the default, or ``"simplest"``).
+
+    Returns
+    -------
+    Report
+        The document, with its renderers.
+
+    Raises
+    ------
+    OptionError
+        ``normal_form`` is neither ``"classical"`` nor ``"simplest"``.
+    OptionTypeError
+        An unknown option.
+    HopfNotFoundError, ParameterError, ModelError
+        As :func:`hopf_points`.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> planar = nf.System.from_equations(
+    ...     ["x", "y"], ["mu*x - y + x*y**2", "x + mu*y + y**3"], {"mu": 0},
+    ...     name="planar", hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> report = nf.build_report(planar)
+    >>> doc = report.document
+    >>> round(doc["hopf"]["value"], 9) + 0.0, round(doc["hopf"]["omega"], 9), doc["lyapunov"]["l1"]
+    (0.0, 1.0, {'expr': '1', 'value': 1.0})
     """
     if parameter_values:
         system = system.with_defaults(**parameter_values)

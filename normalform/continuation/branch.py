@@ -116,7 +116,7 @@ class SpecialPoint:
     ...                                 parameters={"mu": 0}, name="vdp",
     ...                                 hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
     >>> branch = continue_from_hopf(vdp, to=0.04)
-    >>> [(s.kind, round(s.value, 6)) for s in branch.special_points]
+    >>> [(s.kind, round(s.value, 6) + 0.0) for s in branch.special_points]
     [('HB', 0.0), ('EP', 0.04)]
     >>> branch.special_points[-1].description
     'end point (an end of the parameter window reached, bracket left, or run stopped)'
