@@ -65,21 +65,52 @@ __all__ = [
 class CBCSettings:
     """Controller, measurement and waiting settings of a simulated CBC experiment.
 
+    The controller is the PD law of paper 001 (3.12) with the phase-locked target (3.29)
+    (module docstring).
+
     Attributes
     ----------
-    kp, kd : PD gains (N/m and N s/m for ``input="force"``)
-    dt : integration step = control period (s)
-    frequency_interval : the response frequency (and mean) is re-estimated every this many s
-    settle : minimum waiting time after an ``A_hat`` step (s)
-    window : measurement window (s); steady state when two consecutive windows give
-        amplitudes within ``steady_tol`` (relative)
-    steady_tol : relative tolerance of the steady-state test
-    max_wait : give up waiting after this long (the measurement is flagged not converged)
-    noise : standard deviation of white measurement noise on ``z_j`` (units of ``z_j``)
-    velocity_noise : on ``z_j'`` (default ``noise * omega``)
-    quantisation, velocity_quantisation : sensor resolution (0: none)
-    force_limit : actuator saturation ``|u| <= force_limit``
-    seed : random seed of the noise
+    kp, kd : float
+        PD gains (N/m and N s/m for ``input="force"``); default 0 and 60.
+    dt : float
+        Integration step = control period (s), default 2e-3.
+    frequency_interval : float
+        The response frequency (and mean) is re-estimated every this many s.
+    settle : float
+        Minimum waiting time after an ``A_hat`` step (s).
+    window : float
+        Measurement window (s); steady state when two consecutive windows give amplitudes
+        within ``steady_tol`` (relative).
+    steady_tol : float
+        Relative tolerance of the steady-state test.
+    max_wait : float
+        Give up waiting after this long (the measurement is flagged not converged).
+    noise : float
+        Standard deviation of white measurement noise on ``z_j`` (units of ``z_j``).
+    velocity_noise : float or None
+        The same on ``z_j'`` (default ``noise * omega``).
+    quantisation, velocity_quantisation : float
+        Sensor resolution (0: none).
+    force_limit : float
+        Actuator saturation ``|u| <= force_limit`` (default: none).
+    seed : int
+        Random seed of the noise.
+
+    Raises
+    ------
+    OptionError
+        ``dt`` or ``window`` not positive, or ``frequency_interval < dt``.
+
+    Examples
+    --------
+    >>> from normalform.cbc import CBCSettings
+    >>> s = CBCSettings(kd=2.0, dt=0.02)
+    >>> s.kp, s.kd, s.settle
+    (0.0, 2.0, 6.0)
+    >>> CBCSettings(dt=0.0)
+    Traceback (most recent call last):
+    ...
+    normalform.errors.OptionError: dt, window must be > 0 and frequency_interval >= dt.
     """
 
     kp: float = 0.0
@@ -108,11 +139,38 @@ class Simulation:
 
     Attributes
     ----------
-    t : (nt,) time
-    z, z_meas, target, u : (nt, N) true and measured coordinate, target, control
-    feedback : (nt, N) ``K_p (z_j - m) + K_d z_j'`` from the measurements (``u = (A_hat/A_inst - 1) feedback``)
-    omega : (nt, N) the controller's frequency estimate
-    x_end : (n, N) final state; controller : final controller state (to continue)
+    t : ndarray (nt,)
+        Time.
+    z, z_meas, target, u : ndarray (nt, N)
+        True and measured coordinate, target, control.
+    omega : ndarray (nt, N)
+        The controller's frequency estimate.
+    feedback : ndarray (nt, N)
+        ``K_p (z_j - m) + K_d z_j'`` from the measurements (``u = (A_hat/A_inst - 1) feedback``).
+    x_end : ndarray (n, N)
+        Final state.
+    controller : object
+        Final controller state (pass it to :meth:`CBCRig.simulate` to continue).
+    wall_time : float
+        Seconds the run took.
+
+    Examples
+    --------
+    A forced oscillator whose cycles are exact circles: ``x'' + x = g(r^2) x'`` with
+    ``g = mu + r^2 - r^4`` and ``r^2 = x^2 + x'^2`` has cycles ``r^2 = (1 +- sqrt(1 + 4 mu)) / 2``;
+    at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
+    both of frequency 1 rad/s.
+
+    >>> import normalform as nf
+    >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
+    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
+    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
+    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> rig = CBCRig(osc, "x", parameter="mu")
+    >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
+    >>> sim = rig.simulate([-0.1875], [0.5], rig.mode_state(-0.1875, 0.5)[:, None], 1.0, settings)
+    >>> sim.t.shape, sim.z.shape, sim.x_end.shape
+    ((50,), (50, 1), (2, 1))
     """
 
     t: np.ndarray = field(repr=False)
@@ -151,13 +209,53 @@ class _Controller:
 class CBCRig:
     """A model with a PD controller on one coordinate: the simulated CBC experiment.
 
+    The closed loop is ``z' = G(z, U) + b u`` with the PD law of paper 001 (3.12) and the
+    phase-locked target (3.29) (module docstring).
+
     Parameters
     ----------
-    system : System (e.g. the flutter rig)
-    coordinate : controlled/measured coordinate (``z_j``); ``velocity`` its derivative state
-    input : "force" (mechanical models) or "acceleration" ((3.12))
-    parameter : the experiment's parameter (default: the model's Hopf parameter), e.g. ``U``
-    parameter_values : other parameter values
+    system : System
+        The model (e.g. the flutter rig).
+    coordinate : str, default "h"
+        Controlled and measured coordinate ``z_j``.
+    velocity : str, optional
+        Its derivative state (default: found from the model).
+    input : {"force", "acceleration"}
+        A force on a mechanical coordinate (default) or the acceleration of (3.12).
+    parameter : str, optional
+        The experiment's parameter (default: the model's Hopf parameter), e.g. ``U``.
+    parameter_values : mapping, optional
+        Other parameter values.
+
+    Raises
+    ------
+    ModelError
+        The input vector depends on the experiment parameter, or the coordinate is not
+        controllable this way.
+
+    See Also
+    --------
+    cbc_sweep : the Figure 1 scheme on the rig.
+
+    Examples
+    --------
+    A forced oscillator whose cycles are exact circles: ``x'' + x = g(r^2) x'`` with
+    ``g = mu + r^2 - r^4`` and ``r^2 = x^2 + x'^2`` has cycles ``r^2 = (1 +- sqrt(1 + 4 mu)) / 2``;
+    at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
+    both of frequency 1 rad/s.
+
+    >>> import normalform as nf
+    >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
+    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
+    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
+    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> rig = CBCRig(osc, "x", parameter="mu")
+    >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
+    >>> rig
+    CBCRig(circles, PD on x (force), parameter mu, b = [0. 1.])
+    >>> x0, q, lam = rig.linear(-0.1875)  # lambda = mu/2 + i sqrt(1 - mu^2/4)
+    >>> round(lam.real, 6), round(lam.imag, 6)
+    (-0.09375, 0.995596)
     """
 
     def __init__(self, system: System, coordinate: str = "h", velocity: str | None = None, *,
@@ -184,7 +282,23 @@ class CBCRig:
                 f"b = {np.round(self.b, 6)})")
 
     def linear(self, value: float):
-        """Equilibrium, the least damped oscillatory mode shape (``z_j`` component 1) and its eigenvalue."""
+        """Equilibrium, the least damped oscillatory mode shape (``z_j`` component 1) and its eigenvalue.
+
+        Parameters
+        ----------
+        value : float
+            Value of the experiment parameter.
+
+        Returns
+        -------
+        tuple
+            ``(x0, q, lambda)``: ndarray (n,), complex ndarray (n,), complex.
+
+        Raises
+        ------
+        ModelError
+            No oscillatory mode, or the mode does not move the coordinate.
+        """
         key = float(value)
         if key not in self._eq_cache:
             pv = self.pvec.copy()
@@ -203,7 +317,20 @@ class CBCRig:
         return self._eq_cache[key]
 
     def mode_state(self, value: float, amplitude: float) -> np.ndarray:
-        """A state on the linear mode with ``z_j - x0_j = amplitude`` at phase 0."""
+        """A state on the linear mode with ``z_j - x0_j = amplitude`` at phase 0.
+
+        Parameters
+        ----------
+        value : float
+            Value of the experiment parameter.
+        amplitude : float
+            Displacement of the coordinate from the equilibrium.
+
+        Returns
+        -------
+        numpy.ndarray
+            The state, shape (n,).
+        """
         x0, q, _ = self.linear(value)
         return x0 + amplitude * q.real
 
@@ -219,9 +346,33 @@ class CBCRig:
                  rng: np.random.Generator | None = None) -> Simulation:
         """Run N experiments (columns) for ``duration`` seconds.
 
-        ``values``, ``A_hat``: (N,) parameter values and target amplitudes; ``x0``: (n, N);
-        ``control``: True, False, or a switch-off time (control on while ``t < control``).
         Pass ``controller`` (and ``t0``) from a previous :class:`Simulation` to continue.
+
+        Parameters
+        ----------
+        values : array_like (N,)
+            Parameter values.
+        A_hat : array_like (N,) or float
+            Target amplitudes.
+        x0 : array_like (n, N)
+            Initial states.
+        duration : float
+            Seconds to simulate.
+        settings : CBCSettings
+            Controller and sensor settings.
+        controller : object, optional
+            Controller state from a previous run.
+        t0 : float, default 0
+            Start time.
+        control : bool or float, default True
+            True, False, or a switch-off time (control on while ``t < control``).
+        rng : numpy.random.Generator, optional
+            Noise generator (default from ``settings.seed``).
+
+        Returns
+        -------
+        Simulation
+            The time series.
         """
         tic = time.perf_counter()
         values = np.atleast_1d(np.asarray(values, dtype=float))
@@ -337,14 +488,44 @@ class XiMeasurement:
 
     Attributes
     ----------
-    values, A_hat, A : (N,) parameter, target amplitude and measured first-harmonic amplitude
-    xi : ``A_hat - A``
-    frequency : (N,) response frequency (rad/s, the controller's estimate)
-    amplitude_pp : (N,) half peak-to-peak of the true coordinate over the last window
-    control_rms : (N,) rms control over the last window
-    relative_effort : (N,) ``rms(u) / rms(K_p (z_j - m) + K_d z_j')`` (0 when noninvasive)
-    converged : (N,) steady-state test passed; waited : (N,) seconds simulated
-    x_end : (n, N) final states
+    values, A_hat, A : ndarray (N,)
+        Parameter, target amplitude and measured first-harmonic amplitude.
+    xi : ndarray (N,)
+        ``A_hat - A``.
+    frequency : ndarray (N,)
+        Response frequency (rad/s, the controller's estimate).
+    amplitude_pp : ndarray (N,)
+        Half peak-to-peak of the true coordinate over the last window.
+    control_rms : ndarray (N,)
+        Rms control over the last window.
+    relative_effort : ndarray (N,)
+        ``rms(u) / rms(K_p (z_j - m) + K_d z_j')`` (0 when noninvasive).
+    converged : ndarray (N,) of bool
+        Steady-state test passed.
+    waited : ndarray (N,)
+        Seconds simulated.
+    x_end : ndarray (n, N)
+        Final states.
+    last : Simulation or None
+        The last window's time series (with ``keep_last=True``).
+
+    Examples
+    --------
+    A forced oscillator whose cycles are exact circles: ``x'' + x = g(r^2) x'`` with
+    ``g = mu + r^2 - r^4`` and ``r^2 = x^2 + x'^2`` has cycles ``r^2 = (1 +- sqrt(1 + 4 mu)) / 2``;
+    at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
+    both of frequency 1 rad/s.
+
+    >>> import normalform as nf
+    >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
+    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
+    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
+    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> rig = CBCRig(osc, "x", parameter="mu")
+    >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
+    >>> m = measure_xi(rig, [-0.1875] * 3, [0.3, 0.5, 0.7], settings)
+    >>> [round(float(a), 2) for a in m.A], [bool(x > 0) for x in m.xi], bool(m.converged.all())
+    ([0.28, 0.5, 0.72], [True, True, False], True)
     """
 
     values: np.ndarray
@@ -363,7 +544,53 @@ class XiMeasurement:
 
 def measure_xi(rig: CBCRig, values, A_hat, settings: CBCSettings, x0=None, *, seed: int | None = None,
                keep_last: bool = False) -> XiMeasurement:
-    """Set the targets, wait for steady state, measure ``Xi`` (one batch of experiments)."""
+    """Set the targets, wait for steady state, measure ``Xi`` (one batch of experiments).
+
+    One pass of the Figure 1 scheme of paper 001: each column holds ``A_hat`` until two
+    consecutive windows agree, then ``Xi = A_hat - A`` with ``A`` the first-harmonic
+    amplitude (least squares at the estimated frequency).
+
+    Parameters
+    ----------
+    rig : CBCRig
+        The experiment.
+    values : array_like (N,)
+        Parameter values.
+    A_hat : array_like (N,) or float
+        Target amplitudes.
+    settings : CBCSettings
+        Controller, measurement and waiting settings.
+    x0 : array_like (n, N), optional
+        Initial states (default: the linear mode at amplitude ``A_hat``).
+    seed : int, optional
+        Noise seed (default ``settings.seed``).
+    keep_last : bool, default False
+        Keep the last window's :class:`Simulation`.
+
+    Returns
+    -------
+    XiMeasurement
+        The steady-state measurements.
+
+    Examples
+    --------
+    A forced oscillator whose cycles are exact circles: ``x'' + x = g(r^2) x'`` with
+    ``g = mu + r^2 - r^4`` and ``r^2 = x^2 + x'^2`` has cycles ``r^2 = (1 +- sqrt(1 + 4 mu)) / 2``;
+    at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
+    both of frequency 1 rad/s.
+    ``Xi`` is positive below the unstable cycle's amplitude and negative above it:
+
+    >>> import normalform as nf
+    >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
+    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
+    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
+    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> rig = CBCRig(osc, "x", parameter="mu")
+    >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
+    >>> m = measure_xi(rig, [-0.1875] * 3, [0.3, 0.5, 0.7], settings)
+    >>> [round(float(a), 2) for a in m.A]
+    [0.28, 0.5, 0.72]
+    """
     values = np.atleast_1d(np.asarray(values, dtype=float))
     A_hat = np.broadcast_to(np.asarray(A_hat, dtype=float), values.shape).copy()
     N = values.size
@@ -411,17 +638,47 @@ class NoninvasivePoint:
 
     Attributes
     ----------
-    value : parameter (wind speed)
-    A_hat, A, xi : target amplitude, response amplitude, final control error
-    frequency : rad/s; frequency_hz
-    amplitude_pp : half peak-to-peak of the true coordinate
-    control_rms, relative_effort : control effort at the point (should be ~0)
-    kind : "unstable" (Xi decreasing through 0: open-loop unstable LCO) or "stable"
-    iterations : root-finder evaluations after bracketing; converged : ``|Xi| < delta``
-    state : (n,) final state (a point on the LCO)
-    A_hat_zero : the zero of Xi by linear interpolation between the last point and the bracket
-        end of opposite sign (unmodified Xi values); the LCO amplitude estimate, less
-        sensitive to ``delta`` where ``Xi`` is flat (close to the Hopf point)
+    value : float
+        Parameter value (e.g. the wind speed).
+    A_hat, A, xi : float
+        Target amplitude, response amplitude, final control error.
+    frequency : float
+        Response frequency, rad/s (:attr:`frequency_hz` in Hz).
+    amplitude_pp : float
+        Half peak-to-peak of the true coordinate.
+    control_rms, relative_effort : float
+        Control effort at the point (should be ~0).
+    kind : {"unstable", "stable"}
+        "unstable" (Xi decreasing through 0: open-loop unstable LCO) or "stable".
+    iterations : int
+        Root-finder evaluations after bracketing.
+    converged : bool
+        ``|Xi| < delta``.
+    state : ndarray (n,)
+        Final state (a point on the LCO).
+    A_hat_zero : float
+        The zero of Xi by linear interpolation between the last point and the bracket end
+        of opposite sign (unmodified Xi values); the LCO amplitude estimate, less sensitive
+        to ``delta`` where ``Xi`` is flat (close to the Hopf point).
+
+    Examples
+    --------
+    A forced oscillator whose cycles are exact circles: ``x'' + x = g(r^2) x'`` with
+    ``g = mu + r^2 - r^4`` and ``r^2 = x^2 + x'^2`` has cycles ``r^2 = (1 +- sqrt(1 + 4 mu)) / 2``;
+    at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
+    both of frequency 1 rad/s.
+
+    >>> import normalform as nf
+    >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
+    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
+    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
+    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> rig = CBCRig(osc, "x", parameter="mu")
+    >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
+    >>> sweep, = cbc_sweep(rig, [-0.1875], [0.4, 0.6], settings, delta=1e-4)
+    >>> point = sweep.point("unstable")
+    >>> point.kind, round(point.A, 3), round(point.frequency, 3), point.relative_effort < 1e-3
+    ('unstable', 0.5, 1.0, True)
     """
 
     value: float
@@ -440,6 +697,7 @@ class NoninvasivePoint:
 
     @property
     def frequency_hz(self) -> float:
+        """The response frequency in Hz."""
         return self.frequency / (2 * np.pi)
 
 
@@ -449,10 +707,37 @@ class CBCSweep:
 
     Attributes
     ----------
-    value : parameter
-    grid : XiMeasurement of the ``A_hat`` steps (columns of this value only)
-    points : tuple of NoninvasivePoint (increasing ``A_hat``)
-    delta : zero tolerance; settings : CBCSettings
+    value : float
+        The parameter value.
+    grid_A_hat, grid_A, grid_xi, grid_frequency : ndarray
+        The ``A_hat`` steps and their measured amplitude, ``Xi`` and frequency.
+    points : tuple of NoninvasivePoint
+        The zeros of ``Xi`` (increasing ``A_hat``).
+    delta : float
+        Zero tolerance.
+    settings : CBCSettings
+        The settings used.
+    wall_time : float
+        Seconds the sweep took.
+
+    Examples
+    --------
+    A forced oscillator whose cycles are exact circles: ``x'' + x = g(r^2) x'`` with
+    ``g = mu + r^2 - r^4`` and ``r^2 = x^2 + x'^2`` has cycles ``r^2 = (1 +- sqrt(1 + 4 mu)) / 2``;
+    at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
+    both of frequency 1 rad/s.
+
+    >>> import normalform as nf
+    >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
+    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
+    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
+    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> rig = CBCRig(osc, "x", parameter="mu")
+    >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
+    >>> sweep, = cbc_sweep(rig, [-0.1875], [0.4, 0.6], settings, delta=1e-4)
+    >>> point = sweep.point("unstable")
+    >>> len(sweep.points), point.kind, round(point.A, 3)
+    (1, 'unstable', 0.5)
     """
 
     value: float
@@ -466,6 +751,23 @@ class CBCSweep:
     wall_time: float = 0.0
 
     def point(self, kind: str) -> NoninvasivePoint:
+        """The first noninvasive point of a kind.
+
+        Parameters
+        ----------
+        kind : {"unstable", "stable"}
+            Which kind.
+
+        Returns
+        -------
+        NoninvasivePoint
+            The point of lowest ``A_hat``.
+
+        Raises
+        ------
+        ConvergenceError
+            There is none (widen the ``A_hat`` grid).
+        """
         pts = [p for p in self.points if p.kind == kind]
         if not pts:
             raise ConvergenceError(f"no {kind} noninvasive point found at {self.value:g}; widen the A_hat grid.")
@@ -481,19 +783,54 @@ def cbc_sweep(rig: CBCRig, values, A_hat_grid: Sequence[float], settings: CBCSet
               max_iter: int = 12, progress: bool | Callable[[dict], None] = False) -> tuple[CBCSweep, ...]:
     """The Figure 1 scheme at each parameter value (all run as one vectorised batch).
 
+    Paper 001, Sec. 3(c) and Figure 1: step ``A_hat`` over the grid, measure
+    ``Xi(A_hat) = A_hat - A`` at steady state, and refine every sign change by the Illinois
+    iteration until ``|Xi| < delta``: a zero of ``Xi`` is a noninvasive (open-loop) LCO.
+
     Parameters
     ----------
     rig : CBCRig
-    values : parameter values (wind speeds)
-    A_hat_grid : target amplitudes stepped over (the steps ``Delta`` of Figure 1)
+        The experiment.
+    values : sequence of float
+        Parameter values (e.g. wind speeds).
+    A_hat_grid : sequence of float
+        Target amplitudes stepped over (the steps ``Delta`` of Figure 1), increasing.
     settings : CBCSettings
-    delta : zero tolerance on ``|Xi|`` (units of the coordinate)
-    max_iter : Illinois iterations per root at most
-    progress : True to print, or a callable receiving a dict per stage
+        Controller, measurement and waiting settings.
+    delta : float
+        Zero tolerance on ``|Xi|`` (units of the coordinate).
+    max_iter : int, default 12
+        Illinois iterations per root at most.
+    progress : bool or callable, default False
+        True to print, or a callable receiving a dict per stage.
 
     Returns
     -------
-    tuple of CBCSweep, one per value
+    tuple of CBCSweep
+        One per value.
+
+    Raises
+    ------
+    OptionError
+        The grid is not increasing or has fewer than two points.
+
+    Examples
+    --------
+    A forced oscillator whose cycles are exact circles: ``x'' + x = g(r^2) x'`` with
+    ``g = mu + r^2 - r^4`` and ``r^2 = x^2 + x'^2`` has cycles ``r^2 = (1 +- sqrt(1 + 4 mu)) / 2``;
+    at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
+    both of frequency 1 rad/s.
+
+    >>> import normalform as nf
+    >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
+    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
+    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
+    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> rig = CBCRig(osc, "x", parameter="mu")
+    >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
+    >>> sweep, = cbc_sweep(rig, [-0.1875], [0.4, 0.6], settings, delta=1e-4)
+    >>> [(p.kind, round(p.A, 3), round(p.frequency, 3)) for p in sweep.points]
+    [('unstable', 0.5, 1.0)]
     """
     tic = time.perf_counter()
     report = progress if callable(progress) else (
@@ -581,12 +918,42 @@ class ControlOffResult:
 
     Attributes
     ----------
-    t, z, u : time series (coordinate and control)
-    t_off : switch-off time
-    envelope_t, envelope : per-cycle half peak-to-peak amplitude after switch-off
-    growth_rate : fitted exponential rate of ``|envelope - A0|`` (1/s) while it is small
-    final_amplitude : amplitude over the last cycles
-    outcome : "stays" (final within ``tol`` of A0), "decays" or "grows"
+    t, z, u : ndarray
+        Time series (coordinate and control).
+    t_off : float
+        Switch-off time.
+    A0 : float
+        Amplitude of the noninvasive point started from.
+    envelope_t, envelope : ndarray
+        Per-cycle half peak-to-peak amplitude after switch-off.
+    growth_rate : float
+        Fitted exponential rate of ``|envelope - A0|`` (1/s) while it is small.
+    final_amplitude : float
+        Amplitude over the last cycles.
+    outcome : {"stays", "decays", "grows"}
+        "stays" when the final amplitude is within ``tol`` of A0.
+
+    Examples
+    --------
+    A forced oscillator whose cycles are exact circles: ``x'' + x = g(r^2) x'`` with
+    ``g = mu + r^2 - r^4`` and ``r^2 = x^2 + x'^2`` has cycles ``r^2 = (1 +- sqrt(1 + 4 mu)) / 2``;
+    at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
+    both of frequency 1 rad/s.
+    Averaging gives ``(r^2)' = r^2 g(r^2)``: the unstable cycle repels at the rate
+    ``r^2 g'(r^2) = 1/8``, towards the stable equilibrium inside it:
+
+    >>> import normalform as nf
+    >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
+    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
+    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
+    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> rig = CBCRig(osc, "x", parameter="mu")
+    >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
+    >>> sweep, = cbc_sweep(rig, [-0.1875], [0.4, 0.6], settings, delta=1e-4)
+    >>> point = sweep.point("unstable")
+    >>> off = switch_off(rig, point, settings, duration=40.0)
+    >>> off.outcome, abs(off.growth_rate - 0.125) < 0.01
+    ('decays', True)
     """
 
     t: np.ndarray = field(repr=False)
@@ -603,7 +970,50 @@ class ControlOffResult:
 
 def switch_off(rig: CBCRig, point: NoninvasivePoint, settings: CBCSettings, *, t_off: float = 3.0,
                duration: float = 30.0, tol: float = 0.05) -> ControlOffResult:
-    """Start on a noninvasive point with the control on, switch it off at ``t_off`` (Fig. 5)."""
+    """Start on a noninvasive point with the control on, switch it off at ``t_off`` (Fig. 5).
+
+    Paper 001, Sec. 4 and Figure 5: an open-loop unstable LCO drifts away once the control
+    is off; a stable one stays.
+
+    Parameters
+    ----------
+    rig : CBCRig
+        The experiment.
+    point : NoninvasivePoint
+        Where to start.
+    settings : CBCSettings
+        Controller settings.
+    t_off : float, default 3.0
+        Switch-off time (s).
+    duration : float, default 30.0
+        Total simulated time (s).
+    tol : float, default 0.05
+        Relative amplitude change that still counts as "stays".
+
+    Returns
+    -------
+    ControlOffResult
+        Time series, envelope, growth rate and outcome.
+
+    Examples
+    --------
+    A forced oscillator whose cycles are exact circles: ``x'' + x = g(r^2) x'`` with
+    ``g = mu + r^2 - r^4`` and ``r^2 = x^2 + x'^2`` has cycles ``r^2 = (1 +- sqrt(1 + 4 mu)) / 2``;
+    at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
+    both of frequency 1 rad/s.
+
+    >>> import normalform as nf
+    >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
+    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
+    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
+    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> rig = CBCRig(osc, "x", parameter="mu")
+    >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
+    >>> sweep, = cbc_sweep(rig, [-0.1875], [0.4, 0.6], settings, delta=1e-4)
+    >>> point = sweep.point("unstable")
+    >>> switch_off(rig, point, settings, duration=40.0).outcome
+    'decays'
+    """
     sim = rig.simulate([point.value], [point.A_hat], point.state[:, None], duration, settings, control=t_off)
     t, z = sim.t, sim.z[:, 0]
     x0 = rig.linear(point.value)[0][rig.j]
