@@ -75,13 +75,31 @@ class ForcedHopfSymbolic:
 
     Attributes
     ----------
-    symbols : dict name -> Symbol (a1, b1, a2, b2, w, eps, R, x, y)
-    rhs : (Re v', Im v') for ``v = x + i y``
-    jacobian : 2x2 sympy Matrix of ``rhs`` in ``(x, y)``
-    P : sympy Expr, the amplitude polynomial (corrected (3.26)), from ``|(3.25)|^2``
-    trace, det : trace and determinant of the Jacobian at ``|v| = R`` (independent of the phase)
-    paper_P : the printed (3.26), kept to show the difference
-    checks : dict of expressions that simplify to zero (``det - P'(R)/(2R)``, phase independence)
+    symbols : dict name -> Symbol
+        ``a1, b1, a2, b2, w, eps, R, x, y``.
+    rhs : tuple of sympy.Expr
+        ``(Re v', Im v')`` for ``v = x + i y``.
+    jacobian : sympy.Matrix
+        The 2x2 Jacobian of ``rhs`` in ``(x, y)``.
+    P : sympy.Expr
+        The amplitude polynomial (corrected (3.26)), from ``|(3.25)|^2``.
+    trace, det : sympy.Expr
+        Trace and determinant of the Jacobian at ``|v| = R`` (independent of the phase).
+    paper_P : sympy.Expr
+        The printed (3.26), kept to show the difference.
+    checks : dict of sympy.Expr
+        Expressions that simplify to zero (``det - P'(R)/(2R)``, phase independence).
+
+    Examples
+    --------
+    The printed (3.26) lacks the factor ``a2`` in the ``R^4`` term and has ``b1 + w`` for
+    ``b1 - w``:
+
+    >>> import sympy as sp
+    >>> from normalform.cbc import forced_hopf_symbolic
+    >>> fh = forced_hopf_symbolic()
+    >>> sp.factor(fh.P - fh.paper_P)
+    -2*R**2*(-R**2*a1*a2 + R**2*a1 + 2*b1*w)
     """
 
     symbols: Mapping[str, sp.Symbol]
@@ -104,6 +122,25 @@ def forced_hopf_symbolic() -> ForcedHopfSymbolic:
     ``P`` is the squared modulus of (3.25), ``((a1 + a2 R^2) + i (b1 - w + b2 R^2)) v = -eps``;
     the Jacobian is that of (3.24) written in real coordinates ``v = x + i y``, evaluated
     on ``x = R cos(theta), y = R sin(theta)`` (the result does not depend on ``theta``).
+    The result is cached (the derivation takes a few seconds).
+
+    Returns
+    -------
+    ForcedHopfSymbolic
+        ``P``, ``tr J``, ``det J``, the printed ``P`` and the zero checks.
+
+    See Also
+    --------
+    ForcedHopf : the numeric closed forms.
+
+    Examples
+    --------
+    >>> from normalform.cbc import forced_hopf_symbolic
+    >>> fh = forced_hopf_symbolic()
+    >>> fh.trace
+    4*R**2*a2 + 2*a1
+    >>> dict(fh.checks)
+    {'det - dP/dR / (2R)': 0, 'd tr / d theta': 0, 'd det / d theta': 0}
     """
     a1, b1, a2, b2, w = sp.symbols("a1 b1 a2 b2 w", real=True)
     eps, R = sp.symbols("eps R", positive=True)
@@ -137,14 +174,32 @@ class PhaseLockedSolution:
 
     Attributes
     ----------
-    R : float, amplitude ``|v|``
-    v : complex, the solution in the rotating frame (its argument is the phase lag of the
-        response behind the forcing)
-    w, eps : forcing frequency and amplitude
-    trace, det : of the 2x2 Jacobian
-    stable : ``trace < 0 and det > 0``
-    kind : "stable", "saddle" (det < 0: middle branch of the response curve) or
-        "unstable focus/node" (det > 0, trace > 0: torus side)
+    R : float
+        Amplitude ``|v|``.
+    v : complex
+        The solution in the rotating frame (its argument is the phase lag of the response
+        behind the forcing).
+    w, eps : float
+        Forcing frequency and amplitude.
+    trace, det : float
+        Of the 2x2 Jacobian.
+    stable : bool
+        ``trace < 0 and det > 0``.
+    kind : str
+        "stable", "saddle" (det < 0: middle branch of the response curve) or
+        "unstable focus/node" (det > 0, trace > 0: torus side).
+
+    Examples
+    --------
+    At the Hopf point of a supercritical oscillator (``a1 = 0``, ``b1 = 1``, ``a2 = -1``,
+    ``b2 = 0``) forced at resonance (``w = 1``), ``P(R) = R^6 - eps^2``: one phase-locked
+    solution ``R = eps^(1/3)``, stable (``tr J = -4 R^2``, ``det J = 3 R^4``):
+
+    >>> from normalform.cbc import ForcedHopf
+    >>> F = ForcedHopf(a1=0.0, b1=1.0, a2=-1.0, b2=0.0)
+    >>> sol, = F.phase_locked(1.0, 0.008)
+    >>> round(sol.R, 9), sol.kind
+    (0.2, 'stable')
     """
 
     R: float
@@ -163,6 +218,31 @@ class ForcedHopf:
 
     ``w' = (a1 + i b1) w + (a2 + i b2) |w|^2 w + eps e^{i w_f t}``; coefficients from
     ``lambda = a1 + i b1`` and ``c1 = a2 + i b2`` of :data:`normalform.CONVENTION`.
+    Phase-locked amplitudes are the zeros of the corrected (3.26) (module docstring).
+
+    Attributes
+    ----------
+    a1, b1 : float
+        Real and imaginary parts of ``lambda``.
+    a2, b2 : float
+        Real and imaginary parts of ``c1``.
+
+    See Also
+    --------
+    forced_hopf_symbolic : the derivation of the closed forms.
+
+    Examples
+    --------
+    At the Hopf point of a supercritical oscillator (``a1 = 0``, ``b1 = 1``, ``a2 = -1``,
+    ``b2 = 0``) forced at resonance (``w = 1``), ``P(R) = R^6 - eps^2``: one phase-locked
+    solution ``R = eps^(1/3)``, stable (``tr J = -4 R^2``, ``det J = 3 R^4``):
+
+    >>> from normalform.cbc import ForcedHopf
+    >>> F = ForcedHopf(a1=0.0, b1=1.0, a2=-1.0, b2=0.0)
+    >>> [(round(s.R, 9), s.stable) for s in F.phase_locked(1.0, 0.008)]
+    [(0.2, True)]
+    >>> round(float(F.trace(0.2)), 9), round(float(F.det(0.2, 1.0)), 9)
+    (-0.16, 0.0048)
     """
 
     a1: float
@@ -172,16 +252,59 @@ class ForcedHopf:
 
     # closed forms (checked against forced_hopf_symbolic in the tests)
     def P(self, R, w, eps):
-        """The amplitude polynomial (corrected (3.26)); zeros are phase-locked amplitudes."""
+        """The amplitude polynomial (corrected (3.26)); zeros are phase-locked amplitudes.
+
+        Parameters
+        ----------
+        R : float or array_like
+            Amplitude(s).
+        w : float
+            Forcing frequency.
+        eps : float
+            Forcing amplitude.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``P(R)``.
+        """
         R = np.asarray(R, dtype=float)
         d = self.b1 - w
         return ((self.a2**2 + self.b2**2) * R**6 + 2 * (self.a1 * self.a2 + self.b2 * d) * R**4
                 + (self.a1**2 + d**2) * R**2 - eps**2)
 
     def trace(self, R, w=None):
+        """``tr J = 2 (a1 + 2 a2 R^2)`` at amplitude ``R`` (independent of ``w``).
+
+        Parameters
+        ----------
+        R : float or array_like
+            Amplitude(s).
+        w : float, optional
+            Forcing frequency (unused; for symmetry with :meth:`det`).
+
+        Returns
+        -------
+        numpy.ndarray
+            The trace.
+        """
         return 2.0 * (self.a1 + 2.0 * self.a2 * np.asarray(R, dtype=float) ** 2)
 
     def det(self, R, w):
+        """``det J = P'(R) / (2 R)`` at amplitude ``R`` and forcing frequency ``w``.
+
+        Parameters
+        ----------
+        R : float or array_like
+            Amplitude(s).
+        w : float
+            Forcing frequency.
+
+        Returns
+        -------
+        numpy.ndarray
+            The determinant.
+        """
         R2 = np.asarray(R, dtype=float) ** 2
         d = self.b1 - w
         return 3 * (self.a2**2 + self.b2**2) * R2**2 + 4 * (self.a1 * self.a2 + self.b2 * d) * R2 + self.a1**2 + d**2
@@ -190,6 +313,23 @@ class ForcedHopf:
         """All phase-locked solutions at forcing frequency ``w`` and amplitude ``eps > 0``.
 
         The cubic in ``s = R^2`` is solved by :func:`numpy.roots`; ``v`` follows from (3.25).
+
+        Parameters
+        ----------
+        w : float
+            Forcing frequency.
+        eps : float
+            Forcing amplitude, > 0.
+
+        Returns
+        -------
+        tuple of PhaseLockedSolution
+            By increasing ``R``.
+
+        Raises
+        ------
+        OptionError
+            ``eps <= 0``.
         """
         if eps <= 0:
             raise OptionError(f"eps must be > 0 (the forcing amplitude), got {eps}.")
@@ -215,19 +355,64 @@ class ForcedHopf:
         return tuple(sorted(out, key=lambda p: p.R))
 
     def rhs(self, t, u, w, eps):
-        """Right-hand side of (3.19) for ``u`` as (Re, Im) (non-rotating frame), for simulation."""
+        """Right-hand side of (3.19) for ``u`` as (Re, Im) (non-rotating frame), for simulation.
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        u : sequence of float
+            ``(Re w, Im w)``.
+        w : float
+            Forcing frequency.
+        eps : float
+            Forcing amplitude.
+
+        Returns
+        -------
+        list of float
+            ``(Re w', Im w')``.
+        """
         z = u[0] + 1j * u[1]
         dz = (self.a1 + 1j * self.b1) * z + (self.a2 + 1j * self.b2) * abs(z) ** 2 * z + eps * np.exp(1j * w * t)
         return [dz.real, dz.imag]
 
     def family(self, eps: float, w_values: Sequence[float]) -> "PhaseLockedFamily":
-        """``S_A`` of Definition 3.2: the stable phase-locked ``(R, w)`` at fixed ``eps``."""
+        """``S_A`` of Definition 3.2: the stable phase-locked ``(R, w)`` at fixed ``eps``.
+
+        Parameters
+        ----------
+        eps : float
+            Forcing amplitude.
+        w_values : sequence of float
+            Forcing frequencies sampled.
+
+        Returns
+        -------
+        PhaseLockedFamily
+            The stable solutions.
+        """
         pts = [(p.R, p.w) for w in w_values for p in self.phase_locked(float(w), eps) if p.stable]
         arr = np.array(pts, dtype=float).reshape(-1, 2)
         return PhaseLockedFamily(eps=float(eps), R=arr[:, 0], w=arr[:, 1])
 
     def constant_frequency(self, eps_values: Sequence[float], w_values: Sequence[float], tol: float) -> "ConstantFrequencyTest":
-        """Definition 3.3: the spread ``varpi`` of ``W_A`` for every ``eps`` is below ``tol``."""
+        """Definition 3.3: the spread ``varpi`` of ``W_A`` for every ``eps`` is below ``tol``.
+
+        Parameters
+        ----------
+        eps_values : sequence of float
+            Forcing amplitudes.
+        w_values : sequence of float
+            Forcing frequencies sampled.
+        tol : float
+            Largest allowed spread.
+
+        Returns
+        -------
+        ConstantFrequencyTest
+            The families, their spreads and the verdict.
+        """
         fams = tuple(self.family(e, w_values) for e in eps_values)
         spreads = np.array([f.spread for f in fams])
         return ConstantFrequencyTest(families=fams, spreads=spreads, tol=float(tol),
@@ -236,7 +421,25 @@ class ForcedHopf:
 
 @dataclass(frozen=True)
 class PhaseLockedFamily:
-    """Stable phase-locked solutions at one forcing amplitude (Def. 3.2), sampled over ``w``."""
+    """Stable phase-locked solutions at one forcing amplitude (Def. 3.2), sampled over ``w``.
+
+    Attributes
+    ----------
+    eps : float
+        The forcing amplitude.
+    R, w : ndarray
+        Amplitude and forcing frequency of every stable solution.
+
+    Examples
+    --------
+    >>> from normalform.cbc import ForcedHopf
+    >>> F = ForcedHopf(a1=0.0, b1=1.0, a2=-1.0, b2=0.0)
+    >>> fam = F.family(0.008, [0.9, 1.0, 1.1])
+    >>> fam
+    PhaseLockedFamily(eps=0.008, 3 stable points, frequency spread 0.2)
+    >>> round(float(fam.R.max()), 9)  # R = eps^(1/3) at resonance
+    0.2
+    """
 
     eps: float
     R: np.ndarray = field(repr=False)
@@ -253,7 +456,26 @@ class PhaseLockedFamily:
 
 @dataclass(frozen=True)
 class ConstantFrequencyTest:
-    """Result of the constant-frequency test (Def. 3.3)."""
+    """Result of the constant-frequency test (Def. 3.3).
+
+    Attributes
+    ----------
+    families : tuple of PhaseLockedFamily
+        One per forcing amplitude.
+    spreads : ndarray
+        The frequency spread of each family.
+    tol : float
+        The tolerance.
+    passed : bool
+        Every spread is at most ``tol``.
+
+    Examples
+    --------
+    >>> from normalform.cbc import ForcedHopf
+    >>> F = ForcedHopf(a1=0.0, b1=1.0, a2=-1.0, b2=0.0)
+    >>> F.constant_frequency([0.004, 0.008], [0.9, 1.0, 1.1], tol=0.5).passed
+    True
+    """
 
     families: tuple = field(repr=False)
     spreads: np.ndarray
@@ -316,6 +538,41 @@ def controlled_system(system: System, coordinate: str = "h", velocity: str | Non
 
     The gains are new parameters (default 0), so the Hopf point of ``system`` is a Hopf
     point of the result in each of ``U``, ``K_p``, ``K_d`` (the unfolding (3.14)).
+
+    Parameters
+    ----------
+    system : System
+        The uncontrolled model.
+    coordinate : str, default "h"
+        The controlled coordinate ``z_j``.
+    velocity : str, optional
+        Its derivative state (default: found from the model).
+    input : {"force", "acceleration"}
+        How the control enters (see :func:`control_input_vector`).
+    gains : (str, str), default ("K_p", "K_d")
+        Names of the new gain parameters.
+
+    Returns
+    -------
+    System
+        The controlled system, named ``<name>+PD(<coordinate>)``.
+
+    Raises
+    ------
+    ModelError
+        A gain name is already a parameter or state, or the coordinate has no velocity.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> from normalform.cbc import controlled_system
+    >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+    ...                                 parameters={"mu": 0}, name="vdp")
+    >>> ctrl = controlled_system(vdp, "x")
+    >>> ctrl
+    System('vdp+PD(x)', states=['x', 'x_dot'], parameters={'mu': '0', 'K_p': '0', 'K_d': '0'})
+    >>> ctrl.rhs[1]
+    -K_d*x_dot - K_p*x + mu*x_dot - x**2*x_dot - x
     """
     j, jv, vel = _velocity_row(system, coordinate, velocity, input)
     for g in gains:
@@ -342,15 +599,34 @@ class StabilizabilityResult:
 
     Attributes
     ----------
-    mu, kp, kd : unfolding parameter offset and gains
-    R2 : float, ``R^2`` of the uncontrolled LCO in normal-form coordinates (``<q,q> = 1``)
-    delta : complex, ``Delta = lambda_Kp K_p + lambda_Kd K_d`` (shift of the critical eigenvalue)
-    floquet_exponent : ``2 a2 R^2`` (the LCO's nontrivial Floquet exponent, > 0 if unstable)
-    phase_locked_margin : ``Re Delta + 2 a2 R^2`` (< 0: the phase-locked CBC (3.29) holds the LCO)
-    fixed_trace, fixed_det : Lemma 3.2 (corrected) for a fixed periodic target, with
+    mu, kp, kd : float
+        Unfolding parameter offset and gains.
+    R2 : float
+        ``R^2`` of the uncontrolled LCO in normal-form coordinates (``<q,q> = 1``).
+    delta : complex
+        ``Delta = lambda_Kp K_p + lambda_Kd K_d`` (shift of the critical eigenvalue).
+    floquet_exponent : float
+        ``2 a2 R^2`` (the LCO's nontrivial Floquet exponent, > 0 if unstable).
+    phase_locked_margin : float
+        ``Re Delta + 2 a2 R^2`` (< 0: the phase-locked CBC (3.29) holds the LCO).
+    fixed_trace, fixed_det : float
+        Lemma 3.2 (corrected) for a fixed periodic target, with
         ``fixed_trace = 2 (Re Delta + a2 R^2)`` (< 0 needed) and
-        ``fixed_det = |Delta|^2 + 2 Re(Delta conj(c1)) R^2`` (> 0 needed)
+        ``fixed_det = |Delta|^2 + 2 Re(Delta conj(c1)) R^2`` (> 0 needed).
     phase_locked_stable, fixed_target_stable : bool
+        The verdicts.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> from normalform.cbc import control_unfolding
+    >>> m = nf.System.from_equations(
+    ...     ["x", "v", "w"], ["v", "-x + mu*v + w/2 - x**2*v", "x - w"], {"mu": 0},
+    ...     name="lagged_vdp", hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> unf = control_unfolding(m, "x", "v", input="acceleration")
+    >>> r = unf.stabilizability(unf.value + 0.05, 0.0, 0.2)
+    >>> r.phase_locked_stable, r.phase_locked_margin < 0
+    (True, True)
     """
 
     mu: float
@@ -372,18 +648,53 @@ class ControlUnfolding:
 
     Attributes
     ----------
-    system : the controlled System (parameters include the gains)
-    base : the uncontrolled System
-    hopf : HopfPoint of ``system`` in the bifurcation parameter at zero gains
-    normal_forms : dict parameter name -> NormalForm (one per unfolding direction; each has
-        the same ``c1``, a check of the engine)
-    lam : dict name -> complex, ``d lambda / d name`` (``lambda_U``, ``lambda_Kp``, ``lambda_Kd``)
-    lam2 : complex, ``d^2 lambda / dU^2 / 2`` (from the U normal form, order >= 3)
-    c1 : complex (``<q, q> = 1``)
-    c1_spread : float, max |c1 difference| between the three normal forms
-    q_coordinate : complex, ``q_j``, so that ``z_j ~ 2 Re(q_j w)`` (first-harmonic amplitude
-        of the coordinate is ``2 |q_j| R``)
-    coordinate, gains : names
+    system : System
+        The controlled system (parameters include the gains).
+    base : System
+        The uncontrolled system.
+    hopf : HopfPoint
+        Of ``system`` in the bifurcation parameter at zero gains.
+    normal_forms : dict parameter name -> NormalForm
+        One per unfolding direction; each has the same ``c1``, a check of the engine.
+    parameter : str
+        The bifurcation parameter.
+    value : float
+        Its critical value.
+    omega : float
+        The Hopf frequency.
+    lam : dict name -> complex
+        ``d lambda / d name`` (``lambda_U``, ``lambda_Kp``, ``lambda_Kd``).
+    lam2 : complex
+        ``d^2 lambda / dU^2 / 2`` (from the U normal form, order >= 3).
+    c1 : complex
+        The first coefficient (``<q, q> = 1``).
+    c1_spread : float
+        Max ``|c1 difference|`` between the three normal forms.
+    q_coordinate : complex
+        ``q_j``, so that ``z_j ~ 2 Re(q_j w)`` (first-harmonic amplitude of the coordinate
+        is ``2 |q_j| R``).
+    coordinate : str
+        The controlled coordinate.
+    gains : (str, str)
+        Names of the gain parameters.
+
+    Examples
+    --------
+    A van der Pol oscillator with a lagged coupling (three states, so that ``K_p`` moves
+    the damping too): its Hopf point is ``mu_c = 1 - 1/sqrt(2)``, ``omega = 2^(-1/4)``;
+    ``K_d`` enters exactly as ``-mu`` does, so ``lambda_Kd = -lambda_mu``, and the three
+    normal forms agree on ``c1``:
+
+    >>> import normalform as nf
+    >>> from normalform.cbc import control_unfolding
+    >>> m = nf.System.from_equations(
+    ...     ["x", "v", "w"], ["v", "-x + mu*v + w/2 - x**2*v", "x - w"], {"mu": 0},
+    ...     name="lagged_vdp", hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> unf = control_unfolding(m, "x", "v", input="acceleration")
+    >>> round(unf.value, 9), round(unf.omega, 9)
+    (0.292893219, 0.840896415)
+    >>> abs(unf.lam["K_d"] + unf.lam["mu"]) < 1e-12, unf.c1_spread < 1e-12
+    (True, True)
     """
 
     system: System = field(repr=False)
@@ -409,31 +720,102 @@ class ControlUnfolding:
 
     # --- the pieces -----------------------------------------------------------
     def eigenvalue(self, value: float, kp: float = 0.0, kd: float = 0.0) -> complex:
-        """Critical eigenvalue ``lambda(U, K_p, K_d)`` to first order in the gains, second in ``U``."""
+        """Critical eigenvalue ``lambda(U, K_p, K_d)`` to first order in the gains, second in ``U``.
+
+        Parameters
+        ----------
+        value : float
+            Value of the bifurcation parameter.
+        kp, kd : float, default 0
+            Gains.
+
+        Returns
+        -------
+        complex
+            ``lambda``.
+        """
         mu = value - self.value
         g0, g1 = self.gains
         return (1j * self.omega + self.lam[self.parameter] * mu + self.lam2 * mu**2
                 + self.lam[g0] * kp + self.lam[g1] * kd)
 
     def delta(self, kp: float, kd: float) -> complex:
+        """``Delta(K) = lambda_Kp K_p + lambda_Kd K_d``, the shift of the critical eigenvalue.
+
+        Parameters
+        ----------
+        kp, kd : float
+            Gains.
+
+        Returns
+        -------
+        complex
+            ``Delta``.
+        """
         g0, g1 = self.gains
         return self.lam[g0] * kp + self.lam[g1] * kd
 
     def lco_R2(self, value: float) -> float:
-        """``R^2 = -Re lambda(U) / Re c1`` of the uncontrolled LCO (NaN where none exists)."""
+        """``R^2 = -Re lambda(U) / Re c1`` of the uncontrolled LCO (NaN where none exists).
+
+        Parameters
+        ----------
+        value : float
+            Value of the bifurcation parameter.
+
+        Returns
+        -------
+        float
+            ``R^2`` (``<q, q> = 1``).
+        """
         r2 = -self.eigenvalue(value).real / self.c1.real
         return float(r2) if r2 > 0 else float("nan")
 
     def lco_amplitude(self, value: float) -> float:
-        """First-harmonic amplitude of the controlled coordinate, ``2 |q_j| R``."""
+        """First-harmonic amplitude of the controlled coordinate, ``2 |q_j| R``.
+
+        Parameters
+        ----------
+        value : float
+            Value of the bifurcation parameter.
+
+        Returns
+        -------
+        float
+            The amplitude (NaN where no LCO exists).
+        """
         return 2.0 * abs(self.q_coordinate) * math.sqrt(self.lco_R2(value))
 
     def lco_frequency(self, value: float) -> float:
-        """LCO angular frequency ``Im lambda(U) + Im c1 R^2``."""
+        """LCO angular frequency ``Im lambda(U) + Im c1 R^2``.
+
+        Parameters
+        ----------
+        value : float
+            Value of the bifurcation parameter.
+
+        Returns
+        -------
+        float
+            Rad per unit time.
+        """
         return float(self.eigenvalue(value).imag + self.c1.imag * self.lco_R2(value))
 
     def forced(self, value: float, kp: float = 0.0, kd: float = 0.0) -> ForcedHopf:
-        """The forced normal form (3.19) of the controlled system at ``(U, K_p, K_d)``."""
+        """The forced normal form (3.19) of the controlled system at ``(U, K_p, K_d)``.
+
+        Parameters
+        ----------
+        value : float
+            Value of the bifurcation parameter.
+        kp, kd : float, default 0
+            Gains.
+
+        Returns
+        -------
+        ForcedHopf
+            With ``a1 + i b1 = lambda(U, K_p, K_d)`` and ``a2 + i b2 = c1``.
+        """
         lam = self.eigenvalue(value, kp, kd)
         return ForcedHopf(a1=lam.real, b1=lam.imag, a2=self.c1.real, b2=self.c1.imag)
 
@@ -445,6 +827,20 @@ class ControlUnfolding:
         continuation (e.g. :func:`normalform.continue_from_hopf`); it replaces the normal-form
         value ``2 a2 R^2`` (and ``a2 R^2`` by its half), which is only accurate close to the
         Hopf point.
+
+        Parameters
+        ----------
+        value : float
+            Value of the bifurcation parameter.
+        kp, kd : float
+            Gains.
+        floquet_exponent : float, optional
+            The LCO's unstable Floquet exponent from a continuation.
+
+        Returns
+        -------
+        StabilizabilityResult
+            Margins and verdicts for both kinds of target.
         """
         R2 = self.lco_R2(value)
         D = self.delta(kp, kd)
@@ -466,7 +862,19 @@ class ControlUnfolding:
                            mode: str = "phase_locked") -> np.ndarray:
         """Boolean grid ``[i_kd, i_kp]``: gains that stabilize the LCO at ``value``.
 
-        ``mode``: "phase_locked" (target (3.29)) or "fixed" (fixed periodic target, Lemma 3.2).
+        Parameters
+        ----------
+        value : float
+            Value of the bifurcation parameter.
+        kp_values, kd_values : sequence of float
+            The gain grid.
+        mode : {"phase_locked", "fixed"}
+            Target (3.29) (default) or a fixed periodic target (Lemma 3.2).
+
+        Returns
+        -------
+        numpy.ndarray of bool
+            Shape ``(len(kd_values), len(kp_values))``.
         """
         out = np.zeros((len(kd_values), len(kp_values)), dtype=bool)
         for i, kd in enumerate(kd_values):
@@ -481,6 +889,29 @@ class ControlUnfolding:
 
         ``mode="phase_locked"``: ``Re Delta = -2 a2 R^2``; ``mode="fixed"``: the trace
         condition ``Re Delta = -a2 R^2`` (the determinant condition may add to it).
+
+        Parameters
+        ----------
+        value : float
+            Value of the bifurcation parameter.
+        which : {"kd", "kp"}
+            The gain solved for.
+        other : float, default 0
+            The value of the other gain.
+        mode : {"phase_locked", "fixed"}
+            Which condition.
+        floquet_exponent : float, optional
+            The LCO's unstable Floquet exponent from a continuation (replaces ``2 a2 R^2``).
+
+        Returns
+        -------
+        float
+            The critical gain.
+
+        Raises
+        ------
+        OptionError
+            ``which`` is neither "kp" nor "kd".
         """
         R2 = self.lco_R2(value) if floquet_exponent is None else floquet_exponent / (2 * self.c1.real)
         target = -(2 if mode == "phase_locked" else 1) * self.c1.real * R2
@@ -497,8 +928,21 @@ class ControlUnfolding:
         The phase-locked control is ``u = (A_hat/A - 1)(K_p z_j + K_d z_j')``; with
         ``A = 2 |q_j| r`` the amplitude equation ``0 = Re lambda + a2 r^2 + (1 - A_hat/A) g``,
         ``g = Re Delta``, is the cubic ``a2' A^3 + (Re lambda + g) A - g A_hat = 0``,
-        ``a2' = a2 / (4 |q_j|^2)``.  Returns ``(A, frequency)`` of the stable root (the
-        one closest to ``A_hat``), or NaNs.
+        ``a2' = a2 / (4 |q_j|^2)``.
+
+        Parameters
+        ----------
+        value : float
+            Value of the bifurcation parameter.
+        kp, kd : float
+            Gains.
+        A_hat : float
+            Target amplitude.
+
+        Returns
+        -------
+        (float, float)
+            ``(A, frequency)`` of the stable root (the one closest to ``A_hat``), or NaNs.
         """
         lam = self.eigenvalue(value)
         D = self.delta(kp, kd)
@@ -529,6 +973,56 @@ def control_unfolding(system: System, coordinate: str = "h", velocity: str | Non
     zero gains, then the same point as a Hopf point in ``K_p`` and in ``K_d`` (bracket
     ``(-gain_bracket, gain_bracket)``), and computes :func:`normalform.normal_form` in each
     direction: ``lambda_*`` are the transversality coefficients, ``c1`` must agree.
+
+    Parameters
+    ----------
+    system : System
+        The uncontrolled model.
+    coordinate : str, default "h"
+        The controlled coordinate.
+    velocity : str, optional
+        Its derivative state (default: found from the model).
+    input : {"force", "acceleration"}
+        How the control enters.
+    parameter : str, optional
+        The bifurcation parameter (default the model's ``hopf.parameter``).
+    bracket : (float, float), optional
+        Where to find the Hopf point (default the model's).
+    parameter_values : mapping, optional
+        Other parameter values.
+    order : int, default 3
+        Order of the normal forms.
+    gain_bracket : float, default 1.0
+        The Hopf point is sought in each gain in ``(-gain_bracket, gain_bracket)``.
+
+    Returns
+    -------
+    ControlUnfolding
+        ``lambda_U``, ``lambda_Kp``, ``lambda_Kd``, ``c1`` and the predictions built on them.
+
+    Raises
+    ------
+    ModelError
+        The point is not a Hopf point in one of the gains (the gain does not move the
+        critical eigenvalue across the axis).
+    HopfNotFoundError
+        No Hopf point of the model in the bracket.
+
+    Examples
+    --------
+    A van der Pol oscillator with a lagged coupling (three states, so that ``K_p`` moves
+    the damping too): its Hopf point is ``mu_c = 1 - 1/sqrt(2)``, ``omega = 2^(-1/4)``;
+    ``K_d`` enters exactly as ``-mu`` does, so ``lambda_Kd = -lambda_mu``, and the three
+    normal forms agree on ``c1``:
+
+    >>> import normalform as nf
+    >>> from normalform.cbc import control_unfolding
+    >>> m = nf.System.from_equations(
+    ...     ["x", "v", "w"], ["v", "-x + mu*v + w/2 - x**2*v", "x - w"], {"mu": 0},
+    ...     name="lagged_vdp", hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    >>> unf = control_unfolding(m, "x", "v", input="acceleration")
+    >>> round(unf.value, 9), round(unf.lam["mu"].real + unf.lam["K_d"].real, 12) + 0.0
+    (0.292893219, 0.0)
     """
     from .hopf import normal_form
 
