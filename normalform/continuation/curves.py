@@ -54,6 +54,24 @@ class CurvePoint:
     internal : dict
         What a continuation starting here needs (the point of the defining system, the
         normal-form data); not exported.
+
+    Examples
+    --------
+    The Bautin normal form ``r' = r (mu1 + mu2 r^2 - r^4)``, ``theta' = 1`` in Cartesian
+    coordinates: the Hopf curve is ``mu1 = 0`` with ``omega = 1``, ``l1 = 2 mu2`` and the
+    Bautin point ``mu2 = 0`` with ``l2 = -4`` (for ``<q, q> = 1``); the cycles fold on
+    ``mu1 = -mu2^2 / 4`` with period ``2 pi``.
+
+    >>> import normalform as nf
+    >>> from normalform.continuation import continue_hopf_curve, continue_fold_of_cycles
+    >>> r2 = "(x**2 + y**2)"
+    >>> bautin = nf.System.from_equations(
+    ...     ["x", "y"], [f"x*(mu1 + mu2*{r2} - {r2}**2) - y", f"y*(mu1 + mu2*{r2} - {r2}**2) + x"],
+    ...     {"mu1": 0, "mu2": "-1/2"}, name="bautin", hopf={"parameter": "mu1", "bracket": (-1, 1)})
+    >>> hopf_curve = continue_hopf_curve(bautin, second="mu2", window=(-0.5, 0.5))
+    >>> gh = hopf_curve.special("GH")[0]
+    >>> round(gh["mu2"], 9) + 0.0, round(gh.data["l2"], 6)
+    (0.0, -4.0)
     """
 
     kind: str
@@ -65,12 +83,20 @@ class CurvePoint:
 
     @property
     def description(self) -> str:
+        """What the kind means, in words (:data:`CURVE_POINT_KINDS`)."""
         return CURVE_POINT_KINDS.get(self.kind, self.kind)
 
     def __getitem__(self, name: str) -> float:
         return self.values[name]
 
     def to_dict(self) -> dict:
+        """JSON-ready dict of the point.
+
+        Returns
+        -------
+        dict
+            Kind, the two parameter values and the data.
+        """
         out = {"type": self.kind, **{k: float(v) for k, v in self.values.items()}}
         for k, v in self.data.items():
             out[k] = _jsonable(v)
@@ -119,11 +145,40 @@ class Curve:
         Hopf curve: the equilibrium; fold-of-cycles curve: the half peak-to-peak amplitude
         of every state.
     state_names : tuple of str
+        Names of the states.
     special_points : tuple of CurvePoint
-    status, message : why the run ended (``"complete"``: an end of the window was reached)
-    diagnostics : dict (residuals, iterations, steps, settings)
-    orbits : tuple of Orbit (fold-of-cycles curve), else empty
-    system : the model
+        The located points, in curve order.
+    status, message : str
+        Why the run ended (``"complete"``: an end of the window was reached).
+    diagnostics : dict
+        Residuals, iterations, steps, settings.
+    orbits : tuple of Orbit
+        The cycles (fold-of-cycles curve), else empty.
+    system : System
+        The model.
+
+    See Also
+    --------
+    continue_hopf_curve, continue_fold_of_cycles : compute it.
+
+    Examples
+    --------
+    The Bautin normal form ``r' = r (mu1 + mu2 r^2 - r^4)``, ``theta' = 1`` in Cartesian
+    coordinates: the Hopf curve is ``mu1 = 0`` with ``omega = 1``, ``l1 = 2 mu2`` and the
+    Bautin point ``mu2 = 0`` with ``l2 = -4`` (for ``<q, q> = 1``); the cycles fold on
+    ``mu1 = -mu2^2 / 4`` with period ``2 pi``.
+
+    >>> import normalform as nf
+    >>> from normalform.continuation import continue_hopf_curve, continue_fold_of_cycles
+    >>> r2 = "(x**2 + y**2)"
+    >>> bautin = nf.System.from_equations(
+    ...     ["x", "y"], [f"x*(mu1 + mu2*{r2} - {r2}**2) - y", f"y*(mu1 + mu2*{r2} - {r2}**2) + x"],
+    ...     {"mu1": 0, "mu2": "-1/2"}, name="bautin", hopf={"parameter": "mu1", "bracket": (-1, 1)})
+    >>> hopf_curve = continue_hopf_curve(bautin, second="mu2", window=(-0.5, 0.5))
+    >>> hopf_curve.status, float(abs(hopf_curve["mu1"]).max()) < 1e-12
+    ('complete', True)
+    >>> round(float(hopf_curve["l1"][-1]), 9), round(float(hopf_curve["mu2"][-1]), 9)  # l1 = 2 mu2
+    (1.0, 0.5)
     """
 
     kind: str
@@ -158,6 +213,19 @@ class Curve:
                        f"{list(self.quantities)} of this curve.")
 
     def special(self, kind: str) -> tuple[CurvePoint, ...]:
+        """The special points of one kind.
+
+        Parameters
+        ----------
+        kind : str
+            See :data:`CURVE_POINT_KINDS` (``"GH"``, ``"BT"``, ``"ZH"``, ``"HH"``, ``"UZ"``,
+            ``"EP"``).
+
+        Returns
+        -------
+        tuple of CurvePoint
+            The points, in curve order.
+        """
         return tuple(s for s in self.special_points if s.kind == kind)
 
     @property
@@ -220,18 +288,50 @@ class Curve:
         }
 
     def to_json(self, path: str | Path | None = None, indent: int = 1) -> str:
+        """The :meth:`to_dict` document as JSON text, optionally written to ``path``.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path, optional
+            File to write.
+        indent : int, default 1
+            JSON indentation.
+
+        Returns
+        -------
+        str
+            The JSON text.
+        """
         text = json.dumps(self.to_dict(), indent=indent)
         if path is not None:
             Path(path).write_text(text + "\n")
         return text
 
     def to_csv(self, path: str | Path) -> Path:
-        """One row per point: label, the two parameters, the quantities (and amplitudes)."""
+        """One row per point: label, the two parameters, the quantities (and amplitudes).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The CSV file.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written.
+        """
         path = Path(path)
         path.write_text(self.csv_text())
         return path
 
     def csv_text(self) -> str:
+        """The CSV text of :meth:`rows`.
+
+        Returns
+        -------
+        str
+            Header and one line per point.
+        """
         import io
 
         rows = self.rows()
@@ -247,7 +347,20 @@ class Curve:
 
     # ------------------------------------------------------------------ plot
     def plot(self, ax=None, **kwargs):
-        """This curve in the parameter plane (see :func:`plot_curves`); returns the Figure."""
+        """This curve in the parameter plane (see :func:`plot_curves`); returns the Figure.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Draw into it instead of a new figure.
+        **kwargs
+            Passed to :func:`plot_curves` (``annotate``, ``title``).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure.
+        """
         return plot_curves([self], ax=ax, **kwargs)
 
 
@@ -286,6 +399,42 @@ def plot_curves(curves: Sequence[Curve], ax=None, *, annotate: bool = True, titl
     dashed where it is subcritical (``l1 > 0``); fold-of-cycles curves are dash-dotted;
     codimension-two points are marked and labelled (:data:`MARKERS`).  Returns the
     matplotlib Figure (never shown).
+
+    Parameters
+    ----------
+    curves : sequence of Curve
+        Curves in the same two parameters.
+    ax : matplotlib Axes, optional
+        Draw into it instead of a new figure.
+    annotate : bool, default True
+        Label the codimension-two points.
+    title : str, optional
+        Axes title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+
+    Examples
+    --------
+    The Bautin normal form ``r' = r (mu1 + mu2 r^2 - r^4)``, ``theta' = 1`` in Cartesian
+    coordinates: the Hopf curve is ``mu1 = 0`` with ``omega = 1``, ``l1 = 2 mu2`` and the
+    Bautin point ``mu2 = 0`` with ``l2 = -4`` (for ``<q, q> = 1``); the cycles fold on
+    ``mu1 = -mu2^2 / 4`` with period ``2 pi``.
+
+    >>> import normalform as nf
+    >>> from normalform.continuation import continue_hopf_curve, continue_fold_of_cycles
+    >>> r2 = "(x**2 + y**2)"
+    >>> bautin = nf.System.from_equations(
+    ...     ["x", "y"], [f"x*(mu1 + mu2*{r2} - {r2}**2) - y", f"y*(mu1 + mu2*{r2} - {r2}**2) + x"],
+    ...     {"mu1": 0, "mu2": "-1/2"}, name="bautin", hopf={"parameter": "mu1", "bracket": (-1, 1)})
+    >>> hopf_curve = continue_hopf_curve(bautin, second="mu2", window=(-0.5, 0.5))
+    >>> folds = continue_fold_of_cycles(hopf_curve.special("GH")[0], to=0.4)
+    >>> from normalform.continuation import plot_curves
+    >>> fig = plot_curves([hopf_curve, folds], title="Bautin")
+    >>> fig.axes[0].get_title()
+    'Bautin'
     """
     if ax is None:
         import matplotlib.pyplot as plt

@@ -88,6 +88,12 @@ class CurveSettings:
     locate_tol : tolerance of the special-point locator (relative to the test function)
     lyapunov_order : 1 (``l1`` along the curve) or 2 (also ``l2``)
     detect : which codimension-two points to detect
+
+    Examples
+    --------
+    >>> from normalform.continuation import CurveSettings
+    >>> CurveSettings(lyapunov_order=2).lyapunov_order
+    2
     """
 
     ds: float = 0.05
@@ -578,10 +584,19 @@ def continue_hopf_curve(
         either end (``EP``).
     first_window : (lo, hi), optional
         Stop also where ``parameter`` leaves this interval.
-    values : values of ``second`` at which to label points (``UZ``).
-    settings : CurveSettings; keyword ``options`` override its fields (``lyapunov_order=2``
-        gives ``l2`` along the curve).
+    parameter_values : mapping, optional
+        Values of the other parameters.
+    hopf_bracket : (lo, hi), optional
+        Where to locate the starting Hopf point when ``hopf`` is None.
+    values : sequence of float
+        Values of ``second`` at which to label points (``UZ``).
+    settings : CurveSettings, optional
+        Numerical settings.
     progress : bool or callable
+        True prints one line per point; a callable receives a dict.
+    **options
+        Fields of :class:`CurveSettings` overriding ``settings`` (``lyapunov_order=2`` gives
+        ``l2`` along the curve).
 
     Returns
     -------
@@ -598,9 +613,22 @@ def continue_hopf_curve(
 
     Examples
     --------
-    >>> rig = load_model("models/flutter_rig.py")
-    >>> c = continue_hopf_curve(rig, second="k_a3", window=(5000, 12000))
-    >>> c.special("GH")[0]["k_a3"]     # 10421.6...: l1 = 0, with l2 there
+    The Bautin normal form ``r' = r (mu1 + mu2 r^2 - r^4)``, ``theta' = 1`` in Cartesian
+    coordinates: the Hopf curve is ``mu1 = 0`` with ``omega = 1``, ``l1 = 2 mu2`` and the
+    Bautin point ``mu2 = 0`` with ``l2 = -4`` (for ``<q, q> = 1``); the cycles fold on
+    ``mu1 = -mu2^2 / 4`` with period ``2 pi``.
+
+    >>> import normalform as nf
+    >>> from normalform.continuation import continue_hopf_curve, continue_fold_of_cycles
+    >>> r2 = "(x**2 + y**2)"
+    >>> bautin = nf.System.from_equations(
+    ...     ["x", "y"], [f"x*(mu1 + mu2*{r2} - {r2}**2) - y", f"y*(mu1 + mu2*{r2} - {r2}**2) + x"],
+    ...     {"mu1": 0, "mu2": "-1/2"}, name="bautin", hopf={"parameter": "mu1", "bracket": (-1, 1)})
+    >>> hopf_curve = continue_hopf_curve(bautin, second="mu2", window=(-0.5, 0.5))
+    >>> [(p.kind, round(p["mu2"], 9) + 0.0) for p in hopf_curve.special_points]
+    [('GH', 0.0), ('EP', 0.5)]
+    >>> round(hopf_curve.special("GH")[0].data["l2"], 6)
+    -4.0
     """
     s = _curve_settings(settings, options)
     if parameter is None and isinstance(hopf, HopfPoint):

@@ -82,6 +82,12 @@ class FoldCurveSettings:
         (the curve reaches a Bautin point)
     amplitude0 : the normal-form amplitude ``sqrt(R)`` of the first predicted cycle at a
         Bautin point (default: a step ``ds`` along the Hopf curve)
+
+    Examples
+    --------
+    >>> from normalform.continuation import FoldCurveSettings
+    >>> FoldCurveSettings(ntst=30).ntst
+    30
     """
 
     ntst: int = 40
@@ -556,9 +562,18 @@ def continue_fold_of_cycles(
         The second parameter (required for a branch; for a GH point it is the Hopf curve's).
     to, window : the window of ``second`` (as :func:`~.arclength.parameter_window`); a
         window around a fold start is followed in both directions.
-    first_window : stop where the first parameter leaves this interval.
-    values : values of ``second`` where points are labelled (``UZ``).
-    settings : FoldCurveSettings; keyword ``options`` override its fields.
+    point : SpecialPoint, optional
+        The fold of ``start`` to begin at (default: its first ``LP``).
+    first_window : (lo, hi), optional
+        Stop where the first parameter leaves this interval.
+    values : sequence of float
+        Values of ``second`` where points are labelled (``UZ``).
+    settings : FoldCurveSettings, optional
+        Numerical settings.
+    progress : bool or callable
+        True prints one line per point; a callable receives a dict.
+    **options
+        Fields of :class:`FoldCurveSettings` overriding ``settings``.
 
     Returns
     -------
@@ -578,9 +593,22 @@ def continue_fold_of_cycles(
 
     Examples
     --------
-    >>> rig = load_model("models/flutter_rig.py")
-    >>> gh = continue_hopf_curve(rig, second="k_a3", window=(5000, 12000)).special("GH")[0]
-    >>> lpc = continue_fold_of_cycles(gh, to=5007.38)   # ends at U = 14.68216
+    The Bautin normal form ``r' = r (mu1 + mu2 r^2 - r^4)``, ``theta' = 1`` in Cartesian
+    coordinates: the Hopf curve is ``mu1 = 0`` with ``omega = 1``, ``l1 = 2 mu2`` and the
+    Bautin point ``mu2 = 0`` with ``l2 = -4`` (for ``<q, q> = 1``); the cycles fold on
+    ``mu1 = -mu2^2 / 4`` with period ``2 pi``.
+
+    >>> import normalform as nf
+    >>> from normalform.continuation import continue_hopf_curve, continue_fold_of_cycles
+    >>> r2 = "(x**2 + y**2)"
+    >>> bautin = nf.System.from_equations(
+    ...     ["x", "y"], [f"x*(mu1 + mu2*{r2} - {r2}**2) - y", f"y*(mu1 + mu2*{r2} - {r2}**2) + x"],
+    ...     {"mu1": 0, "mu2": "-1/2"}, name="bautin", hopf={"parameter": "mu1", "bracket": (-1, 1)})
+    >>> hopf_curve = continue_hopf_curve(bautin, second="mu2", window=(-0.5, 0.5))
+    >>> folds = continue_fold_of_cycles(hopf_curve.special("GH")[0], to=0.4)
+    >>> end = folds.special("EP")[0]
+    >>> round(end["mu2"], 9), round(end["mu1"], 6), round(float(folds["period"][-1]), 6)
+    (0.4, -0.04, 6.283185)
     """
     s = settings or FoldCurveSettings()
     if options:
