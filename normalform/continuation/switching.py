@@ -82,11 +82,13 @@ def continue_from_period_doubling(
         :func:`~.arclength.continue_from_hopf`.
     point : SpecialPoint, optional
         The PD point (default: the first).
-    to, window, bracket, values, settings, progress, options
+    to, window, bracket, values, settings, progress
         As :func:`~.arclength.continue_from_hopf`; the window is about the PD value.  The
         mesh is the PD orbit's, doubled (``2 NTST`` intervals), unless ``ntst`` is given.
     amplitude : float, optional
         ``eps`` of the predictor ``x_2 + eps v`` in the weighted norm (default ``ds``).
+    **options
+        Fields of :class:`~.arclength.ContinuationSettings` overriding ``settings``.
 
     Returns
     -------
@@ -96,9 +98,22 @@ def continue_from_period_doubling(
 
     Examples
     --------
-    >>> b = continue_from_hopf(rossler, to=3.2)
-    >>> b2 = continue_from_period_doubling(b, window=(2.8, 3.5))
-    >>> b2.periods[1] / b.special("PD")[0].period   # about 2
+    The Rossler system (``b = 1/5``, ``c = 57/10``): the cycle born near ``a = 0``
+    period-doubles at ``a = 0.10964``; the switched branch starts at twice the period
+    (a run of a few seconds):
+
+    >>> import normalform as nf
+    >>> from normalform.continuation import continue_from_hopf, continue_from_period_doubling
+    >>> ros = nf.System.from_equations(
+    ...     ["x", "y", "z"], ["-y - z", "x + a*y", "b + z*(x - c)"], {"a": 0, "b": "1/5", "c": "57/10"},
+    ...     name="rossler", hopf={"parameter": "a", "bracket": (-0.1, 0.1)})
+    >>> branch = continue_from_hopf(ros, to=0.115)
+    >>> pd = branch.special("PD")[0]
+    >>> round(pd.value, 4)
+    0.1096
+    >>> doubled = continue_from_period_doubling(branch, to=0.12)
+    >>> round(float(doubled.periods[0] / pd.period), 6), doubled.status
+    (2.0, 'complete')
     """
     if point is None:
         pds = branch.special("PD")
