@@ -93,7 +93,15 @@ def plot_eigenvalue_loci(loci, kind: str = "parameter", ax=None, upper_only: boo
 
     Examples
     --------
-    >>> fig = eigenvalue_loci(rig, "U", np.linspace(0, 25, 101)).plot(points=[hopf_point(rig)])
+    >>> import numpy as np
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
+    ...     hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
+    >>> loci = nf.eigenvalue_loci(bru, "B", np.linspace(1.5, 2.5, 21), guess=[1, 2])
+    >>> fig = loci.plot(points=[nf.hopf_point(bru)])
+    >>> len(fig.axes)
+    2
     """
     plt = _pyplot()
     ev = track_branches(loci.eigenvalues)
