@@ -225,6 +225,32 @@ class Collocation:
     mesh : ndarray (NTST + 1,)
         Mesh points, ``0 = tau_0 < ... < tau_NTST = 1``.
     ncol : int
+
+    Examples
+    --------
+    ``x'' + x = g(r^2) x'`` with ``g = mu + r^2 - r^4``, ``r^2 = x^2 + x'^2``, has the exact
+    cycle ``x = cos t / 2`` at ``mu = -3/16`` (``g(1/4) = 0``).  On it the collocation residual
+    is at the interpolation error, and the nontrivial Floquet multiplier is
+    ``exp(int_0^{2 pi} 2 s sin^2 t g'(s) dt) = exp(pi / 4)`` (``s = 1/4``, ``g'(s) = 1/2``):
+
+    >>> import numpy as np
+    >>> import normalform as nf
+    >>> from normalform.continuation import Collocation
+    >>> from normalform.kernels import system_kernels
+    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
+    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
+    ...                                 parameters={"mu": "-3/16"})
+    >>> col = Collocation(system_kernels(osc), np.array([-0.1875]), 0, np.linspace(0, 1, 21), 4)
+    >>> t = 2 * np.pi * col.node_times
+    >>> X = 0.5 * np.array([np.cos(t), -np.sin(t)])
+    >>> u = col.join(X, 2 * np.pi, -0.1875)
+    >>> bool(np.abs(col.residual(u, col.phase_gradient(X), 0.0)).max() < 1e-6)
+    True
+    >>> col.first_harmonic(X).round(9) + 0.0
+    array([0.5, 0.5])
+    >>> m = np.sort(np.abs(np.linalg.eigvals(col.monodromy(u))))
+    >>> bool(abs(m[0] - 1) < 1e-6), bool(abs(m[1] - np.exp(np.pi / 4)) < 1e-5)
+    (True, True)
     """
 
     kernels: object
@@ -236,22 +262,27 @@ class Collocation:
     # ---------------------------------------------------------------- sizes
     @property
     def n(self) -> int:
+        """Number of states."""
         return self.kernels.system.n
 
     @property
     def ntst(self) -> int:
+        """Number of mesh intervals (NTST)."""
         return self.mesh.size - 1
 
     @property
     def nnodes(self) -> int:
+        """Number of nodes, ``NTST NCOL + 1``."""
         return self.ntst * self.ncol + 1
 
     @property
     def size(self) -> int:
+        """Number of unknowns, ``n nnodes + 2``."""
         return self.n * self.nnodes + 2
 
     @cached_property
     def h(self) -> np.ndarray:
+        """Mesh interval lengths."""
         return np.diff(self.mesh)
 
     @cached_property
@@ -267,6 +298,7 @@ class Collocation:
 
     @cached_property
     def colloc_times(self) -> np.ndarray:
+        """Time ``tau`` (in [0, 1]) of every collocation point."""
         z = self._basis[0]
         return (self.mesh[:-1, None] + self.h[:, None] * z[None, :]).ravel()
 
@@ -295,14 +327,53 @@ class Collocation:
 
     # ---------------------------------------------------------------- helpers
     def split(self, u: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """``(X, T, p)`` with ``X`` of shape ``(n, nnodes)``."""
+        """``(X, T, p)`` with ``X`` of shape ``(n, nnodes)``.
+
+        Parameters
+        ----------
+        u : numpy.ndarray (size,)
+            The unknown vector ``[x_0, ..., x_last, T, p]``.
+
+        Returns
+        -------
+        (numpy.ndarray, float, float)
+            ``X`` (n, nnodes), the period and the parameter.
+        """
         X = u[:-2].reshape(self.nnodes, self.n).T
         return X, float(u[-2]), float(u[-1])
 
     def join(self, X: np.ndarray, T: float, p: float) -> np.ndarray:
+        """The unknown vector from node values, period and parameter.
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+        T : float
+            The period.
+        p : float
+            The parameter.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``u``, the inverse of :meth:`split`.
+        """
         return np.concatenate([np.asarray(X, float).T.ravel(), [T, p]])
 
     def params(self, p: float) -> np.ndarray:
+        """The parameter vector with the continuation parameter set to ``p``.
+
+        Parameters
+        ----------
+        p : float
+            Value of the continuation parameter.
+
+        Returns
+        -------
+        numpy.ndarray
+            All parameter values.
+        """
         pv = np.array(self.pvec, dtype=float)
         pv[self.pindex] = p
         return pv
@@ -322,37 +393,124 @@ class Collocation:
         return G
 
     def at_colloc(self, X: np.ndarray) -> np.ndarray:
-        """Node values (n, nnodes) -> values at the collocation points (n, NTST NCOL)."""
+        """Node values (n, nnodes) -> values at the collocation points (n, NTST NCOL).
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+
+        Returns
+        -------
+        numpy.ndarray (n, NTST NCOL)
+            The values.
+        """
         return self._apply(self._basis[3], X)
 
     def d_colloc(self, X: np.ndarray) -> np.ndarray:
-        """Node values -> d/ds (local, no 1/h) at the collocation points (n, NTST NCOL)."""
+        """Node values -> d/ds (local, no 1/h) at the collocation points (n, NTST NCOL).
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+
+        Returns
+        -------
+        numpy.ndarray (n, NTST NCOL)
+            The derivatives in local ``s``.
+        """
         return self._apply(self._basis[4], X)
 
     def inner(self, X: np.ndarray, Y: np.ndarray) -> float:
-        """``int_0^1 <x, y> dtau`` by Gauss quadrature."""
+        """``int_0^1 <x, y> dtau`` by Gauss quadrature.
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+        Y : numpy.ndarray (n, nnodes)
+            Node values of the second orbit.
+
+        Returns
+        -------
+        float
+            The integral.
+        """
         return float(np.sum(self.at_colloc(X) * self.at_colloc(Y) * self.quad_weights))
 
     def inner_gradient(self, Y: np.ndarray) -> np.ndarray:
-        """Gradient wrt the node values of ``int <x, y>``, as a flat (node-major) vector."""
+        """Gradient wrt the node values of ``int <x, y>``, as a flat (node-major) vector.
+
+        Parameters
+        ----------
+        Y : numpy.ndarray (n, nnodes)
+            Node values of ``y``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The gradient, flat and node-major.
+        """
         return self._apply_T(self._basis[3], self.at_colloc(Y) * self.quad_weights).T.ravel()
 
     def phase_gradient(self, Xref: np.ndarray) -> np.ndarray:
-        """Gradient of ``int <x, x_ref'> dtau`` (the phase condition is linear in ``x``)."""
+        """Gradient of ``int <x, x_ref'> dtau`` (the phase condition is linear in ``x``).
+
+        Parameters
+        ----------
+        Xref : numpy.ndarray (n, nnodes)
+            Node values of the reference orbit.
+
+        Returns
+        -------
+        numpy.ndarray
+            The gradient, flat and node-major.
+        """
         dref = self.d_colloc(Xref)  # d/ds at colloc points; h cancels against dtau = h ds
         wq = np.tile(self._basis[1], self.ntst)
         return self._apply_T(self._basis[3], dref * wq).T.ravel()
 
     # ---------------------------------------------------------------- residual / Jacobian
     def colloc_residual(self, X: np.ndarray, T: float, pv: np.ndarray) -> np.ndarray:
-        """Collocation residuals ``D x - h T f(x)`` at every collocation point, (N m n,) point-major."""
+        """Collocation residuals ``D x - h T f(x)`` at every collocation point, (N m n,) point-major.
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+        T : float
+            The period.
+        pv : numpy.ndarray
+            Parameter vector.
+
+        Returns
+        -------
+        numpy.ndarray
+            The residuals, point-major.
+        """
         Xc = self.at_colloc(X)
         F = _broadcast_rows(self.kernels.f(Xc, pv), self.n, Xc.shape[1])
         R = self.d_colloc(X) - T * self._hc[None, :] * F
         return R.T.ravel()
 
     def residual(self, u: np.ndarray, phase_grad: np.ndarray, phase_ref: float) -> np.ndarray:
-        """Collocation, periodicity and phase residuals (length ``size - 1``)."""
+        """Collocation, periodicity and phase residuals (length ``size - 1``).
+
+        Parameters
+        ----------
+        u : numpy.ndarray (size,)
+            The unknown vector ``[x_0, ..., x_last, T, p]``.
+        phase_grad : numpy.ndarray
+            Gradient of the phase condition (:meth:`phase_gradient`).
+        phase_ref : float
+            Its reference value.
+
+        Returns
+        -------
+        numpy.ndarray
+            Length ``size - 1``.
+        """
         X, T, p = self.split(u)
         per = X[:, -1] - X[:, 0]
         ph = float(phase_grad @ u[:-2]) - phase_ref
@@ -363,7 +521,20 @@ class Collocation:
         return np.repeat(self.h, self.ncol)
 
     def dense_jacobians(self, Xc: np.ndarray, pv: np.ndarray) -> np.ndarray:
-        """``f_x`` at the collocation points as a dense (N m, n, n) array (one vectorised call)."""
+        """``f_x`` at the collocation points as a dense (N m, n, n) array (one vectorised call).
+
+        Parameters
+        ----------
+        Xc : numpy.ndarray (n, N m)
+            States at the collocation points.
+        pv : numpy.ndarray
+            Parameter vector.
+
+        Returns
+        -------
+        numpy.ndarray (N m, n, n)
+            The Jacobians.
+        """
         n, nc = self.n, Xc.shape[1]
         jk = self.kernels.jac
         Jd = np.zeros((nc, n * n))
@@ -381,6 +552,22 @@ class Collocation:
 
             C[j, k a, i b] = D[k, i] delta_ab - h_j T L[k, i] f_x(x(z_jk))[a, b]
             G[j, k a, 0]   = -h_j f_a(x(z_jk)),   G[j, k a, 1 + r] = -h_j T df_a/dp_r
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+        T : float
+            The period.
+        pv : numpy.ndarray
+            Parameter vector.
+        dp : tuple of int, default ()
+            Indices of parameters to differentiate with respect to.
+
+        Returns
+        -------
+        tuple
+            ``(R, C, ...)`` as described above.
         """
         n, m, N = self.n, self.ncol, self.ntst
         nc = N * m
@@ -413,17 +600,53 @@ class Collocation:
         return _derivative_identity(self.ncol, self.n)
 
     def core_values(self, C: np.ndarray) -> np.ndarray:
-        """Values for :attr:`_core_pattern` from the interval blocks."""
+        """Values for :attr:`_core_pattern` from the interval blocks.
+
+        Parameters
+        ----------
+        C : numpy.ndarray
+            The interval blocks of :meth:`blocks`.
+
+        Returns
+        -------
+        numpy.ndarray
+            The nonzero values in pattern order.
+        """
         return np.concatenate([C.ravel(), np.ones(self.n), -np.ones(self.n)])
 
     def bordered_pattern(self, extra_cols: int, extra_rows: int) -> "BorderedPattern":
-        """A fixed CSC pattern ``[[core, dense columns], [dense rows]]`` for these sizes (cached)."""
+        """A fixed CSC pattern ``[[core, dense columns], [dense rows]]`` for these sizes (cached).
+
+        Parameters
+        ----------
+        extra_cols : int
+            Number of dense columns.
+        extra_rows : int
+            Number of dense rows.
+
+        Returns
+        -------
+        BorderedPattern
+            The pattern.
+        """
         return _bordered_pattern(self.n, self.ncol, self.ntst, extra_cols, extra_rows)
 
     def jacobian(self, u: np.ndarray, phase_grad: np.ndarray) -> sps.spmatrix:
         """Sparse Jacobian (``size - 1`` rows, ``size`` columns) of :meth:`residual`.
 
         Filled into a fixed CSC pattern (:class:`BorderedPattern`) built once per mesh.
+
+        Parameters
+        ----------
+        u : numpy.ndarray (size,)
+            The unknown vector ``[x_0, ..., x_last, T, p]``.
+        phase_grad : numpy.ndarray
+            Gradient of the phase condition.
+
+        Returns
+        -------
+        scipy.sparse.spmatrix
+            The Jacobian.
         """
         X, T, p = self.split(u)
         _, C, G = self.blocks(X, T, self.params(p), (self.pindex,))
@@ -433,8 +656,23 @@ class Collocation:
         return self.bordered_pattern(2, 1).matrix(self.core_values(C), cols, rows)
 
     def condensed(self, u: np.ndarray, border: np.ndarray):
-        """Residual of the collocation + periodicity rows and a :class:`~.condensation.CondensedLU`
-        of the Jacobian bordered by ``border`` (2 rows over all unknowns)."""
+        """Residual of the collocation and periodicity rows and a condensed LU of the bordered Jacobian.
+
+        The factorisation is a :class:`~.condensation.CondensedLU` of the Jacobian bordered by
+        ``border`` (2 rows over all unknowns).
+
+        Parameters
+        ----------
+        u : numpy.ndarray (size,)
+            The unknown vector ``[x_0, ..., x_last, T, p]``.
+        border : numpy.ndarray (2, size)
+            The two border rows.
+
+        Returns
+        -------
+        tuple
+            ``(residual, CondensedLU)``.
+        """
         from .condensation import CondensedLU
 
         X, T, p = self.split(u)
@@ -455,6 +693,16 @@ class Collocation:
         Numer. Anal. 28, 1446-1462, for the product formulation).  The multipliers inherit the
         collocation accuracy.  Multipliers far smaller than the largest are computed with
         absolute (not relative) accuracy, since the plain matrix product is used.
+
+        Parameters
+        ----------
+        u : numpy.ndarray (size,)
+            The unknown vector ``[x_0, ..., x_last, T, p]``.
+
+        Returns
+        -------
+        numpy.ndarray (n, n)
+            The monodromy matrix.
         """
         n = self.n
         X, T, p = self.split(u)
@@ -472,11 +720,35 @@ class Collocation:
         return np.arange(self.ntst)[:, None] * self.ncol + np.arange(self.ncol + 1)[None, :]
 
     def interval_coefficients(self, X: np.ndarray) -> np.ndarray:
-        """Monomial coefficients in local ``s`` of every interval: (n, NTST, NCOL + 1), low first."""
+        """Monomial coefficients in local ``s`` of every interval: (n, NTST, NCOL + 1), low first.
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+
+        Returns
+        -------
+        numpy.ndarray (n, NTST, NCOL + 1)
+            The coefficients.
+        """
         return np.einsum("ci,nji->njc", self._vander_inv, X[:, self._interval_nodes])
 
     def evaluate(self, X: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """The piecewise polynomial at times ``tau`` (taken modulo 1): shape (n, len(tau))."""
+        """The piecewise polynomial at times ``tau`` (taken modulo 1): shape (n, len(tau)).
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+        tau : numpy.ndarray
+            Times in units of the period.
+
+        Returns
+        -------
+        numpy.ndarray (n, len(tau))
+            The orbit.
+        """
         tau = np.mod(np.asarray(tau, float), 1.0)
         j = np.clip(np.searchsorted(self.mesh, tau, side="right") - 1, 0, self.ntst - 1)
         s = (tau - self.mesh[j]) / self.h[j]
@@ -491,6 +763,16 @@ class Collocation:
         of the interval polynomials are the eigenvalues of the companion matrices of their
         derivatives (all states in one batched call); the extrema are the largest and
         smallest values there and at the nodes.
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            Maximum and minimum of every state.
         """
         n, m = X.shape[0], self.ncol
         mx = X.max(axis=1)
@@ -522,12 +804,35 @@ class Collocation:
         return np.maximum(mx, big), np.minimum(mn, small)
 
     def first_harmonic(self, X: np.ndarray) -> np.ndarray:
-        """``2 |int_0^1 x(tau) exp(-2 pi i tau) dtau|`` per state (Gauss quadrature)."""
+        """``2 |int_0^1 x(tau) exp(-2 pi i tau) dtau|`` per state (Gauss quadrature).
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+
+        Returns
+        -------
+        numpy.ndarray (n,)
+            The first-harmonic amplitudes.
+        """
         Xc = self.at_colloc(X)
         e = np.exp(-2j * np.pi * self.colloc_times) * self.quad_weights
         return 2.0 * np.abs(Xc @ e)
 
     def mean(self, X: np.ndarray) -> np.ndarray:
+        """Time average of every state over the orbit (Gauss quadrature).
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+
+        Returns
+        -------
+        numpy.ndarray (n,)
+            The means.
+        """
         return self.at_colloc(X) @ self.quad_weights
 
     # ---------------------------------------------------------------- mesh
@@ -539,6 +844,16 @@ class Collocation:
         ``(NCOL+1)``-th derivative (the monitor of AUTO's adaptive mesh, Russell & Christiansen
         1978, SIAM J. Numer. Anal. 15, 59-80).  Returns the local error indicator
         ``h_j^(NCOL+1) |x^(NCOL+1)|_j`` (in tau units) per interval.
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+
+        Returns
+        -------
+        numpy.ndarray (NTST,)
+            The local error indicator of every interval.
         """
         import math
 
@@ -553,7 +868,20 @@ class Collocation:
         return d * self.h ** (m + 1)
 
     def adapted_mesh(self, X: np.ndarray, ntst: int | None = None) -> np.ndarray:
-        """A mesh equidistributing ``|x^(NCOL+1)|^(1/(NCOL+1))`` (de Boor's criterion)."""
+        """A mesh equidistributing ``|x^(NCOL+1)|^(1/(NCOL+1))`` (de Boor's criterion).
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+        ntst : int, optional
+            Number of intervals of the new mesh (default: the same).
+
+        Returns
+        -------
+        numpy.ndarray (ntst + 1,)
+            The new mesh.
+        """
         ntst = self.ntst if ntst is None else ntst
         m = self.ncol
         ind = self.error_monitor(X) / self.h ** (m + 1)
@@ -568,8 +896,35 @@ class Collocation:
         return new
 
     def remesh(self, X: np.ndarray, mesh: np.ndarray) -> "Collocation":
+        """The same discretisation on another mesh.
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+        mesh : numpy.ndarray
+            The new mesh.
+
+        Returns
+        -------
+        Collocation
+            The discretisation on ``mesh``.
+        """
         return Collocation(self.kernels, self.pvec, self.pindex, np.asarray(mesh, float), self.ncol)
 
     def interpolate_to(self, X: np.ndarray, other: "Collocation") -> np.ndarray:
-        """Node values of this orbit on the nodes of ``other``."""
+        """Node values of this orbit on the nodes of ``other``.
+
+        Parameters
+        ----------
+        X : numpy.ndarray (n, nnodes)
+            Node values of the orbit.
+        other : Collocation
+            The target discretisation.
+
+        Returns
+        -------
+        numpy.ndarray (n, other.nnodes)
+            The node values.
+        """
         return np.concatenate([self.evaluate(X, other.node_times[:-1]), X[:, -1:]], axis=1)
