@@ -111,8 +111,8 @@ def collect() -> dict[str, list[tuple[str, object, tuple[str, ...]]]]:
     for module in _public_modules():
         for name in getattr(module, "__all__", ()):
             obj = getattr(module, name)
-            if id(obj) in seen or not (inspect.isclass(obj) or inspect.isfunction(obj)):
-                continue  # constants have no docstring of their own
+            if id(obj) in seen or not (inspect.isclass(obj) or callable(obj)):
+                continue  # constants have no docstring of their own (lru_cache wrappers are callable)
             seen.add(id(obj))
             qual = f"{obj.__module__}.{obj.__qualname__}"
             entries = areas.setdefault(_area(obj), [])
