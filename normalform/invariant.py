@@ -535,8 +535,8 @@ def invariant_coefficients(
 
     Raises
     ------
-    ValueError
-        ``order`` is not 1 or 2, ``omega <= 0``, or shapes are wrong.
+    OptionError
+        ``order`` is not 1 or 2, ``omega <= 0``, or shapes are wrong (a ``ValueError``).
     NotAHopfPointError
         ``x0`` is not an equilibrium, or ``i omega`` is not an eigenvalue of ``A``
         (or a given ``q`` / ``p`` is not an eigenvector).

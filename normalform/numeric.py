@@ -846,8 +846,8 @@ def numeric_lyapunov(
         ``A`` or ``2 i omega - A`` is (numerically) singular.
     DefectivePairError
         ``<p, q> ~ 0`` (non-semi-simple pair).
-    ValueError
-        Bad shapes or options; ``n > 8`` with neither ``omega`` nor ``omega_guess``.
+    OptionError
+        Bad shapes or options; ``n > 8`` with neither ``omega`` nor ``omega_guess`` (a ``ValueError``).
     ConvergenceError
         ARPACK did not converge near ``i omega_guess``.
 
