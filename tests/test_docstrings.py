@@ -32,8 +32,8 @@ from functools import cached_property
 
 import pytest
 
-numpydoc_validate = pytest.importorskip("numpydoc.validate")
-from numpydoc.docscrape import get_doc_object  # noqa: E402
+import numpydoc.validate as numpydoc_validate  # in the test extra: the check must not skip itself away
+from numpydoc.docscrape import get_doc_object
 
 import normalform  # noqa: E402
 
