@@ -20,7 +20,7 @@ sys.path.insert(0, str(ROOT))
 import normalform as nf  # noqa: E402
 from normalform import System  # noqa: E402
 from normalform.continuation import continue_from_hopf  # noqa: E402
-from normalform.linear import hopf_points  # noqa: E402
+from normalform.equilibria import hopf_points  # noqa: E402
 
 
 def oscillator_chain(m: int) -> System:

@@ -22,7 +22,7 @@ from sympy.parsing.sympy_parser import parse_expr, standard_transformations
 
 from normalform import load_model
 from normalform.errors import ModelFileError
-from normalform.expressions import parse_expression
+from normalform.model import parse_expression
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -23,8 +23,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from normalform.invariant import invariant_coefficients  # noqa: E402
-from normalform.kernels import system_kernels  # noqa: E402
+from normalform.forms import invariant_coefficients  # noqa: E402
+from normalform.model import system_kernels  # noqa: E402
 from normalform.oracles import brusselator_1d  # noqa: E402
 
 

@@ -28,10 +28,10 @@ import sympy as sp
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import normalform.manifold as manifold  # noqa: E402
+import normalform.manifold._center_manifold as manifold  # noqa: E402
 from normalform import System, center_manifold, hopf_point, load_model, normal_form  # noqa: E402
 from normalform.errors import NotAHopfPointError  # noqa: E402
-from normalform.hopf import _from_manifold, invariant_cross_check  # noqa: E402
+from normalform.forms._classical import _from_manifold, invariant_cross_check  # noqa: E402
 
 
 # ---------------------------------------------------------------------- the previous expansion

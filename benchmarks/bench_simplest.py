@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from normalform import continue_from_hopf, hopf_point, load_model  # noqa: E402
-from normalform.simplest import simplest_normal_form  # noqa: E402
+from normalform.forms import simplest_normal_form  # noqa: E402
 
 MODELS = ROOT / "models"
 

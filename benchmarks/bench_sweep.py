@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from normalform import hopf_point, load_model, normal_form  # noqa: E402
-from normalform.linear import refine_hopf  # noqa: E402
+from normalform.equilibria import refine_hopf  # noqa: E402
 from normalform.sweep import sweep  # noqa: E402
 
 RIG = str(ROOT / "models" / "flutter_rig.py")

@@ -7,28 +7,19 @@ Convention (used everywhere): x' = f(x, mu), A = f_x at the Hopf point with eige
 
 from .errors import *  # noqa: F401,F403
 from .errors import __all__ as _errors_all
-from .linear import (
-    CONVENTION,
-    DefectiveHopfPoint,
-    EigenvalueLoci,
-    HopfPoint,
-    eigenvalue_loci,
-    equilibrium,
-    hopf_point,
-    hopf_points,
-    jacobian_at,
-)
-from .manifold import CenterManifold, center_manifold
-from .hopf import LCOPrediction, NormalForm, lyapunov_coefficients, normal_form
-from .invariant import InvariantCoefficients, invariant_coefficients
-from .model import HopfSpec, System, load_model
-from .cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
-from .forced import ControlUnfolding, ForcedHopf, control_unfolding, controlled_system, forced_hopf_symbolic
-from .numeric import FormEvaluation, NumericLyapunov, NumericModel, multilinear_form, numeric_lyapunov
-from .report import Report, build_report
-from .simplest import SimplestNormalForm, simplest_from_series, simplest_normal_form
+from .convention import CONVENTION
+from .equilibria._hopf_point import DefectiveHopfPoint, EigenvalueLoci, HopfPoint, eigenvalue_loci, equilibrium, hopf_point, hopf_points, jacobian_at
+from .manifold._center_manifold import CenterManifold, center_manifold
+from .forms._classical import LCOPrediction, NormalForm, lyapunov_coefficients, normal_form
+from .forms._invariant import InvariantCoefficients, invariant_coefficients
+from .model._system import HopfSpec, System, load_model
+from .cbc._rig import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
+from .cbc._forced import ControlUnfolding, ForcedHopf, control_unfolding, controlled_system, forced_hopf_symbolic
+from .model._numeric import FormEvaluation, NumericLyapunov, NumericModel, multilinear_form, numeric_lyapunov
+from .reporting._render import Report, build_report
+from .forms._simplest import SimplestNormalForm, simplest_from_series, simplest_normal_form
 from .continuation import Branch, ContinuationSettings, continue_from_hopf
-from .equilibria import EquilibriumBranch, EquilibriumSettings, SpecialEquilibrium, continue_equilibria
+from .equilibria._branch import EquilibriumBranch, EquilibriumSettings, SpecialEquilibrium, continue_equilibria
 
 __version__ = "0.1.0"
 

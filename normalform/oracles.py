@@ -8,7 +8,7 @@ import numpy as np
 import sympy as sp
 
 from .errors import OptionError
-from .model import System
+from .model._system import System
 
 __all__ = ["random_hopf_system", "brusselator_1d", "brusselator_1d_numeric"]
 
@@ -95,7 +95,7 @@ def brusselator_1d_numeric(N: int, a: float = 2.0, b: float | None = None, du: f
     """
     import scipy.sparse as sps
 
-    from .numeric import NumericModel
+    from .model._numeric import NumericModel
 
     if boundary not in ("neumann", "dirichlet"):
         raise ValueError(f"boundary must be 'neumann' or 'dirichlet', got {boundary!r}")

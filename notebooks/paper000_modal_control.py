@@ -42,7 +42,7 @@ from normalform.control import (
     simulate_closed_loop,
     state_feedback,
 )
-from normalform.kernels import system_kernels
+from normalform.model import system_kernels
 import runpy
 
 ns = runpy.run_path(str(ROOT / "models" / "wang_airfoil.py"))

@@ -41,7 +41,7 @@ sys.path.insert(0, str(ROOT))
 import normalform
 from normalform import continue_from_hopf, datasets, load_model
 from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, switch_off
-from normalform.forced import control_unfolding, forced_hopf_symbolic
+from normalform.cbc import control_unfolding, forced_hopf_symbolic
 
 TIC = time.perf_counter()
 print(normalform.CONVENTION)

@@ -6,7 +6,7 @@ import pytest
 from normalform import System, continue_from_hopf
 from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
 from normalform.errors import ModelError
-from normalform.forced import control_unfolding
+from normalform.cbc import control_unfolding
 
 SPEEDS = [15.0, 15.7, 16.4, 17.0, 17.5]  # between the fold (14.68) and U_f (17.954)
 GRID = np.arange(0.003, 0.040, 0.004)

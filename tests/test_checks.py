@@ -12,7 +12,7 @@ import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import normalform.manifold as manifold_module
+import normalform.manifold._center_manifold as manifold_module
 from normalform import (
     CrossCheckWarning,
     HopfPoint,
@@ -22,7 +22,7 @@ from normalform import (
     normal_form,
 )
 from normalform.cli import main
-from normalform.hopf import _from_manifold
+from normalform.forms._classical import _from_manifold
 
 from test_jets import reproducer
 

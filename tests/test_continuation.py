@@ -26,8 +26,8 @@ from normalform.continuation import (
     continue_from_hopf,
 )
 from normalform.errors import ConvergenceError, NotAHopfPointError
-from normalform.kernels import system_kernels
-from normalform.linear import hopf_point, hopf_points, parameter_vector
+from normalform.model import system_kernels
+from normalform.equilibria import hopf_point, hopf_points, parameter_vector
 from reference import FLUTTER_RIG as RIG
 
 MODELS = Path(__file__).resolve().parent.parent / "models"

@@ -12,7 +12,7 @@ import pytest
 
 import normalform as nf
 from normalform.continuation import ContinuationError
-from normalform.continuation.cli import (
+from normalform.cli import (
     add_continue_command,
     add_report_arguments,
     report_continuation,

@@ -37,7 +37,7 @@ from normalform.continuation import (
     continue_hopf_curve,
     plot_curves,
 )
-from normalform.linear import hopf_points
+from normalform.equilibria import hopf_points
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 L1_KA2, L1_KA3 = 8.41498836514642e-7, -4.5500633998122e-5  # rig: l1 = L1_KA2 k_a2^2 + L1_KA3 k_a3

@@ -16,8 +16,8 @@ from scipy.integrate import solve_ivp
 import normalform as nf
 from normalform.continuation import continue_from_hopf, continue_from_period_doubling
 from normalform.errors import OptionError
-from normalform.kernels import system_kernels
-from normalform.linear import parameter_vector
+from normalform.model import system_kernels
+from normalform.equilibria import parameter_vector
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 

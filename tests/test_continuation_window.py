@@ -109,8 +109,8 @@ def test_condensed_and_sparse_solvers_give_the_same_branch():
 def test_condensed_solve_matches_a_dense_solve():
     from normalform.continuation.collocation import Collocation
     from normalform.continuation.condensation import CondensedLU
-    from normalform.kernels import system_kernels
-    from normalform.linear import parameter_vector
+    from normalform.model import system_kernels
+    from normalform.equilibria import parameter_vector
 
     s = nf.load_model(MODELS / "flutter_rig.py")
     rng = np.random.default_rng(3)

@@ -148,12 +148,12 @@ G1_REFERENCE = np.array([21.28544428, 1.82136107, -0.76097328, -8.19039254])
 
 
 def jacobian(p: float) -> np.ndarray:
-    from normalform.kernels import system_kernels
+    from normalform.model import system_kernels
 
     return system_kernels(MODEL).jacobian(np.zeros(4), [p, EPS])
 
 
 def dA_dp(p: float) -> np.ndarray:
-    from normalform.kernels import system_kernels
+    from normalform.model import system_kernels
 
     return system_kernels(MODEL).djac_dp(0).dense(np.zeros(4), [p, EPS])

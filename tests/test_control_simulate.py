@@ -12,7 +12,7 @@ from normalform.control import (
     simulate_closed_loop,
     state_feedback,
 )
-from normalform.kernels import system_kernels
+from normalform.model import system_kernels
 
 import test_control_data as D
 

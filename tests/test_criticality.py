@@ -21,7 +21,7 @@ from normalform import (
     numeric_lyapunov,
     simplest_normal_form,
 )
-from normalform.criticality import Coefficient, classify
+from normalform.forms import Coefficient, classify
 
 
 def cartesian_hopf(c3, c5=0, c7=0, name="degenerate"):

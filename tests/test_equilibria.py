@@ -20,7 +20,7 @@ import pytest
 import sympy as sp
 
 import normalform as nf
-import normalform.equilibria as eqmod
+import normalform.equilibria._branch as eqmod
 from normalform.cli import main
 from normalform.equilibria import EquilibriumSettings, continue_equilibria
 from normalform.errors import (
@@ -31,8 +31,8 @@ from normalform.errors import (
     OptionError,
     ParameterError,
 )
-from normalform.kernels import system_kernels
-from normalform.numeric import numeric_lyapunov
+from normalform.model import system_kernels
+from normalform.model import numeric_lyapunov
 from normalform.oracles import brusselator_1d, brusselator_1d_numeric
 
 from conftest import MODELS

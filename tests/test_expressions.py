@@ -30,20 +30,13 @@ from hypothesis import strategies as st
 from sympy.core.function import AppliedUndef
 from sympy.parsing.sympy_parser import parse_expr, standard_transformations
 
-import normalform.expressions as expressions
+import normalform.model._expressions as expressions
 from normalform import load_model
 from normalform.cli import main
 from normalform.errors import ModelError, ModelFileError, UnknownNameError, UnknownSymbolError
-from normalform.expressions import (
-    CONSTANTS,
-    FUNCTIONS,
-    MAX_CHOICES,
-    MAX_DEPTH,
-    MAX_EXPONENT,
-    parse_expression,
-    parse_number,
-)
-from normalform.model import _to_expr
+from normalform.model import CONSTANTS, FUNCTIONS, parse_expression, parse_number
+from normalform.model._expressions import MAX_CHOICES, MAX_DEPTH, MAX_EXPONENT
+from normalform.model._system import _to_expr
 
 from conftest import MODELS, ROOT
 
@@ -306,7 +299,7 @@ def test_identification_table_is_tolerated_and_not_evaluated(tmp_path, marker):
 
 def test_report_documents_are_rendered_without_evaluating_them(marker):
     """render_snf_tex may be given a JSON document from anywhere: same LaTeX as before, payloads stay text."""
-    from normalform.simplest import render_snf_tex, snf_report_entries
+    from normalform.forms._simplest import render_snf_tex, snf_report_entries
 
     doc = snf_report_entries(load_model(MODELS / "brusselator.toml"), None, 3)
     polar = doc["normal_form"]["polar_form"]

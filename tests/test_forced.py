@@ -7,8 +7,8 @@ from scipy.integrate import solve_ivp
 
 from normalform import hopf_point, continue_from_hopf
 from normalform.errors import ModelError
-from normalform.forced import ForcedHopf, control_unfolding, controlled_system, forced_hopf_symbolic
-from normalform.linear import jacobian_at, equilibrium
+from normalform.cbc import ForcedHopf, control_unfolding, controlled_system, forced_hopf_symbolic
+from normalform.equilibria import jacobian_at, equilibrium
 from reference import FLUTTER_RIG as RIG
 
 

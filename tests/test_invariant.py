@@ -21,8 +21,8 @@ from normalform.errors import (
     ResonanceError,
 )
 from normalform.oracles import brusselator_1d
-from normalform.invariant import InvariantCoefficients, invariant_coefficients
-from normalform.kernels import system_kernels
+from normalform.forms import InvariantCoefficients, invariant_coefficients
+from normalform.model import system_kernels
 
 R = sp.Rational
 RTOL = 1e-10

@@ -16,7 +16,7 @@ from normalform import (
     hopf_point,
     normal_form,
 )
-from normalform.jets import SUPPORTED_FUNCTIONS, JetRing, NotExact, expand
+from normalform.manifold import SUPPORTED_FUNCTIONS, JetRing, NotExact, expand
 
 x, y = sp.symbols("x y", real=True)
 t = sp.Symbol("t")

@@ -8,7 +8,7 @@ import sympy as sp
 
 from normalform import System, load_model
 from normalform.errors import HopfNotFoundError, ModelError, ParameterError
-from normalform.linear import (
+from normalform.equilibria import (
     DefectiveHopfPoint,
     HopfPoint,
     eigenvalue_loci,

@@ -12,7 +12,7 @@ from normalform.errors import (
     ParameterError,
     UnknownSymbolError,
 )
-from normalform.kernels import system_kernels
+from normalform.model import system_kernels
 
 from conftest import MODELS
 

@@ -15,7 +15,7 @@ from normalform import (
     load_model,
     normal_form,
 )
-import normalform.manifold as manifold_module
+import normalform.manifold._center_manifold as manifold_module
 from normalform.errors import (
     DefectivePairError,
     DegenerateError,
@@ -25,8 +25,8 @@ from normalform.errors import (
     ParameterError,
     ResonanceError,
 )
-from normalform.hopf import MU, _real_part
-from normalform.kernels import system_kernels
+from normalform.forms._classical import MU, _real_part
+from normalform.model import system_kernels
 from normalform.oracles import random_hopf_system
 
 from conftest import MODELS

@@ -16,9 +16,9 @@ import sympy as sp
 
 from normalform import System, hopf_point, invariant_coefficients, load_model, normal_form
 from normalform.errors import ModelError, NotAHopfPointError, ParameterError, ResonanceError
-from normalform.kernels import system_kernels
-from normalform.linear import parameter_vector
-from normalform.numeric import NumericModel, multilinear_form, numeric_lyapunov
+from normalform.model import system_kernels
+from normalform.equilibria import parameter_vector
+from normalform.model import NumericModel, multilinear_form, numeric_lyapunov
 
 from conftest import MODELS
 from reference import FLUTTER_RIG as RIG

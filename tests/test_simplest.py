@@ -16,15 +16,10 @@ from sympy import QQ_I
 from conftest import MODELS
 from normalform import System, continue_from_hopf, hopf_point, load_model, normal_form
 from normalform.errors import DegenerateError
-from normalform.series import DomainField, Series, SeriesRing
+from normalform.manifold import DomainField, Series, SeriesRing
 from reference import FLUTTER_RIG as RIG
-from normalform.simplest import (
-    render_snf_markdown,
-    render_snf_tex,
-    simplest_from_series,
-    simplest_normal_form,
-    snf_report_entries,
-)
+from normalform.forms._simplest import render_snf_markdown, render_snf_tex, snf_report_entries
+from normalform.forms import simplest_from_series, simplest_normal_form
 
 V = sp.Symbol("v", real=True)
 MU = sp.Symbol("mu", real=True)

@@ -161,7 +161,7 @@ def test_failing_samples_are_recorded_not_dropped():
 @pytest.fixture
 def no_work(monkeypatch):
     """Any Hopf computation or cluster start-up fails the test: errors must come first."""
-    import normalform.linear as linear
+    import normalform.equilibria._hopf_point as linear
     import normalform.sweep.run as run
 
     def boom(*a, **k):

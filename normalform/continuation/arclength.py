@@ -61,9 +61,9 @@ import scipy.sparse.linalg as spla
 
 from ..errors import (ConvergenceError, DefectivePairError, ModelError, NotAHopfPointError, OptionError,
                       OptionTypeError, WrongSideError)
-from ..kernels import system_kernels
-from ..linear import DefectiveHopfPoint, HopfPoint, _index, _resolve_parameter, hopf_point, parameter_vector, refine_hopf
-from ..model import System
+from ..model._kernels import system_kernels
+from ..equilibria._hopf_point import DefectiveHopfPoint, HopfPoint, _index, _resolve_parameter, hopf_point, parameter_vector, refine_hopf
+from ..model._system import System
 from .branch import (
     Branch,
     BranchLeftBracketError,
@@ -233,7 +233,7 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
     except (TypeError, ValueError):
         raise ModelError(f"hopf must be a HopfPoint, a parameter value or None, got {hopf!r}.") from None
     parameter = _resolve_parameter(system, parameter)
-    from ..linear import equilibrium
+    from ..equilibria._hopf_point import equilibrium
 
     vals = dict(parameter_values or {})
     vals[parameter] = value

@@ -109,7 +109,7 @@ def fused_kernel(kernels, pindex: int | tuple[int, ...]):
     eliminated across all of them), cached per model: the collocation blocks need the three
     at the same points.
     """
-    from ..kernels import compile_expressions
+    from ..model._kernels import compile_expressions
 
     idx = (pindex,) if isinstance(pindex, (int, np.integer)) else tuple(pindex)
     cache = _FUSED.setdefault(kernels, {})

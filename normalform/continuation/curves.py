@@ -198,7 +198,7 @@ class Curve:
 
     def to_dict(self) -> dict:
         """The JSON document: ``{"curve", "parameters", "points", "special_points", ...}``."""
-        from ..linear import CONVENTION
+        from ..convention import CONVENTION
 
         points = self.rows()
         if self.kind == "fold_of_cycles":

@@ -64,9 +64,9 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..errors import CurveError, NormalFormError, OptionError, OptionTypeError
-from ..kernels import system_kernels
-from ..linear import HopfPoint, _hess_vec, _index, _resolve_parameter, parameter_vector
-from ..model import System
+from ..model._kernels import system_kernels
+from ..equilibria._hopf_point import HopfPoint, _hess_vec, _index, _resolve_parameter, parameter_vector
+from ..model._system import System
 from .arclength import parameter_window, resolve_hopf
 from .curves import Curve, CurvePoint
 
@@ -235,7 +235,7 @@ class _Evaluator:
         self.hs, self.order = hs, order
 
     def __call__(self, z, order: int | None = None) -> dict:
-        from ..invariant import invariant_coefficients
+        from ..forms._invariant import invariant_coefficients
 
         hs = self.hs
         x, a, kap, v = hs.split(z)

@@ -55,8 +55,8 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from ..errors import CurveError, DegenerateError, OptionError, OptionTypeError, WrongSideError
-from ..kernels import system_kernels
-from ..linear import _index, _newton_equilibrium, _resolve_parameter
+from ..model._kernels import system_kernels
+from ..equilibria._hopf_point import _index, _newton_equilibrium, _resolve_parameter
 from .arclength import parameter_window
 from .branch import Branch, Orbit, SpecialPoint
 from .collocation import Collocation, _broadcast_rows
@@ -505,7 +505,7 @@ def _predictor_at_bautin(gh: CurvePoint, s: FoldCurveSettings, R: float | None):
     a_star = a + rc2 * R ** 2 * grad / float(grad @ grad)
     pv = hs.params(a_star)
     x0 = _newton_equilibrium(hs.system, pv, x)
-    from ..invariant import invariant_coefficients
+    from ..forms._invariant import invariant_coefficients
 
     icH = invariant_coefficients(hs.system, x, hs.params(a), math.sqrt(kap), order=1)
     return dict(hs=hs, R=R, a=a_star, x0=x0, q=np.asarray(icH.q), h20=np.asarray(icH.h20), h11=np.asarray(icH.h11),

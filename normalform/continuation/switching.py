@@ -38,8 +38,8 @@ def period_doubling_direction(system, orbit, parameter: str, pvec) -> tuple[np.n
     ``V`` solves the collocated variational equation from the eigenvector of the monodromy
     matrix for the multiplier nearest ``-1``; it is normalised to unit largest entry.
     """
-    from ..kernels import system_kernels
-    from ..linear import _index
+    from ..model._kernels import system_kernels
+    from ..equilibria._hopf_point import _index
 
     k = system_kernels(system)
     c = Collocation(k, np.asarray(pvec, float), _index(system, parameter), np.asarray(orbit.mesh, float), orbit.ncol)

@@ -107,7 +107,7 @@ def _plant(system_or_rhs: Any, parameters: Mapping[str, Any] | None):
         A = np.asarray(system_or_rhs, dtype=float)
         return (lambda x: A @ x), "linear x' = A x"
     system = system_or_rhs
-    from ..kernels import system_kernels
+    from ..model._kernels import system_kernels
 
     vals = system.parameter_values(parameters or {})
     missing = [k for k, v in vals.items() if v is None]

@@ -58,7 +58,7 @@ import sympy as sp
 
 from ..errors import (ConvergenceError, DataError, FlutterSpeedMismatchError, InfeasibleStartError, ModelError,
                       NormalFormError, ParameterError)
-from ..linear import CONVENTION
+from ..convention import CONVENTION
 from .data import LCOMeasurements
 from .lsq import scaled_gauss_newton
 
@@ -190,7 +190,7 @@ class BranchForward:
         return nl, ex
 
     def hopf_for(self, extra: Mapping[str, float] | None = None):
-        from ..linear import refine_hopf
+        from ..equilibria._hopf_point import refine_hopf
 
         key = tuple(sorted((extra or {}).items()))
         if key not in self._hopf_cache:
@@ -337,7 +337,7 @@ class KernelForward:
     def _kernel(self, key):
         if key in self._kernels:
             return self._kernels[key]
-        from ..hopf import normal_form
+        from ..forms._classical import normal_form
 
         m = self.model.with_defaults(**dict(key)) if key else self.model
         hp = self.hopf_for(dict(key))
@@ -346,8 +346,8 @@ class KernelForward:
             nf = normal_form(m, self.order, symbolic=sym, hopf=hp)
             k = nf.lco().kernel("amplitude", self.state)
         elif self.form == "simplest":
-            from ..kernels import compile_expressions
-            from ..simplest import simplest_normal_form
+            from ..model._kernels import compile_expressions
+            from ..forms._simplest import simplest_normal_form
 
             snf = simplest_normal_form(m, self.order, symbolic=sym, hopf=hp)
             syms = list(snf.symbolic)
@@ -425,7 +425,7 @@ def order3_band(model, hopf, meas: LCOMeasurements, names: Sequence[str], *, sca
         The measured amplitudes give no positive ``l1`` (not a subcritical family).
     """
     from ..errors import DegenerateError
-    from ..hopf import normal_form
+    from ..forms._classical import normal_form
 
     U = scale * meas.wind_speed
     Uf = float(hopf.value)
@@ -965,7 +965,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
         base = model.with_defaults(**dict(extra)) if extra else model
         sysm, added, fixed = augment_model(base, structure)
         if hopf is not None and hopf.system is not sysm:  # refine on the augmented model (same linear part)
-            from ..linear import refine_hopf
+            from ..equilibria._hopf_point import refine_hopf
 
             hp = refine_hopf(sysm, hopf.parameter, hopf.value, guess=hopf.equilibrium, omega=hopf.omega)
         else:

@@ -234,7 +234,7 @@ def _order3_rms(hp, meas, scale) -> float:
 
 
 def _refine(model, hp, values: Mapping[str, float]):
-    from ..linear import refine_hopf
+    from ..equilibria._hopf_point import refine_hopf
 
     return refine_hopf(model, hp.parameter, hp.value, parameter_values={**dict(hp.parameter_values), **dict(values)},
                        guess=hp.equilibrium, omega=hp.omega)
@@ -392,7 +392,7 @@ def _scale_speed(system, parameter: str, s: float, name: str = "U_scale"):
     """``system`` with ``parameter`` replaced by ``name * parameter`` (new parameter ``name = s``)."""
     import sympy as sp
 
-    from ..model import System
+    from ..model._system import System
 
     U = system.parameter(parameter)
     Us = sp.Symbol(name, real=True)

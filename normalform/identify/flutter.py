@@ -44,7 +44,7 @@ def find_hopf(model, parameter: str | None = None, bracket=None, *, widen: float
     >>> round(find_hopf(rig).value, 2)   # outside the model's (5, 25) m/s
     26.17
     """
-    from ..linear import hopf_point
+    from ..equilibria._hopf_point import hopf_point
 
     if bracket is not None:
         return hopf_point(model, parameter, tuple(float(b) for b in bracket), parameter_values=parameter_values)

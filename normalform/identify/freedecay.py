@@ -41,8 +41,9 @@ import scipy.stats as sst
 import sympy as sp
 
 from ..errors import ConvergenceError, DataError, DegenerateError, ModelError, OptionError, ParameterError
-from ..kernels import compile_expressions, system_kernels
-from ..linear import CONVENTION, parameter_vector
+from ..model._kernels import compile_expressions, system_kernels
+from ..convention import CONVENTION
+from ..equilibria._hopf_point import parameter_vector
 from .data import FreeDecayRecord, free_decay_record
 from .lsq import scaled_gauss_newton
 

@@ -176,7 +176,7 @@ def write_identified_model(path: str | Path, system, *, parameters: Sequence[str
         "data = [" + ", ".join(_tstr(d) for d in data) + "]", ""])
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
-    from ..model import load_model
+    from ..model._system import load_model
 
     try:
         back = load_model(path)

@@ -40,8 +40,9 @@ import sympy as sp
 
 from ..errors import (ConvergenceError, DataError, DegenerateError, IdentificationError, ModelError, OptionError,
                       ParameterError)
-from ..kernels import compile_expressions
-from ..linear import CONVENTION, hopf_point
+from ..model._kernels import compile_expressions
+from ..convention import CONVENTION
+from ..equilibria._hopf_point import hopf_point
 from .data import LCOMeasurements
 
 __all__ = [
@@ -72,7 +73,7 @@ class NormalFormForward:
 
     def __init__(self, model, order: int = 3, symbolic: Sequence[str] = ("k_a2", "k_a3"), state: str = "h",
                  form: str = "classical", hopf=None):
-        from ..hopf import normal_form
+        from ..forms._classical import normal_form
 
         t0 = time.perf_counter()
         self.model, self.order, self.state, self.form = model, int(order), state, form
@@ -83,7 +84,7 @@ class NormalFormForward:
             nf = normal_form(model, order, symbolic=",".join(self.symbolic), hopf=hopf)
             lco = nf.lco()
         elif form == "simplest":
-            from ..simplest import simplest_normal_form
+            from ..forms._simplest import simplest_normal_form
 
             snf = simplest_normal_form(model, order, symbolic=",".join(self.symbolic), hopf=hopf)
             self.normal_form, self.lco = snf, None
@@ -173,7 +174,7 @@ class ContinuationForward:
     def __init__(self, model, symbolic: Sequence[str] = ("k_a2", "k_a3"), state: str = "h", hopf=None,
                  l1_map: _L1Map | None = None, ntst: int = 16, ncol: int = 4, ds: float = 0.1,
                  ds_max: float = 2.0, adapt: int = 0, **settings):
-        from ..hopf import normal_form
+        from ..forms._classical import normal_form
 
         self.model, self.state, self.symbolic = model, state, tuple(symbolic)
         self.hopf = hopf or hopf_point(model)

@@ -35,7 +35,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..errors import DataError, ParameterError
-from ..linear import CONVENTION
+from ..convention import CONVENTION
 
 __all__ = ["IdentificationRun", "identify_run"]
 
@@ -322,7 +322,7 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     DataError, FlutterSpeedMismatchError, InfeasibleStartError, HopfNotFoundError, ...
         (all :class:`~normalform.errors.NormalFormError`) with what to do.
     """
-    from ..model import load_model
+    from ..model._system import load_model
     from .calibration import calibrate_flutter, joint_calibration
     from .branchfit import _reporter, fit_lco_branch, predict_lco_branch
     from .data import load_free_decay, load_lco_measurements

@@ -153,7 +153,7 @@ def augment_model(model, structure: Sequence[str], *, zero_others: bool = True):
         for t in new:
             i = coords.index(t.coordinate)
             N[i] = N[i] + t.expr(model)
-        from ..model import System
+        from ..model._system import System
 
         desc = model.description + ("; " if model.description else "") + "identification terms: " + \
             ", ".join(f"{t.name} {t.variable}^{t.power}" for t in new)

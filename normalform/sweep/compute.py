@@ -33,8 +33,8 @@ import numpy as np
 import sympy as sp
 
 from ..errors import HopfNotFoundError, NormalFormError, NotAHopfPointError
-from ..kernels import compile_expressions, system_kernels
-from ..linear import HopfPoint, hopf_point, parameter_vector, refine_hopf
+from ..model._kernels import compile_expressions, system_kernels
+from ..equilibria._hopf_point import HopfPoint, hopf_point, parameter_vector, refine_hopf
 from .spec import Quantity
 
 __all__ = ["CRITICALITY", "linear_part_parameters", "KernelQuantities", "ChunkJob", "run_chunk", "fold_speed"]
@@ -102,7 +102,7 @@ class KernelQuantities:
 
     def __init__(self, system, hopf, order: int, symbolic: Sequence[str], quantities: Sequence[Quantity],
                  state: str):
-        from ..hopf import normal_form
+        from ..forms._classical import normal_form
 
         symbolic = tuple(symbolic)
         self.nf = normal_form(system, order, symbolic=",".join(symbolic) if symbolic else None, hopf=hopf)
@@ -325,7 +325,7 @@ def _normal_form_quantities(system, job, rows, hps, base_vals, non_names, quanti
             return
     except Exception:
         pass  # fall back to one normal form per sample (and per-sample errors)
-    from ..hopf import normal_form
+    from ..forms._classical import normal_form
 
     for r in rows:
         vals = {nm: float(job.values[r, k]) for k, nm in enumerate(job.names)}

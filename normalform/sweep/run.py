@@ -294,7 +294,8 @@ def sweep(
     require("pandas")
     from .. import __version__
     from ..continuation import ContinuationSettings
-    from ..linear import CONVENTION, _resolve_parameter, hopf_point
+    from ..convention import CONVENTION
+    from ..equilibria._hopf_point import _resolve_parameter, hopf_point
     from .uncertainty import load_sweep_model
 
     if format not in FORMATS:

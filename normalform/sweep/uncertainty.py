@@ -94,7 +94,7 @@ def read_identified_model(path: str | Path) -> IdentifiedModel:
         parameter names, lengths that differ, a covariance that is not symmetric positive
         semi-definite, ``stderr`` not ``sqrt(diag(covariance))``, ``values`` not the defaults.
     """
-    from ..model import system_from_dict
+    from ..model._system import system_from_dict
 
     p = Path(path)
     where = str(p)
@@ -167,7 +167,7 @@ def load_sweep_model(source: Any):
     A file loaded before (same path and content) gives the same System object, whose compiled
     kernels are then reused.
     """
-    from ..model import load_model
+    from ..model._system import load_model
 
     if not isinstance(source, (str, Path)) or not Path(source).is_file():
         return load_model(source)
@@ -184,7 +184,7 @@ def load_sweep_model(source: Any):
 
 
 def _load_file(source):
-    from ..model import load_model
+    from ..model._system import load_model
 
     try:
         return load_model(source)
@@ -248,7 +248,7 @@ class MarginDistribution:
         return s["lo"], s["hi"]
 
     def to_dict(self) -> dict:
-        from ..linear import CONVENTION
+        from ..convention import CONVENTION
 
         ident = self.identification
         return {
@@ -262,7 +262,7 @@ class MarginDistribution:
         }
 
     def __str__(self) -> str:
-        from ..linear import CONVENTION
+        from ..convention import CONVENTION
 
         a, b = (100 * q for q in self.quantiles)
         ident = self.identification

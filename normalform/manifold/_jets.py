@@ -44,7 +44,7 @@ Functions outside :data:`SUPPORTED_FUNCTIONS` raise
 Examples
 --------
 >>> import sympy as sp
->>> from normalform.jets import JetRing, expand
+>>> from normalform.manifold import JetRing, expand
 >>> x, y = sp.symbols("x y")
 >>> ring = JetRing(nvars=2, order=3)
 >>> jets = expand([sp.log(1 + x * y) + sp.sin(x)], {x: ring.variable(0), y: ring.variable(1)})
@@ -60,7 +60,7 @@ from typing import Any, Callable, Mapping, Sequence
 import sympy as sp
 from sympy import QQ
 
-from .errors import ModelError, NonSmoothError, UnsupportedFunctionError
+from ..errors import ModelError, NonSmoothError, UnsupportedFunctionError
 
 __all__ = ["JetRing", "Jet", "expand", "SUPPORTED_FUNCTIONS", "unsupported_functions", "NotExact",
            "ParameterNotPolynomial"]

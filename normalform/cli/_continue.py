@@ -38,7 +38,7 @@ names the cause.
 
 def _values(items) -> dict[str, float]:
     from ..errors import ModelFileError
-    from ..expressions import parse_assignment  # data, never evaluated as Python
+    from ..model._expressions import parse_assignment  # data, never evaluated as Python
 
     out = {}
     for item in items or []:
@@ -91,7 +91,7 @@ def add_continue_command(subparsers) -> Any:
     p.add_argument("--plot", metavar="FILE", help="save the bifurcation diagram (png, pdf, svg)")
     p.add_argument("--state", help="state plotted (default: the first)")
     p.add_argument("--progress", action="store_true", help="print one line per point on stderr")
-    from ..equilibria_cli import add_equilibria_arguments
+    from ._equilibria import add_equilibria_arguments
 
     add_equilibria_arguments(p)
     return p
@@ -112,7 +112,7 @@ def _branch_text(branch, fmt: str) -> str:
 
 
 def _write(branch, args) -> None:
-    from ..cli_support import save_figure, write_text
+    from ._support import save_figure, write_text
 
     fmt = args.format
     if fmt is None:
@@ -151,10 +151,10 @@ def run_continue(args) -> int | None:
     if getattr(args, "command", None) != "continue":
         return None
     if getattr(args, "equilibria", False):
-        from ..equilibria_cli import run_equilibria
+        from ._equilibria import run_equilibria
 
         return run_equilibria(args)
-    from ..cli_support import check_arguments, check_model_options, check_state
+    from ._support import check_arguments, check_model_options, check_state
     from ..errors import NotAHopfPointError, OptionError, WrongSideError
 
     if args.to is None and args.window is None:
@@ -163,8 +163,8 @@ def run_continue(args) -> int | None:
     if args.to is not None and args.window is not None:
         raise OptionError("continue: give --to VALUE or --window LO HI, not both (--to VALUE is the window between "
                           "the Hopf value and VALUE)")
-    from ..model import load_model
-    from . import ContinuationError, continue_from_hopf
+    from ..model._system import load_model
+    from ..continuation import ContinuationError, continue_from_hopf
 
     check_arguments(args)
     _check_continue_options(args)
@@ -198,7 +198,7 @@ def run_continue(args) -> int | None:
 
 def cli_wrong_side(exc, to_flag: str, window_flag: str) -> str:
     """The wrong-side message of the API, with the advice in command-line terms."""
-    from .arclength import wrong_side_message
+    from ..continuation.arclength import wrong_side_message
 
     info = getattr(exc, "info", None)
     if not info:
@@ -233,7 +233,7 @@ def report_continuation(system, args) -> dict | None:
     if to is None:
         return None
     from ..errors import WrongSideError
-    from . import ContinuationError, continue_from_hopf
+    from ..continuation import ContinuationError, continue_from_hopf
 
     try:
         b = continue_from_hopf(system, parameter=getattr(args, "parameter", None), to=to,

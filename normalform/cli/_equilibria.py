@@ -17,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import OptionError
+from ..errors import OptionError
 
 __all__ = ["add_equilibria_arguments", "run_equilibria"]
 
@@ -51,7 +51,7 @@ def add_equilibria_arguments(parser) -> None:
 
 def _pairs(items, flag) -> dict[str, float]:
     """``NAME=VALUE`` items parsed as data (never evaluated), as floats."""
-    from .expressions import parse_assignment
+    from ..model._expressions import parse_assignment
 
     out = {}
     for item in items or []:
@@ -91,7 +91,7 @@ def _validate(args, system):
         if bad:
             raise OptionError(f"--guess names {bad}, which are not states of {system.name!r} "
                               f"({list(system.state_names)}).")
-    from .linear import _resolve_parameter, parameter_vector
+    from ..equilibria._hopf_point import _resolve_parameter, parameter_vector
 
     parameter = _resolve_parameter(system, args.parameter)
     start = float(parameter_vector(system, values)[system.parameter_names.index(parameter)])
@@ -122,8 +122,8 @@ def _validate(args, system):
 
 def run_equilibria(args) -> int:
     """Run ``normalform continue MODEL --equilibria ...``; returns the exit status."""
-    from .equilibria import continue_equilibria
-    from .model import load_model
+    from ..equilibria._branch import continue_equilibria
+    from ..model._system import load_model
 
     system = load_model(args.model)
     parameter, window, start, guess, values = _validate(args, system)

@@ -63,9 +63,9 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from ._arrays import freeze as _freeze
-from .linear import CONVENTION  # the one pinned convention text
-from .errors import (
+from .._arrays import freeze as _freeze
+from ..convention import CONVENTION  # the one pinned convention text
+from ..errors import (
     ConvergenceError,
     DefectivePairError,
     IllConditionedWarning,
@@ -165,7 +165,7 @@ class NumericModel:
         the numeric path against the symbolic one.  Parameters without a default get NaN
         and must be passed to :func:`numeric_lyapunov`.
         """
-        from .kernels import system_kernels
+        from ._kernels import system_kernels
 
         kern = system_kernels(system)
         n = system.n
@@ -605,7 +605,7 @@ class NumericLyapunov:
         (``diagnostics["c1_terms_scale"] / omega``) or below the path's own uncertainty
         ``|c1(r) - c1(r/2)| / omega``.  This path computes ``l1`` only, so a vanishing ``l1`` is
         "degenerate" with the advice to compute ``l2`` elsewhere."""
-        from .criticality import Coefficient, classify
+        from ..forms._criticality import Coefficient, classify
 
         d = self.diagnostics
         unc = d.get("c1_radius_error", 0.0) * abs(self.c1) / self.omega

@@ -44,7 +44,7 @@ heave_amp_cbc_m, frequency_cbc_hz[, rig_configuration, branch] (SI units; other 
 
 def _set(items) -> dict[str, float]:
     from ..errors import ModelFileError
-    from ..expressions import parse_assignment  # data, never evaluated as Python
+    from ..model._expressions import parse_assignment  # data, never evaluated as Python
 
     out = {}
     for item in items or []:
@@ -136,7 +136,7 @@ def add_identify_command(subparsers) -> Any:
 
 
 def _emit(doc, args):
-    from ..cli_support import write_text
+    from ._support import write_text
 
     text = json.dumps(doc, indent=2, default=lambda o: None if isinstance(o, float) and not math.isfinite(o) else str(o))
     if args.output:
@@ -155,11 +155,11 @@ def run_identify(args) -> int | None:
     if getattr(args, "command", None) != "identify":
         return None
     from ..errors import OptionError, ParameterError
-    from ..model import load_model
-    from . import (authors_parametrisation, fit_free_decay, fit_lco_amplitudes, flutter_from_lcos, load_free_decay,
+    from ..model._system import load_model
+    from ..identify import (authors_parametrisation, fit_free_decay, fit_lco_amplitudes, flutter_from_lcos, load_free_decay,
                    load_lco_measurements, paper_parametrisation, predict_branch)
 
-    from ..cli_support import check_arguments, check_assignments, save_figure
+    from ._support import check_arguments, check_assignments, save_figure
 
     check_arguments(args)
     if getattr(args, "w_a", None) is not None and not args.w_a > 0:
@@ -181,7 +181,7 @@ def run_identify(args) -> int | None:
         seg = None if args.all_rows or args.segment == "all" else args.segment
         rec = load_free_decay(args.free_decay, args.records, segment=seg)
         if args.parametrisation == "free":
-            from . import free_parametrisation
+            from ..identify import free_parametrisation
 
             par = free_parametrisation(model, _names(args.free, "--free"), outputs=rec.outputs)
         else:
@@ -249,10 +249,10 @@ def _run_pipeline(args) -> int:
     ``--plot`` by :func:`~normalform.cli_support.check_arguments` already)."""
     from pathlib import Path
 
-    from ..cli_support import check_output, save_figure, write_text
+    from ._support import check_output, save_figure, write_text
     from ..errors import OptionError, ParameterError
-    from ..model import load_model
-    from .pipeline import identify_run
+    from ..model._system import load_model
+    from ..identify.pipeline import identify_run
 
     for flag, path in (("--free-decay", args.free_decay), ("--lco", args.lco), ("--records", args.records)):
         if path is not None and not Path(path).is_file():

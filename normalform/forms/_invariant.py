@@ -63,7 +63,7 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from .errors import (
+from ..errors import (
     DefectivePairError,
     IllConditionedWarning,
     NotAHopfPointError,
@@ -72,9 +72,9 @@ from .errors import (
     ParameterError,
     ResonanceError,
 )
-from ._arrays import freeze as _freeze
-from .kernels import system_kernels
-from .linear import CONVENTION
+from .._arrays import freeze as _freeze
+from ..model._kernels import system_kernels
+from ..convention import CONVENTION
 
 __all__ = ["InvariantCoefficients", "invariant_coefficients"]
 
@@ -209,7 +209,7 @@ class _CircleForms:
     """
 
     def __init__(self, system, x0, pvec, radius, points, diag):
-        from .numeric import NumericModel, _check_circle, _scale_vector
+        from ..model._numeric import NumericModel, _check_circle, _scale_vector
 
         self.model = NumericModel.from_system(system)
         self.x0, self.pvec = np.asarray(x0, dtype=float), np.asarray(pvec, dtype=float)
@@ -223,7 +223,7 @@ class _CircleForms:
 
     def prefetch(self, requests) -> None:
         """Evaluate several forms in one batch of ``f`` calls (the formulas then hit the cache)."""
-        from .numeric import _forms_at
+        from ..model._numeric import _forms_at
 
         todo = [tuple(r) for r in requests if self._key(r) not in self.cache]
         if not todo:

@@ -96,7 +96,7 @@ def _fail(message: str):
 def _check(args) -> None:
     """Options and output paths, before anything is computed (the shared checks of
     :func:`normalform.cli_support.check_arguments`, then this command's own)."""
-    from ..cli_support import check_arguments
+    from ._support import check_arguments
 
     check_arguments(args)
     for flag, v in (("--ntst", args.ntst), ("--ncol", args.ncol)):
@@ -141,7 +141,7 @@ def _settings(args, kind):
 
 def _write(curve, args, extra_curves=()) -> None:
     fmt = args.format or ("json" if args.output and args.output.lower().endswith(".json") else "csv")
-    from ..cli_support import save_figure, write_text
+    from ._support import save_figure, write_text
 
     text = curve.to_json() + "\n" if fmt == "json" else curve.csv_text()
     partial = curve.status not in ("complete", "bogdanov_takens", "bautin")
@@ -152,7 +152,7 @@ def _write(curve, args, extra_curves=()) -> None:
     else:
         sys.stdout.write(text)
     if args.plot:
-        from .curves import plot_curves
+        from ..continuation.curves import plot_curves
 
         fig = plot_curves([curve, *extra_curves],
                           title=f"partial curve (status {curve.status})" if partial else None)
@@ -168,10 +168,10 @@ def run_curve(args) -> int | None:
     if getattr(args, "command", None) != "curve":
         return None
     from ..errors import CurveError, WrongSideError
-    from ..model import load_model
-    from .cli import _values
-    from .hopf_curve import continue_hopf_curve
-    from .lpc import continue_fold_of_cycles
+    from ..model._system import load_model
+    from ._continue import _values
+    from ..continuation.hopf_curve import continue_hopf_curve
+    from ..continuation.lpc import continue_fold_of_cycles
 
     _check(args)
     system = load_model(args.model)
@@ -207,8 +207,8 @@ def run_curve(args) -> int | None:
             curve = continue_fold_of_cycles(ghs[0], to=args.to, window=args.window, first_window=args.first_window,
                                             values=args.values, progress=args.progress, **lpc_opts)
         else:
-            from ..linear import _resolve_parameter
-            from . import continue_from_hopf
+            from ..equilibria._hopf_point import _resolve_parameter
+            from ..continuation import continue_from_hopf
 
             par = _resolve_parameter(system, args.parameter)
             fw = args.fold_window

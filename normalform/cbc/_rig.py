@@ -41,11 +41,11 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
-from .errors import ConvergenceError, ModelError, OptionError
-from .forced import control_input_vector, _velocity_row
-from .kernels import system_kernels
-from .linear import _index, _resolve_parameter, equilibrium, parameter_vector
-from .model import System
+from ..errors import ConvergenceError, ModelError, OptionError
+from ._forced import control_input_vector, _velocity_row
+from ..model._kernels import system_kernels
+from ..equilibria._hopf_point import _index, _resolve_parameter, equilibrium, parameter_vector
+from ..model._system import System
 
 __all__ = [
     "CBCSettings",

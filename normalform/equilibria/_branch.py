@@ -76,25 +76,13 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from ._arrays import freeze as _freeze
-from .errors import ConvergenceError, EquilibriumWarning, ModelError, NotAHopfPointError, OptionError, ParameterError
-from .kernels import system_kernels
-from .linear import (
-    CONVENTION,
-    _classify,
-    _hess_vec,
-    _index,
-    _initial_state,
-    _refine_defective,
-    _refine_simple,
-    _resolve_parameter,
-    _simple_seed,
-    _sorted_eigs,
-    _upper,
-    parameter_vector,
-)
-from .model import System
-from .numeric import NumericModel
+from .._arrays import freeze as _freeze
+from ..errors import ConvergenceError, EquilibriumWarning, ModelError, NotAHopfPointError, OptionError, ParameterError
+from ..model._kernels import system_kernels
+from ..convention import CONVENTION
+from ._hopf_point import _classify, _hess_vec, _index, _initial_state, _refine_defective, _refine_simple, _resolve_parameter, _simple_seed, _sorted_eigs, _upper, parameter_vector
+from ..model._system import System
+from ..model._numeric import NumericModel
 
 __all__ = [
     "EquilibriumSettings",
@@ -922,7 +910,7 @@ class EquilibriumBranch:
         """Bifurcation diagram: ``state`` (default the first, or the RMS norm for n > 50) against the
         parameter; stable parts solid, unstable dashed; special points marked and labelled.
         Returns the matplotlib Figure (never calls ``show``)."""
-        from .plotting import _pyplot
+        from ..plotting import _pyplot
 
         plt = _pyplot()
         if ax is None:

@@ -50,9 +50,10 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
-from .errors import ModelError, OptionError, ParameterError
-from .linear import CONVENTION, HopfPoint, hopf_point
-from .model import System
+from ..errors import ModelError, OptionError, ParameterError
+from ..convention import CONVENTION
+from ..equilibria._hopf_point import HopfPoint, hopf_point
+from ..model._system import System
 
 __all__ = [
     "ForcedHopfSymbolic",
@@ -530,7 +531,7 @@ def control_unfolding(system: System, coordinate: str = "h", velocity: str | Non
     ``(-gain_bracket, gain_bracket)``), and computes :func:`normalform.normal_form` in each
     direction: ``lambda_*`` are the transversality coefficients, ``c1`` must agree.
     """
-    from .hopf import normal_form
+    from ..forms._classical import normal_form
 
     ctrl = controlled_system(system, coordinate, velocity, input=input)
     hp = hopf_point(ctrl, parameter, bracket, parameter_values=parameter_values)

@@ -12,7 +12,7 @@ import sys
 from typing import Any
 
 from ..errors import OptionError
-from .spec import QUANTITY_HELP, Interface
+from ..sweep.spec import QUANTITY_HELP, Interface
 
 __all__ = ["add_sweep_command", "run_sweep", "EXTENSION"]
 
@@ -94,7 +94,7 @@ def _check_plot(path: str | None, ui: Interface) -> None:
     """``--plot FILE``: matplotlib installed, a known format, a writable place (the CLI's one check)."""
     if path is None:
         return
-    from ..cli_support import check_plot
+    from ._support import check_plot
 
     check_plot(path, "--plot")
 
@@ -112,7 +112,7 @@ def run_sweep(args) -> int | None:
 
 
 def _run(args) -> int:
-    from .run import sweep
+    from ..sweep.run import sweep
 
     ui = Interface("cli")
     _check_plot(args.plot, ui)
@@ -123,7 +123,7 @@ def _run(args) -> int:
     if args.distribution is not None:
         if args.over or args.samples:
             raise OptionError("give exactly one of --over, --samples or --distribution.")
-        from .uncertainty import margin_distribution
+        from ..sweep.uncertainty import margin_distribution
 
         if args.n is None:
             raise OptionError("--distribution needs the number of samples --n (an integer >= 1).")
@@ -150,7 +150,7 @@ def _run(args) -> int:
         sys.stdout.flush()
     _summary(df, args)
     if args.plot:
-        from .plots import criticality_map, flutter_boundary_map
+        from ..sweep.plots import criticality_map, flutter_boundary_map
 
         if "l1" in df.columns:
             fig = criticality_map(df)

@@ -30,12 +30,13 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
-from .criticality import DEFAULT_RTOL, Coefficient, Criticality, classify
-from .manifold import CenterManifold, center_manifold
-from .errors import CrossCheckWarning, DegenerateError, NormalFormError, OptionError, ParameterError, ValidityWarning
-from .kernels import compile_expressions
-from .linear import CONVENTION, HopfPoint
-from .model import System
+from ._criticality import DEFAULT_RTOL, Coefficient, Criticality, classify
+from ..manifold._center_manifold import CenterManifold, center_manifold
+from ..errors import CrossCheckWarning, DegenerateError, NormalFormError, OptionError, ParameterError, ValidityWarning
+from ..model._kernels import compile_expressions
+from ..convention import CONVENTION
+from ..equilibria._hopf_point import HopfPoint
+from ..model._system import System
 
 __all__ = ["NormalForm", "LCOPrediction", "normal_form", "lyapunov_coefficients"]
 
@@ -255,7 +256,7 @@ class NormalForm:
         return "\n".join(lines)
 
     def _repr_markdown_(self) -> str:
-        from .report import render_normal_form_markdown
+        from ..reporting._render import render_normal_form_markdown
 
         return "\n".join(render_normal_form_markdown(_report_entries(self)))
 
@@ -321,7 +322,7 @@ def invariant_cross_check(nf: "NormalForm") -> dict:
     ``max(CROSS_CHECK_RTOL, 100 u cond, 3 err / max(|c_nf|, |c_inv|, s))`` where ``err`` is the
     circles' own error estimate (radius 0.4 against 0.28, ``diagnostics["c*_circle_error"]``).
     """
-    from .invariant import invariant_coefficients
+    from ._invariant import invariant_coefficients
 
     cm = nf.manifold
     hp = nf.hopf

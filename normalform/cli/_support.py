@@ -24,7 +24,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from .errors import MissingDependencyError, OptionError, OutputPathError
+from ..errors import MissingDependencyError, OptionError, OutputPathError
 
 __all__ = [
     "check_arguments",
@@ -142,7 +142,7 @@ def check_assignments(items: Sequence[str] | None, option: str = "--set") -> dic
     Returns ``{name: value string}``; the subcommand's own parsing then applies them.  A value
     the expression parser refuses keeps the parser's message (it names the offending construct).
     """
-    from .expressions import parse_assignment
+    from ..model._expressions import parse_assignment
 
     out: dict[str, str] = {}
     for item in items or []:
@@ -212,7 +212,7 @@ def check_model_options(system, args, *, where: Sequence[str] = ("bracket",)) ->
     """Checks that need the model (loaded, not yet analysed): ``--parameter``, ``--set`` names,
     ``--symbolic`` names, and that a bifurcation parameter and where to look for the Hopf point
     are known (``where``: the options that say it, e.g. ``("bracket",)`` or ``("hopf_bracket", "hopf")``)."""
-    from .errors import ParameterError
+    from ..errors import ParameterError
 
     ns = vars(args)
     par = ns.get("parameter")
@@ -248,7 +248,7 @@ def check_model_options(system, args, *, where: Sequence[str] = ("bracket",)) ->
 def check_state(system, state: str | None, option: str = "--state") -> None:
     """``state`` must be a state of the model."""
     if state is not None and state not in system.state_names:
-        from .errors import StateError
+        from ..errors import StateError
 
         raise StateError(f"{option} {state}: not a state of model {system.name!r}; its states are "
                          f"{list(system.state_names)}.")

@@ -66,7 +66,7 @@ from typing import Any, Mapping
 
 import sympy as sp
 
-from .errors import ModelFileError, UnknownNameError
+from ..errors import ModelFileError, UnknownNameError
 
 __all__ = ["parse_expression", "parse_number", "parse_name", "parse_assignment", "names_in", "FUNCTIONS", "CONSTANTS",
            "LIMITS"]

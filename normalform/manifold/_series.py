@@ -24,7 +24,7 @@ from typing import Any, Sequence
 
 import sympy as sp
 
-from .errors import OptionError
+from ..errors import OptionError
 
 __all__ = ["Field", "FloatField", "DomainField", "SeriesRing", "Series"]
 

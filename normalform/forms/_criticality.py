@@ -23,7 +23,7 @@ like ``|mu|^(1/4)`` (generally ``|mu|^(1/(2k))`` when ``l_k`` decides).
 
 Examples
 --------
->>> from normalform.criticality import classify, Coefficient
+>>> from normalform.forms import classify, Coefficient
 >>> v = classify([Coefficient(1, 3e-18, 1.0), Coefficient(2, -0.25, 1.0)])
 >>> v.verdict, v.degeneracy
 ('supercritical', {'vanishing': ['l1'], 'point': 'Bautin'})

@@ -19,7 +19,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import sympy as sp
 
-from .errors import OptionError
+from ..errors import OptionError
 
 __all__ = ["compile_expressions", "numeric_constants", "Kernel", "SparseTensor", "SystemKernels", "system_kernels"]
 

@@ -25,14 +25,14 @@ from typing import Any, Mapping, Sequence
 import sympy as sp
 from sympy.core.function import AppliedUndef
 
-from .errors import (
+from ..errors import (
     ModelError,
     ModelFileError,
     NonSmoothError,
     ParameterError,
     UnknownSymbolError,
 )
-from .expressions import parse_expression, parse_name, parse_number
+from ._expressions import parse_expression, parse_name, parse_number
 
 __all__ = ["System", "HopfSpec", "MechanicalForm", "load_model", "TIME"]
 

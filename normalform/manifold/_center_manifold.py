@@ -43,7 +43,7 @@ import scipy.linalg as sla
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from .errors import (
+from ..errors import (
     DefectivePairError,
     ModelError,
     NotAHopfPointError,
@@ -52,10 +52,11 @@ from .errors import (
     ResonanceError,
     UnsupportedFunctionError,
 )
-from .jets import SUPPORTED_FUNCTIONS, JetRing, NotExact, ParameterNotPolynomial, expand, unsupported_functions
-from .linear import CONVENTION, DefectiveHopfPoint, HopfPoint, hopf_point
-from .model import System
-from .series import DomainField, FloatField, Series, SeriesRing
+from ._jets import SUPPORTED_FUNCTIONS, JetRing, NotExact, ParameterNotPolynomial, expand, unsupported_functions
+from ..convention import CONVENTION
+from ..equilibria._hopf_point import DefectiveHopfPoint, HopfPoint, hopf_point
+from ..model._system import System
+from ._series import DomainField, FloatField, Series, SeriesRing
 
 __all__ = ["CenterManifold", "center_manifold", "CERTIFICATE_ORDER_TOL"]
 
@@ -239,7 +240,7 @@ class CenterManifold:
         dict with ``eps``, ``residual`` (the fitted window), ``observed_order``,
         ``expected_order``, ``ok``, ``floor`` and ``note``.
         """
-        from .kernels import system_kernels
+        from ..model._kernels import system_kernels
 
         n = self.system.n
         w = self.mu_weight

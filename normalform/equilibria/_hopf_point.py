@@ -32,12 +32,11 @@ import numpy as np
 import scipy.optimize as sopt
 import sympy as sp
 
-from .errors import ConvergenceError, HopfNotFoundError, ModelError, NotAHopfPointError
-from .kernels import system_kernels
-from .model import System
+from ..errors import ConvergenceError, HopfNotFoundError, ModelError, NotAHopfPointError
+from ..model._kernels import system_kernels
+from ..model._system import System
 
 __all__ = [
-    "CONVENTION",
     "EigenvalueLoci",
     "ImaginaryPair",
     "HopfPoint",
@@ -50,14 +49,6 @@ __all__ = [
     "hopf_point",
     "refine_hopf",
 ]
-
-CONVENTION = (
-    "x' = f(x, mu); A = f_x at the Hopf point, eigenvalues +-i*omega with omega > 0; "
-    "A q = i omega q, A^T p = -i omega p, <q,q> = 1, <p,q> = 1, <a,b> = conj(a).b; "
-    "largest-modulus component of q real positive; "
-    "w' = lambda(mu) w + c1 w|w|^2 + c2 w|w|^4 + ..., l_j = Re c_j / omega (Kuznetsov)."
-)
-
 
 # ---------------------------------------------------------------------- helpers
 def parameter_vector(system: System, values: Mapping[str, Any] | None = None) -> np.ndarray:
@@ -209,7 +200,7 @@ class EigenvalueLoci:
         ``kind="parameter"``: real and imaginary parts against the parameter (paper 001,
         Fig. 9); ``kind="plane"``: paths in the complex plane (paper 000, Fig. 1).
         """
-        from .plotting import plot_eigenvalue_loci
+        from ..plotting import plot_eigenvalue_loci
 
         return plot_eigenvalue_loci(self, kind=kind, ax=ax, **kwargs)
 
@@ -251,7 +242,7 @@ def eigenvalue_loci(
 def _sweep(system, parameter, values, parameter_values, guess):
     """Equilibria and sorted eigenvalues at ``values``, following the branch by continuation
     from the model's value of the parameter (:func:`normalform.equilibria._loci_states`)."""
-    from .equilibria import _loci_states
+    from ._branch import _loci_states
 
     k = system_kernels(system)
     idx = _index(system, parameter)
@@ -320,7 +311,7 @@ class ImaginaryPair:
         return {}
 
     def _repr_markdown_(self) -> str:
-        from .report import render_markdown_hopf
+        from ..reporting._render import render_markdown_hopf
 
         return render_markdown_hopf(self)
 
@@ -355,7 +346,7 @@ class HopfPoint(ImaginaryPair):
     def validity_warnings(self) -> list[dict]:
         """Near-resonances ``k i omega`` (k = 1..4) and weakly damped modes, with their relative
         distance (:func:`normalform.validity.validity_warnings`)."""
-        from .validity import validity_warnings
+        from ..forms._validity import validity_warnings
 
         return validity_warnings(self.eigenvalues, self.omega, self.transversality)
 
@@ -477,7 +468,7 @@ def hopf_points(
     lo, hi = (float(b) for b in bracket)
     if not lo < hi:
         raise ModelError(f"bracket must satisfy lo < hi, got ({lo}, {hi}).")
-    from .equilibria import _hopf_search
+    from ._branch import _hopf_search
 
     found, branch = _hopf_search(system, parameter, lo, hi, parameter_values, guess, samples)
     if not found:

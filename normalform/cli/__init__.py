@@ -18,9 +18,9 @@ import argparse
 import sys
 from typing import Any, Sequence
 
-from . import __version__
-from .cli_support import check_arguments, check_model_options, one_line, write_text
-from .errors import InternalError, NormalFormError, OptionError
+from .. import __version__
+from ._support import check_arguments, check_model_options, one_line, write_text
+from ..errors import InternalError, NormalFormError, OptionError
 
 EPILOG = """\
 model files:
@@ -46,14 +46,14 @@ examples:
 
 def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
     """``--set NAME=VALUE`` options: a plain name and a number, parsed as data (never evaluated)."""
-    from .expressions import parse_assignment
+    from ..model._expressions import parse_assignment
 
     return dict(parse_assignment(item) for item in items or [])
 
 
 def _parse_symbolic(text: str | None) -> str | None:
     """``--symbolic P1,P2``: plain parameter names (checked against the model later)."""
-    from .expressions import parse_name
+    from ..model._expressions import parse_name
 
     if text is None:
         return None
@@ -110,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="parameters kept symbolic in the coefficients, e.g. k_a2,k_a3")
     rep.add_argument("--normal-form", choices=("classical", "simplest"), default="classical",
                      help="classical Hopf normal form (default), or also P. Yu's simplest normal form")
-    from .continuation.cli import add_report_arguments
+    from ._continue import add_report_arguments
 
     add_report_arguments(rep)
     _add_extensions(sub)
@@ -119,21 +119,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _continuation_extension():
-    from .continuation.cli import add_continue_command, run_continue
+    from ._continue import add_continue_command, run_continue
 
     return add_continue_command, run_continue
 
 
 def _identify_extension():
-    from .identify.cli import add_identify_command, run_identify
+    from ._identify import add_identify_command, run_identify
 
     return add_identify_command, run_identify
 
 
 # (add_parser(sub), run(args)) pairs of further subcommands
 _EXTENSIONS = [_continuation_extension(), _identify_extension()]
-_EXTENSIONS.append(__import__("normalform.sweep.cli", fromlist=["EXTENSION"]).EXTENSION)  # normalform sweep
-_EXTENSIONS.append(__import__("normalform.continuation.curve_cli", fromlist=["EXTENSION"]).EXTENSION)
+_EXTENSIONS.append(__import__("normalform.cli._sweep", fromlist=["EXTENSION"]).EXTENSION)  # normalform sweep
+_EXTENSIONS.append(__import__("normalform.cli._curve", fromlist=["EXTENSION"]).EXTENSION)
 
 
 def _add_extensions(sub) -> None:
@@ -170,8 +170,8 @@ def _missing_results(doc, args) -> list[str]:
 
 
 def _run_report(args) -> int:
-    from .model import load_model
-    from .report import build_report
+    from ..model._system import load_model
+    from ..reporting._render import build_report
 
     check_arguments(args)
     _check_report_options(args)
@@ -179,7 +179,7 @@ def _run_report(args) -> int:
     options = _report_options(args)
     system = load_model(args.model)
     check_model_options(system, args, where=("bracket",))
-    from .continuation.cli import report_continuation
+    from ._continue import report_continuation
 
     report = build_report(
         system, parameter=args.parameter, bracket=args.bracket, parameter_values=values,
@@ -198,7 +198,7 @@ def _run_report(args) -> int:
     if missing:
         where = f" (the report in {args.output} says so too)" if args.output else ""
         print(f"normalform: error: {'; '.join(missing)}{where}", file=sys.stderr)
-    from .report import check_failures
+    from ..reporting._render import check_failures
 
     failures = check_failures(report.document)
     for msg in failures:

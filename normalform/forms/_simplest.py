@@ -57,13 +57,14 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
-from .criticality import Coefficient, Criticality, classify
-from .manifold import CenterManifold, center_manifold
-from .errors import CrossCheckWarning, DegenerateError, InternalError, OptionError, ParameterError, ValidityWarning
-from .kernels import compile_expressions
-from .linear import CONVENTION, HopfPoint
-from .model import System
-from .series import Series, SeriesRing
+from ._criticality import Coefficient, Criticality, classify
+from ..manifold._center_manifold import CenterManifold, center_manifold
+from ..errors import CrossCheckWarning, DegenerateError, InternalError, OptionError, ParameterError, ValidityWarning
+from ..model._kernels import compile_expressions
+from ..convention import CONVENTION
+from ..equilibria._hopf_point import HopfPoint
+from ..model._system import System
+from ..manifold._series import Series, SeriesRing
 
 __all__ = [
     "SimplestNormalForm",
@@ -935,7 +936,7 @@ def _l1_criticality(cm: CenterManifold) -> tuple[Criticality, bool]:
     ``M(r21) + (2 |r20 r11| + 2 |r11|^2 + 4/3 |r02|^2) / (2 omega)`` with ``M`` the majorant of
     :meth:`CenterManifold.coefficient_scales`.
     """
-    from .hopf import _real_part
+    from ._classical import _real_part
 
     def r(j, k):
         return cm.normalised_coefficient(cm.R, j, k, 0, reduced=True)
@@ -965,7 +966,7 @@ def _l1_criticality(cm: CenterManifold) -> tuple[Criticality, bool]:
 
 def _refuse_degenerate(system, K, symbolic, hopf, exact, crit: Criticality):
     """l1 vanishes: the SNF does not exist; raise with the verdict of the classical normal form."""
-    from .hopf import normal_form
+    from ._classical import normal_form
 
     order = max(K, 5)
     with warnings.catch_warnings():
@@ -1088,7 +1089,7 @@ def render_snf_markdown(doc: Mapping[str, Any]) -> list[str]:
 
 def render_snf_tex(doc: Mapping[str, Any]) -> list[str]:
     """LaTeX lines of the ``normal_form`` entry of kind ``"simplest"`` (long expressions wrap)."""
-    from .report import TEX_COLUMNS, _tex_escape, tex_code, tex_expr
+    from ..reporting._render import TEX_COLUMNS, _tex_escape, tex_code, tex_expr
 
     nf = doc["normal_form"]
     rows = [(r"$dR/d\tau$", nf["polar_form"]["dR/dtau"]), (r"$d\theta/d\tau$", nf["polar_form"]["dtheta/dtau"]),

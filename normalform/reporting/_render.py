@@ -11,9 +11,10 @@ import json
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
-from .errors import NormalFormError, OptionError, OptionTypeError
-from .linear import CONVENTION, hopf_points
-from .model import System
+from ..errors import NormalFormError, OptionError, OptionTypeError
+from ..convention import CONVENTION
+from ..equilibria._hopf_point import hopf_points
+from ..model._system import System
 
 __all__ = ["Report", "build_report", "render", "render_markdown_hopf", "tex_code", "TEX_PREAMBLE", "check_failures"]
 
@@ -77,8 +78,8 @@ def build_report(
     if order:
         doc.update(_normal_form_entries(system, points[0], int(order), symbolic))
         if kind == "simplest" and "status" not in doc["normal_form"]:
-            from .errors import DegenerateError
-            from .simplest import snf_report_entries
+            from ..errors import DegenerateError
+            from ..forms._simplest import snf_report_entries
 
             classical = doc["normal_form"]
             try:
@@ -93,9 +94,9 @@ def build_report(
 
 def _normal_form_entries(system, point, order, symbolic) -> dict:
     """The normal-form part of the report; a status instead where the theory does not apply."""
-    from .errors import NotAHopfPointError
-    from .hopf import normal_form
-    from .linear import DefectiveHopfPoint
+    from ..errors import NotAHopfPointError
+    from ..forms._classical import normal_form
+    from ..equilibria._hopf_point import DefectiveHopfPoint
 
     if isinstance(point, DefectiveHopfPoint):
         return {"normal_form": {"status": "not applicable: non-semi-simple (defective) imaginary pair; "
@@ -223,7 +224,7 @@ def tex_expr(s: str, short: int = 48) -> str:
     if len(str(s)) <= short:
         import sympy as sp
 
-        from .expressions import names_in, parse_expression
+        from ..model._expressions import names_in, parse_expression
 
         try:  # the document may come from a JSON file: parse it as data, never evaluate it
             return f"${sp.latex(parse_expression(str(s), names_in(str(s))))}$"
@@ -320,7 +321,7 @@ def render_normal_form_markdown(doc: Mapping[str, Any]) -> list[str]:
     """Markdown lines of the normal-form entries (``normal_form``, ``lyapunov``, ``criticality``, ``lco``)."""
     nf = doc["normal_form"]
     if nf.get("kind") == "simplest":
-        from .simplest import render_snf_markdown
+        from ..forms._simplest import render_snf_markdown
 
         classical = {**doc, "normal_form": doc["classical_normal_form"]}
         return render_normal_form_markdown(classical) + [""] + render_snf_markdown(doc)
@@ -414,7 +415,7 @@ def check_failures(doc: Mapping[str, Any]) -> list[str]:
 def _render_normal_form_tex(doc: Mapping[str, Any]) -> list[str]:
     nf = doc["normal_form"]
     if nf.get("kind") == "simplest":
-        from .simplest import render_snf_tex
+        from ..forms._simplest import render_snf_tex
 
         classical = {**doc, "normal_form": doc["classical_normal_form"]}
         return _render_normal_form_tex(classical) + [""] + render_snf_tex(doc)

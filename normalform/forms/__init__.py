@@ -1,0 +1,26 @@
+"""Classical and simplest Hopf normal forms and the coefficient formulas (invariant and numeric paths, criticality, validity)."""
+
+from ._classical import NormalForm, LCOPrediction, normal_form, lyapunov_coefficients
+from ._simplest import SimplestNormalForm, SNFCore, simplest_normal_form, simplest_from_series
+from ._invariant import InvariantCoefficients, invariant_coefficients
+from ._criticality import Coefficient, Criticality, classify, DEFAULT_RTOL
+from ._validity import VALIDITY_DISTANCE, validity_warnings
+
+__all__ = [
+    "NormalForm",
+    "LCOPrediction",
+    "normal_form",
+    "lyapunov_coefficients",
+    "SimplestNormalForm",
+    "SNFCore",
+    "simplest_normal_form",
+    "simplest_from_series",
+    "InvariantCoefficients",
+    "invariant_coefficients",
+    "Coefficient",
+    "Criticality",
+    "classify",
+    "DEFAULT_RTOL",
+    "VALIDITY_DISTANCE",
+    "validity_warnings",
+]
