@@ -49,7 +49,7 @@ import numpy as np  # noqa: E402
 
 import normalform as nf  # noqa: E402
 from normalform.equilibria import continue_equilibria  # noqa: E402
-from normalform.model import numeric_lyapunov  # noqa: E402
+from normalform.forms import numeric_lyapunov  # noqa: E402
 from normalform.oracles import brusselator_1d, brusselator_1d_numeric  # noqa: E402
 
 

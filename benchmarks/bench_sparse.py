@@ -43,7 +43,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 import scipy.sparse as sps  # noqa: E402
 
-from normalform.model import NumericModel, numeric_lyapunov  # noqa: E402
+from normalform.forms import numeric_lyapunov  # noqa: E402
+from normalform.model import NumericModel  # noqa: E402
 
 
 def brusselator_1d(N: int, A: float = 2.0, Du: float = 1.0, Dv: float = 0.5, length: float = 10.0):

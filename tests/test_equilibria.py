@@ -32,7 +32,7 @@ from normalform.errors import (
     ParameterError,
 )
 from normalform.model import system_kernels
-from normalform.model import numeric_lyapunov
+from normalform.forms import numeric_lyapunov
 from normalform.oracles import brusselator_1d, brusselator_1d_numeric
 
 from conftest import MODELS

@@ -18,7 +18,8 @@ from normalform import System, hopf_point, invariant_coefficients, load_model, n
 from normalform.errors import ModelError, NotAHopfPointError, ParameterError, ResonanceError
 from normalform.model import system_kernels
 from normalform.equilibria import parameter_vector
-from normalform.model import NumericModel, multilinear_form, numeric_lyapunov
+from normalform.forms import numeric_lyapunov
+from normalform.model import NumericModel, multilinear_form
 
 from conftest import MODELS
 from reference import FLUTTER_RIG as RIG

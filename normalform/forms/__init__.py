@@ -3,6 +3,7 @@
 from ._classical import NormalForm, LCOPrediction, normal_form, lyapunov_coefficients
 from ._simplest import SimplestNormalForm, SNFCore, simplest_normal_form, simplest_from_series
 from ._invariant import InvariantCoefficients, invariant_coefficients
+from ._numeric import NumericLyapunov, numeric_lyapunov
 from ._criticality import Coefficient, Criticality, classify, DEFAULT_RTOL
 from ._validity import VALIDITY_DISTANCE, validity_warnings
 
@@ -17,6 +18,8 @@ __all__ = [
     "simplest_from_series",
     "InvariantCoefficients",
     "invariant_coefficients",
+    "NumericLyapunov",
+    "numeric_lyapunov",
     "Coefficient",
     "Criticality",
     "classify",

@@ -3,7 +3,7 @@
 from ._system import System, HopfSpec, MechanicalForm, load_model, TIME
 from ._expressions import parse_expression, parse_number, parse_name, parse_assignment, names_in, FUNCTIONS, CONSTANTS, LIMITS
 from ._kernels import compile_expressions, numeric_constants, Kernel, SparseTensor, SystemKernels, system_kernels
-from ._numeric import NumericModel, FormEvaluation, NumericLyapunov, multilinear_form, numeric_lyapunov
+from ._numeric import NumericModel, FormEvaluation, multilinear_form
 
 __all__ = [
     "System",
@@ -27,7 +27,5 @@ __all__ = [
     "system_kernels",
     "NumericModel",
     "FormEvaluation",
-    "NumericLyapunov",
     "multilinear_form",
-    "numeric_lyapunov",
 ]

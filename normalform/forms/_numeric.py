@@ -1,0 +1,469 @@
+"""Numeric first Lyapunov coefficient of a :class:`~normalform.model.NumericModel` (no SymPy).
+
+The multilinear forms come from :func:`normalform.model.multilinear_form` (Taylor coefficients
+along complex lines by the DFT on circles); the linear algebra is sparse (SuperLU), and c1 is
+Kuznetsov's formula (:mod:`normalform.forms._kuznetsov`).
+"""
+
+from __future__ import annotations
+
+import time
+import types
+import warnings
+from dataclasses import dataclass, field
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sps
+import scipy.sparse.linalg as spla
+
+from .._arrays import freeze as _freeze
+from ..convention import CONVENTION  # the one pinned convention text
+from ..errors import (
+    ConvergenceError,
+    DefectivePairError,
+    IllConditionedWarning,
+    NotAHopfPointError,
+    OptionError,
+    OptionTypeError,
+    ResonanceError,
+)
+from ..model._numeric import (DEFAULT_POINTS, DEFAULT_RADIUS, NumericModel, _check_circle, _evaluation, _forms_at, _point,
+                              _scale_vector)
+from ._criticality import Coefficient, classify
+
+__all__ = ["NumericLyapunov", "numeric_lyapunov"]
+
+_DENSE_MAX = 8  # eigenvalue search by dense LAPACK eig for n <= this (ARPACK needs k < n - 1)
+_COND_WARN = 1e10
+_COND_FAIL = 1e13
+
+
+class _LU:
+    def __init__(self, M, label):
+        self.M = sps.csc_matrix(M)
+        self.label = label
+        try:
+            self.lu = spla.splu(self.M)
+        except RuntimeError as exc:
+            raise ResonanceError(f"{label} is singular ({exc}): an eigenvalue lies exactly at the shift.") from None
+        self.norm1 = float(spla.norm(self.M, 1))
+
+    def solve(self, b, trans="N"):
+        b = np.asarray(b)
+        if np.iscomplexobj(b) and self.M.dtype.kind != "c":
+            return self.lu.solve(np.ascontiguousarray(b.real), trans=trans) + 1j * self.lu.solve(
+                np.ascontiguousarray(b.imag), trans=trans)
+        return self.lu.solve(np.ascontiguousarray(b, dtype=np.result_type(b, self.M.dtype)), trans=trans)
+
+    def backward_error(self, x, b):
+        den = self.norm1 * np.linalg.norm(x) + np.linalg.norm(b)
+        return float(np.linalg.norm(self.M @ x - b) / den) if den > 0 else 0.0
+
+    def condition(self):
+        n = self.M.shape[0]
+        dtype = np.result_type(self.M.dtype, np.float64)
+        if n <= 2:
+            return float(np.linalg.cond(self.M.toarray(), 1))
+        inv = spla.LinearOperator((n, n), matvec=self.solve, rmatvec=lambda v: self.solve(v, trans="H"),
+                                  dtype=dtype)
+        return float(self.norm1 * spla.onenormest(inv))
+
+
+def _nearest_eigenvalues(A, target: complex, k: int = 3) -> np.ndarray:
+    """Eigenvalues of ``A`` nearest ``target`` (dense for small n, shift-invert ARPACK otherwise)."""
+    n = A.shape[0]
+    if n <= _DENSE_MAX:
+        lam = sla.eigvals(A.toarray())
+        return lam[np.argsort(np.abs(lam - target))][:k]
+    k = max(1, min(k, n - 2))
+    try:
+        lam = spla.eigs(A.astype(complex), k=k, sigma=target, which="LM", return_eigenvectors=False)
+    except spla.ArpackNoConvergence:
+        raise ConvergenceError(
+            f"ARPACK (shift-invert at {target:.6g}) did not converge: eigenvalues cluster near the shift. "
+            "Give a closer omega_guess, or omega itself.") from None
+    except (RuntimeError, spla.ArpackError) as exc:  # the shift is (numerically) an eigenvalue
+        if "singular" in str(exc).lower():
+            return np.array([target])
+        raise
+    return lam[np.argsort(np.abs(lam - target))]
+
+
+def _bordered_vectors(A, omega: float, seed: int = 20240531):
+    """Null vectors of ``i omega - A`` and of its adjoint from one bordered factorisation.
+
+    ``K = [[i omega - A, b], [c^H, 0]]``; ``K [q; s] = e`` gives ``(i omega - A) q = -s b``
+    (``s ~ 0`` at a Hopf point) and ``K^H [p; t] = e`` gives ``(-i omega - A^T) p = -t c``.
+    """
+    n = A.shape[0]
+    rng = np.random.default_rng(seed)
+    b = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+    c = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+    b /= np.linalg.norm(b)
+    c /= np.linalg.norm(c)
+    M = (1j * omega * sps.identity(n, dtype=complex, format="csc") - A).tocsc()
+    K = sps.bmat([[M, sps.csc_matrix(b.reshape(-1, 1))], [sps.csc_matrix(c.conj().reshape(1, -1)), None]],
+                 format="csc")
+    lu = _LU(K, "the bordered matrix [[i omega - A, b], [c^H, 0]]")
+    e = np.zeros(n + 1, dtype=complex)
+    e[n] = 1.0
+    return lu.solve(e)[:n], lu.solve(e, trans="H")[:n]
+
+
+# ====================================================================== result
+@dataclass(frozen=True, repr=False)
+class NumericLyapunov:
+    """First Lyapunov coefficient of a numeric model (Kuznetsov (3.20), forms from circles).
+
+    Attributes
+    ----------
+    c1 : complex
+        ``w' = i omega w + c1 w|w|^2`` for ``<q, q> = 1``.
+    l1 : float
+        ``Re c1 / omega``.
+    omega : float
+    q, p : ndarray
+        ``A q = i omega q``, ``A^T p = -i omega p``, ``<q, q> = 1``, ``<p, q> = 1``.
+    h20, h11 : ndarray
+        ``(2 i omega - A)^-1 B(q, q)`` and ``-A^-1 B(q, qbar)`` (real).
+    eigenvalue : complex
+        The Rayleigh quotient ``<p, A q>`` (``~ i omega``; its real part is the distance of the
+        point from the Hopf point in the damping direction).
+    forms : mapping
+        The form values at the primary radius: ``"B(q,q)"``, ``"B(q,qbar)"``,
+        ``"C(q,q,qbar)"``, ``"B(qbar,h20)"``, ``"B(q,h11)"``.
+    diagnostics : mapping str -> float
+        ``equilibrium_residual`` (``||f(x0)||_inf``), ``eig_residual_q``/``_p``
+        (``||A q - i omega q|| / (||A||_1 ||q||)``), ``re_lambda`` (``|Re eigenvalue|``),
+        ``pq_error``, ``qq_error``, ``residual_h20``/``_h11`` (backward errors),
+        ``cond_2``/``cond_0`` (1-norm condition estimates of ``2 i omega - A`` and ``A``),
+        ``form_error_<form>`` (``||F(r) - F(r/2)||_inf``, relative to
+        ``max(||F(r)||_inf, |f| / r^k)``, see :class:`FormEvaluation`),
+        ``form_roundoff_<form>`` (the a priori ``eps |f| / r^k`` bound relative to ``||F||_inf``,
+        capped at 1),
+        ``c1_radius_error`` (``|c1(r) - c1(r/2)| / |c1(r)|``), ``radius``, ``points``,
+        ``f_evaluations``, ``imag_h11`` (``||Im B(q,qbar)||_inf`` relative as above; it is
+        real in exact arithmetic, so this is round-off), ``c1_terms_scale``
+        (``(|<p,C(q,q,qbar)>| + |<p,B(qbar,h20)>| + 2 |<p,B(q,h11)>|) / 2``, the size against which
+        a vanishing ``c1`` is judged).
+    timings : mapping str -> float
+        Wall seconds: ``"eigenvectors"``, ``"forms"``, ``"solves"``, ``"total"``.
+    """
+
+    c1: complex
+    l1: float
+    omega: float
+    q: np.ndarray
+    p: np.ndarray
+    h20: np.ndarray
+    h11: np.ndarray
+    eigenvalue: complex
+    forms: Mapping[str, np.ndarray]
+    diagnostics: Mapping[str, float]
+    timings: Mapping[str, float]
+    model: NumericModel = field(default=None)
+    x0: np.ndarray = field(default=None)
+
+    @property
+    def convention(self) -> str:
+        return CONVENTION
+
+    @property
+    def criticality_info(self):
+        """The one criticality rule (:mod:`normalform.criticality`) on ``l1``: it vanishes when
+        ``|l1|`` is below ``DEFAULT_RTOL`` times the size of its terms
+        (``diagnostics["c1_terms_scale"] / omega``) or below the path's own uncertainty
+        ``|c1(r) - c1(r/2)| / omega``.  This path computes ``l1`` only, so a vanishing ``l1`` is
+        "degenerate" with the advice to compute ``l2`` elsewhere."""
+        d = self.diagnostics
+        unc = d.get("c1_radius_error", 0.0) * abs(self.c1) / self.omega
+        coeff = Coefficient(1, float(self.l1), d.get("c1_terms_scale", abs(self.c1)) / self.omega, None, unc)
+        return classify([coeff], advice=(
+            "numeric_lyapunov computes l1 only: get l2 from normalform.normal_form(system, 5) or "
+            "normalform.invariant_coefficients(..., order=2) on the symbolic model"))
+
+    @property
+    def criticality(self) -> str:
+        """``"supercritical"``, ``"subcritical"`` or ``"degenerate"`` (l1 vanishes; see
+        :attr:`criticality_info`)."""
+        return self.criticality_info.verdict
+
+    @property
+    def degeneracy(self) -> dict | None:
+        return self.criticality_info.degeneracy
+
+    def __repr__(self) -> str:
+        d = self.diagnostics
+        return (f"NumericLyapunov(c1={self.c1.real:.15g}{self.c1.imag:+.15g}j, l1={self.l1:.15g}, "
+                f"omega={self.omega:.15g}, n={self.q.size}, {self.criticality}; "
+                f"c1_radius_error={d.get('c1_radius_error', float('nan')):.2g}, "
+                f"re_lambda={d.get('re_lambda', float('nan')):.2g}, time={self.timings.get('total', 0):.3g} s; "
+                f"convention: {CONVENTION})")
+
+
+# ====================================================================== main entry
+def numeric_lyapunov(
+    model: NumericModel,
+    x0: Sequence[float],
+    params: Mapping[str, float] | Sequence[float] | None = None,
+    omega: float | None = None,
+    omega_guess: float | None = None,
+    q: np.ndarray | None = None,
+    p: np.ndarray | None = None,
+    *,
+    radius: float = DEFAULT_RADIUS,
+    points: int = DEFAULT_POINTS,
+    scale: float | Sequence[float] | None = None,
+    tol: float = 1e-8,
+    estimate_condition: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> NumericLyapunov:
+    """First Lyapunov coefficient ``l1 = Re c1 / omega`` of a numeric model at a Hopf point.
+
+    Kuznetsov, *Elements of Applied Bifurcation Theory*, 3rd ed., (3.20) (= K1-K3 of
+    :mod:`normalform.invariant`), with the multilinear forms ``B``, ``C`` extracted from
+    evaluations of ``f`` on complex circles (module docstring) and sparse LU solves.
+
+    Parameters
+    ----------
+    model : NumericModel
+    x0 : array (n,)
+        The equilibrium at the Hopf point (checked: ``||f(x0)||_inf`` small).
+    params : mapping or sequence, optional
+        Parameter values (mapping: overrides of the defaults; sequence: all, in order).
+    omega : float, optional
+        The Hopf frequency if known: ``q``, ``p`` then come from one bordered sparse LU at
+        ``i omega`` (checked by the Rayleigh quotient).
+    omega_guess : float, optional
+        Otherwise: a guess; the eigenvalue nearest ``i omega_guess`` is found by
+        shift-invert ARPACK (``scipy.sparse.linalg.eigs``, ``sigma = i omega_guess``; dense
+        ``eig`` for ``n <= 8``), must lie on the imaginary axis (``|Re lambda| <= tol |lambda|``),
+        and ``omega = Im lambda``.  For ``n <= 8`` both may be omitted (the pair closest to
+        the imaginary axis is taken).
+    q, p : array, optional
+        Eigenvectors to use instead (checked, normalised to the convention).
+    radius, points, scale : keyword-only
+        The circles (module docstring): ``points`` samples on ``|t| = radius`` after scaling
+        each direction to ``max_i |w_i| / scale_i = 1``; default 16 points, radius 0.2,
+        ``scale = max(1, ||x0||_inf)``.  Exact (to round-off ``~ eps |f| / radius^k``) for
+        polynomial ``f`` of degree < ``points``.
+    tol : float, keyword-only
+        Tolerance of the Hopf checks: ``|Re lambda| <= tol |lambda|``,
+        ``|lambda - i omega| <= tol omega``, eigenvector residuals ``<= tol``, and
+        ``||f(x0)||_inf <= tol max(1, ||A||_1 ||x0||_inf)``.
+    estimate_condition : bool, keyword-only
+        1-norm condition estimates of ``2 i omega - A`` and ``A`` (detect resonances; a few
+        extra solves).
+    progress : callable(str), optional
+        Called with the name of each stage as it starts.
+
+    Returns
+    -------
+    NumericLyapunov
+
+    Raises
+    ------
+    NotAHopfPointError
+        ``x0`` is not an equilibrium; no eigenvalue near ``i omega_guess`` on the imaginary
+        axis (the message gives the eigenvalue found and ``|Re lambda|``); ``i omega`` is
+        not an eigenvalue.
+    ResonanceError
+        ``A`` or ``2 i omega - A`` is (numerically) singular.
+    DefectivePairError
+        ``<p, q> ~ 0`` (non-semi-simple pair).
+    ValueError
+        Bad shapes or options; ``n > 8`` with neither ``omega`` nor ``omega_guess``.
+    ConvergenceError
+        ARPACK did not converge near ``i omega_guess``.
+
+    Warns
+    -----
+    IllConditionedWarning
+        A condition estimate exceeds 1e10.
+
+    Notes
+    -----
+    Cost: one ``eigs`` (when ``omega`` is not given), one bordered complex LU, LUs of
+    ``2 i omega - A`` (complex) and ``A`` (real), and ``f`` on ``26`` circles of ``points``
+    samples (416 evaluations by default), batched as ``(n, m)`` arrays.  The spectrum is
+    never computed, so other eigenvalues on the imaginary axis are not detected unless they
+    are resonant (0 or ``2 i omega``: caught by the condition estimates); eigenvalues near
+    ``i omega_guess`` that cluster (e.g. slowly damped spatial modes) are separated by
+    ARPACK, which returns the one nearest the shift.  Accuracy: forms exact to round-off
+    ``~ eps |f| / r^k`` for polynomial ``f`` of degree < ``points`` (spectral for analytic
+    ``f``; see ``diagnostics['c1_radius_error']`` and ``form_error_*``), then limited by
+    the conditioning of the solves (``cond_2``, ``cond_0``): for the sparse Brusselator the
+    relative error of ``l1`` grows from 1e-14 (n = 1000) to ~1e-11 (n = 20000), as
+    ``cond(A) ~ 1/h^2``.
+    """
+    t_start = time.perf_counter()
+    say = progress or (lambda stage: None)
+    if not isinstance(model, NumericModel):
+        raise OptionTypeError(f"model must be a NumericModel (use NumericModel.from_system for a System), got {type(model).__name__}.")
+    radius, points = _check_circle(radius, points)
+    n = model.n
+    x0 = _point(model, x0)
+    pvec = model.parameter_vector(params)
+    sc = _scale_vector(model, x0, scale)
+    for name, v in (("omega", omega), ("omega_guess", omega_guess)):
+        if v is not None and (not np.isfinite(float(v)) or float(v) <= 0):
+            raise OptionError(f"{name} must be a positive frequency (eigenvalues +-i omega, omega > 0), got {v!r}.")
+    diag: dict[str, float] = {"radius": radius, "points": float(points)}
+    timings: dict[str, float] = {}
+
+    # ---- linearisation and equilibrium
+    say("eigenvectors")
+    t0 = time.perf_counter()
+    A = model.jacobian_at(x0, pvec)
+    normA = float(spla.norm(A, 1))
+    fx = model.evaluate(x0.astype(float), pvec)
+    diag["equilibrium_residual"] = float(np.max(np.abs(fx)))
+    if not diag["equilibrium_residual"] <= tol * max(1.0, normA * float(np.max(np.abs(x0)))):
+        raise NotAHopfPointError(f"x0 is not an equilibrium of {model.name!r}: ||f(x0)||_inf = "
+                                 f"{diag['equilibrium_residual']:.3g}. Pass the equilibrium at the Hopf point.")
+
+    # ---- the imaginary eigenvalue
+    lam_found = None
+    if q is None or p is None:
+        if omega is None:
+            if omega_guess is None:
+                if n > _DENSE_MAX:
+                    raise OptionError("pass omega (the Hopf frequency) or omega_guess (for the shift-invert "
+                                     f"eigenvalue search at i*omega_guess); n = {n} is too large for a dense search.")
+                lam = sla.eigvals(A.toarray())
+                up = lam[lam.imag > tol * max(1.0, normA)]
+                if up.size == 0:
+                    raise NotAHopfPointError(f"A has no complex eigenvalue pair (eigenvalues {np.round(lam, 6)}).")
+                lam_found = complex(up[np.argmin(np.abs(up.real) / np.abs(up))])
+            else:
+                lam_found = complex(_nearest_eigenvalues(A, 1j * float(omega_guess), 1)[0])
+            if lam_found.imag < 0:
+                lam_found = lam_found.conjugate()
+            if not abs(lam_found.real) <= tol * abs(lam_found) or lam_found.imag <= 0:
+                where = f"near i*{omega_guess:.12g}" if omega_guess is not None else "closest to the imaginary axis"
+                raise NotAHopfPointError(
+                    f"the eigenvalue of A {where} is {lam_found:.12g}: |Re lambda| = {abs(lam_found.real):.3g} > "
+                    f"tol |lambda| = {tol * abs(lam_found):.3g}, so this is not a Hopf point (move the parameter "
+                    "to where Re lambda = 0, or give a better omega_guess).")
+            omega = lam_found.imag
+        omega = float(omega)
+        qb_, pb_ = _bordered_vectors(A, omega)
+        q = qb_ if q is None else q
+        p = pb_ if p is None else p
+    else:
+        if omega is None:
+            qa = np.asarray(q, dtype=complex).reshape(-1)
+            if qa.size != n:
+                raise OptionError(f"q must have {n} entries, got {qa.size}.")
+            omega = float((np.vdot(qa, A @ qa) / np.vdot(qa, qa)).imag)
+            if omega <= 0:
+                raise OptionError("with q, p given and no omega, q must belong to +i omega, omega > 0.")
+    for name, v in (("q", q), ("p", p)):
+        v = np.asarray(v)
+        if v.size != n:
+            raise OptionError(f"{name} must have {n} entries, got {v.size}.")
+    q = np.asarray(q, dtype=complex).reshape(n).copy()
+    p = np.asarray(p, dtype=complex).reshape(n).copy()
+    for name, v in (("q", q), ("p", p)):
+        if not np.all(np.isfinite(v)) or not np.any(v):
+            raise NotAHopfPointError(f"the eigenvector {name} is zero or not finite: i omega is not a simple eigenvalue.")
+    q /= np.linalg.norm(q)
+    j = int(np.argmax(np.abs(q)))
+    q *= abs(q[j]) / q[j]
+    pq = np.vdot(p, q)
+    if abs(pq) < 1e-8 * np.linalg.norm(p):
+        raise DefectivePairError("<p, q> is (nearly) zero: the imaginary pair is non-semi-simple (a Jordan block) "
+                                 "or p is not the adjoint eigenvector of q.")
+    p = p / np.conj(pq)
+    Aq = A @ q
+    lam_rq = complex(np.vdot(p, Aq))  # <p, A q> with <p, q> = 1
+    diag["eig_residual_q"] = float(np.linalg.norm(Aq - 1j * omega * q) / max(normA, omega))
+    diag["eig_residual_p"] = float(np.linalg.norm(A.T @ p + 1j * omega * p) / (max(normA, omega) * np.linalg.norm(p)))
+    diag["re_lambda"] = abs(lam_rq.real)
+    bad = abs(lam_rq - 1j * omega) > tol * omega or diag["eig_residual_q"] > tol or diag["eig_residual_p"] > tol
+    if bad:
+        near = _nearest_eigenvalues(A, 1j * omega, 1)[0]
+        raise NotAHopfPointError(
+            f"i*omega = {1j * omega:.12g} is not an eigenvalue of A at x0: the nearest eigenvalue is {near:.12g} "
+            f"(|Re lambda| = {abs(near.real):.3g}, |lambda - i omega| = {abs(near - 1j * omega):.3g}; eigenvector "
+            f"residuals {diag['eig_residual_q']:.2g}, {diag['eig_residual_p']:.2g}). Pass the Hopf point's omega, "
+            "or omega_guess to search for it.")
+    diag["pq_error"] = float(abs(np.vdot(p, q) - 1))
+    diag["qq_error"] = float(abs(np.vdot(q, q) - 1))
+    timings["eigenvectors"] = time.perf_counter() - t0
+
+    # ---- forms, stage 1
+    say("forms")
+    t0 = time.perf_counter()
+    qb = q.conj()
+    r2 = radius / 2
+    V1, RO1, S1, nev1 = _forms_at(model, x0, pvec, [(q, q), (q, qb), (q, q, qb)], sc, (radius, r2), points)
+    timings["forms"] = time.perf_counter() - t0
+
+    # ---- solves
+    say("solves")
+    t0 = time.perf_counter()
+    iw = 1j * omega
+    L2 = _LU((2 * iw * sps.identity(n, dtype=complex, format="csc") - A).tocsc(), "2 i omega - A")
+    L0 = _LU((-A).tocsc(), "A")
+    if estimate_condition:
+        for key, lu in (("cond_2", L2), ("cond_0", L0)):
+            diag[key] = lu.condition()
+            if not np.isfinite(diag[key]) or diag[key] > _COND_FAIL:
+                raise ResonanceError(
+                    f"{lu.label} is numerically singular (1-norm condition estimate {diag[key]:.3g}): "
+                    f"{'a zero eigenvalue' if key == 'cond_0' else 'an eigenvalue at 2 i omega (1:2 resonance)'}; "
+                    "the formula for c1 needs it invertible.")
+            if diag[key] > _COND_WARN:
+                warnings.warn(f"{lu.label} is ill-conditioned (condition estimate {diag[key]:.3g}).",
+                              IllConditionedWarning, stacklevel=2)
+
+    def h_vectors(Bqq, Bqqb):
+        h20 = L2.solve(Bqq)
+        h11 = L0.solve(np.ascontiguousarray(Bqqb.real)).real
+        return h20, h11
+
+    sols = [h_vectors(V1[0][j], V1[1][j]) for j in range(2)]
+    h20, h11 = sols[0]
+    diag["residual_h20"] = L2.backward_error(h20, V1[0][0])
+    diag["residual_h11"] = L0.backward_error(h11, V1[1][0].real)
+    diag["imag_h11"] = float(np.max(np.abs(V1[1][0].imag)) / S1[1][0]) if S1[1][0] > 0 else 0.0
+    timings["solves"] = time.perf_counter() - t0
+
+    # ---- forms, stage 2 (at both radii, each with its own h20, h11)
+    say("forms (second stage)")
+    t0 = time.perf_counter()
+    # the primary h20, h11 at both radii (the forms' own error estimates) ...
+    V2, RO2, S2, nev2 = _forms_at(model, x0, pvec, [(qb, h20), (q, h11)], sc, (radius, r2), points)
+    # ... and the second radius's h20, h11 at the second radius (c1 entirely from radius / 2)
+    V2b, _, _, nev2b = _forms_at(model, x0, pvec, [(qb, sols[1][0]), (q, sols[1][1])], sc, (r2,), points)
+    timings["forms"] += time.perf_counter() - t0
+
+    c1s = []
+    for j, (B1, B2) in enumerate(((V2[0][0], V2[1][0]), (V2b[0][0], V2b[1][0]))):
+        R21 = V1[2][j] + B1 + 2 * B2
+        c1s.append(complex(np.vdot(p, R21)) / 2)
+    c1, c1b = c1s
+    diag["c1_radius_error"] = abs(c1 - c1b) / abs(c1) if c1 != 0 else abs(c1b)
+    # the size of the three terms of 2 c1 (Kuznetsov (3.20)), for the criticality rule
+    diag["c1_terms_scale"] = 0.5 * float(abs(np.vdot(p, V1[2][0])) + abs(np.vdot(p, V2[0][0]))
+                                         + 2 * abs(np.vdot(p, V2[1][0])))
+    names = ["B(q,q)", "B(q,qbar)", "C(q,q,qbar)", "B(qbar,h20)", "B(q,h11)"]
+    orders = [2, 2, 3, 2, 2]
+    pairs = [(V1[i][0], V1[i][1], RO1[i][0], S1[i][0]) for i in range(3)] + [
+        (V2[i][0], V2[i][1], RO2[i][0], S2[i][0]) for i in range(2)]
+    evals = {nm: _evaluation(a, b, ro, sz, k, radius, points, 0)
+             for nm, k, (a, b, ro, sz) in zip(names, orders, pairs)}
+    for nm, fe in evals.items():
+        diag[f"form_error_{nm}"] = fe.relative_error
+        diag[f"form_roundoff_{nm}"] = fe.relative_roundoff
+    diag["f_evaluations"] = float(nev1 + nev2 + nev2b)
+    timings["total"] = time.perf_counter() - t_start
+    return NumericLyapunov(
+        c1=c1, l1=c1.real / omega, omega=omega, q=_freeze(q), p=_freeze(p), h20=_freeze(h20), h11=_freeze(h11),
+        eigenvalue=lam_rq, forms=types.MappingProxyType({nm: fe.value for nm, fe in evals.items()}),
+        diagnostics=types.MappingProxyType(diag), timings=types.MappingProxyType(timings),
+        model=model, x0=_freeze(x0),
+    )
