@@ -17,7 +17,7 @@ from .cbc._rig import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
 from .cbc._forced import ControlUnfolding, ForcedHopf, control_unfolding, controlled_system, forced_hopf_symbolic
 from .model._numeric import FormEvaluation, NumericModel, multilinear_form
 from .forms._numeric import NumericLyapunov, numeric_lyapunov
-from .reporting._render import Report, build_report
+from ._report import Report, build_report
 from .forms._simplest import SimplestNormalForm, simplest_from_series, simplest_normal_form
 from .continuation import Branch, ContinuationSettings, continue_from_hopf
 from .equilibria._branch import EquilibriumBranch, EquilibriumSettings, SpecialEquilibrium, continue_equilibria

@@ -299,14 +299,16 @@ def test_identification_table_is_tolerated_and_not_evaluated(tmp_path, marker):
 
 def test_report_documents_are_rendered_without_evaluating_them(marker):
     """render_snf_tex may be given a JSON document from anywhere: same LaTeX as before, payloads stay text."""
-    from normalform.forms._simplest import render_snf_tex, snf_report_entries
+    from normalform.forms._simplest import snf_report_entries
+    from normalform.model import latex_of
+    from normalform.reporting import render_snf_tex
 
     doc = snf_report_entries(load_model(MODELS / "brusselator.toml"), None, 3)
     polar = doc["normal_form"]["polar_form"]
-    assert any(sp.latex(sp.sympify(polar["dR/dtau"])) in line for line in render_snf_tex(doc))
+    assert any(sp.latex(sp.sympify(polar["dR/dtau"])) in line for line in render_snf_tex(doc, latex_of))
     polar["dR/dtau"] = f"R + __import__('os').system('touch {M}')"
     with nothing_runs(marker):
-        tex = "\n".join(render_snf_tex(doc))
+        tex = "\n".join(render_snf_tex(doc, latex_of))
     assert "\\_\\_import" in tex
 
 

@@ -18,7 +18,9 @@ from normalform import System, continue_from_hopf, hopf_point, load_model, norma
 from normalform.errors import DegenerateError
 from normalform.manifold import DomainField, Series, SeriesRing
 from reference import FLUTTER_RIG as RIG
-from normalform.forms._simplest import render_snf_markdown, render_snf_tex, snf_report_entries
+from normalform.forms._simplest import snf_report_entries
+from normalform.model import latex_of
+from normalform.reporting import render_snf_markdown, render_snf_tex
 from normalform.forms import simplest_from_series, simplest_normal_form
 
 V = sp.Symbol("v", real=True)
@@ -304,5 +306,5 @@ def test_report_entries_and_renderers():
     import json
 
     json.dumps(doc)
-    md, tex = render_snf_markdown(doc), render_snf_tex(doc)
+    md, tex = render_snf_markdown(doc), render_snf_tex(doc, latex_of)
     assert any("5/54" in line for line in md) and any("\\frac{5}{54}" in line or "5}{54" in line for line in tex)

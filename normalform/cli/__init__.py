@@ -171,7 +171,7 @@ def _missing_results(doc, args) -> list[str]:
 
 def _run_report(args) -> int:
     from ..model._system import load_model
-    from ..reporting._render import build_report
+    from .._report import build_report
 
     check_arguments(args)
     _check_report_options(args)
@@ -198,7 +198,7 @@ def _run_report(args) -> int:
     if missing:
         where = f" (the report in {args.output} says so too)" if args.output else ""
         print(f"normalform: error: {'; '.join(missing)}{where}", file=sys.stderr)
-    from ..reporting._render import check_failures
+    from ..reporting import check_failures
 
     failures = check_failures(report.document)
     for msg in failures:

@@ -313,7 +313,7 @@ class ImaginaryPair:
     def _repr_markdown_(self) -> str:
         from ..reporting._render import render_markdown_hopf
 
-        return render_markdown_hopf(self)
+        return render_markdown_hopf(self.to_dict(), self.system.state_names)
 
 
 @dataclass(frozen=True)

@@ -72,8 +72,6 @@ __all__ = [
     "simplest_normal_form",
     "simplest_from_series",
     "snf_report_entries",
-    "render_snf_markdown",
-    "render_snf_tex",
 ]
 
 V = sp.Symbol("v", real=True)
@@ -1056,56 +1054,3 @@ def snf_report_entries(system: System, hopf_point: HopfPoint | None, order: int,
     """
     snf = simplest_normal_form(system, order, symbolic=symbolic, hopf=hopf_point)
     return _entries(snf)
-
-
-def _val(v) -> str:
-    if isinstance(v, list):
-        return f"{v[0]:.6g} {'+' if v[1] >= 0 else '-'} {abs(v[1]):.6g}i"
-    return f"{v:.8g}"
-
-
-def render_snf_markdown(doc: Mapping[str, Any]) -> list[str]:
-    """Markdown lines of the ``normal_form`` entry of kind ``"simplest"``."""
-    nf = doc["normal_form"]
-    sym = ", ".join(nf["symbolic"]) or "none"
-    out = ["## Simplest normal form", "",
-           f"Order {nf['order']} ({'exact' if nf['exact'] else 'floating-point'}; symbolic: {sym}; "
-           f"mu = {nf['mu']} = {nf['parameter_rescaling']['expr']}); {nf['source']}.", "",
-           f"`{nf['complex_form']}`", "",
-           f"- dR/dτ = `{nf['polar_form']['dR/dtau']}`",
-           f"- dθ/dτ = `{nf['polar_form']['dtheta/dtau']}`", "",
-           "| coefficient | expression | value at defaults |", "|---|---|---|",
-           f"| σ (a_1101) | `{nf['sigma']['expr']}` | {_val(nf['sigma']['value'])} |",
-           f"| a = l1 | `{nf['a']['expr']}` | {_val(nf['a']['value'])} |"]
-    for e in nf["b"]:
-        out.append(f"| b, {nf['b_variable']}^{e['power']} | `{e['expr']}` | {_val(e['value'])} |")
-    for e in nf["parameter_rescaling"]["p"]:
-        out.append(f"| p_{e['power']} | `{e['expr']}` | {_val(e['value'])} |")
-    out += ["", f"LCO amplitude R(v) = `{nf['lco']['amplitude']}`; {nf['b_top_note']}.",
-            f"Transformation: {len(nf['transformation']['h'])} terms of h, {len(nf['transformation']['T'])} of T; "
-            f"certificate residual {nf['certificate']['residual']:.2g}.", "", f"Convention: {nf['convention']}"]
-    return out
-
-
-def render_snf_tex(doc: Mapping[str, Any]) -> list[str]:
-    """LaTeX lines of the ``normal_form`` entry of kind ``"simplest"`` (long expressions wrap)."""
-    from ..reporting._render import TEX_COLUMNS, _tex_escape, tex_code, tex_expr
-
-    nf = doc["normal_form"]
-    rows = [(r"$dR/d\tau$", nf["polar_form"]["dR/dtau"]), (r"$d\theta/d\tau$", nf["polar_form"]["dtheta/dtau"]),
-            (r"$\mu$", nf["parameter_rescaling"]["expr"])]
-    out = [r"\subsection*{Simplest normal form}",
-           f"Order {nf['order']} ({'exact' if nf['exact'] else 'floating-point'}; symbolic: "
-           f"{_tex_escape(', '.join(nf['symbolic']) or 'none')}); {_tex_escape(nf['source'])}.",
-           r"\begin{longtable}{" + TEX_COLUMNS + "}",
-           r"quantity & value at defaults & expression \\ \hline \endhead"]
-    out += [f"{name} & & {tex_expr(expr)} \\\\[3pt]" for name, expr in rows]
-    coeffs = [(r"$\sigma$", nf["sigma"]), (r"$a = l_1$", nf["a"])]
-    coeffs += [(f"$b$, ${_tex_escape(nf['b_variable'])}^{{{e['power']}}}$", e) for e in nf["b"]]
-    coeffs += [(f"$p_{{{e['power']}}}$", e) for e in nf["parameter_rescaling"]["p"]]
-    for name, e in coeffs:
-        out.append(f"{name} & {_tex_escape(_val(e['value']))} & {tex_expr(e['expr'])} \\\\[3pt]")
-    out += [r"\end{longtable}",
-            f"Certificate residual ${nf['certificate']['residual']:.2g}$.", "",
-            r"{\raggedright Convention: " + tex_code(nf["convention"]) + r"\par}", ""]
-    return out

@@ -66,9 +66,9 @@ from typing import Any, Mapping
 
 import sympy as sp
 
-from ..errors import ModelFileError, UnknownNameError
+from ..errors import ModelFileError, NormalFormError, UnknownNameError
 
-__all__ = ["parse_expression", "parse_number", "parse_name", "parse_assignment", "names_in", "FUNCTIONS", "CONSTANTS",
+__all__ = ["parse_expression", "parse_number", "parse_name", "parse_assignment", "names_in", "latex_of", "FUNCTIONS", "CONSTANTS",
            "LIMITS"]
 
 #: Longest text accepted (characters).
@@ -637,3 +637,15 @@ def names_in(text: str) -> dict[str, sp.Symbol]:
     called = {id(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
     return {n.id: sp.Symbol(n.id) for n in ast.walk(tree) if isinstance(n, ast.Name) and id(n) not in called
             and n.id not in FUNCTIONS and n.id not in CONSTANTS and not n.id.startswith("__")}
+
+
+def latex_of(text: str) -> str | None:
+    """LaTeX math for an expression string read as data (:func:`parse_expression`), or None if it does not parse.
+
+    The typesetter of :meth:`normalform.Report.to_latex`: a report document may come from a JSON
+    file, so its expressions are parsed, never evaluated.
+    """
+    try:
+        return sp.latex(parse_expression(str(text), names_in(str(text))))
+    except NormalFormError:
+        return None

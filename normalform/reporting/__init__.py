@@ -1,5 +1,10 @@
-"""Reporting: report documents (plain mappings) in, Markdown, LaTeX and JSON text out."""
+"""Reporting (pure): report documents (plain mappings) in, Markdown, LaTeX and JSON text out.
 
-from ._render import Report, TEX_PREAMBLE, build_report, check_failures, render, tex_code
+Imports nothing mathematical; :func:`normalform.build_report` assembles the documents.
+"""
 
-__all__ = ["Report", "build_report", "render", "tex_code", "TEX_PREAMBLE", "check_failures"]
+from ._render import (TEX_COLUMNS, TEX_PREAMBLE, Typeset, check_failures, render, render_markdown_hopf,
+                      render_normal_form_markdown, render_snf_markdown, render_snf_tex, tex_code, tex_expr)
+
+__all__ = ["render", "render_markdown_hopf", "render_normal_form_markdown", "render_snf_markdown", "render_snf_tex",
+           "tex_code", "tex_expr", "TEX_PREAMBLE", "TEX_COLUMNS", "check_failures", "Typeset"]

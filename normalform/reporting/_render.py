@@ -1,111 +1,25 @@
-"""Coefficient reports: one document model, rendered as JSON, Markdown or LaTeX.
+"""Renderers of report documents: a plain mapping (the JSON document) in, Markdown, LaTeX or JSON out.
 
-:func:`build_report` collects everything about a model into a plain dictionary (the JSON
-document, whose keys are stable); :func:`render` turns it into text.  Every rendering
-prints the convention (:data:`normalform.linear.CONVENTION`).
+:func:`normalform.build_report` collects everything about a model into a plain dictionary (the
+JSON document, whose keys are stable); :func:`render` turns it into text.  Every rendering
+prints the convention (:data:`normalform.CONVENTION`).  Nothing mathematical is imported here:
+LaTeX math for expression strings comes from the ``typeset`` callable the caller passes
+(:meth:`normalform.Report.to_latex` passes :func:`normalform.model.latex_of`).
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
-from ..errors import NormalFormError, OptionError, OptionTypeError
-from ..convention import CONVENTION
-from ..equilibria._hopf_point import hopf_points
-from ..model._system import System
+from ..errors import OptionError
 
-__all__ = ["Report", "build_report", "render", "render_markdown_hopf", "tex_code", "TEX_PREAMBLE", "check_failures"]
+__all__ = ["render", "render_markdown_hopf", "render_normal_form_markdown", "render_snf_markdown", "render_snf_tex",
+           "tex_code", "tex_expr", "TEX_PREAMBLE", "TEX_COLUMNS", "check_failures", "Typeset"]
 
-
-@dataclass(frozen=True)
-class Report:
-    """A model's coefficient report; ``document`` is the JSON document."""
-
-    document: Mapping[str, Any]
-
-    def to_json(self, indent: int = 2) -> str:
-        return json.dumps(self.document, indent=indent)
-
-    def to_markdown(self) -> str:
-        return render(self.document, "md")
-
-    def to_latex(self) -> str:
-        return render(self.document, "tex")
-
-    def _repr_markdown_(self) -> str:
-        return self.to_markdown()
-
-    def __str__(self) -> str:
-        return self.to_markdown()
-
-
-def build_report(
-    system: System,
-    *,
-    parameter: str | None = None,
-    bracket: Sequence[float] | None = None,
-    parameter_values: Mapping[str, Any] | None = None,
-    samples: int = 201,
-    **options: Any,
-) -> Report:
-    """Locate the model's Hopf point(s) and assemble the report document.
-
-    Keys: ``model``, ``convention``, ``parameters`` (values used), ``hopf`` (the first Hopf
-    point: ``parameter, value, omega, equilibrium, eigenvalues, transversality``, plus
-    ``kind`` and diagnostics), ``hopf_points`` when there are several, and whatever the
-    registered sections add (``options`` are passed to them).
-    """
-    if parameter_values:
-        system = system.with_defaults(**parameter_values)
-    points = hopf_points(system, parameter, bracket, samples=samples)
-    doc: dict[str, Any] = {
-        "model": system.name,
-        "description": system.description,
-        "convention": CONVENTION,
-        "states": list(system.state_names),
-        "parameters": {k: (None if v is None else float(v)) for k, v in system.defaults.items()},
-        "hopf": points[0].to_dict(),
-    }
-    if len(points) > 1:
-        doc["hopf_points"] = [p.to_dict() for p in points]
-    order = options.pop("order", 3)
-    symbolic = options.pop("symbolic", None)
-    kind = options.pop("normal_form", "classical")
-    if kind not in ("classical", "simplest"):
-        raise OptionError(f"normal_form must be 'classical' or 'simplest', got {kind!r}.")
-    if order:
-        doc.update(_normal_form_entries(system, points[0], int(order), symbolic))
-        if kind == "simplest" and "status" not in doc["normal_form"]:
-            from ..errors import DegenerateError
-            from ..forms._simplest import snf_report_entries
-
-            classical = doc["normal_form"]
-            try:
-                doc.update(snf_report_entries(system, points[0], int(order), symbolic))
-                doc["classical_normal_form"] = classical
-            except DegenerateError as exc:  # l1 vanishes: no SNF; the classical verdict stands
-                doc["simplest_normal_form"] = {"status": f"not computed: {exc}"}
-    if options:
-        raise OptionTypeError(f"unknown report option(s) {sorted(options)}.")
-    return Report(doc)
-
-
-def _normal_form_entries(system, point, order, symbolic) -> dict:
-    """The normal-form part of the report; a status instead where the theory does not apply."""
-    from ..errors import NotAHopfPointError
-    from ..forms._classical import normal_form
-    from ..equilibria._hopf_point import DefectiveHopfPoint
-
-    if isinstance(point, DefectiveHopfPoint):
-        return {"normal_form": {"status": "not applicable: non-semi-simple (defective) imaginary pair; "
-                                          "the simple-Hopf normal form does not exist here"}}
-    try:
-        nf = normal_form(system, order, symbolic=symbolic, hopf=point)
-    except NotAHopfPointError as exc:  # resonance and the like: report the cause
-        return {"normal_form": {"status": f"not computed: {exc}"}}
-    return nf.to_dict()
+#: A typesetter: an expression string (SymPy syntax, read as data) to LaTeX math, or None to fall back to
+#: typewriter text.
+Typeset = Callable[[str], "str | None"]
 
 
 # ---------------------------------------------------------------------- renderers
@@ -120,9 +34,9 @@ def _cplx(pair: Sequence[float], digits: int = 8) -> str:
     return f"{_fmt(re, digits)} {'+' if im >= 0 else '-'} {_fmt(abs(im), digits)}i"
 
 
-def render_markdown_hopf(point) -> str:
-    """Markdown for one Hopf point (used by the results' notebook display)."""
-    return "\n".join(_md_hopf(point.to_dict(), point.system.state_names))
+def render_markdown_hopf(h: Mapping[str, Any], states: Sequence[str]) -> str:
+    """Markdown for one Hopf point's document ``h`` (``HopfPoint.to_dict()``; the results' notebook display)."""
+    return "\n".join(_md_hopf(h, states))
 
 
 def _md_hopf(h: Mapping[str, Any], states: Sequence[str]) -> list[str]:
@@ -155,14 +69,18 @@ def _md_hopf(h: Mapping[str, Any], states: Sequence[str]) -> list[str]:
     return lines
 
 
-def render(doc: Mapping[str, Any], fmt: str = "md") -> str:
-    """Render a report document as ``"json"``, ``"md"`` (Markdown) or ``"tex"`` (LaTeX)."""
+def render(doc: Mapping[str, Any], fmt: str = "md", *, typeset: Typeset | None = None) -> str:
+    """Render a report document as ``"json"``, ``"md"`` (Markdown) or ``"tex"`` (LaTeX).
+
+    ``typeset`` turns a short expression string into LaTeX math (``"tex"`` only); without it
+    expressions are typewriter text.
+    """
     if fmt == "json":
         return json.dumps(doc, indent=2)
     if fmt == "md":
         return _render_md(doc)
     if fmt == "tex":
-        return _render_tex(doc)
+        return _render_tex(doc, typeset)
     raise OptionError(f"unknown format {fmt!r}; use 'json', 'md' or 'tex'.")
 
 
@@ -219,17 +137,12 @@ def tex_code(s: str, chunk: int = 24) -> str:
     return r"\texttt{" + "".join(out) + "}"
 
 
-def tex_expr(s: str, short: int = 48) -> str:
+def tex_expr(s: str, short: int = 48, typeset: Typeset | None = None) -> str:
     """A SymPy expression string for a LaTeX table cell: typeset as math when short, else :func:`tex_code`."""
-    if len(str(s)) <= short:
-        import sympy as sp
-
-        from ..model._expressions import names_in, parse_expression
-
-        try:  # the document may come from a JSON file: parse it as data, never evaluate it
-            return f"${sp.latex(parse_expression(str(s), names_in(str(s))))}$"
-        except NormalFormError:
-            pass
+    if typeset is not None and len(str(s)) <= short:
+        math = typeset(str(s))
+        if math is not None:
+            return f"${math}$"
     return tex_code(s)
 
 
@@ -259,7 +172,7 @@ def _tex_cplx(pair: Sequence[float], digits: int = 8) -> str:
     return f"${_tex_num(re, digits)} {'+' if im >= 0 else '-'} {_tex_num(abs(im), digits)}\\,i$"
 
 
-def _render_tex(doc: Mapping[str, Any]) -> str:
+def _render_tex(doc: Mapping[str, Any], typeset: Typeset | None = None) -> str:
     h = doc["hopf"]
     out = [
         *TEX_PREAMBLE, r"\begin{document}", r"\raggedright",
@@ -286,7 +199,7 @@ def _render_tex(doc: Mapping[str, Any]) -> str:
                    + r" \\")
     out += [r"\end{longtable}", "", "Eigenvalues: " + ", ".join(_tex_cplx(e, 8) for e in h["eigenvalues"]) + "."]
     if "normal_form" in doc:
-        out += ["", *_render_normal_form_tex(doc)]
+        out += ["", *_render_normal_form_tex(doc, typeset)]
     if "continuation" in doc:
         lines = _md_continuation(doc["continuation"])[2:]
         out += ["", r"\subsection*{Continuation}", _tex_escape(lines[0])]
@@ -321,8 +234,6 @@ def render_normal_form_markdown(doc: Mapping[str, Any]) -> list[str]:
     """Markdown lines of the normal-form entries (``normal_form``, ``lyapunov``, ``criticality``, ``lco``)."""
     nf = doc["normal_form"]
     if nf.get("kind") == "simplest":
-        from ..forms._simplest import render_snf_markdown
-
         classical = {**doc, "normal_form": doc["classical_normal_form"]}
         return render_normal_form_markdown(classical) + [""] + render_snf_markdown(doc)
     out = ["## Normal form", ""]
@@ -412,13 +323,11 @@ def check_failures(doc: Mapping[str, Any]) -> list[str]:
     return out
 
 
-def _render_normal_form_tex(doc: Mapping[str, Any]) -> list[str]:
+def _render_normal_form_tex(doc: Mapping[str, Any], typeset: Typeset | None = None) -> list[str]:
     nf = doc["normal_form"]
     if nf.get("kind") == "simplest":
-        from ..forms._simplest import render_snf_tex
-
         classical = {**doc, "normal_form": doc["classical_normal_form"]}
-        return _render_normal_form_tex(classical) + [""] + render_snf_tex(doc)
+        return _render_normal_form_tex(classical, typeset) + [""] + render_snf_tex(doc, typeset)
     out = [r"\subsection*{Normal form}"]
     if "status" in nf:
         return out + [_tex_escape(nf["status"])]
@@ -435,9 +344,61 @@ def _render_normal_form_tex(doc: Mapping[str, Any]) -> list[str]:
     for name, e in rows:
         v = e["value"]
         val = _tex_cplx(v, 8) if isinstance(v, (list, tuple)) else f"${_tex_num(v, 8)}$"
-        out.append(f"{name} & {val} & {tex_expr(e['expr'])} \\\\[3pt]")
+        out.append(f"{name} & {val} & {tex_expr(e['expr'], typeset=typeset)} \\\\[3pt]")
     for k, e in doc.get("lyapunov", {}).items():
-        out.append(f"$l_{{{k[1:]}}}$ & ${_tex_num(e['value'], 8)}$ & {tex_expr(e['expr'])} \\\\[3pt]")
+        out.append(f"$l_{{{k[1:]}}}$ & ${_tex_num(e['value'], 8)}$ & {tex_expr(e['expr'], typeset=typeset)} \\\\[3pt]")
     out += [r"\end{longtable}", "", "Criticality: " + _tex_escape(doc.get("criticality_note", ""))]
     out += ["", *(_tex_escape(line) + r" \\" for line in _md_checks(doc.get("checks") or {})[2:])]
+    return out
+
+
+# ---------------------------------------------------------------------- simplest normal form
+def _val(v) -> str:
+    if isinstance(v, list):
+        return f"{v[0]:.6g} {'+' if v[1] >= 0 else '-'} {abs(v[1]):.6g}i"
+    return f"{v:.8g}"
+
+
+def render_snf_markdown(doc: Mapping[str, Any]) -> list[str]:
+    """Markdown lines of the ``normal_form`` entry of kind ``"simplest"``."""
+    nf = doc["normal_form"]
+    sym = ", ".join(nf["symbolic"]) or "none"
+    out = ["## Simplest normal form", "",
+           f"Order {nf['order']} ({'exact' if nf['exact'] else 'floating-point'}; symbolic: {sym}; "
+           f"mu = {nf['mu']} = {nf['parameter_rescaling']['expr']}); {nf['source']}.", "",
+           f"`{nf['complex_form']}`", "",
+           f"- dR/dτ = `{nf['polar_form']['dR/dtau']}`",
+           f"- dθ/dτ = `{nf['polar_form']['dtheta/dtau']}`", "",
+           "| coefficient | expression | value at defaults |", "|---|---|---|",
+           f"| σ (a_1101) | `{nf['sigma']['expr']}` | {_val(nf['sigma']['value'])} |",
+           f"| a = l1 | `{nf['a']['expr']}` | {_val(nf['a']['value'])} |"]
+    for e in nf["b"]:
+        out.append(f"| b, {nf['b_variable']}^{e['power']} | `{e['expr']}` | {_val(e['value'])} |")
+    for e in nf["parameter_rescaling"]["p"]:
+        out.append(f"| p_{e['power']} | `{e['expr']}` | {_val(e['value'])} |")
+    out += ["", f"LCO amplitude R(v) = `{nf['lco']['amplitude']}`; {nf['b_top_note']}.",
+            f"Transformation: {len(nf['transformation']['h'])} terms of h, {len(nf['transformation']['T'])} of T; "
+            f"certificate residual {nf['certificate']['residual']:.2g}.", "", f"Convention: {nf['convention']}"]
+    return out
+
+
+def render_snf_tex(doc: Mapping[str, Any], typeset: Typeset | None = None) -> list[str]:
+    """LaTeX lines of the ``normal_form`` entry of kind ``"simplest"`` (long expressions wrap)."""
+    nf = doc["normal_form"]
+    rows = [(r"$dR/d\tau$", nf["polar_form"]["dR/dtau"]), (r"$d\theta/d\tau$", nf["polar_form"]["dtheta/dtau"]),
+            (r"$\mu$", nf["parameter_rescaling"]["expr"])]
+    out = [r"\subsection*{Simplest normal form}",
+           f"Order {nf['order']} ({'exact' if nf['exact'] else 'floating-point'}; symbolic: "
+           f"{_tex_escape(', '.join(nf['symbolic']) or 'none')}); {_tex_escape(nf['source'])}.",
+           r"\begin{longtable}{" + TEX_COLUMNS + "}",
+           r"quantity & value at defaults & expression \\ \hline \endhead"]
+    out += [f"{name} & & {tex_expr(expr, typeset=typeset)} \\\\[3pt]" for name, expr in rows]
+    coeffs = [(r"$\sigma$", nf["sigma"]), (r"$a = l_1$", nf["a"])]
+    coeffs += [(f"$b$, ${_tex_escape(nf['b_variable'])}^{{{e['power']}}}$", e) for e in nf["b"]]
+    coeffs += [(f"$p_{{{e['power']}}}$", e) for e in nf["parameter_rescaling"]["p"]]
+    for name, e in coeffs:
+        out.append(f"{name} & {_tex_escape(_val(e['value']))} & {tex_expr(e['expr'], typeset=typeset)} \\\\[3pt]")
+    out += [r"\end{longtable}",
+            f"Certificate residual ${nf['certificate']['residual']:.2g}$.", "",
+            r"{\raggedright Convention: " + tex_code(nf["convention"]) + r"\par}", ""]
     return out
