@@ -80,6 +80,8 @@ def variational_multipliers(system, values, x0, period):
 def first_lyapunov(hp):
     """Re c1 by Kuznetsov's formula (Elements of Applied Bifurcation Theory, 3rd ed., (3.20)) from numeric
     multilinear forms."""
+    # An independent copy of the formula, written here on purpose as the test's oracle (the package's
+    # one copy is normalform/forms/_kuznetsov.py); do not replace it by a call into the package.
     s = hp.system
     k = system_kernels(s)
     pv = parameter_vector(s, hp.parameter_values)

@@ -74,6 +74,7 @@ from ..errors import (
 )
 from .._arrays import freeze as _freeze
 from ..model._kernels import system_kernels
+from . import _kuznetsov as kz
 from ..convention import CONVENTION
 
 __all__ = ["InvariantCoefficients", "invariant_coefficients"]
@@ -678,62 +679,52 @@ def invariant_coefficients(
         # K1, K2, K3
         prefetch([(q, q), (q, qb), (q, q, qb)] + ([(q, q, q), (q, q, q, q), (q, q, q, qb), (q, q, qb, qb),
                                                   (q, q, q, qb, qb)] if order == 2 else []))
-        h20 = solve(2, B(q, q), "h20")
-        h11 = solve(0, B(q, qb), "h11", real=True)
+        h20 = solve(2, kz.rhs_h20(B, q), "h20")
+        h11 = solve(0, kz.rhs_h11(B, q), "h11", real=True)
         h02 = h20.conj()
         prefetch([(qb, h20), (q, h11)] + ([
             (q, h20), (q, q, h20), (h20, h20), (q, q, h11), (q, qb, h20), (h20, h11), (q, qb, h11), (q, q, h02),
             (qb, qb, h20), (h20, h02), (h11, h11), (q, q, q, h02), (q, q, qb, h11), (q, qb, qb, h20), (q, h20, h02),
             (q, h11, h11), (qb, h20, h11)] if order == 2 else []))
-        parts21 = [C(q, q, qb), B(qb, h20), 2 * B(q, h11)]
-        R21 = parts21[0] + parts21[1] + parts21[2]
-        G21 = complex(np.vdot(p, R21))
-        c1 = G21 / 2
-        diag["c1_terms_scale"] = float(sum(abs(np.vdot(p, t)) for t in parts21)) / 2
+        parts21 = kz.c1_terms(C(q, q, qb), B(qb, h20), B(q, h11))
+        R21 = np.sum(parts21, axis=0)
+        c1, diag["c1_terms_scale"] = kz.project(p, parts21, 2)
+        G21 = 2 * c1
         result = dict(c1=c1, l1=c1.real / omega, c2=None, l2=None, G21=G21, G32=None, h20=h20, h11=h11)
 
         if order == 2:
             D, E = more()
             # K5: bordered (Fredholm) solve for h21
-            K = _Solve(_bordered(_shifted(A, iw, use_sparse), q, p, use_sparse), use_sparse,
-                       "the bordered matrix [[i omega - A, q], [p^H, 0]]")
+            Kb = _Solve(_bordered(_shifted(A, iw, use_sparse), q, p, use_sparse), use_sparse,
+                        "the bordered matrix [[i omega - A, q], [p^H, 0]]")
             rhs = np.concatenate([R21, [0.0]])
-            sol = K.solve(rhs)
+            sol = Kb.solve(rhs)
             h21, s21 = sol[:n], complex(sol[n])
-            diag["residual_h21"] = K.backward_error(sol, rhs)
+            diag["residual_h21"] = Kb.backward_error(sol, rhs)
             diag["G21_bordered_error"] = float(abs(s21 - G21) / abs(G21)) if G21 != 0 else float(abs(s21))
             diag["ph21"] = float(abs(np.vdot(p, h21)))
             if estimate_condition:
-                diag["cond_bordered"] = K.condition()
+                diag["cond_bordered"] = Kb.condition()
                 _check_condition(diag["cond_bordered"], "the bordered matrix")
             h12 = h21.conj()
             # K4
-            h30 = solve(3, C(q, q, q) + 3 * B(q, h20), "h30")
+            h30 = solve(3, kz.rhs_h30(B, C, q, h20), "h30")
             prefetch([(q, h30), (q, h21), (qb, h30), (q, h12), (qb, h21), (q, q, h12), (q, qb, h21), (qb, qb, h30),
                       (h20, h12), (h11, h21), (h30, h02)])
             # K6 (not needed for c2; None if 4 i omega is an eigenvalue)
             try:
-                h40 = solve(4, D(q, q, q, q) + 6 * C(q, q, h20) + 4 * B(q, h30) + 3 * B(h20, h20), "h40")
+                h40 = solve(4, kz.rhs_h40(B, C, D, q, h20, h30), "h40")
             except ResonanceError:
                 h40 = None
             # K7
-            R31 = (D(q, q, q, qb) + 3 * C(q, q, h11) + 3 * C(q, qb, h20) + 3 * B(q, h21) + B(qb, h30)
-                   + 3 * B(h20, h11))
-            h31 = solve(2, R31 - 3 * G21 * h20, "h31")
+            h31 = solve(2, kz.rhs_h31(B, C, D, q, h20, h11, h21, h30, G21), "h31")
             # K8
-            R22 = (D(q, q, qb, qb) + 4 * C(q, qb, h11) + C(q, q, h02) + C(qb, qb, h20) + 2 * B(q, h12)
-                   + 2 * B(qb, h21) + B(h20, h02) + 2 * B(h11, h11))
-            h22 = solve(0, R22 - 4 * G21.real * h11, "h22", real=True)
+            h22 = solve(0, kz.rhs_h22(B, C, D, q, h20, h11, h21, G21), "h22", real=True)
             prefetch([(q, h22), (qb, h31)])
             # K9
-            parts32 = [E(q, q, q, qb, qb), D(q, q, q, h02), 6 * D(q, q, qb, h11), 3 * D(q, qb, qb, h20),
-                       3 * C(q, q, h12), 6 * C(q, qb, h21), C(qb, qb, h30), 3 * C(q, h20, h02),
-                       6 * C(q, h11, h11), 6 * C(qb, h20, h11),
-                       3 * B(q, h22), 2 * B(qb, h31), 3 * B(h20, h12), 6 * B(h11, h21), B(h30, h02)]
-            R32 = np.sum(parts32, axis=0)
-            G32 = complex(np.vdot(p, R32))
-            c2 = G32 / 12
-            diag["c2_terms_scale"] = float(sum(abs(np.vdot(p, t)) for t in parts32)) / 12
+            parts32 = kz.c2_terms(B, C, D, E, q, h20, h11, h21, h30, h31, h22)
+            c2, diag["c2_terms_scale"] = kz.project(p, parts32, 12)
+            G32 = 12 * c2
             result.update(c2=c2, l2=c2.real / omega, G32=G32, h30=h30, h21=h21, h40=h40, h31=h31, h22=h22)
         return result
 

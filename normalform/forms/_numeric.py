@@ -32,6 +32,7 @@ from ..errors import (
 from ..model._numeric import (DEFAULT_POINTS, DEFAULT_RADIUS, NumericModel, _check_circle, _evaluation, _forms_at, _point,
                               _scale_vector)
 from ._criticality import Coefficient, classify
+from ._kuznetsov import c1_terms, project
 
 __all__ = ["NumericLyapunov", "numeric_lyapunov"]
 
@@ -441,15 +442,11 @@ def numeric_lyapunov(
     V2b, _, _, nev2b = _forms_at(model, x0, pvec, [(qb, sols[1][0]), (q, sols[1][1])], sc, (r2,), points)
     timings["forms"] += time.perf_counter() - t0
 
-    c1s = []
-    for j, (B1, B2) in enumerate(((V2[0][0], V2[1][0]), (V2b[0][0], V2b[1][0]))):
-        R21 = V1[2][j] + B1 + 2 * B2
-        c1s.append(complex(np.vdot(p, R21)) / 2)
-    c1, c1b = c1s
+    # c1 at both radii (Kuznetsov (3.20)); the size of its three terms for the criticality rule
+    (c1, diag["c1_terms_scale"]), (c1b, _) = (
+        project(p, c1_terms(V1[2][j], B1, B2), 2)
+        for j, (B1, B2) in enumerate(((V2[0][0], V2[1][0]), (V2b[0][0], V2b[1][0]))))
     diag["c1_radius_error"] = abs(c1 - c1b) / abs(c1) if c1 != 0 else abs(c1b)
-    # the size of the three terms of 2 c1 (Kuznetsov (3.20)), for the criticality rule
-    diag["c1_terms_scale"] = 0.5 * float(abs(np.vdot(p, V1[2][0])) + abs(np.vdot(p, V2[0][0]))
-                                         + 2 * abs(np.vdot(p, V2[1][0])))
     names = ["B(q,q)", "B(q,qbar)", "C(q,q,qbar)", "B(qbar,h20)", "B(q,h11)"]
     orders = [2, 2, 3, 2, 2]
     pairs = [(V1[i][0], V1[i][1], RO1[i][0], S1[i][0]) for i in range(3)] + [
