@@ -143,7 +143,7 @@ def time_normalform(system, window, repeat):
             t = time.perf_counter()
             try:
                 b = continue_from_hopf(system, hp, window=window, **kw)
-            except nf.ConvergenceError as exc:  # the short run stops on its step budget
+            except nf.errors.ConvergenceError as exc:  # the short run stops on its step budget
                 b = exc.branch
             dt = time.perf_counter() - t
             best = dt if best is None else min(best, dt)

@@ -82,8 +82,8 @@ def bench_system(N: int) -> None:
     system, _, _ = brusselator_1d(N)
     t_build = time.perf_counter() - t0
     t0 = time.perf_counter()
-    nf.equilibria._DenseBackend(system, 1, nf.linear.parameter_vector(system)).fx(np.full(2 * N, 2.0), 4.0)
-    nf.kernels.system_kernels(system).derivative(2)
+    nf.equilibria._branch._DenseBackend(system, 1, nf.equilibria.parameter_vector(system)).fx(np.full(2 * N, 2.0), 4.0)
+    nf.model.system_kernels(system).derivative(2)
     t_compile = time.perf_counter() - t0
     t0 = time.perf_counter()
     br = continue_equilibria(system, "B", (4.0, 5.1), parameter_values={"B": 4}, guess=np.full(2 * N, 2.0))

@@ -13,14 +13,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import normalform.manifold._center_manifold as manifold_module
-from normalform import (
-    CrossCheckWarning,
-    HopfPoint,
-    System,
-    center_manifold,
-    hopf_point,
-    normal_form,
-)
+from normalform import HopfPoint, System, center_manifold, hopf_point, normal_form
+from normalform.errors import CrossCheckWarning
 from normalform.cli import main
 from normalform.forms._classical import _from_manifold
 

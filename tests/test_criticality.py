@@ -10,17 +10,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from normalform import (
-    DegenerateError,
-    NumericModel,
-    System,
-    ValidityWarning,
-    build_report,
-    hopf_point,
-    normal_form,
-    numeric_lyapunov,
-    simplest_normal_form,
-)
+from normalform import System, build_report, hopf_point, normal_form, numeric_lyapunov, simplest_normal_form
+from normalform.errors import DegenerateError, ValidityWarning
+from normalform.model import NumericModel
 from normalform.forms import Coefficient, classify
 
 

@@ -321,7 +321,7 @@ def test_sparse_dirichlet_mode_and_dense_path_agree():
     system, _, _ = brusselator_1d(10)
     window = (4.0, 6.5)
     dense = continue_equilibria(system, "B", window, parameter_values={"B": 4}, guess=np.full(20, 2.0))
-    sparse = continue_equilibria(nf.NumericModel.from_system(system), "B", window, parameter_values={"B": 4},
+    sparse = continue_equilibria(nf.model.NumericModel.from_system(system), "B", window, parameter_values={"B": 4},
                                  guess=np.full(20, 2.0))
     assert len(dense.hopf_points) == len(sparse.hopf_points) >= 2
     for a, b in zip(dense.hopf_points, sparse.hopf_points):

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from normalform import DataError, datasets, hopf_point
+from normalform import datasets, hopf_point
+from normalform.errors import DataError
 from normalform.identify import (ContinuationForward, NormalFormForward, fit_free_decay, fit_lco_amplitudes,
                                  flutter_from_lcos, free_decay_record, lco_measurements, load_free_decay,
                                  load_lco_measurements, authors_parametrisation, paper_parametrisation,

@@ -17,8 +17,8 @@ import pytest
 import scipy.optimize as sopt
 import sympy as sp
 
-from normalform import (DataError, FlutterSpeedMismatchError, HopfNotFoundError, InfeasibleStartError, ModelError,
-                        ModelFileError, ParameterError, datasets, hopf_point, load_model)
+from normalform import datasets, hopf_point, load_model
+from normalform.errors import DataError, FlutterSpeedMismatchError, HopfNotFoundError, InfeasibleStartError, ModelError, ModelFileError, ParameterError
 from normalform.cli import main
 from normalform.identify import (LCOEvaluation, augment_model, calibrate_flutter, default_free_parameters,
                                  detect_segment, find_hopf, fit_free_decay, fit_lco_branch, flutter_from_lcos,

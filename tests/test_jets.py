@@ -6,16 +6,8 @@ import math
 import pytest
 import sympy as sp
 
-from normalform import (
-    NonSmoothError,
-    ModelError,
-    System,
-    UnsupportedFunctionError,
-    center_manifold,
-    invariant_coefficients,
-    hopf_point,
-    normal_form,
-)
+from normalform import System, center_manifold, invariant_coefficients, hopf_point, normal_form
+from normalform.errors import NonSmoothError, ModelError, UnsupportedFunctionError
 from normalform.manifold import SUPPORTED_FUNCTIONS, JetRing, NotExact, expand
 
 x, y = sp.symbols("x y", real=True)

@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from normalform import (OptionError, OutputPathError, ParameterError, continue_from_hopf, hopf_point,
-                        invariant_coefficients)
+from normalform import continue_from_hopf, hopf_point, invariant_coefficients
+from normalform.errors import OptionError, OutputPathError, ParameterError
 from normalform.cli import main
 from normalform.sweep import criticality_map, flutter_boundary_map, read_sweep, sweep
 

@@ -21,7 +21,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from normalform import ModelFileError, datasets
+from normalform import datasets
+from normalform.errors import ModelFileError
 from normalform.cli import main
 from normalform.sweep import margin_distribution, read_identified_model
 
