@@ -10,6 +10,7 @@ use (PEP 562), so neither SymPy nor SciPy is imported until a computation needs 
 """
 
 import importlib
+import sys
 
 __version__ = "0.1.0"
 
@@ -34,16 +35,22 @@ _SUBPACKAGES = ("errors", "model", "equilibria", "manifold", "forms", "continuat
 __all__ = [*_PUBLIC, *_SUBPACKAGES]
 
 
-def __getattr__(name: str):
-    if name in _PUBLIC:
-        value = getattr(importlib.import_module(_PUBLIC[name]), name)
-    elif name in _SUBPACKAGES:
-        value = importlib.import_module(f"{__name__}.{name}")
-    else:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    globals()[name] = value  # resolved once
-    return value
+def _lazy_namespace(package: str, names: dict[str, str]):
+    """``__getattr__`` and ``__dir__`` (PEP 562) of a package whose ``names`` (name -> defining module,
+    or the subpackage itself) are imported on first use and then kept in the package."""
+
+    def __getattr__(name: str):
+        if name not in names:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        module = importlib.import_module(names[name])
+        value = module if module.__name__ == f"{package}.{name}" else getattr(module, name)
+        setattr(sys.modules[package], name, value)  # resolved once
+        return value
+
+    def __dir__():
+        return sorted(set(vars(sys.modules[package])) | set(names))
+
+    return __getattr__, __dir__
 
 
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy_namespace(__name__, {**_PUBLIC, **{s: f"{__name__}.{s}" for s in _SUBPACKAGES}})

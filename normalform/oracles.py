@@ -9,6 +9,7 @@ import sympy as sp
 
 from .errors import OptionError
 from .model._system import System
+from .model._numeric import NumericModel
 
 __all__ = ["random_hopf_system", "brusselator_1d", "brusselator_1d_numeric"]
 
@@ -95,7 +96,6 @@ def brusselator_1d_numeric(N: int, a: float = 2.0, b: float | None = None, du: f
     """
     import scipy.sparse as sps
 
-    from .model._numeric import NumericModel
 
     if boundary not in ("neumann", "dirichlet"):
         raise ValueError(f"boundary must be 'neumann' or 'dirichlet', got {boundary!r}")

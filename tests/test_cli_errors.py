@@ -240,12 +240,12 @@ def test_defective_point_in_continue_is_one_line(workdir, capsys):
 
 
 def test_internal_error_exits_1_with_a_debug_hint(workdir, capsys, monkeypatch):
-    import normalform._report
+    import normalform.cli._report
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("division by zero")
 
-    monkeypatch.setattr(normalform._report, "build_report", broken)
+    monkeypatch.setattr(normalform.cli._report, "build_report", broken)  # the handler's binding
     code = main(["report", VDP])
     line = check_one_line(capsys.readouterr().err, code)
     assert code == 1 and "ZeroDivisionError" in line and "--debug" in line

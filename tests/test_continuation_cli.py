@@ -1,4 +1,4 @@
-"""The ``continue`` subcommand (normalform/continuation/cli.py), driven through argparse."""
+"""The ``continue`` subcommand (normalform/cli/_continue.py), driven through argparse."""
 
 from __future__ import annotations
 
@@ -12,12 +12,8 @@ import pytest
 
 import normalform as nf
 from normalform.continuation import ContinuationError
-from normalform.cli import (
-    add_continue_command,
-    add_report_arguments,
-    report_continuation,
-    run_continue,
-)
+from normalform.cli._arguments import add_continue_command, add_report_arguments
+from normalform.cli._continue import report_continuation, run_continue
 from reference import FLUTTER_RIG as RIG
 
 MODELS = Path(__file__).resolve().parent.parent / "models"

@@ -136,7 +136,7 @@ def test_identified_model_file_is_accepted(run1, tmp_path, capsys):
     for n, v in zip(ident.names, ident.values):
         assert float(m.defaults[n]) == v
     pytest.importorskip("pandas")
-    from normalform.sweep.uncertainty import read_identified_model  # the reader of `normalform sweep --distribution`
+    from normalform.sweep.identified import read_identified_model  # the reader of `normalform sweep --distribution`
 
     other = read_identified_model(path)
     assert other.parameters == ident.names and np.allclose(other.covariance, C)
@@ -152,7 +152,7 @@ def test_identified_model_file_is_accepted(run1, tmp_path, capsys):
 
 def test_cli_run_writes_what_it_is_asked(run1, tmp_path, monkeypatch, capsys):
     """The CLI is the same call: its outputs (JSON, Markdown, plot, model) from the pipeline's result."""
-    import normalform.identify.pipeline as pipeline
+    import normalform.cli._identify as cli_identify  # the CLI's handler calls identify_run from here
 
     seen = {}
 
@@ -160,7 +160,7 @@ def test_cli_run_writes_what_it_is_asked(run1, tmp_path, monkeypatch, capsys):
         seen.update(kw)
         return run1
 
-    monkeypatch.setattr(pipeline, "identify_run", fake)
+    monkeypatch.setattr(cli_identify, "identify_run", fake)
     out = tmp_path / "run.json"
     code = main(["identify", "run", str(MODEL), "--free-decay", str(DATA / "free_decay_model1.csv"), "--lco",
                  str(DATA / "lco_unstable_model1.csv"), "--predict-at", "14.9,15,15.7,15.8,16,16.5,17.2",

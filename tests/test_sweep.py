@@ -161,13 +161,14 @@ def test_failing_samples_are_recorded_not_dropped():
 @pytest.fixture
 def no_work(monkeypatch):
     """Any Hopf computation or cluster start-up fails the test: errors must come first."""
-    import normalform.equilibria._hopf_point as linear
+    import normalform.sweep.compute as compute
     import normalform.sweep.run as run
 
     def boom(*a, **k):
         raise AssertionError("work started before the input error was reported")
 
-    monkeypatch.setattr(linear, "hopf_point", boom)
+    monkeypatch.setattr(run, "hopf_point", boom)  # where the sweep looks the Hopf search up
+    monkeypatch.setattr(compute, "hopf_point", boom)
     monkeypatch.setattr(run, "executor", boom)
 
 

@@ -52,8 +52,10 @@ import sympy as sp
 
 from ..errors import ModelError, OptionError, ParameterError
 from ..convention import CONVENTION
-from ..equilibria._hopf_point import HopfPoint, hopf_point
+from ..equilibria._hopf_point import HopfPoint
+from ..equilibria._search import hopf_point
 from ..model._system import System
+from ..forms._classical import normal_form
 
 __all__ = [
     "ForcedHopfSymbolic",
@@ -531,8 +533,6 @@ def control_unfolding(system: System, coordinate: str = "h", velocity: str | Non
     ``(-gain_bracket, gain_bracket)``), and computes :func:`normalform.normal_form` in each
     direction: ``lambda_*`` are the transversality coefficients, ``c1`` must agree.
     """
-    from ..forms._classical import normal_form
-
     ctrl = controlled_system(system, coordinate, velocity, input=input)
     hp = hopf_point(ctrl, parameter, bracket, parameter_values=parameter_values)
     par = hp.parameter

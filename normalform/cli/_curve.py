@@ -1,103 +1,33 @@
 """``normalform curve hopf|fold-of-cycles MODEL --second P2 --to VALUE``: two-parameter curves.
 
-Registered in :mod:`normalform.cli` through its extension list (``EXTENSION`` is the
-``(add_parser, run)`` pair).  ``run_curve(args)`` returns ``None`` for other commands.
+The handler, dispatched through :data:`normalform.cli.HANDLERS` (the parser is in
+:mod:`normalform.cli._arguments`).
 """
 
 from __future__ import annotations
 
 import sys
 from typing import Any
+from ..errors import CurveError, OptionError, WrongSideError
+from ._support import check_arguments, save_figure, write_text
+from ..continuation.curves import plot_curves
+from ..model._system import load_model
+from ._continue import _values
+from ..continuation.hopf_curve import continue_hopf_curve
+from ..continuation.lpc import continue_fold_of_cycles
+from ..equilibria._hopf_point import _resolve_parameter
+from ..continuation import continue_from_hopf
 
-__all__ = ["add_curve_command", "run_curve", "EXTENSION"]
-
-EXAMPLES = """\
-examples:
-  normalform curve hopf models/flutter_rig.py --second k_a --window 40 70 -o flutter_boundary.csv
-  normalform curve hopf models/flutter_rig.py --second k_a3 --window 5000 12000 --order 5 --plot gh.png
-  normalform curve hopf models/flutter_rig.py --second k_a3 --window 3000 12000 --fold-of-cycles --plot curves.png
-  normalform curve fold-of-cycles models/flutter_rig.py --second k_a3 --to 12000 --format json -o lpc.json
-  normalform curve fold-of-cycles models/flutter_rig.py --second k_a3 --to 3000 --start bautin \\
-      --bautin-window 5000 12000 --plot lpc.png
-The Hopf curve starts at the model's Hopf point (in --parameter, default the model's) and is
-continued in (--parameter, --second) until --second reaches either end of its window (--to
-VALUE: between its current value and VALUE; --window LO HI: followed both ways).  Along it:
-omega and l1 (and l2 with --order 5) from the invariant normal-form formulas, Bautin (GH),
-Bogdanov-Takens (BT, where the curve ends), zero-Hopf (ZH) and double-Hopf (HH) points.
-The fold-of-cycles curve starts at the first fold of the cycles born at the Hopf point
-(searched in --fold-window, default the model's Hopf bracket), or with --start bautin at the
-first Bautin point of the Hopf curve in --bautin-window, from its normal form.
-Output: CSV (default) or JSON {"curve", "parameters", "points", "special_points"}; --plot draws
-the curves in the parameter plane (Hopf curve solid where supercritical, dashed where
-subcritical; fold of cycles dash-dotted; special points marked).
-"""
-
-
-def add_curve_command(subparsers) -> Any:
-    """Register ``curve`` (with the types ``hopf`` and ``fold-of-cycles``)."""
-    import argparse
-
-    p = subparsers.add_parser(
-        "curve",
-        help="two-parameter curves: Hopf (flutter) boundary with Bautin points, fold of cycles",
-        description="Continue a curve of Hopf points or of folds of cycles in two parameters of MODEL.",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog=EXAMPLES,
-    )
-    p.add_argument("type", choices=("hopf", "fold-of-cycles"), help="which curve")
-    p.add_argument("model", help="model file (.py defining `model`, or .toml)")
-    p.add_argument("--second", required=True, metavar="P2", help="the second free parameter")
-    end = p.add_mutually_exclusive_group(required=True)
-    end.add_argument("--to", type=float, metavar="VALUE",
-                     help="continue until P2 reaches VALUE (or the other end of the window: P2's start value)")
-    end.add_argument("--window", nargs=2, type=float, metavar=("LO", "HI"),
-                     help="continue in LO <= P2 <= HI, both ways from the start")
-    p.add_argument("--parameter", help="the first parameter (default: the model's [hopf] parameter)")
-    p.add_argument("--first-window", nargs=2, type=float, metavar=("LO", "HI"),
-                   help="stop also where the first parameter leaves [LO, HI]")
-    p.add_argument("--hopf", type=float, metavar="VALUE", help="start at the Hopf point near this value of the "
-                                                               "first parameter")
-    p.add_argument("--hopf-bracket", nargs=2, type=float, metavar=("LO", "HI"),
-                   help="interval of the first parameter in which to locate the Hopf point")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter default (repeatable)")
-    p.add_argument("--values", nargs="+", type=float, default=(), metavar="V",
-                   help="also label the points where P2 takes these values (UZ)")
-    p.add_argument("--order", type=int, choices=(3, 5), default=3,
-                   help="Hopf curve: 3 gives l1 along the curve, 5 also l2 (default 3; l2 is always given at GH)")
-    p.add_argument("--fold-of-cycles", action="store_true",
-                   help="Hopf curve: also continue the fold-of-cycles curve from each Bautin point found")
-    p.add_argument("--start", choices=("fold", "bautin"), default="fold",
-                   help="fold-of-cycles curve: start at a fold of the cycles from the Hopf point (default) or at a "
-                        "Bautin point of the Hopf curve")
-    p.add_argument("--fold-window", nargs=2, type=float, metavar=("LO", "HI"),
-                   help="window of the first parameter in which the cycles are continued to find the fold "
-                        "(default: the model's Hopf bracket)")
-    p.add_argument("--bautin-window", nargs=2, type=float, metavar=("LO", "HI"),
-                   help="window of P2 in which the Hopf curve is searched for a Bautin point (--start bautin)")
-    p.add_argument("--ntst", type=int, default=40, help="fold of cycles: mesh intervals (default 40)")
-    p.add_argument("--ncol", type=int, default=4, help="fold of cycles: collocation points per interval (default 4)")
-    p.add_argument("--ds", type=float, help="initial step (scaled pseudo-arclength)")
-    p.add_argument("--ds-max", type=float, help="largest step (scaled pseudo-arclength)")
-    p.add_argument("--max-steps", type=int, help="step budget per direction")
-    p.add_argument("--format", choices=("csv", "json"), help="output format (default: from the --output suffix, "
-                                                                "else csv)")
-    p.add_argument("--output", "-o", help="write the curve to FILE (default: standard output)")
-    p.add_argument("--plot", metavar="FILE", help="save the curves in the parameter plane (png, pdf, svg)")
-    p.add_argument("--progress", action="store_true", help="print one line per point on stderr")
-    return p
+__all__ = ["run_curve"]
 
 
 def _fail(message: str):
-    from ..errors import OptionError
-
     raise OptionError(message)
 
 
 def _check(args) -> None:
     """Options and output paths, before anything is computed (the shared checks of
     :func:`normalform.cli_support.check_arguments`, then this command's own)."""
-    from ._support import check_arguments
-
     check_arguments(args)
     for flag, v in (("--ntst", args.ntst), ("--ncol", args.ncol)):
         if v < (2 if flag == "--ntst" else 1):
@@ -141,7 +71,6 @@ def _settings(args, kind):
 
 def _write(curve, args, extra_curves=()) -> None:
     fmt = args.format or ("json" if args.output and args.output.lower().endswith(".json") else "csv")
-    from ._support import save_figure, write_text
 
     text = curve.to_json() + "\n" if fmt == "json" else curve.csv_text()
     partial = curve.status not in ("complete", "bogdanov_takens", "bautin")
@@ -152,8 +81,6 @@ def _write(curve, args, extra_curves=()) -> None:
     else:
         sys.stdout.write(text)
     if args.plot:
-        from ..continuation.curves import plot_curves
-
         fig = plot_curves([curve, *extra_curves],
                           title=f"partial curve (status {curve.status})" if partial else None)
         save_figure(fig, args.plot, dpi=150, bbox_inches="tight")
@@ -167,11 +94,6 @@ def run_curve(args) -> int | None:
     """Run ``normalform curve``; ``None`` if ``args`` is another command."""
     if getattr(args, "command", None) != "curve":
         return None
-    from ..errors import CurveError, WrongSideError
-    from ..model._system import load_model
-    from ._continue import _values
-    from ..continuation.hopf_curve import continue_hopf_curve
-    from ..continuation.lpc import continue_fold_of_cycles
 
     _check(args)
     system = load_model(args.model)
@@ -207,9 +129,6 @@ def run_curve(args) -> int | None:
             curve = continue_fold_of_cycles(ghs[0], to=args.to, window=args.window, first_window=args.first_window,
                                             values=args.values, progress=args.progress, **lpc_opts)
         else:
-            from ..equilibria._hopf_point import _resolve_parameter
-            from ..continuation import continue_from_hopf
-
             par = _resolve_parameter(system, args.parameter)
             fw = args.fold_window
             if fw is None:
@@ -259,5 +178,3 @@ def _window(args, curve):
     return lo, hi
 
 
-#: The ``(add_parser, run)`` pair for :data:`normalform.cli._EXTENSIONS`.
-EXTENSION = (add_curve_command, run_curve)

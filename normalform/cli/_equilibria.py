@@ -1,6 +1,6 @@
 """``normalform continue MODEL --equilibria [--to VALUE | --window LO HI]``: the branch of equilibria.
 
-Hooked into the ``continue`` subcommand of :mod:`normalform.continuation.cli` by two calls::
+Hooked into the ``continue`` subcommand (:mod:`normalform.cli._continue`) by two calls::
 
     add_equilibria_arguments(parser)      # in add_continue_command
     if getattr(args, "equilibria", False):
@@ -18,41 +18,19 @@ import sys
 from pathlib import Path
 
 from ..errors import OptionError
+from ..model._expressions import parse_assignment
+from ..equilibria._hopf_point import _resolve_parameter, parameter_vector
+from ..equilibria._branch import continue_equilibria
+from ..model._system import load_model
 
-__all__ = ["add_equilibria_arguments", "run_equilibria"]
+__all__ = ["run_equilibria"]
 
-EXAMPLES = """\
-equilibria:
-  normalform continue models/cstr.toml --equilibria --window 0.05 0.2 -o cstr.csv --plot cstr.png
-  normalform continue models/lorenz.toml --equilibria --to 30 --format json
-"""
 
 _PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
 
 
-def add_equilibria_arguments(parser) -> None:
-    """Add ``--equilibria`` (and ``--window LO HI``, ``--guess``) to the ``continue`` parser."""
-    g = parser.add_argument_group("equilibria (with --equilibria)")
-    g.add_argument("--equilibria", action="store_true",
-                   help="continue the branch of equilibria instead of periodic orbits: stability, folds (LP), "
-                        "Hopf (H), Bogdanov-Takens (BT) and zero-Hopf (ZH) points; from the model's value of the "
-                        "parameter to --to VALUE, or both ways across --window LO HI")
-    try:
-        g.add_argument("--window", nargs=2, type=float, metavar=("LO", "HI"),
-                       help="parameter window: continue both ways until the branch leaves [LO, HI]")
-    except argparse.ArgumentError:  # already added by the periodic-orbit options
-        pass
-    g.add_argument("--guess", action="append", metavar="STATE=VALUE",
-                   help="equilibrium guess at the start (repeatable; default the model's [hopf] equilibrium "
-                        "or the origin)")
-    if parser.epilog and "--equilibria" not in parser.epilog:
-        parser.epilog = parser.epilog + EXAMPLES
-
-
 def _pairs(items, flag) -> dict[str, float]:
     """``NAME=VALUE`` items parsed as data (never evaluated), as floats."""
-    from ..model._expressions import parse_assignment
-
     out = {}
     for item in items or []:
         name, value = parse_assignment(item, option=flag)
@@ -91,7 +69,6 @@ def _validate(args, system):
         if bad:
             raise OptionError(f"--guess names {bad}, which are not states of {system.name!r} "
                               f"({list(system.state_names)}).")
-    from ..equilibria._hopf_point import _resolve_parameter, parameter_vector
 
     parameter = _resolve_parameter(system, args.parameter)
     start = float(parameter_vector(system, values)[system.parameter_names.index(parameter)])
@@ -122,9 +99,6 @@ def _validate(args, system):
 
 def run_equilibria(args) -> int:
     """Run ``normalform continue MODEL --equilibria ...``; returns the exit status."""
-    from ..equilibria._branch import continue_equilibria
-    from ..model._system import load_model
-
     system = load_model(args.model)
     parameter, window, start, guess, values = _validate(args, system)
     branch = continue_equilibria(system, parameter, window, start=start, guess=guess, parameter_values=values,

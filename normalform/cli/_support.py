@@ -25,6 +25,8 @@ from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 from ..errors import MissingDependencyError, OptionError, OutputPathError
+from ..model._expressions import parse_assignment
+from ..errors import ParameterError, StateError
 
 __all__ = [
     "check_arguments",
@@ -34,7 +36,6 @@ __all__ = [
     "check_model_options",
     "check_state",
     "flag",
-    "one_line",
     "write_text",
     "save_figure",
 ]
@@ -45,11 +46,6 @@ PLOTS_EXTRA = 'pip install "normalform[plots]"'
 def flag(dest: str) -> str:
     """The command-line spelling of an argparse ``dest``: ``hopf_bracket`` -> ``--hopf-bracket``."""
     return "--" + dest.replace("_", "-")
-
-
-def one_line(message: Any) -> str:
-    """A message on one line (newlines of nested messages folded into spaces)."""
-    return " ".join(part.strip() for part in str(message).splitlines() if part.strip())
 
 
 # ---------------------------------------------------------------------- output paths
@@ -142,8 +138,6 @@ def check_assignments(items: Sequence[str] | None, option: str = "--set") -> dic
     Returns ``{name: value string}``; the subcommand's own parsing then applies them.  A value
     the expression parser refuses keeps the parser's message (it names the offending construct).
     """
-    from ..model._expressions import parse_assignment
-
     out: dict[str, str] = {}
     for item in items or []:
         if "=" not in item:
@@ -212,8 +206,6 @@ def check_model_options(system, args, *, where: Sequence[str] = ("bracket",)) ->
     """Checks that need the model (loaded, not yet analysed): ``--parameter``, ``--set`` names,
     ``--symbolic`` names, and that a bifurcation parameter and where to look for the Hopf point
     are known (``where``: the options that say it, e.g. ``("bracket",)`` or ``("hopf_bracket", "hopf")``)."""
-    from ..errors import ParameterError
-
     ns = vars(args)
     par = ns.get("parameter")
     if par is not None and par not in system.parameter_names:
@@ -248,8 +240,6 @@ def check_model_options(system, args, *, where: Sequence[str] = ("bracket",)) ->
 def check_state(system, state: str | None, option: str = "--state") -> None:
     """``state`` must be a state of the model."""
     if state is not None and state not in system.state_names:
-        from ..errors import StateError
-
         raise StateError(f"{option} {state}: not a state of model {system.name!r}; its states are "
                          f"{list(system.state_names)}.")
 

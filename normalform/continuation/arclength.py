@@ -62,7 +62,8 @@ import scipy.sparse.linalg as spla
 from ..errors import (ConvergenceError, DefectivePairError, ModelError, NotAHopfPointError, OptionError,
                       OptionTypeError, WrongSideError)
 from ..model._kernels import system_kernels
-from ..equilibria._hopf_point import DefectiveHopfPoint, HopfPoint, _index, _resolve_parameter, hopf_point, parameter_vector, refine_hopf
+from ..equilibria._hopf_point import DefectiveHopfPoint, HopfPoint, _index, _resolve_parameter, parameter_vector, refine_hopf
+from ..equilibria._search import hopf_point
 from ..model._system import System
 from .branch import (
     Branch,
@@ -73,6 +74,7 @@ from .branch import (
     SpecialPoint,
 )
 from .collocation import Collocation
+from ..equilibria._hopf_point import equilibrium
 
 __all__ = ["continue_from_hopf", "continue_orbit", "ContinuationSettings", "resolve_hopf", "parameter_window",
            "wrong_side_message"]
@@ -233,7 +235,6 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
     except (TypeError, ValueError):
         raise ModelError(f"hopf must be a HopfPoint, a parameter value or None, got {hopf!r}.") from None
     parameter = _resolve_parameter(system, parameter)
-    from ..equilibria._hopf_point import equilibrium
 
     vals = dict(parameter_values or {})
     vals[parameter] = value

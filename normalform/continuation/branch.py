@@ -14,6 +14,7 @@ import numpy as np
 from ..errors import OptionError, StateError
 # the continuation errors live in normalform.errors; re-exported here, where they used to be defined
 from ..errors import BranchLeftBracketError, ContinuationError, MaxStepsError  # noqa: F401
+from .collocation import lagrange_matrices
 
 __all__ = [
     "Orbit",
@@ -60,8 +61,6 @@ class Orbit:
 
     def __call__(self, t: Any) -> np.ndarray:
         """The orbit at physical times ``t`` (periodic), shape ``(n, len(t))``."""
-        from .collocation import lagrange_matrices
-
         tau = np.mod(np.atleast_1d(np.asarray(t, float)) / self.period, 1.0)
         h = np.diff(self.mesh)
         N = h.size

@@ -38,6 +38,8 @@ import weakref
 
 import numpy as np
 import scipy.sparse as sps
+from ..model._kernels import compile_expressions
+from .condensation import CondensedLU, chain_product
 
 __all__ = ["Collocation", "BorderedPattern", "lagrange_matrices", "gauss_legendre01"]
 
@@ -109,8 +111,6 @@ def fused_kernel(kernels, pindex: int | tuple[int, ...]):
     eliminated across all of them), cached per model: the collocation blocks need the three
     at the same points.
     """
-    from ..model._kernels import compile_expressions
-
     idx = (pindex,) if isinstance(pindex, (int, np.integer)) else tuple(pindex)
     cache = _FUSED.setdefault(kernels, {})
     if idx not in cache:
@@ -121,18 +121,6 @@ def fused_kernel(kernels, pindex: int | tuple[int, ...]):
         cache[idx] = compile_expressions(exprs, [list(system.states), list(system.parameters)],
                                          f"{system.name}.collocation")
     return cache[idx]
-
-
-def chain_product(M: np.ndarray) -> np.ndarray:
-    """``M[N-1] @ ... @ M[1] @ M[0]`` by pairwise (tree) products, vectorised per level."""
-    M = np.asarray(M)
-    while M.shape[0] > 1:
-        if M.shape[0] % 2:
-            last = M[-1:]
-            M = np.concatenate([M[1:-1:2] @ M[0:-1:2], last]) if M.shape[0] > 1 else M
-        else:
-            M = M[1::2] @ M[0::2]
-    return M[0]
 
 
 @functools.lru_cache(maxsize=16)
@@ -435,8 +423,6 @@ class Collocation:
     def condensed(self, u: np.ndarray, border: np.ndarray):
         """Residual of the collocation + periodicity rows and a :class:`~.condensation.CondensedLU`
         of the Jacobian bordered by ``border`` (2 rows over all unknowns)."""
-        from .condensation import CondensedLU
-
         X, T, p = self.split(u)
         R, C, G = self.blocks(X, T, self.params(p), (self.pindex,))
         n = self.n

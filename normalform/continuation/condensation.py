@@ -198,10 +198,20 @@ class CondensedLU:
     @cached_property
     def monodromy(self) -> np.ndarray:
         """Product of the interval transfer matrices ``-P_{N-1} ... -P_0`` (n x n)."""
-        from .collocation import chain_product
-
         return chain_product(-self.P)
 
     def transfer(self) -> np.ndarray:
         """``-C1_j^-1 C0_j`` (N, m n, n): the variational solution on interval ``j`` from its first node."""
         return -self.Y0
+
+
+def chain_product(M: np.ndarray) -> np.ndarray:
+    """``M[N-1] @ ... @ M[1] @ M[0]`` by pairwise (tree) products, vectorised per level."""
+    M = np.asarray(M)
+    while M.shape[0] > 1:
+        if M.shape[0] % 2:
+            last = M[-1:]
+            M = np.concatenate([M[1:-1:2] @ M[0:-1:2], last]) if M.shape[0] > 1 else M
+        else:
+            M = M[1::2] @ M[0::2]
+    return M[0]

@@ -19,6 +19,7 @@ import numpy as np
 
 from .._arrays import freeze
 from ..errors import OptionError
+from ..convention import CONVENTION
 
 __all__ = ["Curve", "CurvePoint", "CURVE_POINT_KINDS", "plot_curves"]
 
@@ -198,8 +199,6 @@ class Curve:
 
     def to_dict(self) -> dict:
         """The JSON document: ``{"curve", "parameters", "points", "special_points", ...}``."""
-        from ..convention import CONVENTION
-
         points = self.rows()
         if self.kind == "fold_of_cycles":
             for r, amp in zip(points, self.states):

@@ -69,6 +69,7 @@ from ..equilibria._hopf_point import HopfPoint, _hess_vec, _index, _resolve_para
 from ..model._system import System
 from .arclength import parameter_window, resolve_hopf
 from .curves import Curve, CurvePoint
+from ..forms._invariant import invariant_coefficients
 
 __all__ = ["CurveSettings", "continue_hopf_curve", "HopfCurveSystem"]
 
@@ -235,8 +236,6 @@ class _Evaluator:
         self.hs, self.order = hs, order
 
     def __call__(self, z, order: int | None = None) -> dict:
-        from ..forms._invariant import invariant_coefficients
-
         hs = self.hs
         x, a, kap, v = hs.split(z)
         pv = hs.params(a)

@@ -61,6 +61,7 @@ from .arclength import parameter_window
 from .branch import Branch, Orbit, SpecialPoint
 from .collocation import Collocation, _broadcast_rows
 from .curves import Curve, CurvePoint
+from ..forms._invariant import invariant_coefficients
 
 __all__ = ["FoldCurveSettings", "continue_fold_of_cycles"]
 
@@ -505,7 +506,6 @@ def _predictor_at_bautin(gh: CurvePoint, s: FoldCurveSettings, R: float | None):
     a_star = a + rc2 * R ** 2 * grad / float(grad @ grad)
     pv = hs.params(a_star)
     x0 = _newton_equilibrium(hs.system, pv, x)
-    from ..forms._invariant import invariant_coefficients
 
     icH = invariant_coefficients(hs.system, x, hs.params(a), math.sqrt(kap), order=1)
     return dict(hs=hs, R=R, a=a_star, x0=x0, q=np.asarray(icH.q), h20=np.asarray(icH.h20), h11=np.asarray(icH.h11),

@@ -28,6 +28,8 @@ from ..errors import OptionError
 from .arclength import ContinuationSettings, _Engine, _Problem, _run, _settings, _Start, parameter_window
 from .branch import Branch, SpecialPoint
 from .collocation import Collocation
+from ..model._kernels import system_kernels
+from ..equilibria._hopf_point import _index
 
 __all__ = ["continue_from_period_doubling", "period_doubling_direction"]
 
@@ -38,9 +40,6 @@ def period_doubling_direction(system, orbit, parameter: str, pvec) -> tuple[np.n
     ``V`` solves the collocated variational equation from the eigenvector of the monodromy
     matrix for the multiplier nearest ``-1``; it is normalised to unit largest entry.
     """
-    from ..model._kernels import system_kernels
-    from ..equilibria._hopf_point import _index
-
     k = system_kernels(system)
     c = Collocation(k, np.asarray(pvec, float), _index(system, parameter), np.asarray(orbit.mesh, float), orbit.ncol)
     pv = c.params(orbit.value)

@@ -29,6 +29,7 @@ import scipy.linalg as sl
 
 from ..errors import ControlDesignError, IllConditionedWarning, UncontrollableError
 from .jordan import ExactModalBasis, ModalBasis, ModalControllability, _fmt, _fmt_matrix, jordan_chains, modal_controllability
+from .jordan import _order_clusters
 
 __all__ = ["ModalLQR", "modal_lqr", "riccati_residual", "check_weights"]
 
@@ -351,7 +352,6 @@ def modal_lqr(
     G0 = -(K @ bm @ Rinv.T)
     H1 = Lam + b1 @ g0.T
     cl_basis_eigs = np.linalg.eigvals(A + bm @ G0.T)
-    from .jordan import _order_clusters
 
     order, _ = _order_clusters([complex(z) for z in cl_basis_eigs], True, 1e-9)
     cl = cl_basis_eigs[order]

@@ -26,6 +26,7 @@ from scipy.integrate import solve_ivp
 
 from ..errors import ControlDesignError, ModelError
 from .multiple_scales import FirstOrderCorrection, MultipleScalesSolution
+from ..model._kernels import system_kernels
 
 __all__ = [
     "ClosedLoopSimulation",
@@ -107,7 +108,6 @@ def _plant(system_or_rhs: Any, parameters: Mapping[str, Any] | None):
         A = np.asarray(system_or_rhs, dtype=float)
         return (lambda x: A @ x), "linear x' = A x"
     system = system_or_rhs
-    from ..model._kernels import system_kernels
 
     vals = system.parameter_values(parameters or {})
     missing = [k for k, v in vals.items() if v is None]

@@ -27,6 +27,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..errors import DataError
+from ..identify.data import load_free_decay, load_lco_measurements
 
 __all__ = ["names", "files", "path", "parameter_sets", "flutter_rig_free_decay", "flutter_rig_lcos",
            "flutter_rig_cbc_timeseries"]
@@ -76,15 +77,11 @@ def parameter_sets(dataset: str = "flutter_rig") -> dict:
 
 def flutter_rig_free_decay():
     """The zero-wind free decay of model 1 as a validated :class:`~normalform.identify.FreeDecayRecord`."""
-    from ..identify.data import load_free_decay
-
     return load_free_decay(path("flutter_rig", "free_decay_model1.csv"))
 
 
 def flutter_rig_lcos():
     """The five unstable LCOs of model 1 measured by CBC, as :class:`~normalform.identify.LCOMeasurements`."""
-    from ..identify.data import load_lco_measurements
-
     return load_lco_measurements(path("flutter_rig", "lco_unstable_model1.csv"))
 
 

@@ -83,6 +83,7 @@ from ..convention import CONVENTION
 from ._hopf_point import _classify, _hess_vec, _index, _initial_state, _refine_defective, _refine_simple, _resolve_parameter, _simple_seed, _sorted_eigs, _upper, parameter_vector
 from ..model._system import System
 from ..model._numeric import NumericModel
+from ..plotting import _pyplot
 
 __all__ = [
     "EquilibriumSettings",
@@ -910,8 +911,6 @@ class EquilibriumBranch:
         """Bifurcation diagram: ``state`` (default the first, or the RMS norm for n > 50) against the
         parameter; stable parts solid, unstable dashed; special points marked and labelled.
         Returns the matplotlib Figure (never calls ``show``)."""
-        from ..plotting import _pyplot
-
         plt = _pyplot()
         if ax is None:
             fig, ax = plt.subplots(figsize=(6, 4.5))

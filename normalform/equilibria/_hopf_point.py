@@ -35,18 +35,16 @@ import sympy as sp
 from ..errors import ConvergenceError, HopfNotFoundError, ModelError, NotAHopfPointError
 from ..model._kernels import system_kernels
 from ..model._system import System
+from ..reporting._render import render_markdown_hopf
+from ._validity import validity_warnings
 
 __all__ = [
-    "EigenvalueLoci",
     "ImaginaryPair",
     "HopfPoint",
     "DefectiveHopfPoint",
     "parameter_vector",
     "equilibrium",
     "jacobian_at",
-    "eigenvalue_loci",
-    "hopf_points",
-    "hopf_point",
     "refine_hopf",
 ]
 
@@ -175,85 +173,11 @@ def jacobian_at(system: System, x: Any, parameter_values: Mapping[str, Any] | No
 
 
 # ---------------------------------------------------------------------- loci
-@dataclass(frozen=True)
-class EigenvalueLoci:
-    """Eigenvalues of the Jacobian along a parameter sweep (following the equilibrium).
-
-    Attributes
-    ----------
-    parameter : str
-    values : ndarray, shape (N,)
-    eigenvalues : ndarray, shape (N, n)
-        Sorted at each value by decreasing real part, then imaginary part.
-    equilibria : ndarray, shape (N, n)
-    """
-
-    system_name: str
-    parameter: str
-    values: np.ndarray
-    eigenvalues: np.ndarray
-    equilibria: np.ndarray
-
-    def plot(self, kind: str = "parameter", ax=None, **kwargs):
-        """Plot the loci; returns the matplotlib Figure (never calls ``show``).
-
-        ``kind="parameter"``: real and imaginary parts against the parameter (paper 001,
-        Fig. 9); ``kind="plane"``: paths in the complex plane (paper 000, Fig. 1).
-        """
-        from ..plotting import plot_eigenvalue_loci
-
-        return plot_eigenvalue_loci(self, kind=kind, ax=ax, **kwargs)
-
-    def __repr__(self) -> str:
-        return (
-            f"EigenvalueLoci({self.system_name}, {self.parameter} in [{self.values[0]:.6g}, "
-            f"{self.values[-1]:.6g}], {len(self.values)} points, max Re = {self.eigenvalues.real.max():.4g})"
-        )
 
 
 def _sorted_eigs(A: np.ndarray) -> np.ndarray:
     ev = np.linalg.eigvals(A)
     return ev[np.lexsort((-ev.imag, -ev.real))]
-
-
-def eigenvalue_loci(
-    system: System,
-    parameter: str | None = None,
-    values: Sequence[float] | None = None,
-    *,
-    parameter_values: Mapping[str, Any] | None = None,
-    guess: Any = None,
-) -> EigenvalueLoci:
-    """Eigenvalues of ``f_x`` at the equilibrium for each value of ``parameter``.
-
-    The equilibrium is followed by Newton's method from one value to the next (the origin
-    is used directly when it is an equilibrium for every parameter value).
-    """
-    parameter = _resolve_parameter(system, parameter)
-    if values is None:
-        if system.hopf is None or system.hopf.bracket is None:
-            raise ModelError("give the parameter values to sweep (or a hopf bracket in the model).")
-        values = np.linspace(*system.hopf.bracket, 201)
-    values = np.asarray(values, dtype=float)
-    eqs, eigs = _sweep(system, parameter, values, parameter_values, guess)
-    return EigenvalueLoci(system.name, parameter, values, eigs, eqs)
-
-
-def _sweep(system, parameter, values, parameter_values, guess):
-    """Equilibria and sorted eigenvalues at ``values``, following the branch by continuation
-    from the model's value of the parameter (:func:`normalform.equilibria._loci_states`)."""
-    from ._branch import _loci_states
-
-    k = system_kernels(system)
-    idx = _index(system, parameter)
-    pv = parameter_vector(system, parameter_values)
-    eqs = _loci_states(system, parameter, values, parameter_values, guess)
-    eigs = np.empty((len(values), system.n), dtype=complex)
-    for m, val in enumerate(values):
-        pv = pv.copy()
-        pv[idx] = val
-        eigs[m] = _sorted_eigs(k.jacobian(eqs[m], pv))
-    return eqs, eigs
 
 
 # ---------------------------------------------------------------------- results
@@ -311,8 +235,6 @@ class ImaginaryPair:
         return {}
 
     def _repr_markdown_(self) -> str:
-        from ..reporting._render import render_markdown_hopf
-
         return render_markdown_hopf(self.to_dict(), self.system.state_names)
 
 
@@ -346,8 +268,6 @@ class HopfPoint(ImaginaryPair):
     def validity_warnings(self) -> list[dict]:
         """Near-resonances ``k i omega`` (k = 1..4) and weakly damped modes, with their relative
         distance (:func:`normalform.validity.validity_warnings`)."""
-        from ..forms._validity import validity_warnings
-
         return validity_warnings(self.eigenvalues, self.omega, self.transversality)
 
     def _extra_dict(self) -> dict:
@@ -423,76 +343,6 @@ def _jsonable(d: Mapping[str, Any]) -> dict:
 
 
 # ---------------------------------------------------------------------- location
-def hopf_points(
-    system: System,
-    parameter: str | None = None,
-    bracket: Sequence[float] | None = None,
-    *,
-    parameter_values: Mapping[str, Any] | None = None,
-    guess: Any = None,
-    samples: int = 201,
-) -> list:
-    """All Hopf points of the equilibrium branch in ``bracket``, in increasing parameter order.
-
-    The equilibrium is followed across the bracket by pseudo-arclength continuation
-    (:mod:`normalform.equilibria`), started where the guess converges (the model's value of
-    the parameter, or the bracket end nearest it) and continued both ways, through folds;
-    the intervals between branch points where a complex pair crosses the imaginary axis (and
-    a pair exactly on the axis at either end) are refined to machine precision by Newton's
-    method on the defining system (module docstring).  A fold, or an equilibrium lost inside
-    the bracket, is reported by an :class:`~normalform.errors.EquilibriumWarning` (naming
-    where, and the interval covered), and the Hopf points of the covered part are returned.
-    ``samples`` sets the largest parameter step, ``(hi - lo) / (samples - 1)``.  A crossing
-    where two imaginary eigenvalues collide and leave the axis is located as a
-    :class:`DefectiveHopfPoint` (non-semi-simple pair).
-
-    Returns
-    -------
-    list of HopfPoint or DefectiveHopfPoint
-
-    Raises
-    ------
-    HopfNotFoundError
-        No complex pair crosses the imaginary axis in the bracket.
-    ParameterError
-        ``parameter`` is not a parameter of the model.
-    """
-    parameter = _resolve_parameter(system, parameter)
-    system.check_smooth()
-    if not system.is_autonomous:
-        raise ModelError("the model is forced (depends on t); Hopf analysis needs an autonomous model.")
-    if bracket is None:
-        if system.hopf is None or system.hopf.bracket is None:
-            raise ModelError("give a bracket=(lo, hi) for the bifurcation parameter (or a hopf bracket in the model).")
-        bracket = system.hopf.bracket
-    lo, hi = (float(b) for b in bracket)
-    if not lo < hi:
-        raise ModelError(f"bracket must satisfy lo < hi, got ({lo}, {hi}).")
-    from ._branch import _hopf_search
-
-    found, branch = _hopf_search(system, parameter, lo, hi, parameter_values, guess, samples)
-    if not found:
-        maxre = branch.max_real_part
-        folds = [f"{s.type} at {s.value:.6g}" for s in branch.special_points if s.type in ("LP", "BT", "BP", "ZH")]
-        cover = (f"; the equilibrium branch covers {parameter} in [{branch.interval[0]:g}, {branch.interval[1]:g}]"
-                 if branch.interval != (lo, hi) or folds else "")
-        raise HopfNotFoundError(
-            f"no complex pair crosses the imaginary axis for {parameter} in [{lo:g}, {hi:g}] "
-            f"(largest real part goes from {maxre[0]:.4g} to {maxre[-1]:.4g}{cover}"
-            f"{'; special points: ' + ', '.join(folds) if folds else ''}); widen the bracket or check the parameter."
-        )
-    return found
-
-
-def hopf_point(system: System, parameter: str | None = None, bracket: Sequence[float] | None = None, **kwargs):
-    """The first Hopf point in ``bracket`` (see :func:`hopf_points`).
-
-    With ``guess=`` a parameter value and no bracket (or a model whose ``[hopf]`` gives only
-    a guess), Newton starts there directly (:func:`refine_hopf`).
-    """
-    if bracket is None and system.hopf is not None and system.hopf.bracket is None:
-        return refine_hopf(system, parameter, system.hopf.guess, **kwargs)
-    return hopf_points(system, parameter, bracket, **kwargs)[0]
 
 
 def _upper(ev, tol):

@@ -5,7 +5,6 @@ from ._simplest import SimplestNormalForm, SNFCore, simplest_normal_form, simple
 from ._invariant import InvariantCoefficients, invariant_coefficients
 from ._numeric import NumericLyapunov, numeric_lyapunov
 from ._criticality import Coefficient, Criticality, classify, DEFAULT_RTOL
-from ._validity import VALIDITY_DISTANCE, validity_warnings
 
 __all__ = [
     "NormalForm",
@@ -24,6 +23,4 @@ __all__ = [
     "Criticality",
     "classify",
     "DEFAULT_RTOL",
-    "VALIDITY_DISTANCE",
-    "validity_warnings",
 ]

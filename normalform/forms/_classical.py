@@ -37,6 +37,8 @@ from ..model._kernels import compile_expressions
 from ..convention import CONVENTION
 from ..equilibria._hopf_point import HopfPoint
 from ..model._system import System
+from ..reporting._render import render_normal_form_markdown
+from ._invariant import invariant_coefficients
 
 __all__ = ["NormalForm", "LCOPrediction", "normal_form", "lyapunov_coefficients"]
 
@@ -256,8 +258,6 @@ class NormalForm:
         return "\n".join(lines)
 
     def _repr_markdown_(self) -> str:
-        from ..reporting._render import render_normal_form_markdown
-
         return "\n".join(render_normal_form_markdown(_report_entries(self)))
 
 
@@ -322,8 +322,6 @@ def invariant_cross_check(nf: "NormalForm") -> dict:
     ``max(CROSS_CHECK_RTOL, 100 u cond, 3 err / max(|c_nf|, |c_inv|, s))`` where ``err`` is the
     circles' own error estimate (radius 0.4 against 0.28, ``diagnostics["c*_circle_error"]``).
     """
-    from ._invariant import invariant_coefficients
-
     cm = nf.manifold
     hp = nf.hopf
     order = 2 if nf.order >= 5 else 1

@@ -76,6 +76,7 @@ from .._arrays import freeze as _freeze
 from ..model._kernels import system_kernels
 from . import _kuznetsov as kz
 from ..convention import CONVENTION
+from ..model._numeric import NumericModel, _check_circle, _forms_at, _scale_vector
 
 __all__ = ["InvariantCoefficients", "invariant_coefficients"]
 
@@ -210,8 +211,6 @@ class _CircleForms:
     """
 
     def __init__(self, system, x0, pvec, radius, points, diag):
-        from ..model._numeric import NumericModel, _check_circle, _scale_vector
-
         self.model = NumericModel.from_system(system)
         self.x0, self.pvec = np.asarray(x0, dtype=float), np.asarray(pvec, dtype=float)
         self.radius, self.points = _check_circle(radius, points)
@@ -224,8 +223,6 @@ class _CircleForms:
 
     def prefetch(self, requests) -> None:
         """Evaluate several forms in one batch of ``f`` calls (the formulas then hit the cache)."""
-        from ..model._numeric import _forms_at
-
         todo = [tuple(r) for r in requests if self._key(r) not in self.cache]
         if not todo:
             return

@@ -65,6 +65,7 @@ from ..convention import CONVENTION
 from ..equilibria._hopf_point import HopfPoint
 from ..model._system import System
 from ..manifold._series import Series, SeriesRing
+from ._classical import _real_part, normal_form
 
 __all__ = [
     "SimplestNormalForm",
@@ -934,8 +935,6 @@ def _l1_criticality(cm: CenterManifold) -> tuple[Criticality, bool]:
     ``M(r21) + (2 |r20 r11| + 2 |r11|^2 + 4/3 |r02|^2) / (2 omega)`` with ``M`` the majorant of
     :meth:`CenterManifold.coefficient_scales`.
     """
-    from ._classical import _real_part
-
     def r(j, k):
         return cm.normalised_coefficient(cm.R, j, k, 0, reduced=True)
 
@@ -964,8 +963,6 @@ def _l1_criticality(cm: CenterManifold) -> tuple[Criticality, bool]:
 
 def _refuse_degenerate(system, K, symbolic, hopf, exact, crit: Criticality):
     """l1 vanishes: the SNF does not exist; raise with the verdict of the classical normal form."""
-    from ._classical import normal_form
-
     order = max(K, 5)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -31,7 +31,8 @@ from .nonlinear import (BranchPrediction, ContinuationForward, NonlinearFit, Nor
 from .calibration import CALIBRATIONS, Calibration, calibrate_flutter
 from .branchfit import (BranchFit, BranchForward, KernelForward, LCOEvaluation, LCOPrediction, fit_lco_branch,
                         order3_band, predict_lco_branch)
-from .structure import (CATALOGUE, DEFAULT_STRUCTURES, StructureComparison, Term, augment_model, compare_structures,
+from .comparison import StructureComparison, compare_structures
+from .structure import (CATALOGUE, DEFAULT_STRUCTURES, Term, augment_model,
                         nonlinear_parameters, parse_term)
 from .modelfile import Identification, read_identification, write_identified_model
 from .pipeline import IdentificationRun, identify_run

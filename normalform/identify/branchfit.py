@@ -61,6 +61,14 @@ from ..errors import (ConvergenceError, DataError, FlutterSpeedMismatchError, In
 from ..convention import CONVENTION
 from .data import LCOMeasurements
 from .lsq import scaled_gauss_newton
+from .flutter import find_hopf
+from ..equilibria._hopf_point import refine_hopf
+from ..continuation import ContinuationError, continue_from_hopf
+from ..forms._classical import normal_form
+from ..model._kernels import compile_expressions
+from ..forms._simplest import simplest_normal_form
+from ..errors import DegenerateError
+from .structure import augment_model, parse_term
 
 __all__ = ["LCOEvaluation", "BranchForward", "KernelForward", "BranchFit", "LCOPrediction", "fit_lco_branch",
            "order3_band", "Order3Band", "predict_lco_branch"]
@@ -164,8 +172,6 @@ class BranchForward:
 
     def __init__(self, model, names: Sequence[str], state: str = "h", hopf=None, settings: Mapping | None = None,
                  bracket=None):
-        from .flutter import find_hopf
-
         self.model, self.names, self.state = model, tuple(names), state
         for n in self.names:
             if n not in model.parameter_names:
@@ -190,8 +196,6 @@ class BranchForward:
         return nl, ex
 
     def hopf_for(self, extra: Mapping[str, float] | None = None):
-        from ..equilibria._hopf_point import refine_hopf
-
         key = tuple(sorted((extra or {}).items()))
         if key not in self._hopf_cache:
             hp0 = self.hopf
@@ -207,8 +211,6 @@ class BranchForward:
 
     def _continue(self, theta, window, values, extra, max_steps):
         """One protected run in the parameter ``window`` (it stops, complete, at either end)."""
-        from ..continuation import ContinuationError, continue_from_hopf
-
         t0 = time.perf_counter()
         self.calls += 1
         msg = ""
@@ -316,8 +318,6 @@ class KernelForward:
 
     def __init__(self, model, names: Sequence[str], state: str = "h", hopf=None, order: int = 5,
                  form: str = "classical", bracket=None):
-        from .flutter import find_hopf
-
         self.model, self.names, self.state, self.order, self.form = model, tuple(names), state, int(order), form
         self.hopf = hopf if hopf is not None else find_hopf(model, bracket=bracket)
         self._kernels: dict = {}
@@ -337,7 +337,6 @@ class KernelForward:
     def _kernel(self, key):
         if key in self._kernels:
             return self._kernels[key]
-        from ..forms._classical import normal_form
 
         m = self.model.with_defaults(**dict(key)) if key else self.model
         hp = self.hopf_for(dict(key))
@@ -346,9 +345,6 @@ class KernelForward:
             nf = normal_form(m, self.order, symbolic=sym, hopf=hp)
             k = nf.lco().kernel("amplitude", self.state)
         elif self.form == "simplest":
-            from ..model._kernels import compile_expressions
-            from ..forms._simplest import simplest_normal_form
-
             snf = simplest_normal_form(m, self.order, symbolic=sym, hopf=hp)
             syms = list(snf.symbolic)
             e = snf.harmonic_amplitude_squared_series(self.state)
@@ -424,9 +420,6 @@ def order3_band(model, hopf, meas: LCOMeasurements, names: Sequence[str], *, sca
     DegenerateError
         The measured amplitudes give no positive ``l1`` (not a subcritical family).
     """
-    from ..errors import DegenerateError
-    from ..forms._classical import normal_form
-
     U = scale * meas.wind_speed
     Uf = float(hopf.value)
     if np.any(U >= Uf):
@@ -842,8 +835,6 @@ def _scales(model, hopf, band: Order3Band, names, A_max, state="h"):
     scale of its cubic companion divided by ``q_typ^(n - 3)``, ``q_typ`` the typical amplitude of
     its variable (the largest measured heave amplitude times the Hopf eigenvector's ratio).
     """
-    from .structure import parse_term
-
     j = model.state_names.index(state)
     out = []
     for n in names:
@@ -947,9 +938,6 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
     DataError
         Fewer records than coefficients + 1.
     """
-    from .flutter import find_hopf
-    from .structure import augment_model
-
     t0 = time.perf_counter()
     report = _reporter(progress)
     structure = tuple(structure)
@@ -965,7 +953,6 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
         base = model.with_defaults(**dict(extra)) if extra else model
         sysm, added, fixed = augment_model(base, structure)
         if hopf is not None and hopf.system is not sysm:  # refine on the augmented model (same linear part)
-            from ..equilibria._hopf_point import refine_hopf
 
             hp = refine_hopf(sysm, hopf.parameter, hopf.value, guess=hopf.equilibrium, omega=hopf.omega)
         else:

@@ -51,6 +51,9 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..errors import ConvergenceError, FlutterSpeedMismatchError, NormalFormError, ParameterError
+from ..equilibria._hopf_point import refine_hopf
+from .flutter import find_hopf
+from ..model._system import System
 
 __all__ = ["Calibration", "calibrate_flutter", "joint_calibration", "CALIBRATIONS"]
 
@@ -234,8 +237,6 @@ def _order3_rms(hp, meas, scale) -> float:
 
 
 def _refine(model, hp, values: Mapping[str, float]):
-    from ..equilibria._hopf_point import refine_hopf
-
     return refine_hopf(model, hp.parameter, hp.value, parameter_values={**dict(hp.parameter_values), **dict(values)},
                        guess=hp.equilibrium, omega=hp.omega)
 
@@ -267,8 +268,6 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
     ConvergenceError
         The aero factor could not be solved for (no Hopf point near the target).
     """
-    from .flutter import find_hopf
-
     if method not in CALIBRATIONS + ("auto",):
         raise ParameterError(f"calibration must be one of {CALIBRATIONS + ('auto',)}, got {method!r}.")
     hp0 = hopf if hopf is not None else find_hopf(model, bracket=bracket)
@@ -392,7 +391,6 @@ def _scale_speed(system, parameter: str, s: float, name: str = "U_scale"):
     """``system`` with ``parameter`` replaced by ``name * parameter`` (new parameter ``name = s``)."""
     import sympy as sp
 
-    from ..model._system import System
 
     U = system.parameter(parameter)
     Us = sp.Symbol(name, real=True)

@@ -18,6 +18,7 @@ import scipy.stats as sst
 
 from ..errors import DataError, HopfNotFoundError, ModelError
 from .data import LCOMeasurements
+from ..equilibria._search import hopf_point
 
 __all__ = ["FlutterEstimate", "flutter_from_lcos", "find_hopf"]
 
@@ -44,8 +45,6 @@ def find_hopf(model, parameter: str | None = None, bracket=None, *, widen: float
     >>> round(find_hopf(rig).value, 2)   # outside the model's (5, 25) m/s
     26.17
     """
-    from ..equilibria._hopf_point import hopf_point
-
     if bracket is not None:
         return hopf_point(model, parameter, tuple(float(b) for b in bracket), parameter_values=parameter_values)
     spec = model.hopf

@@ -46,6 +46,7 @@ from ..convention import CONVENTION
 from ..equilibria._hopf_point import parameter_vector
 from .data import FreeDecayRecord, free_decay_record
 from .lsq import scaled_gauss_newton
+from .flutter import find_hopf
 
 __all__ = [
     "GreyBoxParametrisation",
@@ -560,8 +561,6 @@ class FreeDecayFit:
         """Hopf point of the identified model (:func:`~normalform.identify.flutter.find_hopf` on
         ``identified_model()``: the model's bracket, widened until a Hopf point is found, unless
         ``bracket`` is given) with delta-method standard deviations of ``U_f`` and ``omega``."""
-        from .flutter import find_hopf
-
         gb = self.greybox
         hp = find_hopf(self.identified_model(), parameter=parameter, bracket=bracket)
         pv = parameter_vector(gb.model, hp.parameter_values)

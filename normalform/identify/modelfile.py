@@ -31,6 +31,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import ModelFileError
+from ..model._system import load_model
 
 __all__ = ["Identification", "write_identified_model", "read_identification", "model_to_toml"]
 
@@ -176,7 +177,6 @@ def write_identified_model(path: str | Path, system, *, parameters: Sequence[str
         "data = [" + ", ".join(_tstr(d) for d in data) + "]", ""])
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
-    from ..model._system import load_model
 
     try:
         back = load_model(path)

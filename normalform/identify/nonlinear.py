@@ -42,8 +42,11 @@ from ..errors import (ConvergenceError, DataError, DegenerateError, Identificati
                       ParameterError)
 from ..model._kernels import compile_expressions
 from ..convention import CONVENTION
-from ..equilibria._hopf_point import hopf_point
+from ..equilibria._search import hopf_point
 from .data import LCOMeasurements
+from ..forms._classical import normal_form
+from ..forms._simplest import simplest_normal_form
+from ..continuation import ContinuationError, continue_from_hopf
 
 __all__ = [
     "NormalFormForward",
@@ -73,8 +76,6 @@ class NormalFormForward:
 
     def __init__(self, model, order: int = 3, symbolic: Sequence[str] = ("k_a2", "k_a3"), state: str = "h",
                  form: str = "classical", hopf=None):
-        from ..forms._classical import normal_form
-
         t0 = time.perf_counter()
         self.model, self.order, self.state, self.form = model, int(order), state, form
         self.symbolic = tuple(symbolic)
@@ -84,8 +85,6 @@ class NormalFormForward:
             nf = normal_form(model, order, symbolic=",".join(self.symbolic), hopf=hopf)
             lco = nf.lco()
         elif form == "simplest":
-            from ..forms._simplest import simplest_normal_form
-
             snf = simplest_normal_form(model, order, symbolic=",".join(self.symbolic), hopf=hopf)
             self.normal_form, self.lco = snf, None
             syms = list(snf.symbolic)
@@ -174,8 +173,6 @@ class ContinuationForward:
     def __init__(self, model, symbolic: Sequence[str] = ("k_a2", "k_a3"), state: str = "h", hopf=None,
                  l1_map: _L1Map | None = None, ntst: int = 16, ncol: int = 4, ds: float = 0.1,
                  ds_max: float = 2.0, adapt: int = 0, **settings):
-        from ..forms._classical import normal_form
-
         self.model, self.state, self.symbolic = model, state, tuple(symbolic)
         self.hopf = hopf or hopf_point(model)
         self.settings = dict(ntst=ntst, ncol=ncol, ds=ds, ds_max=ds_max, adapt=adapt, **settings)
@@ -192,8 +189,6 @@ class ContinuationForward:
         return self._l1.l1(k2, k3)
 
     def branch(self, k2, k3, to: float, values=(), **kw):
-        from ..continuation import continue_from_hopf
-
         vals = {self.symbolic[0]: float(k2), self.symbolic[1]: float(k3)}
         hp = replace(self.hopf, parameter_values={**dict(self.hopf.parameter_values), **vals})
         # below the flutter speed: the window [to, U_f]; above it (through the fold and back up):
@@ -202,8 +197,6 @@ class ContinuationForward:
         return continue_from_hopf(self.model, hp, values=tuple(values), **end, **{**self.settings, **kw})
 
     def __call__(self, U, k2: float, k3: float) -> np.ndarray:
-        from ..continuation import ContinuationError
-
         t0 = time.perf_counter()
         U = np.atleast_1d(np.asarray(U, dtype=float))
         target = float(U.min()) - 0.02 * max(1.0, float(np.ptp(U)))

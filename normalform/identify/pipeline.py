@@ -36,6 +36,16 @@ import numpy as np
 
 from ..errors import DataError, ParameterError
 from ..convention import CONVENTION
+from .modelfile import write_identified_model
+from ..model._system import load_model
+from .calibration import calibrate_flutter, joint_calibration
+from .branchfit import BranchForward, _reporter, fit_lco_branch, predict_lco_branch
+from .data import load_free_decay, load_lco_measurements
+from .flutter import flutter_from_lcos
+from .freedecay import fit_free_decay, free_parametrisation
+from .comparison import compare_structures
+from .structure import DEFAULT_STRUCTURES
+from .lsq import scaled_gauss_newton
 
 __all__ = ["IdentificationRun", "identify_run"]
 
@@ -253,8 +263,6 @@ class IdentificationRun:
     # ------------------------------------------------------------------ model file
     def write_model(self, path: str | Path) -> Path:
         """Write the identified model (TOML, :func:`~normalform.identify.write_identified_model`)."""
-        from .modelfile import write_identified_model
-
         sysm = self.identified_model
         names = list(self.joint_names)
         vals = [float(sysm.defaults[n]) for n in names]
@@ -322,14 +330,6 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     DataError, FlutterSpeedMismatchError, InfeasibleStartError, HopfNotFoundError, ...
         (all :class:`~normalform.errors.NormalFormError`) with what to do.
     """
-    from ..model._system import load_model
-    from .calibration import calibrate_flutter, joint_calibration
-    from .branchfit import _reporter, fit_lco_branch, predict_lco_branch
-    from .data import load_free_decay, load_lco_measurements
-    from .flutter import flutter_from_lcos
-    from .freedecay import fit_free_decay, free_parametrisation
-    from .structure import DEFAULT_STRUCTURES, compare_structures
-
     report = _reporter(progress)
     times: dict = {}
     t0 = time.perf_counter()
@@ -381,7 +381,6 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
         report({"stage": "calibration", "message": cal.decision})
     fit_forward = fit.forward.kind
     if forward != "continuation":  # the branch is predicted by continuation: refit nothing, switch the forward
-        from .branchfit import BranchForward
         from dataclasses import replace
 
         fit = replace(fit, forward=BranchForward(fit.model, fit.names, meas.state, hopf=fit.forward.hopf))
@@ -447,8 +446,6 @@ def _joint_covariance_fitted(lin_names, lin_cov, cal, fit):
     ``Cov(u, theta_lin) = D g Sigma_lin`` (``g = dU_f/dtheta_lin``) and ``C = T blockdiag(Sigma_lin,
     Sigma_u - D sd_0^2 D^T) T^T`` with ``T = [[I, 0], [D g, I]]`` (the second block made PSD).
     """
-    from .lsq import scaled_gauss_newton
-
     pl, pu = len(lin_names), len(fit.names)
     names = list(lin_names) + list(fit.names)
     U0, sd0, sA = fit.prior

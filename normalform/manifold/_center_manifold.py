@@ -54,9 +54,11 @@ from ..errors import (
 )
 from ._jets import SUPPORTED_FUNCTIONS, JetRing, NotExact, ParameterNotPolynomial, expand, unsupported_functions
 from ..convention import CONVENTION
-from ..equilibria._hopf_point import DefectiveHopfPoint, HopfPoint, hopf_point
+from ..equilibria._hopf_point import DefectiveHopfPoint, HopfPoint
+from ..equilibria._search import hopf_point
 from ..model._system import System
 from ._series import DomainField, FloatField, Series, SeriesRing
+from ..model._kernels import system_kernels
 
 __all__ = ["CenterManifold", "center_manifold", "CERTIFICATE_ORDER_TOL"]
 
@@ -240,8 +242,6 @@ class CenterManifold:
         dict with ``eps``, ``residual`` (the fitted window), ``observed_order``,
         ``expected_order``, ``ok``, ``floor`` and ``note``.
         """
-        from ..model._kernels import system_kernels
-
         n = self.system.n
         w = self.mu_weight
         x0, p0 = self.point if self.point is not None else (tuple(self.hopf.equilibrium), float(self.hopf.value))

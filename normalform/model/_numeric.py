@@ -65,6 +65,7 @@ import scipy.sparse.linalg as spla
 
 from .._arrays import freeze as _freeze
 from ..errors import ModelError, OptionError, ParameterError
+from ._kernels import system_kernels
 
 __all__ = [
     "NumericModel",
@@ -148,8 +149,6 @@ class NumericModel:
         the numeric path against the symbolic one.  Parameters without a default get NaN
         and must be passed to :func:`numeric_lyapunov`.
         """
-        from ._kernels import system_kernels
-
         kern = system_kernels(system)
         n = system.n
 

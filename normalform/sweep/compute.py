@@ -34,8 +34,11 @@ import sympy as sp
 
 from ..errors import HopfNotFoundError, NormalFormError, NotAHopfPointError
 from ..model._kernels import compile_expressions, system_kernels
-from ..equilibria._hopf_point import HopfPoint, hopf_point, parameter_vector, refine_hopf
+from ..equilibria._hopf_point import HopfPoint, parameter_vector, refine_hopf
+from ..equilibria._search import hopf_point
 from .spec import Quantity
+from ..forms._classical import normal_form
+from ..continuation import ContinuationError, ContinuationSettings, continue_from_hopf
 
 __all__ = ["CRITICALITY", "linear_part_parameters", "KernelQuantities", "ChunkJob", "run_chunk", "fold_speed"]
 
@@ -102,8 +105,6 @@ class KernelQuantities:
 
     def __init__(self, system, hopf, order: int, symbolic: Sequence[str], quantities: Sequence[Quantity],
                  state: str):
-        from ..forms._classical import normal_form
-
         symbolic = tuple(symbolic)
         self.nf = normal_form(system, order, symbolic=",".join(symbolic) if symbolic else None, hopf=hopf)
         self.names = tuple(s.name for s in self.nf.symbolic)
@@ -170,8 +171,6 @@ def fold_speed(system, hopf: HopfPoint, *, window: float, lo: float, settings) -
         The branch ended (corrector failure, step budget, or the window's lower end ``lo``
         reached by a subcritical branch) before any fold.
     """
-    from ..continuation import ContinuationError, continue_from_hopf
-
     hi = hopf.value + window
     try:
         branch = continue_from_hopf(system, hopf, window=(lo, hi), settings=settings, progress=_stop_at_fold)
@@ -265,8 +264,6 @@ def _locate_hopf(system, job: ChunkJob, values: Mapping[str, float], prev) -> Ho
 
 def run_chunk(job: ChunkJob) -> dict:
     """Compute the engine quantities of one chunk of samples; returns columns, errors and where it ran."""
-    from ..continuation import ContinuationSettings
-
     t0 = time.perf_counter()
     system = _system(job)
     n = job.values.shape[0]
@@ -325,7 +322,6 @@ def _normal_form_quantities(system, job, rows, hps, base_vals, non_names, quanti
             return
     except Exception:
         pass  # fall back to one normal form per sample (and per-sample errors)
-    from ..forms._classical import normal_form
 
     for r in rows:
         vals = {nm: float(job.values[r, k]) for k, nm in enumerate(job.names)}

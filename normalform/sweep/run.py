@@ -34,6 +34,13 @@ from .compute import CRITICALITY, ChunkJob, KernelQuantities, linear_part_parame
 from .spec import (Interface, SampleSet, digest, file_samples, grid_samples, model_identity, parse_over,
                    parse_quantities, parse_scheduler, check_parameters)
 from .store import FORMATS, SweepStore
+from .identified import IdentifiedModel, load_sweep_model, read_identified_model
+from .. import __version__
+from ..continuation import ContinuationSettings
+from ..convention import CONVENTION
+from ..equilibria._hopf_point import _resolve_parameter
+from ..equilibria._search import hopf_point
+from .store import MANIFEST, finish_frame
 
 __all__ = ["sweep", "finish_frame", "Executor", "executor", "LazyExecutor", "DEFAULT_QUANTITIES"]
 
@@ -137,18 +144,6 @@ class LazyExecutor:
 
 
 # ---------------------------------------------------------------------- frames
-def finish_frame(df):
-    """Index ``sample``, the criticality column categorical (sub/super/degenerate)."""
-    import pandas as pd
-
-    if "criticality" in df.columns and not isinstance(df["criticality"].dtype, pd.CategoricalDtype):
-        df["criticality"] = pd.Categorical(df["criticality"].where(df["criticality"].isin(CRITICALITY)),
-                                           categories=CRITICALITY)
-    if "error" in df.columns:
-        df["error"] = df["error"].fillna("").astype(str)
-    if "sample" in df.columns:
-        df = df.set_index("sample")
-    return df
 
 
 def _chunk_frame(samples: SampleSet, start: int, stop: int, columns: Sequence[str], data: Mapping[str, np.ndarray],
@@ -193,8 +188,6 @@ def _resolve_samples(system, over, samples, distribution, n, seed, ui):
             s = SampleSet("table", tuple(map(str, df.columns)), vals,
                           {"kind": "table", "sha256": digest(vals.tolist())})
     else:
-        from .uncertainty import IdentifiedModel, read_identified_model
-
         dist = distribution if isinstance(distribution, IdentifiedModel) else read_identified_model(distribution)
         if n is None or not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
             raise OptionError(f"{ui.opt('distribution')} needs the number of samples {ui.opt('n')} (an integer >= 1).")
@@ -292,11 +285,6 @@ def sweep(
     t_start = time.perf_counter()
     ui = _ui
     require("pandas")
-    from .. import __version__
-    from ..continuation import ContinuationSettings
-    from ..convention import CONVENTION
-    from ..equilibria._hopf_point import _resolve_parameter, hopf_point
-    from .uncertainty import load_sweep_model
 
     if format not in FORMATS:
         raise OptionError(f"{ui.opt('format')} must be one of {', '.join(FORMATS)}, got {format!r}.")
@@ -540,7 +528,6 @@ def _default_chunk_size(samples: SampleSet, linear, engine_qs, want_fold: bool) 
 def _previous_chunk_size(directory: Path) -> int | None:
     import json
 
-    from .store import MANIFEST
 
     try:
         return int(json.loads((directory / MANIFEST).read_text())["inputs"]["chunk_size"])

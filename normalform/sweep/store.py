@@ -22,8 +22,9 @@ from typing import Any, Mapping
 
 from ..errors import OutputPathError
 from .spec import Interface
+from .compute import CRITICALITY
 
-__all__ = ["SweepStore", "read_sweep", "MANIFEST"]
+__all__ = ["SweepStore", "read_sweep", "finish_frame", "MANIFEST"]
 
 MANIFEST = "_sweep.json"
 FORMATS = ("parquet", "csv")
@@ -165,7 +166,6 @@ def read_sweep(directory: str | Path):
     """
     import pandas as pd
 
-    from .run import finish_frame
 
     d = Path(directory)
     m = d / MANIFEST
@@ -178,4 +178,18 @@ def read_sweep(directory: str | Path):
     df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     df = finish_frame(df.sort_values("sample") if len(df) else df)
     df.attrs["normalform"] = {**manifest, "chunks_present": len(frames)}
+    return df
+
+
+def finish_frame(df):
+    """Index ``sample``, the criticality column categorical (sub/super/degenerate)."""
+    import pandas as pd
+
+    if "criticality" in df.columns and not isinstance(df["criticality"].dtype, pd.CategoricalDtype):
+        df["criticality"] = pd.Categorical(df["criticality"].where(df["criticality"].isin(CRITICALITY)),
+                                           categories=CRITICALITY)
+    if "error" in df.columns:
+        df["error"] = df["error"].fillna("").astype(str)
+    if "sample" in df.columns:
+        df = df.set_index("sample")
     return df

@@ -32,171 +32,16 @@ import numpy as np
 
 from ..errors import ModelFileError, OptionError
 from .spec import Interface
+from ..convention import CONVENTION
+from .plots import margin_histogram
+from .identified import IdentifiedModel, read_identified_model
+from .run import LazyExecutor, sweep
 
-__all__ = ["IdentifiedModel", "read_identified_model", "load_sweep_model", "MarginDistribution",
+__all__ = ["MarginDistribution",
            "margin_distribution"]
 
 
-@dataclass(frozen=True)
-class IdentifiedModel:
-    """A model with the identified parameters' estimates and covariance.
-
-    Attributes
-    ----------
-    system : System (the model, defaults = the fitted values)
-    method : str
-    parameters : tuple of str (the covariance's row order)
-    values, stderr : ndarray (p,)
-    covariance : ndarray (p, p), symmetric positive semi-definite
-    data : tuple of str
-    path, sha256 : where it was read from, and its content hash
-    """
-
-    system: Any = field(repr=False)
-    method: str
-    parameters: tuple[str, ...]
-    values: np.ndarray
-    stderr: np.ndarray
-    covariance: np.ndarray = field(repr=False)
-    data: tuple[str, ...] = ()
-    path: str | None = None
-    sha256: str = ""
-
-    def __post_init__(self):
-        for name in ("values", "stderr", "covariance"):
-            a = np.array(getattr(self, name), dtype=float, copy=True)
-            a.flags.writeable = False
-            object.__setattr__(self, name, a)
-
-    def sample(self, n: int, seed: int = 0) -> np.ndarray:
-        """``n`` draws of ``N(values, covariance)`` as an ``(n, p)`` array (reproducible from ``seed``).
-
-        ``theta = values + V sqrt(Lambda) z`` with ``C = V Lambda V^T`` (negative round-off
-        eigenvalues set to zero), so a rank-deficient covariance is sampled exactly.
-        """
-        lam, V = np.linalg.eigh(self.covariance)
-        L = V * np.sqrt(np.clip(lam, 0.0, None))
-        z = np.random.default_rng(seed).standard_normal((int(n), len(self.parameters)))
-        return self.values + z @ L.T
-
-
-def _fail(where: str, msg: str) -> ModelFileError:
-    return ModelFileError(f"{where}: [identification] {msg}")
-
-
-def read_identified_model(path: str | Path) -> IdentifiedModel:
-    """Read an identified model file (module docstring) and check its [identification] table.
-
-    Raises
-    ------
-    ModelFileError
-        Not a model file, no ``[identification]`` table, or an inconsistent one: unknown
-        parameter names, lengths that differ, a covariance that is not symmetric positive
-        semi-definite, ``stderr`` not ``sqrt(diag(covariance))``, ``values`` not the defaults.
-    """
-    from ..model._system import system_from_dict
-
-    p = Path(path)
-    where = str(p)
-    if not p.is_file():
-        raise ModelFileError(f"identified model file {where!r} does not exist.")
-    raw = p.read_bytes()
-    try:
-        data = tomllib.loads(raw.decode())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ModelFileError(f"{where} is not valid TOML: {exc}") from None
-    ident = data.pop("identification", None)
-    if not isinstance(ident, Mapping):
-        raise ModelFileError(f"{where} has no [identification] table; write one with "
-                             "`normalform identify ... --output-model FILE`.")
-    system = system_from_dict(data, where=where)
-    names = ident.get("parameters")
-    if not isinstance(names, list) or not names or not all(isinstance(s, str) for s in names):
-        raise _fail(where, "parameters must be a non-empty list of parameter names.")
-    if len(set(names)) != len(names):
-        raise _fail(where, f"parameters {names} repeat a name.")
-    unknown = [s for s in names if s not in system.parameter_names]
-    if unknown:
-        raise _fail(where, f"parameters {unknown} are not parameters of the model {list(system.parameter_names)}.")
-    m = len(names)
-
-    def vector(key):
-        v = ident.get(key)
-        try:
-            a = np.asarray(v, dtype=float)
-        except (TypeError, ValueError):
-            raise _fail(where, f"{key} must be a list of {m} numbers.") from None
-        if a.shape != (m,) or not np.all(np.isfinite(a)):
-            raise _fail(where, f"{key} must be a list of {m} finite numbers (one per parameter), got {v!r}.")
-        return a
-
-    values, stderr = vector("values"), vector("stderr")
-    try:
-        C = np.asarray(ident.get("covariance"), dtype=float)
-    except (TypeError, ValueError):
-        raise _fail(where, f"covariance must be a {m} x {m} table of numbers.") from None
-    if C.shape != (m, m) or not np.all(np.isfinite(C)):
-        raise _fail(where, f"covariance must be a {m} x {m} table of finite numbers.")
-    scale = max(float(np.abs(C).max()), 1e-300)
-    if np.abs(C - C.T).max() > 1e-10 * scale:
-        raise _fail(where, "covariance is not symmetric.")
-    lam = np.linalg.eigvalsh(0.5 * (C + C.T))
-    if lam.min() < -1e-9 * max(lam.max(), 1e-300):
-        raise _fail(where, f"covariance is not positive semi-definite (eigenvalue {lam.min():.3g}).")
-    if np.any(stderr < 0) or not np.allclose(stderr, np.sqrt(np.clip(np.diag(C), 0, None)), rtol=1e-6, atol=0):
-        raise _fail(where, "stderr must equal sqrt(diag(covariance)) (standard errors, not variances).")
-    defaults = np.array([float(system.defaults[s]) for s in names])
-    if not np.allclose(values, defaults, rtol=1e-12, atol=0):
-        raise _fail(where, f"values {values.tolist()} differ from the [parameters] defaults {defaults.tolist()}; "
-                           "the defaults must be the fitted values.")
-    method = ident.get("method", "")
-    files = ident.get("data", [])
-    if not isinstance(method, str) or not isinstance(files, list):
-        raise _fail(where, "method must be a string and data a list of file names.")
-    return IdentifiedModel(system=system, method=method, parameters=tuple(names), values=values, stderr=stderr,
-                           covariance=0.5 * (C + C.T), data=tuple(map(str, files)), path=where,
-                           sha256=hashlib.sha256(raw).hexdigest())
-
-
 _MODELS: dict[str, tuple[str, Any]] = {}
-
-
-def load_sweep_model(source: Any):
-    """:func:`normalform.load_model`, also accepting an identified model file (its model part).
-
-    A file loaded before (same path and content) gives the same System object, whose compiled
-    kernels are then reused.
-    """
-    from ..model._system import load_model
-
-    if not isinstance(source, (str, Path)) or not Path(source).is_file():
-        return load_model(source)
-    key = str(Path(source).resolve())
-    sha = hashlib.sha256(Path(source).read_bytes()).hexdigest()
-    hit = _MODELS.get(key)
-    if hit is not None and hit[0] == sha:
-        return hit[1]
-    system = _load_file(source)
-    if len(_MODELS) > 16:
-        _MODELS.clear()
-    _MODELS[key] = (sha, system)
-    return system
-
-
-def _load_file(source):
-    from ..model._system import load_model
-
-    try:
-        return load_model(source)
-    except ModelFileError:
-        if isinstance(source, (str, Path)) and Path(source).suffix == ".toml" and Path(source).is_file():
-            try:
-                has_table = "identification" in tomllib.loads(Path(source).read_text())
-            except (tomllib.TOMLDecodeError, UnicodeDecodeError):
-                has_table = False
-            if has_table:
-                return read_identified_model(source).system
-        raise
 
 
 # ---------------------------------------------------------------------- the margin
@@ -248,8 +93,6 @@ class MarginDistribution:
         return s["lo"], s["hi"]
 
     def to_dict(self) -> dict:
-        from ..convention import CONVENTION
-
         ident = self.identification
         return {
             "model": ident.system.name, "identification": {
@@ -262,8 +105,6 @@ class MarginDistribution:
         }
 
     def __str__(self) -> str:
-        from ..convention import CONVENTION
-
         a, b = (100 * q for q in self.quantiles)
         ident = self.identification
         lines = [f"Flutter margin of {ident.system.name} from the identification ({ident.method or 'unnamed'}; "
@@ -288,8 +129,6 @@ class MarginDistribution:
 
     def plot(self, quantity: str = "fold", ax=None):
         """The margin histogram of ``quantity`` (:func:`normalform.sweep.margin_histogram`)."""
-        from .plots import margin_histogram
-
         return margin_histogram(self, quantity, ax=ax)
 
 
@@ -346,7 +185,6 @@ def margin_distribution(
     """
     import pandas as pd
 
-    from .run import LazyExecutor, sweep
 
     ui = _ui
     if not 0 < level < 1:

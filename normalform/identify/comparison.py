@@ -1,0 +1,177 @@
+"""Which nonlinear structure do the LCO data support: fits of candidate structures ranked by prediction error.
+
+Each candidate (:data:`normalform.identify.DEFAULT_STRUCTURES`, terms of
+:mod:`normalform.identify.structure`) is fitted by :func:`normalform.identify.fit_lco_branch`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ..errors import ConvergenceError, NormalFormError
+from .branchfit import fit_lco_branch
+from .structure import DEFAULT_STRUCTURES
+
+__all__ = ["StructureComparison", "compare_structures"]
+
+
+@dataclass(frozen=True)
+class StructureComparison:
+    """Structures ranked on the LCO data (:func:`compare_structures`).
+
+    Attributes
+    ----------
+    rows : tuple of dict, best first: ``structure``, ``parameters`` (count), ``rss``, ``rms``
+        (m), ``loo_rms`` (m, leave-one-out prediction error), ``loo_errors``, ``aic``, ``aicc``
+        (``inf`` when the records are too few for the parameters), ``bic``, ``estimate``,
+        ``stderr``, ``feasible`` (the fit converged), ``message``
+    n_records : int
+    supported : the structure the data support (lowest LOO error, ties by AICc)
+    indistinguishable : structures the data cannot tell from it
+    verdict : the plain statement
+    fits : mapping structure -> BranchFit
+    """
+
+    rows: tuple
+    n_records: int
+    supported: tuple
+    indistinguishable: tuple
+    verdict: str
+    fits: Any = field(repr=False, default=None)
+    elapsed: float = field(repr=False, default=0.0)
+
+    def table(self) -> str:
+        lines = [f"{'structure':<24} {'p':>2} {'rms (mm)':>9} {'LOO rms (mm)':>12} {'AICc':>9} {'BIC':>9}"]
+        for r in self.rows:
+            lines.append(f"{'+'.join(r['structure']):<24} {r['parameters']:>2} {1e3 * r['rms']:9.3f} "
+                         f"{1e3 * r['loo_rms']:12.3f} {r['aicc']:9.2f} {r['bic']:9.2f}"
+                         + ("" if r["feasible"] else f"  ({r['message']})"))
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return f"StructureComparison({self.n_records} LCO records)\n{self.table()}\n{self.verdict}"
+
+    def to_dict(self) -> dict:
+        def clean(x):
+            if isinstance(x, float):
+                return x if math.isfinite(x) else None
+            if isinstance(x, (list, tuple)):
+                return [clean(v) for v in x]
+            if isinstance(x, dict):
+                return {k: clean(v) for k, v in x.items()}
+            if isinstance(x, np.ndarray):
+                return clean(x.tolist())
+            return x
+
+        return {"records": self.n_records, "table": [clean({k: v for k, v in r.items()}) for r in self.rows],
+                "supported": list(self.supported), "indistinguishable": [list(s) for s in self.indistinguishable],
+                "verdict": self.verdict}
+
+
+def _information(rss, M, p):
+    k = p + 1  # the noise variance is estimated too
+    if rss <= 0 or M <= 0:
+        return -math.inf, -math.inf, -math.inf
+    ll = M * math.log(rss / M)
+    aic = ll + 2 * k
+    aicc = aic + (2 * k * (k + 1) / (M - k - 1) if M - k - 1 > 0 else math.inf)
+    bic = ll + k * math.log(M)
+    return aic, aicc, bic
+
+
+def compare_structures(model, meas, structures: Sequence[Sequence[str]] = DEFAULT_STRUCTURES, *,
+                       fit_options: dict | None = None, loo: bool = True, delta_aicc: float = 2.0,
+                       fits: dict | None = None, progress: bool | Callable = False) -> StructureComparison:
+    """Fit each structure and rank them by leave-one-out prediction error and AICc.
+
+    Each structure is fitted to all ``M`` records (:func:`~normalform.identify.fit_lco_branch`;
+    ``fit_options`` are passed on, e.g. ``scale``, ``hopf``, ``forward``); then, for each record
+    ``i``, refitted without it (:meth:`BranchFit.refit_without`: Gauss-Newton from the full fit with
+    a Broyden-updated Jacobian, one continuation run per step) and the left-out amplitude
+    predicted from the same run: ``LOO rms = sqrt(mean_i (A_i - A_hat_(-i)(U_i))^2)``.  An
+    infeasible left-out prediction (no unstable LCO at ``U_i``) counts with the forward model's
+    continuous penalty.  ``fits`` may hold fits already done (structure -> BranchFit) for reuse.
+    ``AICc = M ln(RSS/M) + 2k + 2k(k+1)/(M-k-1)`` with ``k = p + 1`` (the noise variance
+    counted); infinite when ``M <= k + 1``.
+
+    The structure the data support is the one with the lowest LOO error (AICc breaking ties).
+    Structures the data cannot distinguish from it: AICc within ``delta_aicc`` of the best finite
+    AICc, or a LOO error within one standard error of the best's (the LOO errors' scatter
+    over the records).
+    """
+    t0 = time.perf_counter()
+    report = progress if callable(progress) else (
+        (lambda d: print(f"[structure] {d['message']}", flush=True)) if progress else (lambda d: None))
+    opts = dict(fit_options or {})
+    M = meas.n
+    done = dict(fits or {})
+    rows, fits = [], {}
+    for st in structures:
+        st = tuple(st)
+        report({"stage": "structure", "message": f"fitting {'+'.join(st)}"})
+        row = {"structure": st, "parameters": len(st), "feasible": True, "message": ""}
+        try:
+            f = done[st] if st in done else fit_lco_branch(model, meas, st, **opts)
+        except (NormalFormError, np.linalg.LinAlgError) as exc:
+            row.update(rss=math.inf, rms=math.inf, loo_rms=math.inf, loo_errors=[], aic=math.inf, aicc=math.inf,
+                       bic=math.inf, estimate=[], stderr=[], feasible=False, message=str(exc).split("\n")[0][:160])
+            rows.append(row)
+            continue
+        fits[st] = f
+        rss_a = float(np.sum(np.asarray(f.residual) ** 2))
+        aic, aicc, bic = _information(rss_a, M, len(st))
+        errs = []
+        if loo:
+            for i in range(M):
+                keep = np.arange(M) != i
+                try:
+                    _, r_all = f.refit_without(keep)
+                    err = -float(r_all[i])  # r = prediction - measurement
+                except (NormalFormError, np.linalg.LinAlgError):
+                    err = math.inf
+                errs.append(err if math.isfinite(err) else math.inf)
+            report({"stage": "loo", "message": f"{'+'.join(st)}: {M} leave-one-out refits"})
+        e = np.array(errs) if errs else np.array([math.nan])
+        row.update(rss=rss_a, rms=float(math.sqrt(rss_a / M)), loo_rms=float(math.sqrt(np.mean(e**2))),
+                   loo_errors=[float(x) for x in e], aic=aic, aicc=aicc, bic=bic, estimate=[float(x) for x in f.estimate],
+                   stderr=[float(x) for x in f.stderr])
+        rows.append(row)
+    rows.sort(key=lambda r: (r["loo_rms"] if loo else r["aicc"], r["aicc"], r["parameters"]))
+    ok = [r for r in rows if r["feasible"] and math.isfinite(r["loo_rms"] if loo else r["rss"])]
+    if not ok:
+        raise ConvergenceError("no structure could be fitted to the LCO data; see the messages of compare_structures.")
+    best = ok[0]
+    finite_aicc = [r["aicc"] for r in ok if math.isfinite(r["aicc"])]
+    aicc_best = min(finite_aicc) if finite_aicc else math.inf
+    se = float(np.std(np.array(best["loo_errors"]) ** 2) / math.sqrt(M)) if loo else 0.0
+    se_rms = se / (2 * best["loo_rms"]) if loo and best["loo_rms"] > 0 else 0.0
+    tie = []
+    for r in ok[1:]:
+        close_loo = loo and r["loo_rms"] - best["loo_rms"] <= se_rms
+        close_ic = math.isfinite(r["aicc"]) and math.isfinite(aicc_best) and r["aicc"] - aicc_best <= delta_aicc
+        if close_loo or close_ic:
+            tie.append(r["structure"])
+    name = "+".join(best["structure"])
+    txt = [f"The data ({M} LCO records) support {name}: lowest leave-one-out error "
+           f"{1e3 * best['loo_rms']:.3f} mm" + (f", AICc {best['aicc']:.2f}." if math.isfinite(best["aicc"]) else
+                                                 " (AICc undefined: too few records for its parameters).")]
+    if tie:
+        txt.append("They cannot distinguish it from " + ", ".join("+".join(s) for s in tie) +
+                   f" (LOO error within one standard error, {1e3 * se_rms:.3f} mm, or AICc within {delta_aicc:g}).")
+    else:
+        txt.append("Every other structure is worse by more than the LOO error's standard error and "
+                   f"{delta_aicc:g} in AICc.")
+    inf_aicc = [r["structure"] for r in ok if not math.isfinite(r["aicc"])]
+    if inf_aicc:
+        txt.append("AICc cannot rank " + ", ".join("+".join(s) for s in inf_aicc) +
+                   f": {M} records are too few for their parameters.")
+    bad = [r for r in rows if not r["feasible"]]
+    if bad:
+        txt.append("Not fitted: " + "; ".join(f"{'+'.join(r['structure'])} ({r['message']})" for r in bad) + ".")
+    return StructureComparison(rows=tuple(rows), n_records=M, supported=best["structure"], indistinguishable=tuple(tie),
+                               verdict=" ".join(txt), fits=fits, elapsed=time.perf_counter() - t0)
