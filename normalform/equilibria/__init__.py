@@ -1,28 +1,9 @@
 """Equilibria and Hopf points: Newton on f, eigenvalue loci, Hopf detection and refinement, continuation of equilibrium branches."""
 
-from ._hopf_point import (ImaginaryPair, HopfPoint, DefectiveHopfPoint, parameter_vector, equilibrium, jacobian_at,
-                          refine_hopf)
-from ._search import EigenvalueLoci, eigenvalue_loci, hopf_points, hopf_point
-from ._validity import VALIDITY_DISTANCE, validity_warnings
-from ._branch import EquilibriumSettings, EquilibriumBranch, SpecialEquilibrium, SPECIAL_TYPES, continue_equilibria
+from . import _hopf_point, _search, _validity, _branch
+from ._hopf_point import *  # noqa: F401,F403
+from ._search import *  # noqa: F401,F403
+from ._validity import *  # noqa: F401,F403
+from ._branch import *  # noqa: F401,F403
 
-__all__ = [
-    "EigenvalueLoci",
-    "ImaginaryPair",
-    "HopfPoint",
-    "DefectiveHopfPoint",
-    "parameter_vector",
-    "equilibrium",
-    "jacobian_at",
-    "eigenvalue_loci",
-    "hopf_points",
-    "hopf_point",
-    "refine_hopf",
-    "EquilibriumSettings",
-    "EquilibriumBranch",
-    "SpecialEquilibrium",
-    "SPECIAL_TYPES",
-    "continue_equilibria",
-    "VALIDITY_DISTANCE",
-    "validity_warnings",
-]
+__all__ = [*_hopf_point.__all__, *_search.__all__, *_validity.__all__, *_branch.__all__]

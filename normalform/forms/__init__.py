@@ -1,26 +1,10 @@
-"""Classical and simplest Hopf normal forms and the coefficient formulas (invariant and numeric paths, criticality, validity)."""
+"""Classical and simplest Hopf normal forms and the coefficient formulas (Kuznetsov's formulas once, the invariant and numeric paths, the criticality rule)."""
 
-from ._classical import NormalForm, LCOPrediction, normal_form, lyapunov_coefficients
-from ._simplest import SimplestNormalForm, SNFCore, simplest_normal_form, simplest_from_series
-from ._invariant import InvariantCoefficients, invariant_coefficients
-from ._numeric import NumericLyapunov, numeric_lyapunov
-from ._criticality import Coefficient, Criticality, classify, DEFAULT_RTOL
+from . import _classical, _simplest, _invariant, _numeric, _criticality
+from ._classical import *  # noqa: F401,F403
+from ._simplest import *  # noqa: F401,F403
+from ._invariant import *  # noqa: F401,F403
+from ._numeric import *  # noqa: F401,F403
+from ._criticality import *  # noqa: F401,F403
 
-__all__ = [
-    "NormalForm",
-    "LCOPrediction",
-    "normal_form",
-    "lyapunov_coefficients",
-    "SimplestNormalForm",
-    "SNFCore",
-    "simplest_normal_form",
-    "simplest_from_series",
-    "InvariantCoefficients",
-    "invariant_coefficients",
-    "NumericLyapunov",
-    "numeric_lyapunov",
-    "Coefficient",
-    "Criticality",
-    "classify",
-    "DEFAULT_RTOL",
-]
+__all__ = [*_classical.__all__, *_simplest.__all__, *_invariant.__all__, *_numeric.__all__, *_criticality.__all__]

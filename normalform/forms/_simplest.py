@@ -72,7 +72,6 @@ __all__ = [
     "SNFCore",
     "simplest_normal_form",
     "simplest_from_series",
-    "snf_report_entries",
 ]
 
 V = sp.Symbol("v", real=True)
