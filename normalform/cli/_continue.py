@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import re
 import sys
-from pathlib import Path
-from typing import Any
 from ..errors import ModelFileError, NotAHopfPointError, OptionError, WrongSideError
 from ..model._expressions import parse_assignment
 from ._support import check_arguments, check_model_options, check_state, save_figure, write_text

@@ -7,7 +7,6 @@ The handler, dispatched through :data:`normalform.cli.HANDLERS` (the parser is i
 from __future__ import annotations
 
 import sys
-from typing import Any
 from ..errors import CurveError, OptionError, WrongSideError
 from ._support import check_arguments, save_figure, write_text
 from ..continuation.curves import plot_curves

@@ -26,13 +26,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import numpy as np
 import scipy.optimize as sopt
 import sympy as sp
 
-from ..errors import ConvergenceError, HopfNotFoundError, ModelError, NotAHopfPointError
+from ..errors import ConvergenceError, ModelError, NotAHopfPointError
 from ..model._kernels import system_kernels
 from ..model._system import System
 from ..reporting._render import render_markdown_hopf

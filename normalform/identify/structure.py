@@ -24,16 +24,13 @@ error over the LCO records and an information criterion (AICc; BIC alongside).
 
 from __future__ import annotations
 
-import math
 import re
-import time
-from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from dataclasses import dataclass
+from typing import Sequence
 
-import numpy as np
 import sympy as sp
 
-from ..errors import ConvergenceError, ModelError, NormalFormError, ParameterError
+from ..errors import ModelError, ParameterError
 from ..model._system import System
 
 __all__ = ["Term", "CATALOGUE", "parse_term", "nonlinear_parameters", "augment_model", "DEFAULT_STRUCTURES"]

@@ -52,16 +52,12 @@ from __future__ import annotations
 
 import itertools
 import math
-import time
 import types
-import warnings
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sps
-import scipy.sparse.linalg as spla
 
 from .._arrays import freeze as _freeze
 from ..errors import ModelError, OptionError, ParameterError

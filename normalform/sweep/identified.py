@@ -7,19 +7,19 @@ writes; :func:`load_sweep_model` gives the sweep its System (a model file or an 
 from __future__ import annotations
 
 import hashlib
-import json
-import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import numpy as np
 
-from ..errors import ModelFileError, OptionError
+from ..errors import ModelFileError
 from ..model._system import load_model, system_from_dict
 
 __all__ = ["IdentifiedModel", "read_identified_model", "load_sweep_model"]
+
+_MODELS: dict[str, tuple[str, Any]] = {}
 
 
 @dataclass(frozen=True)

@@ -20,17 +20,15 @@ differences with steps ``delta_step * stderr`` (the delta method).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ModelFileError, OptionError
+from ..errors import OptionError
 from .spec import Interface
 from ..convention import CONVENTION
 from .plots import margin_histogram
@@ -39,9 +37,6 @@ from .run import LazyExecutor, sweep
 
 __all__ = ["MarginDistribution",
            "margin_distribution"]
-
-
-_MODELS: dict[str, tuple[str, Any]] = {}
 
 
 # ---------------------------------------------------------------------- the margin
