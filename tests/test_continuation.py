@@ -26,8 +26,8 @@ from normalform.continuation import (
     continue_from_hopf,
 )
 from normalform.errors import ConvergenceError, NotAHopfPointError
-from normalform.kernels import system_kernels
-from normalform.linear import hopf_point, hopf_points, parameter_vector
+from normalform.model import system_kernels
+from normalform.equilibria import hopf_point, hopf_points, parameter_vector
 from reference import FLUTTER_RIG as RIG
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
@@ -80,6 +80,8 @@ def variational_multipliers(system, values, x0, period):
 def first_lyapunov(hp):
     """Re c1 by Kuznetsov's formula (Elements of Applied Bifurcation Theory, 3rd ed., (3.20)) from numeric
     multilinear forms."""
+    # An independent copy of the formula, written here on purpose as the test's oracle (the package's
+    # one copy is normalform/forms/_kuznetsov.py); do not replace it by a call into the package.
     s = hp.system
     k = system_kernels(s)
     pv = parameter_vector(s, hp.parameter_values)

@@ -10,18 +10,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from normalform import (
-    DegenerateError,
-    NumericModel,
-    System,
-    ValidityWarning,
-    build_report,
-    hopf_point,
-    normal_form,
-    numeric_lyapunov,
-    simplest_normal_form,
-)
-from normalform.criticality import Coefficient, classify
+from normalform import System, build_report, hopf_point, normal_form, numeric_lyapunov, simplest_normal_form
+from normalform.errors import DegenerateError, ValidityWarning
+from normalform.model import NumericModel
+from normalform.forms import Coefficient, classify
 
 
 def cartesian_hopf(c3, c5=0, c7=0, name="degenerate"):

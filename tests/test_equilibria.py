@@ -20,7 +20,7 @@ import pytest
 import sympy as sp
 
 import normalform as nf
-import normalform.equilibria as eqmod
+import normalform.equilibria._branch as eqmod
 from normalform.cli import main
 from normalform.equilibria import EquilibriumSettings, continue_equilibria
 from normalform.errors import (
@@ -31,8 +31,8 @@ from normalform.errors import (
     OptionError,
     ParameterError,
 )
-from normalform.kernels import system_kernels
-from normalform.numeric import numeric_lyapunov
+from normalform.model import system_kernels
+from normalform.forms import numeric_lyapunov
 from normalform.oracles import brusselator_1d, brusselator_1d_numeric
 
 from conftest import MODELS
@@ -321,7 +321,7 @@ def test_sparse_dirichlet_mode_and_dense_path_agree():
     system, _, _ = brusselator_1d(10)
     window = (4.0, 6.5)
     dense = continue_equilibria(system, "B", window, parameter_values={"B": 4}, guess=np.full(20, 2.0))
-    sparse = continue_equilibria(nf.NumericModel.from_system(system), "B", window, parameter_values={"B": 4},
+    sparse = continue_equilibria(nf.model.NumericModel.from_system(system), "B", window, parameter_values={"B": 4},
                                  guess=np.full(20, 2.0))
     assert len(dense.hopf_points) == len(sparse.hopf_points) >= 2
     for a, b in zip(dense.hopf_points, sparse.hopf_points):

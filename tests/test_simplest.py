@@ -16,15 +16,12 @@ from sympy import QQ_I
 from conftest import MODELS
 from normalform import System, continue_from_hopf, hopf_point, load_model, normal_form
 from normalform.errors import DegenerateError
-from normalform.series import DomainField, Series, SeriesRing
+from normalform.manifold import DomainField, Series, SeriesRing
 from reference import FLUTTER_RIG as RIG
-from normalform.simplest import (
-    render_snf_markdown,
-    render_snf_tex,
-    simplest_from_series,
-    simplest_normal_form,
-    snf_report_entries,
-)
+from normalform.forms._simplest import snf_report_entries
+from normalform.model import latex_of
+from normalform.reporting import render_snf_markdown, render_snf_tex
+from normalform.forms import simplest_from_series, simplest_normal_form
 
 V = sp.Symbol("v", real=True)
 MU = sp.Symbol("mu", real=True)
@@ -309,5 +306,5 @@ def test_report_entries_and_renderers():
     import json
 
     json.dumps(doc)
-    md, tex = render_snf_markdown(doc), render_snf_tex(doc)
+    md, tex = render_snf_markdown(doc), render_snf_tex(doc, latex_of)
     assert any("5/54" in line for line in md) and any("\\frac{5}{54}" in line or "5}{54" in line for line in tex)

@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from normalform import (OptionError, OutputPathError, ParameterError, continue_from_hopf, hopf_point,
-                        invariant_coefficients)
+from normalform import continue_from_hopf, hopf_point, invariant_coefficients
+from normalform.errors import OptionError, OutputPathError, ParameterError
 from normalform.cli import main
 from normalform.sweep import criticality_map, flutter_boundary_map, read_sweep, sweep
 
@@ -161,13 +161,14 @@ def test_failing_samples_are_recorded_not_dropped():
 @pytest.fixture
 def no_work(monkeypatch):
     """Any Hopf computation or cluster start-up fails the test: errors must come first."""
-    import normalform.linear as linear
+    import normalform.sweep.compute as compute
     import normalform.sweep.run as run
 
     def boom(*a, **k):
         raise AssertionError("work started before the input error was reported")
 
-    monkeypatch.setattr(linear, "hopf_point", boom)
+    monkeypatch.setattr(run, "hopf_point", boom)  # where the sweep looks the Hopf search up
+    monkeypatch.setattr(compute, "hopf_point", boom)
     monkeypatch.setattr(run, "executor", boom)
 
 

@@ -64,11 +64,12 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..errors import CurveError, NormalFormError, OptionError, OptionTypeError
-from ..kernels import system_kernels
-from ..linear import HopfPoint, _hess_vec, _index, _resolve_parameter, parameter_vector
-from ..model import System
+from ..model._kernels import system_kernels
+from ..equilibria._hopf_point import HopfPoint, _hess_vec, _index, _resolve_parameter, parameter_vector
+from ..model._system import System
 from .arclength import parameter_window, resolve_hopf
 from .curves import Curve, CurvePoint
+from ..forms._invariant import invariant_coefficients
 
 __all__ = ["CurveSettings", "continue_hopf_curve", "HopfCurveSystem"]
 
@@ -241,8 +242,6 @@ class _Evaluator:
         self.hs, self.order = hs, order
 
     def __call__(self, z, order: int | None = None) -> dict:
-        from ..invariant import invariant_coefficients
-
         hs = self.hs
         x, a, kap, v = hs.split(z)
         pv = hs.params(a)

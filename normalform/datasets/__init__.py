@@ -27,6 +27,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..errors import DataError
+from ..identify.data import load_free_decay, load_lco_measurements
 
 __all__ = ["names", "files", "path", "parameter_sets", "flutter_rig_free_decay", "flutter_rig_lcos",
            "flutter_rig_cbc_timeseries"]
@@ -175,8 +176,6 @@ def flutter_rig_free_decay():
     >>> rec.n, rec.Ts, rec.outputs
     (15001, 0.0002, ('h', 'alpha'))
     """
-    from ..identify.data import load_free_decay
-
     return load_free_decay(path("flutter_rig", "free_decay_model1.csv"))
 
 
@@ -198,8 +197,6 @@ def flutter_rig_lcos():
     >>> lcos.wind_speed.tolist()
     [14.9, 15.7, 16.5, 17.2, 15.8]
     """
-    from ..identify.data import load_lco_measurements
-
     return load_lco_measurements(path("flutter_rig", "lco_unstable_model1.csv"))
 
 

@@ -58,9 +58,17 @@ import sympy as sp
 
 from ..errors import (ConvergenceError, DataError, FlutterSpeedMismatchError, InfeasibleStartError, ModelError,
                       NormalFormError, ParameterError)
-from ..linear import CONVENTION
+from ..convention import CONVENTION
 from .data import LCOMeasurements
 from .lsq import scaled_gauss_newton
+from .flutter import find_hopf
+from ..equilibria._hopf_point import refine_hopf
+from ..continuation import ContinuationError, continue_from_hopf
+from ..forms._classical import normal_form
+from ..model._kernels import compile_expressions
+from ..forms._simplest import simplest_normal_form
+from ..errors import DegenerateError
+from .structure import augment_model, parse_term
 
 __all__ = ["LCOEvaluation", "BranchForward", "KernelForward", "BranchFit", "LCOPrediction", "fit_lco_branch",
            "order3_band", "Order3Band", "predict_lco_branch"]
@@ -254,8 +262,6 @@ class BranchForward:
 
     def __init__(self, model, names: Sequence[str], state: str = "h", hopf=None, settings: Mapping | None = None,
                  bracket=None):
-        from .flutter import find_hopf
-
         self.model, self.names, self.state = model, tuple(names), state
         for n in self.names:
             if n not in model.parameter_names:
@@ -292,8 +298,6 @@ class BranchForward:
         HopfPoint
             The Hopf point.
         """
-        from ..linear import refine_hopf
-
         key = tuple(sorted((extra or {}).items()))
         if key not in self._hopf_cache:
             hp0 = self.hopf
@@ -309,8 +313,6 @@ class BranchForward:
 
     def _continue(self, theta, window, values, extra, max_steps):
         """One protected run in the parameter ``window`` (it stops, complete, at either end)."""
-        from ..continuation import ContinuationError, continue_from_hopf
-
         t0 = time.perf_counter()
         self.calls += 1
         msg = ""
@@ -496,8 +498,6 @@ class KernelForward:
 
     def __init__(self, model, names: Sequence[str], state: str = "h", hopf=None, order: int = 5,
                  form: str = "classical", bracket=None):
-        from .flutter import find_hopf
-
         self.model, self.names, self.state, self.order, self.form = model, tuple(names), state, int(order), form
         self.hopf = hopf if hopf is not None else find_hopf(model, bracket=bracket)
         self._kernels: dict = {}
@@ -529,7 +529,6 @@ class KernelForward:
     def _kernel(self, key):
         if key in self._kernels:
             return self._kernels[key]
-        from ..hopf import normal_form
 
         m = self.model.with_defaults(**dict(key)) if key else self.model
         hp = self.hopf_for(dict(key))
@@ -538,9 +537,6 @@ class KernelForward:
             nf = normal_form(m, self.order, symbolic=sym, hopf=hp)
             k = nf.lco().kernel("amplitude", self.state)
         elif self.form == "simplest":
-            from ..kernels import compile_expressions
-            from ..simplest import simplest_normal_form
-
             snf = simplest_normal_form(m, self.order, symbolic=sym, hopf=hp)
             syms = list(snf.symbolic)
             e = snf.harmonic_amplitude_squared_series(self.state)
@@ -700,9 +696,6 @@ def order3_band(model, hopf, meas: LCOMeasurements, names: Sequence[str], *, sca
     >>> round(band.l1, 3), round(band.l1_of({"k_a3": -8000.0}), 3)
     (0.443, 0.427)
     """
-    from ..errors import DegenerateError
-    from ..hopf import normal_form
-
     U = scale * meas.wind_speed
     Uf = float(hopf.value)
     if np.any(U >= Uf):
@@ -1317,8 +1310,6 @@ def _scales(model, hopf, band: Order3Band, names, A_max, state="h"):
     scale of its cubic companion divided by ``q_typ^(n - 3)``, ``q_typ`` the typical amplitude of
     its variable (the largest measured heave amplitude times the Hopf eigenvector's ratio).
     """
-    from .structure import parse_term
-
     j = model.state_names.index(state)
     out = []
     for n in names:
@@ -1483,9 +1474,6 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
     >>> bool(lo < -8000.0 < hi), fit.start_method
     (True, 'multi-start')
     """
-    from .flutter import find_hopf
-    from .structure import augment_model
-
     t0 = time.perf_counter()
     report = _reporter(progress)
     structure = tuple(structure)
@@ -1501,7 +1489,6 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
         base = model.with_defaults(**dict(extra)) if extra else model
         sysm, added, fixed = augment_model(base, structure)
         if hopf is not None and hopf.system is not sysm:  # refine on the augmented model (same linear part)
-            from ..linear import refine_hopf
 
             hp = refine_hopf(sysm, hopf.parameter, hopf.value, guess=hopf.equilibrium, omega=hopf.omega)
         else:

@@ -51,6 +51,9 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..errors import ConvergenceError, FlutterSpeedMismatchError, NormalFormError, ParameterError
+from ..equilibria._hopf_point import refine_hopf
+from .flutter import find_hopf
+from ..model._system import System
 
 __all__ = ["Calibration", "calibrate_flutter", "joint_calibration", "CALIBRATIONS"]
 
@@ -365,8 +368,6 @@ def _order3_rms(hp, meas, scale) -> float:
 
 
 def _refine(model, hp, values: Mapping[str, float]):
-    from ..linear import refine_hopf
-
     return refine_hopf(model, hp.parameter, hp.value, parameter_values={**dict(hp.parameter_values), **dict(values)},
                        guess=hp.equilibrium, omega=hp.omega)
 
@@ -456,8 +457,6 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
     >>> [r["method"] for r in cal.comparison]
     ['aero-factor', 'wind-speed', 'none']
     """
-    from .flutter import find_hopf
-
     if method not in CALIBRATIONS + ("auto",):
         raise ParameterError(f"calibration must be one of {CALIBRATIONS + ('auto',)}, got {method!r}.")
     hp0 = hopf if hopf is not None else find_hopf(model, bracket=bracket)
@@ -581,7 +580,6 @@ def _scale_speed(system, parameter: str, s: float, name: str = "U_scale"):
     """``system`` with ``parameter`` replaced by ``name * parameter`` (new parameter ``name = s``)."""
     import sympy as sp
 
-    from ..model import System
 
     U = system.parameter(parameter)
     Us = sp.Symbol(name, real=True)

@@ -18,6 +18,7 @@ import scipy.stats as sst
 
 from ..errors import DataError, HopfNotFoundError, ModelError
 from .data import LCOMeasurements
+from ..equilibria._search import hopf_point
 
 __all__ = ["FlutterEstimate", "flutter_from_lcos", "find_hopf"]
 
@@ -79,8 +80,6 @@ def find_hopf(model, parameter: str | None = None, bracket=None, *, widen: float
     >>> round(find_hopf(rig.with_defaults(k_a=150.0)).value, 2)  # outside the model's (5, 25) m/s
     30.43
     """
-    from ..linear import hopf_point
-
     if bracket is not None:
         return hopf_point(model, parameter, tuple(float(b) for b in bracket), parameter_values=parameter_values)
     spec = model.hopf

@@ -41,10 +41,12 @@ import scipy.stats as sst
 import sympy as sp
 
 from ..errors import ConvergenceError, DataError, DegenerateError, ModelError, OptionError, ParameterError
-from ..kernels import compile_expressions, system_kernels
-from ..linear import CONVENTION, parameter_vector
+from ..model._kernels import compile_expressions, system_kernels
+from ..convention import CONVENTION
+from ..equilibria._hopf_point import parameter_vector
 from .data import FreeDecayRecord, free_decay_record
 from .lsq import scaled_gauss_newton
+from .flutter import find_hopf
 
 __all__ = [
     "GreyBoxParametrisation",
@@ -1065,8 +1067,6 @@ class FreeDecayFit:
         HopfNotFoundError
             No Hopf point in the (widened) bracket.
         """
-        from .flutter import find_hopf
-
         gb = self.greybox
         hp = find_hopf(self.identified_model(), parameter=parameter, bracket=bracket)
         pv = parameter_vector(gb.model, hp.parameter_values)

@@ -1,0 +1,138 @@
+"""Command-line front end: ``normalform report MODEL ...`` (and the other subcommands).
+
+Uses only the public API.  The error contract: a user error (every
+:class:`~normalform.errors.NormalFormError`, bad options included) prints one line
+``normalform: error: ...`` on stderr and exits with status 2; an internal error (a bug)
+prints one line with a hint to rerun with ``--debug`` and exits with status 1; a traceback
+is shown only with ``--debug``.  Options and output paths are checked before any
+computation (:mod:`normalform.cli._support`).  A run whose requested result was not
+computed (a normal form at a double Hopf point, a continuation stopped early) exits with
+status 2 and says why, after writing what was computed (which says it is partial).  ``report`` exits with status 3 when a built-in check fails (the
+certificate against the model's f, or the cross-check by the invariant formulas): the report
+is still written, and stderr names the paths that disagree and by how much.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+from .. import __version__
+from ..errors import InternalError, NormalFormError, OptionError
+from ._arguments import (EPILOG, add_continue_command, add_curve_command, add_identify_command, add_report_command,
+                         add_sweep_command)
+
+__all__ = ["main", "build_parser", "HANDLERS"]
+
+#: subcommand -> "module:function" of its handler, imported when the subcommand runs (so that
+#: ``--help`` and argument errors never import the mathematics)
+HANDLERS = {
+    "report": "normalform.cli._report:run_report",
+    "continue": "normalform.cli._continue:run_continue",
+    "identify": "normalform.cli._identify:run_identify",
+    "sweep": "normalform.cli._sweep:run_sweep",
+    "curve": "normalform.cli._curve:run_curve",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the error contract: a usage error raises OptionError (one line, status 2)."""
+
+    def error(self, message):
+        raise OptionError(f"{message} (see {self.prog} --help)")
+
+
+def _add_debug_everywhere(parser: argparse.ArgumentParser) -> None:
+    """Accept ``--debug`` after the subcommand as well (``normalform report M --debug``)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sp in action.choices.values():
+                if "--debug" not in sp._option_string_actions:
+                    sp.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                                    help="show tracebacks on errors")
+                _add_debug_everywhere(sp)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand (argparse only)."""
+    parser = _Parser(
+        prog="normalform",
+        description="Exact, verified Hopf normal forms and fast numeric kernels for flutter models.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"normalform {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    for add in (add_report_command, add_continue_command, add_identify_command, add_sweep_command,
+                add_curve_command):
+        add(sub)
+    _add_debug_everywhere(parser)
+    return parser
+
+
+def one_line(message) -> str:
+    """A message on one line (newlines of nested messages folded into spaces)."""
+    return " ".join(part.strip() for part in str(message).splitlines() if part.strip())
+
+
+def _handler(command: str):
+    """The handler of ``command`` from :data:`HANDLERS`."""
+    module, _, function = HANDLERS[command].partition(":")
+    return getattr(importlib.import_module(module), function)
+
+
+DEBUG_HINT = "rerun with --debug for the traceback, and please report it"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0 success, 2 user error, 1 internal error)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return 0
+        if args.command not in HANDLERS:
+            raise OptionError(f"unknown command {args.command!r} (see normalform --help)")
+        return _handler(args.command)(args)
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print("normalform: interrupted", file=sys.stderr)
+        return 130
+    except InternalError as exc:
+        if debug:
+            raise
+        print(f"normalform: internal error: {one_line(exc)}; {DEBUG_HINT}.", file=sys.stderr)
+        return 1
+    except NormalFormError as exc:
+        if debug:
+            raise
+        print(f"normalform: error: {one_line(exc)}", file=sys.stderr)
+        return 2
+    except SystemExit as exc:
+        if not isinstance(exc.code, str):  # --help, --version
+            raise
+        if debug:
+            raise
+        msg = exc.code.removeprefix("normalform: ").removeprefix("error: ")
+        print(f"normalform: error: {one_line(msg)}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 - the contract: no traceback without --debug
+        if debug:
+            raise
+        detail = one_line(exc)
+        detail = detail if len(detail) <= 200 else detail[:197] + "..."
+        print(f"normalform: internal error: {type(exc).__name__}{': ' + detail if detail else ''}; {DEBUG_HINT}.",
+              file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
