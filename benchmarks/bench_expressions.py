@@ -1,4 +1,4 @@
-"""Benchmark: the safe expression parser (normalform.expressions) against sympy's parse_expr.
+"""Benchmark: the safe expression parser (normalform.model) against sympy's parse_expr.
 
     python benchmarks/bench_expressions.py              # best of 5 runs
     python benchmarks/bench_expressions.py --repeat 10

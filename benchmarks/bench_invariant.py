@@ -5,7 +5,7 @@
 
 n = 2N states (u and v at N grid points, Neumann BCs, A = 2, B = B_c = 5, Du = 1, Dv = 1/2,
 domain length 10).  The time is split into: building the SymPy model, compiling the kernels
-(f, Jacobian and the derivative tensors, via normalform.kernels), and the numeric
+(f, Jacobian and the derivative tensors, via normalform.model), and the numeric
 invariant computation (sparse LU solves and contractions).  The expected value is the ODE's
 l1 = -(A^2+2)/(2A(2A^2+1)) = -1/6 for the per-node eigenvector; with <q,q> = 1 it is -1/(6N).
 

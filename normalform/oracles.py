@@ -82,7 +82,7 @@ def brusselator_1d(N: int, a=2, du=1, dv=sp.Rational(1, 2), length=10):
 
 def brusselator_1d_numeric(N: int, a: float = 2.0, b: float | None = None, du: float = 1.0, dv: float = 0.5,
                            length: float = 10.0, boundary: str = "neumann"):
-    """The 1-D Brusselator on N nodes as a :class:`~normalform.numeric.NumericModel` (NumPy f, sparse Jacobian).
+    """The 1-D Brusselator on N nodes as a :class:`~normalform.model.NumericModel` (NumPy f, sparse Jacobian).
 
     ``u_i' = A - (B + 1) u_i + u_i^2 v_i + Du (L u)_i``, ``v_i' = B u_i - u_i^2 v_i + Dv (L v)_i``,
     states ``[u_0..u_{N-1}, v_0..v_{N-1}]``, parameters ``A, B, Du, Dv`` (default ``B``: ``1 + a^2``).

@@ -14,7 +14,7 @@
 # K.H. Lee, D.A.W. Barton, L. Renson, *Stabilizing limit cycle oscillation using control based
 # continuation near Hopf bifurcation*.  Sections 3(b), 3(c) and 4 on the corrected flutter-rig model
 # (`models/flutter_rig.py`, k_a2 = 750.67, k_a3 = 5007.38): the forced Hopf normal form and the
-# stabilizability of the PD controller (`normalform.forced`), and the CBC experiment of Figure 1
+# stabilizability of the PD controller (`normalform.cbc`), and the CBC experiment of Figure 1
 # simulated (`normalform.cbc`), reproducing the content of Figures 3-6 and comparing with numerical
 # continuation.  Runs as plain `python notebooks/paper001_cbc.py` from the repository root.
 #

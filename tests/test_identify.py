@@ -283,8 +283,7 @@ def test_real_lcos_normal_form_fit(flutter_rig, nf3):
 
 
 def test_simplest_form_order3_equals_classical(flutter_rig, nf3):
-    """The simplest normal form (normalform.simplest, another engineer's path) gives the same order-3 amplitude."""
-    pytest.importorskip("normalform.simplest")
+    """The simplest normal form (normalform.forms, another engineer's path) gives the same order-3 amplitude."""
     snf = NormalFormForward(flutter_rig, 3, form="simplest")
     U = np.array([14.9, 15.7, 16.5, 17.2])
     for k2, k3 in ((750.67, 5007.38), (300.0, 100.0)):

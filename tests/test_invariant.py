@@ -1,4 +1,4 @@
-"""Kuznetsov's invariant formulas (normalform.invariant) against closed-form oracles.
+"""Kuznetsov's invariant formulas (normalform.forms) against closed-form oracles.
 
 Expected values come from the exact closed forms of tests/reference/README.md or from exact
 transformation laws; none is produced by the code under test.  Tolerance 1e-10 relative

@@ -1,9 +1,9 @@
-"""The numeric-model path (normalform.numeric) against independent references.
+"""The numeric-model path (normalform.forms) against independent references.
 
 References: the SymPy paths (``normal_form(...).lyapunov_value(1)``: centre-manifold
 recursion; ``invariant_coefficients``: Kuznetsov's formulas with symbolically
 differentiated, compiled tensors), the closed forms of tests/reference/README.md, and
-exact derivative tensors of normalform.kernels.  Nothing expected is produced by the
+exact derivative tensors of normalform.model.  Nothing expected is produced by the
 code under test.  Tolerance 1e-10 relative unless stated.
 """
 

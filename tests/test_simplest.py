@@ -29,7 +29,7 @@ MU = sp.Symbol("mu", real=True)
 
 # ---------------------------------------------------------------------- test-only series tools
 def _subs(F: Series, Z: Series, Zb: Series, M: Series, deg: int) -> Series:
-    """F(Z, Zb, M) from lists of powers (test-only code, independent of normalform.simplest)."""
+    """F(Z, Zb, M) from lists of powers (test-only code, independent of normalform.forms)."""
     ring = Z.ring
     top = [0, 0, 0]
     for key in F.terms:

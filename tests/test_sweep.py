@@ -2,7 +2,7 @@
 failing samples, input errors before any work, chunked output, resume, progress, plots.
 
 References that do not share the sweep's code path: the closed form of l1 on the flutter rig,
-Kuznetsov's invariant formulas (normalform.invariant, a separate numeric algorithm), the Hopf
+Kuznetsov's invariant formulas (normalform.forms, a separate numeric algorithm), the Hopf
 point located by a fresh bracket scan (hopf_point on a model with changed defaults), and direct
 continue_from_hopf runs with other settings.  The cluster tests are in test_sweep_cluster.py,
 the uncertainty tests in test_sweep_uncertainty.py.

@@ -2,7 +2,7 @@
 
 The "experiment" is any :class:`~normalform.model.System` with a PD controller on one
 coordinate ``z_j`` (paper 001 (3.12)); the control ``u`` enters through the column ``b`` of
-:func:`normalform.forced.control_input_vector` (a force on a mechanical coordinate, or the
+:func:`normalform.cbc.control_input_vector` (a force on a mechanical coordinate, or the
 acceleration ``e_{j+1}`` of (3.12))::
 
     z' = G(z, U) + b u,    u = K_p (z* - z_j) + K_d (z*' - z_j').
@@ -28,7 +28,7 @@ vectorised batch; each column is an independent experiment started from the line
 shape at amplitude ``A_hat`` (refinements start from the nearest evaluated steady state).
 
 Integration: fixed-step classical RK4 on the compiled right-hand side
-(:func:`normalform.kernels.system_kernels`), vectorised over the columns; no SymPy in loops.
+(:func:`normalform.model.system_kernels`), vectorised over the columns; no SymPy in loops.
 """
 
 from __future__ import annotations

@@ -26,7 +26,7 @@ def _fail(message: str):
 
 def _check(args) -> None:
     """Options and output paths, before anything is computed (the shared checks of
-    :func:`normalform.cli_support.check_arguments`, then this command's own)."""
+    :func:`normalform.cli._support.check_arguments`, then this command's own)."""
     check_arguments(args)
     for flag, v in (("--ntst", args.ntst), ("--ncol", args.ncol)):
         if v < (2 if flag == "--ntst" else 1):

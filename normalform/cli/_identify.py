@@ -140,7 +140,7 @@ def _names(text, flag):
 
 def _run_pipeline(args) -> int:
     """``normalform identify run``: options validated before anything is computed (``--output`` and
-    ``--plot`` by :func:`~normalform.cli_support.check_arguments` already)."""
+    ``--plot`` by :func:`~normalform.cli._support.check_arguments` already)."""
     from pathlib import Path
 
 

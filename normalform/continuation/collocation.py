@@ -24,7 +24,7 @@ Boundary Value Problems for ODEs*, Thm. 5.140): the error is ``O(h^(NCOL+1))`` u
 and ``O(h^(2 NCOL))`` (superconvergence) at the mesh points, and so in the period.
 
 The Jacobian is assembled sparsely from the compiled Jacobian of ``f``
-(:attr:`normalform.kernels.SystemKernels.jac`), evaluated at all collocation points in one
+(:attr:`normalform.model.SystemKernels.jac`), evaluated at all collocation points in one
 vectorised call, and factorised with :func:`scipy.sparse.linalg.splu`.
 """
 
@@ -109,7 +109,7 @@ _FUSED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 def fused_kernel(kernels, pindex: int | tuple[int, ...]):
     """One compiled kernel for ``f``, the Jacobian entries and ``df/dp`` of the parameters ``pindex``.
 
-    Compiled through :func:`normalform.kernels.compile_expressions` (common subexpressions
+    Compiled through :func:`normalform.model.compile_expressions` (common subexpressions
     eliminated across all of them), cached per model: the collocation blocks need the three
     at the same points.
     """
@@ -164,7 +164,7 @@ def _kernel_rows(kernel, points: np.ndarray, pv: np.ndarray) -> np.ndarray:
     """A compiled kernel's outputs at ``points`` (n, npts) as one float array (nout, npts).
 
     Calls the lambdified function directly and writes each output into its row (constant
-    outputs broadcast): :class:`~normalform.kernels.Kernel`'s generic call also finds the
+    outputs broadcast): :class:`~normalform.model.Kernel`'s generic call also finds the
     common shape and dtype, which at NTST = 40 costs a quarter of the evaluation.
     """
     vals = kernel.func(points, pv)
@@ -277,7 +277,7 @@ class Collocation:
     >>> import numpy as np
     >>> import normalform as nf
     >>> from normalform.continuation import Collocation
-    >>> from normalform.kernels import system_kernels
+    >>> from normalform.model import system_kernels
     >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
     >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
     ...                                 parameters={"mu": "-3/16"})

@@ -14,14 +14,14 @@ This is the real "squared-Jacobian" system of Roose & Hlavacek (1985, SIAM J. Ap
 45, 879-894; Kuznetsov 2004, Sec. 10.2.2, (10.40)); the bordering vectors ``c_1 = v / |v|^2``,
 ``c_2`` (the part of ``A v`` orthogonal to ``v``) are renewed at every point, as MatCont
 renews its borders.  Chosen over the complex system ``A q = i omega q`` (used by
-:func:`normalform.linear.refine_hopf` for one parameter) because
+:func:`normalform.equilibria.refine_hopf` for one parameter) because
 
 * it is **regular at Bogdanov-Takens points**: ``kappa`` passes through zero (on to the
   curve of neutral saddles, ``kappa < 0``), so BT is a regular zero of the test function
   ``kappa`` and is located like any other point, where the complex system degenerates
   (``omega -> 0`` makes ``v`` and its conjugate coincide);
 * it is real, with ``n x n`` blocks, and its Jacobian needs only the second derivatives the
-  kernels already compile (:mod:`normalform.kernels`);
+  kernels already compile (:mod:`normalform.model`);
 * for the small dense models this toolkit continues in two parameters it is cheaper than a
   minimally augmented system built on the bialternate product (``n (n - 1) / 2`` unknowns).
 

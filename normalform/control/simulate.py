@@ -220,7 +220,7 @@ def simulate_closed_loop(
     Parameters
     ----------
     system_or_rhs : normalform.System, ndarray or callable
-        A model (its right-hand side is compiled by :func:`normalform.kernels.system_kernels`;
+        A model (its right-hand side is compiled by :func:`normalform.model.system_kernels`;
         ``parameters`` override the defaults, e.g. ``{"p": p_c}``), a matrix A (linear plant) or a
         callable f(x).
     b : array_like (n,)

@@ -1,7 +1,7 @@
 """Equilibrium branches: pseudo-arclength continuation in one parameter, stability, special points.
 
 The branch ``f(x, p) = 0`` of a :class:`~normalform.model.System` (dense, exact derivatives from
-:mod:`normalform.kernels`) or of a :class:`~normalform.numeric.NumericModel` (sparse Jacobian,
+:mod:`normalform.model`) or of a :class:`~normalform.model.NumericModel` (sparse Jacobian,
 sparse LU, shift-invert eigenvalues) is followed through folds by Keller's pseudo-arclength
 method (Keller 1977; Kuznetsov 2004, Sec. 10.2.1; Govaerts 2000, Ch. 2):
 
@@ -25,7 +25,7 @@ Test functions between consecutive points (Kuznetsov 2004, Sec. 10.2.2; Govaerts
   and ``g_z = -w^T A_z v`` (Govaerts 2000, Sec. 4.3; Kuznetsov (10.50));
 * ``H`` (Hopf): a complex pair changes half-plane (the count of unstable complex pairs changes by
   one while the real eigenvalues stay put, which excludes neutral saddles); for a ``System``
-  located by Newton on the standard defining system (:func:`normalform.linear.refine_hopf`),
+  located by Newton on the standard defining system (:func:`normalform.equilibria.refine_hopf`),
   for a ``NumericModel`` on the minimally augmented complex system ``f = 0, g(x, p, omega) = 0``
   with ``[[A - i omega I, b], [c^H, 0]] [v; g] = [0; 1]`` (Govaerts 2000, Sec. 4.4; Kuznetsov
   (10.61)): ``n + 2`` real unknowns, one sparse LU of size ``n + 1`` per solve;
@@ -703,7 +703,7 @@ class SpecialEquilibrium:
     parameter_values : mapping
         Every parameter value at the point.
     hopf : HopfPoint or None
-        For a Hopf-type point of a System, the refined :class:`~normalform.linear.HopfPoint`.
+        For a Hopf-type point of a System, the refined :class:`~normalform.equilibria.HopfPoint`.
     note : str
         A remark from the locator (empty if none).
 
@@ -1700,7 +1700,7 @@ def _analyse(be, parameter, lo, hi, pts, istart, back, fwd, settings, locate, n_
     )
 
 
-# ====================================================================== used by normalform.linear
+# ====================================================================== used by normalform.equilibria
 def _trivial_points(be, lo, hi, samples):
     """The branch x = 0 of a model whose origin is an equilibrium for every parameter value."""
     n = be.n
@@ -1743,7 +1743,7 @@ def _system_branch(system, parameter, lo, hi, parameter_values, guess, samples, 
 
 
 def _hopf_search(system, parameter, lo, hi, parameter_values, guess, samples):
-    """Hopf points of the equilibrium branch over [lo, hi] (for :func:`normalform.linear.hopf_points`).
+    """Hopf points of the equilibrium branch over [lo, hi] (for :func:`normalform.equilibria.hopf_points`).
 
     Returns ``(points, branch)``: the refined HopfPoint / DefectiveHopfPoint objects in increasing
     parameter order, and the EquilibriumBranch they were found on.  Folds and a lost equilibrium

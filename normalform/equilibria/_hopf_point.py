@@ -126,7 +126,7 @@ def equilibrium(
 ) -> np.ndarray:
     """Solve ``f(x, p) = 0`` by Newton's method with the exact Jacobian.
 
-    The Jacobian is the compiled symbolic ``f_x`` (:mod:`normalform.kernels`); the iteration
+    The Jacobian is the compiled symbolic ``f_x`` (:mod:`normalform.model`); the iteration
     stops when ``|dx| <= tol (1 + |x|)``.
 
     Parameters
@@ -383,7 +383,7 @@ class HopfPoint(ImaginaryPair):
     def validity_warnings(self) -> list[dict]:
         """Near-resonances ``k i omega`` (k = 1..4) and weakly damped modes.
 
-        Each entry gives the relative distance (:func:`normalform.validity.validity_warnings`).
+        Each entry gives the relative distance (:func:`normalform.equilibria.validity_warnings`).
         """
         return validity_warnings(self.eigenvalues, self.omega, self.transversality)
 

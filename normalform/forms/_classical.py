@@ -86,11 +86,11 @@ class NormalForm:
     defaults : mapping sympy.Symbol -> float
         Default values of the symbolic parameters (used by :meth:`evaluate`).
     degeneracy_rtol : float
-        ``l_j`` counts as zero below this times the size of its terms (:mod:`normalform.criticality`).
+        ``l_j`` counts as zero below this times the size of its terms (:mod:`normalform.forms`).
     checks : mapping
         ``"certificate"``: the invariance equation against the model's own ``f``
         (:meth:`CenterManifold.certificate`); ``"invariant_formulas"``: ``c1`` (and ``c2`` at
-        order >= 5) recomputed by Kuznetsov's invariant formulas (:mod:`normalform.invariant`),
+        order >= 5) recomputed by Kuznetsov's invariant formulas (:mod:`normalform.forms`),
         ``{"c1_rel_diff", "c2_rel_diff", "tolerance", "ok"}``.  Empty with ``checks=False``.
 
     See Also
@@ -177,7 +177,7 @@ class NormalForm:
         return self.coefficients.get((j, mu_power), sp.Integer(0))
 
     def c_series(self, j: int) -> sp.Expr:
-        """``c_j(mu)`` as a polynomial in ``mu`` (the symbol ``normalform.hopf.MU``).
+        """``c_j(mu)`` as a polynomial in ``mu`` (the symbol ``normalform.forms.MU``).
 
         Parameters
         ----------
@@ -325,7 +325,7 @@ class NormalForm:
         Returns
         -------
         Coefficient
-            The entry for :func:`normalform.criticality.classify`.
+            The entry for :func:`normalform.forms.classify`.
         """
         expr = self.lyapunov(j)
         val = self.lyapunov_value(j)
@@ -349,7 +349,7 @@ class NormalForm:
     def criticality_info(self) -> Criticality:
         """The verdict of the one criticality rule on ``l_1 .. l_J`` (all computed ones).
 
-        See :func:`normalform.criticality.classify`.
+        See :func:`normalform.forms.classify`.
         """
         cached = self.__dict__.get("_criticality_info")
         if cached is None:
@@ -363,7 +363,7 @@ class NormalForm:
         """``"supercritical"``, ``"subcritical"`` or ``"degenerate"``.
 
         Decided by the first non-vanishing ``l_j``; ``"degenerate"`` when every computed
-        ``l_j`` vanishes (:mod:`normalform.criticality`).
+        ``l_j`` vanishes (:mod:`normalform.forms`).
         """
         return self.criticality_info.verdict
 
@@ -384,7 +384,7 @@ class NormalForm:
 
     @property
     def validity_warnings(self) -> list[dict]:
-        """Near-resonances and weakly damped modes of the Hopf point (:mod:`normalform.validity`)."""
+        """Near-resonances and weakly damped modes of the Hopf point (:mod:`normalform.equilibria`)."""
         return self.hopf.validity_warnings
 
     # predictor ------------------------------------------------------------------------
@@ -440,7 +440,7 @@ def normal_form(
     the reduced dynamics of :func:`center_manifold` with the ``"normal_form"`` choice of free
     parts, normalised to ``<q, q> = 1``, ``<p, q> = 1``; ``l_j = Re c_j(0) / omega``.  By
     default ``c_1`` (and ``c_2``) are cross-checked by Kuznetsov's invariant formulas
-    (``c1 = <p, C(q,q,qbar) + B(qbar,h20) + 2 B(q,h11)>/2``, :mod:`normalform.invariant`) and the
+    (``c1 = <p, C(q,q,qbar) + B(qbar,h20) + 2 B(q,h11)>/2``, :mod:`normalform.forms`) and the
     center manifold is certified against the model's own ``f``.
 
     Parameters
@@ -676,7 +676,7 @@ class LCOPrediction:
     n_terms : int
         Number of consistent terms of ``rho`` (``floor((order - 1) / 2)``; 1 at a degenerate point).
     power : int
-        ``k`` when ``l_k`` decides (:mod:`normalform.criticality`): ``rho^k = sum_m rho_m mu^m``,
+        ``k`` when ``l_k`` decides (:mod:`normalform.forms`): ``rho^k = sum_m rho_m mu^m``,
         1 at a generic Hopf point, 2 at a Bautin point (``l1 = 0``; then
         ``r^4 = -Re lambda'(0) mu / Re c2(0)`` to leading order, amplitude ~ ``|mu|^(1/4)``,
         Kuznetsov, *Elements*, Sec. 8.3).  For ``power > 1`` only the leading term is given

@@ -130,7 +130,7 @@ class InvariantCoefficients:
         ``G21_bordered_error = |s - G21| / |G21|`` from K5 (0 if ``G21 = 0``),
         ``c1_terms_scale`` and ``c2_terms_scale``: the sums of the absolute values of the
         projected terms of K3 and K9 (``/2``, ``/12``), the size against which a vanishing
-        ``c1`` or ``c2`` is judged (:mod:`normalform.criticality`).
+        ``c1`` or ``c2`` is judged (:mod:`normalform.forms`).
 
     See Also
     --------
@@ -228,7 +228,7 @@ class _CircleForms:
     """``B, C, D, E`` as Taylor coefficients of the compiled ``f`` on complex circles.
 
     ``D^k f(x0)(v1..vk)`` from ``f(x0 + t w)`` on ``|t| = radius`` by the DFT and polarisation
-    (the machinery of :func:`normalform.numeric.multilinear_form`).
+    (the machinery of :func:`normalform.model.multilinear_form`).
     """
 
     def __init__(self, system, x0, pvec, radius, points, diag):
@@ -511,9 +511,9 @@ def invariant_coefficients(
         Compute 1-norm condition estimates of the solves (a few extra solves when sparse).
     forms : {"derivatives", "circles"}, keyword-only
         How ``B, C, D, E`` are evaluated: ``"derivatives"`` (default) from the compiled
-        symbolic derivative tensors (:meth:`normalform.kernels.SystemKernels.derivative`);
+        symbolic derivative tensors (:meth:`normalform.model.SystemKernels.derivative`);
         ``"circles"`` as Taylor coefficients of the compiled ``f`` on complex circles
-        (Cauchy's formula by the DFT, polarisation for mixed forms; :mod:`normalform.numeric`),
+        (Cauchy's formula by the DFT, polarisation for mixed forms; :mod:`normalform.forms`),
         which needs no symbolic differentiation: cheap for transcendental right-hand sides,
         where the fifth derivatives of nested functions are large expressions.  The whole
         computation is repeated with circles of ``0.7 radius``: ``diagnostics["c1_circle_error"]``
@@ -556,7 +556,7 @@ def invariant_coefficients(
     estimates of ``k i omega - A`` (``ResonanceError`` above 1e13), so with
     ``estimate_condition=False`` a resonant sparse model is not caught.  The numeric cost
     is a handful of sparse LU factorisations; compiling the derivative tensors
-    (:func:`normalform.kernels.system_kernels`, once per system) usually dominates.
+    (:func:`normalform.model.system_kernels`, once per system) usually dominates.
     ``Re c2`` is independent of the normalisation of ``h21``; ``Im c2`` is Kuznetsov's
     (``<p, h21> = 0``).
 

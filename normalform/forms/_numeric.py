@@ -193,7 +193,7 @@ class NumericLyapunov:
 
     @property
     def criticality_info(self):
-        """The one criticality rule (:mod:`normalform.criticality`) applied to ``l1``.
+        """The one criticality rule (:mod:`normalform.forms`) applied to ``l1``.
 
         ``l1`` vanishes when ``|l1|`` is below ``DEFAULT_RTOL`` times the size of its terms
         (``diagnostics["c1_terms_scale"] / omega``) or below the path's own uncertainty
@@ -248,7 +248,7 @@ def numeric_lyapunov(
     """First Lyapunov coefficient ``l1 = Re c1 / omega`` of a numeric model at a Hopf point.
 
     Kuznetsov, *Elements of Applied Bifurcation Theory*, 3rd ed., (3.20) (= K1-K3 of
-    :mod:`normalform.invariant`), with the multilinear forms ``B``, ``C`` extracted from
+    :mod:`normalform.forms`), with the multilinear forms ``B``, ``C`` extracted from
     evaluations of ``f`` on complex circles (module docstring) and sparse LU solves.
 
     Parameters

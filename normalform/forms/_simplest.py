@@ -24,7 +24,7 @@ Alternatively ``angular="yu"`` keeps Yu-Leung's constant angular coefficients,
 
 Grading: ``deg u = deg ubar = 1``, ``deg v = 2`` (``deg v = deg R^2``), which makes the
 recursion triangular.  The computation is done in two honest recursions on truncated series
-(:mod:`normalform.series`; SymPy only at the edges):
+(:mod:`normalform.manifold`; SymPy only at the edges):
 
 1. the Poincare recursion (Yu's (3.7) with ``T = 0``, ``P = id``): at degree ``d`` the
    non-resonant terms of ``E_d = [F(u + h_<d) - Dh_<d g_<d]_d`` are removed by
@@ -618,7 +618,7 @@ class SimplestNormalForm:
         Default values of the symbolic parameters.
     states : mapping str -> sympy.Expr
         The states on the manifold as expressions (used by :meth:`orbit_exprs`).
-    criticality_info : normalform.criticality.Criticality
+    criticality_info : normalform.forms.Criticality
         The one criticality rule applied to ``a = l1`` (``a`` is nonzero by construction: at a
         point where it vanishes :func:`simplest_normal_form` raises DegenerateError).
     checks : mapping
@@ -666,14 +666,14 @@ class SimplestNormalForm:
     # ---------------------------------------------------------------- basics
     @property
     def criticality(self) -> str:
-        """``"supercritical"`` (``a = l1 < 0``) or ``"subcritical"``, by :mod:`normalform.criticality`."""
+        """``"supercritical"`` (``a = l1 < 0``) or ``"subcritical"``, by :mod:`normalform.forms`."""
         if self.criticality_info is not None:
             return self.criticality_info.verdict
         return "supercritical" if self.evaluate(self.a).real < 0 else "subcritical"
 
     @property
     def validity_warnings(self) -> list[dict]:
-        """Near-resonances and weakly damped modes of the Hopf point (:mod:`normalform.validity`)."""
+        """Near-resonances and weakly damped modes of the Hopf point (:mod:`normalform.equilibria`)."""
         return self.hopf.validity_warnings
     @property
     def system(self) -> System:
@@ -817,7 +817,7 @@ class SimplestNormalForm:
         return {name: S.to_expr(u, ub, V) if isinstance(S, Series) else S for name, S in self.states.items()}
 
     def kernel(self, what: str = "amplitude"):
-        """Compiled vectorised callable (via :func:`normalform.kernels.compile_expressions`).
+        """Compiled vectorised callable (via :func:`normalform.model.compile_expressions`).
 
         ``"amplitude"``: ``R(v)``; ``"frequency"``: ``Omega(v)``; ``"parameter"``: the model parameter
         ``p_c + P(v)``; ``"orbit"``: ``f(v, theta)`` with the states stacked on axis 0 (the LCO in

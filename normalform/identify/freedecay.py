@@ -7,7 +7,7 @@ origin) at fixed parameter values ``at`` (for the rig: zero wind, ``U = 0``)::
     y(k)   = C z(k) + w(k),
 
 with ``B(theta)`` the model's Jacobian (:attr:`System.jacobian`, compiled once by
-:func:`normalform.kernels.compile_expressions`) and ``C`` selecting the measured states.  The
+:func:`normalform.model.compile_expressions`) and ``C`` selecting the measured states.  The
 unknown vector is configurable (:class:`GreyBoxParametrisation`): model parameters, derived
 parameters tied to model parameters (e.g. the authors' ``r_a`` with ``I_a = m_w (b r_a)^2``,
 ``k_a = I_a w_a^2`` at a measured pitch frequency ``w_a``), and entries of the initial state.

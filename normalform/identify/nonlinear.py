@@ -6,7 +6,7 @@ nonlinear parameters (``k_a2, k_a3``) to heave first-harmonic amplitudes:
 * ``"normal_form"``: the lambdified LCO amplitude of the classical Hopf normal form,
   ``normal_form(model, order, symbolic="k_a2,k_a3").lco().kernel("amplitude", "h")``
   (the corrected (5.12); order 3, 5, ...); ``"simplest"`` is the hook for the simplest
-  normal form (:mod:`normalform.simplest`, written separately);
+  normal form (:mod:`normalform.forms`, written separately);
 * ``"continuation"``: the first-harmonic heave amplitude of the periodic orbit computed by
   collocation continuation from the Hopf point (``continue_from_hopf(..., values=U_M)``),
   on the unstable branch (before the first fold).
@@ -78,7 +78,7 @@ class NormalFormForward:
     state : str, default "h"
         Measured state whose first-harmonic amplitude is predicted.
     form : {"classical", "simplest"}, default "classical"
-        The classical normal form or the simplest normal form (:mod:`normalform.simplest`).
+        The classical normal form or the simplest normal form (:mod:`normalform.forms`).
     hopf : HopfPoint, optional
         The model's Hopf point (default found).
 

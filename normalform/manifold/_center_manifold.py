@@ -276,7 +276,7 @@ class CenterManifold:
 
         (``R`` the full reduced dynamics, ``i omega z`` included) must scale like
         ``eps^(K+1)`` at order ``K``: every term of weighted degree ``<= K`` cancels.  ``f`` is
-        compiled from the model's expressions (:func:`normalform.kernels.system_kernels`), so
+        compiled from the model's expressions (:func:`normalform.model.system_kernels`), so
         a wrong expansion, a wrong coefficient or a wrong equilibrium leaves a term of lower
         degree and shows up as a lower observed order.
 
@@ -296,7 +296,7 @@ class CenterManifold:
         ``~ delta eps^d``; it is seen when it exceeds the true residual ``C eps^(K+1)`` at the
         smallest usable ``eps`` (limited by double precision: ``eps ~ 1e-3..1e-2``).  Errors in
         the expansion or the equilibrium (degree 0..2) are always far above; small errors in
-        the top coefficients are the cross-check's business (:func:`normalform.hopf.invariant_cross_check`).
+        the top coefficients are the cross-check's business (:func:`normalform.forms.invariant_cross_check`).
 
         Parameters
         ----------
@@ -567,7 +567,7 @@ def _exact_field(keep):
 def _taylor(system, par, keep, gen_params, subs, x0, p0, order, mu_weight, field_, ring):
     """Taylor polynomial of f(x0 + y, p0 + mu) minus its linear part, as Series coefficients.
 
-    Expanded by jet arithmetic (:mod:`normalform.jets`) on the original expressions: exact
+    Expanded by jet arithmetic (:mod:`normalform.manifold`) on the original expressions: exact
     when ``field_`` is exact (the point then is exact: a Newton residue was snapped away by
     :func:`_exact_hopf_data`), in floating point at the given point otherwise.
 

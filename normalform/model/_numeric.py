@@ -17,7 +17,7 @@ Convention (pinned, identical to ``normalform.CONVENTION``)
 ``w' = i omega w + c1 w |w|^2 + ...``, ``l1 = Re c1 / omega``.
 
 Formulas (Kuznetsov, *Elements of Applied Bifurcation Theory*, 3rd ed., (3.20); the same
-K1-K3 as :mod:`normalform.invariant`)::
+K1-K3 as :mod:`normalform.forms`)::
 
     h20 = (2 i omega - A)^-1 B(q, q),     h11 = -A^-1 B(q, qbar),
     c1  = <p, C(q, q, qbar) + B(qbar, h20) + 2 B(q, h11)> / 2.
@@ -156,7 +156,7 @@ class NumericModel:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_system(cls, system) -> "NumericModel":
-        """The numeric model of a SymPy :class:`~normalform.System` (kernels of :mod:`normalform.kernels`).
+        """The numeric model of a SymPy :class:`~normalform.System` (kernels of :mod:`normalform.model`).
 
         Meant for small models (compiling is the bottleneck for large ones) and for checking
         the numeric path against the symbolic one.  Parameters without a default get NaN
@@ -499,7 +499,7 @@ def multilinear_form(
     """``D^k f(x0)(v1, ..., vk)`` (``k = len(vectors)``; B for k = 2, C for k = 3) without derivatives.
 
     ``B(u, v)_i = sum_jk d^2 f_i/dx_j dx_k u_j v_k`` and so on (the convention of
-    :mod:`normalform.invariant`).  Taylor coefficients of ``t -> f(x0 + t w)`` are read
+    :mod:`normalform.forms`).  Taylor coefficients of ``t -> f(x0 + t w)`` are read
     off by the DFT of ``points`` samples on the circle ``|t| = radius`` (after scaling ``w`` to
     ``max_i |w_i| / scale_i = 1``); mixed forms by polarisation (module docstring).  Exact up
     to round-off ``~ eps |f| / radius^k`` for polynomial ``f`` of degree ``< points``;

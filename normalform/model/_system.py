@@ -752,7 +752,7 @@ def load_model(source: str | Path | System) -> System:
 
     A ``.py`` model file is **executed** as Python (it is code by nature): load only files
     you trust, as you would run any script.  A ``.toml`` model file is **data**: its
-    expressions and values are parsed by :mod:`normalform.expressions`, which never
+    expressions and values are parsed by :mod:`normalform.model`, which never
     evaluates Python, so loading a TOML file from anywhere runs no code; at worst it is
     refused with a :class:`ModelFileError` that names the construct.
 

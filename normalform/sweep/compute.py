@@ -10,7 +10,7 @@ Two paths, chosen per parameter (:func:`linear_part_parameters`):
 * **Engine** (:func:`run_chunk`, one Dask task per chunk of samples): a parameter of the
   linear part moves the Hopf point.  Each sample's Hopf point is found by Newton's method on
   the Hopf defining system started from the neighbouring sample's solution
-  (:func:`normalform.linear.refine_hopf`; the model's bracket is scanned only if that fails),
+  (:func:`normalform.equilibria.refine_hopf`; the model's bracket is scanned only if that fails),
   then the normal form is computed at that point (samples sharing their linear-part values
   share one normal form, symbolic in the nonlinear parameters).  The fold-of-cycles speed
   always needs the engine: one :func:`normalform.continue_from_hopf` per sample.
