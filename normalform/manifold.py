@@ -698,6 +698,40 @@ def center_manifold(
         Another eigenvalue on the imaginary axis (zero, or k i omega).
     NonSmoothError, ParameterError, NotAHopfPointError
     """
+    _check_options(style, mu_weight, order)
+    hopf = _simple_hopf_point(system, hopf)
+    par = system.parameter(hopf.parameter)
+    keep = _symbols_to_keep(system, symbolic, par.name)
+    values = _point_parameter_values(system, hopf, keep, par)
+    subs_exact, exact_params, in_linear = _fixed_parameters(system, hopf, keep, values, par)
+    linear_has_keep = bool(in_linear)
+    exact_data = _exact_data_or_refuse(system, hopf, keep, subs_exact, exact, exact_params, in_linear)
+    x0, p0, omega, field_, subs, ring, G = _expansion_or_fallback(
+        system, hopf, par, keep, values, subs_exact, linear_has_keep, order, mu_weight, exact, exact_data)
+    n = system.n
+    if field_.exact:
+        lin, qc, qn2, q0_out, p0_out = _exact_linear_data(system, par, keep, subs, x0, p0, omega, field_)
+    else:
+        lin, qc, qn2, q0_out, p0_out = _float_linear_data(hopf, omega, order)
+    H, R, mu_s = _initial_series(ring, field_, qc, n)
+    _solve_degree_by_degree(G, H, R, mu_s, ring, lin, field_, style, n, order)
+    # ---- certificate: residual of the invariance equation up to `order`
+    iw_f = field_.from_sympy(sp.I * omega) if field_.exact else 1j * omega
+    residual = _invariance_residual(G, H, R, mu_s, ring, lin, field_, iw_f, n)
+    diagnostics = {"solve_conditions": {str(k): v for k, v in getattr(lin, "conditions", {}).items()}}
+    return CenterManifold(
+        system=system, hopf=hopf, order=int(order), mu_weight=int(mu_weight), style=style, symbolic=tuple(keep),
+        H=tuple(H), R=R, q0=q0_out, p0=p0_out, q_norm2=qn2, exact=field_.exact, residual=residual, ring=ring,
+        omega_expr=omega if field_.exact else sp.Float(omega), diagnostics=diagnostics, taylor=tuple(G),
+        point=(tuple(float(v) for v in x0), float(p0)),
+        parameter_values={p.name: (float(p0) if p == par else float(system.defaults[p.name]) if p in keep
+                                   else float(values[p.name])) for p in system.parameters},
+    )
+
+
+# ---------------------------------------------------------------------- the steps of center_manifold
+def _check_options(style, mu_weight, order):
+    """Step 1: validate the options (the free parts ``style``, the weight of ``mu``, the order)."""
     if style not in ("normal_form", "graph"):
         raise OptionError(f"style must be 'normal_form' or 'graph', got {style!r}.")
     if mu_weight not in (1, 2):
@@ -706,6 +740,11 @@ def center_manifold(
         raise OptionError(f"order must be an integer >= 2, got {order!r}.")
     if order > 60:
         raise OptionError("order above 60 is not supported (packed exponents).")
+
+
+def _simple_hopf_point(system, hopf):
+    """Step 2: the simple Hopf point the expansion is built on (a semi-simple pair +-i omega and
+    no other eigenvalue on the axis: a two-dimensional center manifold, Kuznetsov Sec. 3.5)."""
     system.check_smooth()
     if hopf is None:
         hopf = hopf_point(system)
@@ -722,9 +761,12 @@ def center_manifold(
             f"the Hopf point at {hopf.parameter} = {hopf.value:.10g} has {'; '.join(hopf.resonances)}: "
             "the center manifold is not two-dimensional; a codimension-two normal form is needed."
         )
-    par = system.parameter(hopf.parameter)
-    keep = _symbols_to_keep(system, symbolic, par.name)
-    values = _point_parameter_values(system, hopf, keep, par)
+    return hopf
+
+
+def _fixed_parameters(system, hopf, keep, values, par):
+    """Step 3: the substitution of the parameters that are neither kept nor the bifurcation
+    parameter, whether it is exact, and the kept symbols that enter the linear part ``A``."""
     # exact or floating substitution of the other parameters
     exact_params = all(isinstance(values[p.name], sp.Rational) or values[p.name].is_Rational for p in system.parameters
                        if p not in keep and p != par)
@@ -733,8 +775,14 @@ def center_manifold(
     if keep:  # which kept symbols enter the linear part (the symbolic Jacobian is costly: only then)
         A_at = sp.ImmutableMatrix(system.jacobian.xreplace({**subs_exact, par: sp.Float(hopf.value)}).xreplace(
             dict(zip(system.states, [sp.Float(v) for v in hopf.equilibrium]))))
-    linear_has_keep = bool(keep) and any(e.has(*keep) for e in A_at)
+    in_linear = [s.name for s in keep if any(e.has(s) for e in A_at)] if keep else []
+    return subs_exact, exact_params, in_linear
 
+
+def _exact_data_or_refuse(system, hopf, keep, subs_exact, exact, exact_params, in_linear):
+    """Step 4: the exact (Gaussian-rational) Hopf data when requested and possible; refuse what
+    cannot be computed (``exact=True`` without an exact point, kept symbols in the linear part of
+    a floating model, functions the jet expansion does not support)."""
     exact_data = None
     if exact is not False and exact_params:
         exact_data = _exact_hopf_data(system, hopf, keep, subs_exact)
@@ -743,9 +791,9 @@ def center_manifold(
             "exact=True, but the Hopf point is not exact (the equilibrium, critical value or omega is not "
             "rational) or a parameter default is a float; use exact='auto' or give exact defaults."
         )
-    if linear_has_keep and exact_data is None:
+    if in_linear and exact_data is None:
         raise ModelError(
-            f"symbolic parameter(s) {[s.name for s in keep if any(e.has(s) for e in A_at)]} enter the linear part; "
+            f"symbolic parameter(s) {in_linear} enter the linear part; "
             "that needs an exact model with a rational Hopf point (then coefficients are rational functions). "
             "Keep symbolic only parameters of the nonlinear terms, or give exact defaults."
         )
@@ -755,28 +803,38 @@ def center_manifold(
             f"the right-hand side uses {', '.join(unsupported)}, which the Taylor (jet) expansion does not support; "
             f"supported: {', '.join(SUPPORTED_FUNCTIONS)} and + - * / powers. Rewrite the model with these."
         )
+    return exact_data
 
-    def expansion(exact_data):
-        if exact_data is not None:
-            x0, p0, omega = exact_data
-            field_ = _exact_field(keep if linear_has_keep else ())
-            gen_params = not linear_has_keep
-            subs = subs_exact
-        else:
-            field_ = FloatField()
-            x0 = [float(v) for v in hopf.equilibrium]
-            p0 = float(hopf.value)
-            omega = hopf.omega
-            gen_params = True
-            subs = {p: sp.Float(float(values[p.name]), 17) if not values[p.name].is_Rational else values[p.name]
-                    for p in system.parameters if p not in keep and p != par}
-        ring = SeriesRing(field_, int(order), int(mu_weight), tuple(keep) if gen_params else ())
-        G = _taylor(system, par, keep, gen_params, subs, x0, p0, order, mu_weight, field_, ring)
-        return x0, p0, omega, field_, gen_params, subs, ring, G
 
+def _expansion(system, hopf, par, keep, values, subs_exact, linear_has_keep, order, mu_weight, exact_data):
+    """Step 5: the Taylor expansion ``f(x0 + y, p0 + mu) = A y + G(y, mu)`` at the Hopf point in
+    the series ring of weighted order ``order`` (exact field when ``exact_data`` is given)."""
+    if exact_data is not None:
+        x0, p0, omega = exact_data
+        field_ = _exact_field(keep if linear_has_keep else ())
+        gen_params = not linear_has_keep
+        subs = subs_exact
+    else:
+        field_ = FloatField()
+        x0 = [float(v) for v in hopf.equilibrium]
+        p0 = float(hopf.value)
+        omega = hopf.omega
+        gen_params = True
+        subs = {p: sp.Float(float(values[p.name]), 17) if not values[p.name].is_Rational else values[p.name]
+                for p in system.parameters if p not in keep and p != par}
+    ring = SeriesRing(field_, int(order), int(mu_weight), tuple(keep) if gen_params else ())
+    G = _taylor(system, par, keep, gen_params, subs, x0, p0, order, mu_weight, field_, ring)
+    return x0, p0, omega, field_, subs, ring, G
+
+
+def _expansion_or_fallback(system, hopf, par, keep, values, subs_exact, linear_has_keep, order, mu_weight, exact,
+                           exact_data):
+    """Step 5 with its fallback: exact expansion, or floating point when a function of the model
+    takes an irrational value at the point (unless exactness was required)."""
+    args = (system, hopf, par, keep, values, subs_exact, linear_has_keep, order, mu_weight)
     try:
         try:
-            x0, p0, omega, field_, gen_params, subs, ring, G = expansion(exact_data)
+            return _expansion(*args, exact_data)
         except NotExact:
             if exact is True or linear_has_keep:
                 raise ModelError(
@@ -784,50 +842,60 @@ def center_manifold(
                     "function of the model takes an irrational value at the Hopf point (e.g. exp(1/2)); use "
                     "exact='auto' and keep symbolic only parameters of the nonlinear terms."
                 ) from None
-            exact_data = None
-            x0, p0, omega, field_, gen_params, subs, ring, G = expansion(None)
+            return _expansion(*args, None)
     except ParameterNotPolynomial:
         raise ModelError(
             f"symbolic parameters {[s.name for s in keep]} enter non-polynomially (under a function, a "
             "non-integer power or in a denominator); keep them numeric (symbolic=None) or give an exact model."
         ) from None
 
+
+def _exact_linear_data(system, par, keep, subs, x0, p0, omega, field_):
+    """Step 6 (exact): the critical eigenvectors ``A q = i omega q``, ``A^T p = -i omega p`` of
+    the exact Jacobian, with ``<p, q> = 1`` and the largest entry of ``q`` equal to 1 (``<q, q>``
+    is normalised later, :meth:`CenterManifold.normalised_coefficient`); the solver of (*)."""
     n = system.n
-    # ---- linear data
-    if field_.exact:
-        point = dict(zip(system.states, x0))
-        A_ex = sp.Matrix(system.jacobian.xreplace({**subs, par: p0}).xreplace(point))
-        K = field_.domain
-        conv = K.from_sympy
-        Am = DomainMatrix([[conv(A_ex[i, j]) for j in range(n)] for i in range(n)], (n, n), K)
-        iw = conv(sp.I * omega)
-        ns = (Am - DomainMatrix.eye(n, K) * iw).nullspace()
-        if ns.shape[0] != 1:
-            raise NotAHopfPointError(f"i omega is not a simple eigenvalue of the exact Jacobian (nullity {ns.shape[0]}).")
-        q0 = [K.to_sympy(v) for v in ns.to_list()[0]]
-        nsp = (Am.transpose() + DomainMatrix.eye(n, K) * iw).nullspace()
-        p_raw = [K.to_sympy(v) for v in nsp.to_list()[0]]
-        # scale q0: its numerically largest component becomes 1
-        num = lambda e: complex(sp.N(e.xreplace({s: system.defaults[s.name] for s in keep}) if keep else e))
-        jmax = int(np.argmax([abs(num(v)) for v in q0]))
-        q0 = [sp.cancel(v / q0[jmax]) for v in q0]
-        s = sp.cancel(sum(sp.conjugate(a) * b for a, b in zip(p_raw, q0)))
-        p0v = [sp.cancel(v / sp.conjugate(s)) for v in p_raw]
-        qn2 = field_.from_sympy(sp.cancel(sum(sp.conjugate(v) * v for v in q0)))
-        lin = _ExactLinear(A_ex, q0, p0v, omega, field_)
-        qc = [field_.from_sympy(v) for v in q0]
-        q0_out, p0_out = sp.Matrix(q0), sp.Matrix(p0v)
-    else:
-        A_num = hopf.jacobian
-        lin = _FloatLinear(A_num, hopf.q, hopf.p, omega)
-        qc = [complex(v) for v in hopf.q]
-        qn2 = 1.0 + 0j
-        q0_out, p0_out = hopf.q.copy(), hopf.p.copy()
-        for m in range(0, int(order) + 1):
-            M = A_num - 1j * m * omega * np.eye(n)
-            if m != 1 and np.linalg.cond(M) > 1e13:
-                raise ResonanceError(f"A - {m} i omega I is singular: {m}:1 resonance with another eigenvalue.")
-    # ---- initial series: H = q z + conj(q) zbar, R = i omega z
+    point = dict(zip(system.states, x0))
+    A_ex = sp.Matrix(system.jacobian.xreplace({**subs, par: p0}).xreplace(point))
+    K = field_.domain
+    conv = K.from_sympy
+    Am = DomainMatrix([[conv(A_ex[i, j]) for j in range(n)] for i in range(n)], (n, n), K)
+    iw = conv(sp.I * omega)
+    ns = (Am - DomainMatrix.eye(n, K) * iw).nullspace()
+    if ns.shape[0] != 1:
+        raise NotAHopfPointError(f"i omega is not a simple eigenvalue of the exact Jacobian (nullity {ns.shape[0]}).")
+    q0 = [K.to_sympy(v) for v in ns.to_list()[0]]
+    nsp = (Am.transpose() + DomainMatrix.eye(n, K) * iw).nullspace()
+    p_raw = [K.to_sympy(v) for v in nsp.to_list()[0]]
+    # scale q0: its numerically largest component becomes 1
+    num = lambda e: complex(sp.N(e.xreplace({s: system.defaults[s.name] for s in keep}) if keep else e))
+    jmax = int(np.argmax([abs(num(v)) for v in q0]))
+    q0 = [sp.cancel(v / q0[jmax]) for v in q0]
+    s = sp.cancel(sum(sp.conjugate(a) * b for a, b in zip(p_raw, q0)))
+    p0v = [sp.cancel(v / sp.conjugate(s)) for v in p_raw]
+    qn2 = field_.from_sympy(sp.cancel(sum(sp.conjugate(v) * v for v in q0)))
+    lin = _ExactLinear(A_ex, q0, p0v, omega, field_)
+    qc = [field_.from_sympy(v) for v in q0]
+    return lin, qc, qn2, sp.Matrix(q0), sp.Matrix(p0v)
+
+
+def _float_linear_data(hopf, omega, order):
+    """Step 6 (floating point): the Hopf point's ``q``, ``p`` (``<q, q> = <p, q> = 1``) and the
+    solver of (*); refuses a ``m:1`` resonance, ``A - i m omega I`` singular for ``m <= order``."""
+    A_num = hopf.jacobian
+    n = A_num.shape[0]
+    lin = _FloatLinear(A_num, hopf.q, hopf.p, omega)
+    qc = [complex(v) for v in hopf.q]
+    for m in range(0, int(order) + 1):
+        M = A_num - 1j * m * omega * np.eye(n)
+        if m != 1 and np.linalg.cond(M) > 1e13:
+            raise ResonanceError(f"A - {m} i omega I is singular: {m}:1 resonance with another eigenvalue.")
+    return lin, qc, 1.0 + 0j, hopf.q.copy(), hopf.p.copy()
+
+
+def _initial_series(ring, field_, qc, n):
+    """Step 7: the linear terms ``H = q z + conj(q) zbar`` and ``R = 0`` (its linear part
+    ``i omega z`` is implicit), and the series ``mu``."""
     H = []
     for i in range(n):
         s = ring.zero()
@@ -835,11 +903,15 @@ def center_manifold(
             s.terms[ring.key(1, 0, 0)] = qc[i]
             s.terms[ring.key(0, 1, 0)] = field_.conj(qc[i])
         H.append(s)
-    iw_f = field_.from_sympy(sp.I * omega) if field_.exact else 1j * omega
     R = ring.zero()  # nonlinear part of R only
-    mu_s = ring.monomial(0, 0, 1)
+    return H, R, ring.monomial(0, 0, 1)
+
+
+def _solve_degree_by_degree(G, H, R, mu_s, ring, lin, field_, style, n, order):
+    """Step 8: the homological equations (*) degree by degree, ``m = 1 .. order``: the right-hand
+    side ``E_jkl = [H_z R + H_zbar conj(R)]_jkl - [G(H, mu)]_jkl`` from the lower degrees, then
+    :func:`_solve_degree` (fills ``H`` and ``R`` in place)."""
     linear_keys = (ring.key(1, 0, 0), ring.key(0, 1, 0))
-    # ---- degree by degree
     for m in range(1, int(order) + 1):
         Gm = _compose(G, H, mu_s, m, ring)
         Rc = R.conj()
@@ -850,17 +922,6 @@ def center_manifold(
             Ei = (lhs - Gm[i]).part(m)
             E.append(Ei)
         _solve_degree(m, E, H, R, ring, lin, field_, style, n)
-    # ---- certificate: residual of the invariance equation up to `order`
-    residual = _invariance_residual(G, H, R, mu_s, ring, lin, field_, iw_f, n)
-    diagnostics = {"solve_conditions": {str(k): v for k, v in getattr(lin, "conditions", {}).items()}}
-    return CenterManifold(
-        system=system, hopf=hopf, order=int(order), mu_weight=int(mu_weight), style=style, symbolic=tuple(keep),
-        H=tuple(H), R=R, q0=q0_out, p0=p0_out, q_norm2=qn2, exact=field_.exact, residual=residual, ring=ring,
-        omega_expr=omega if field_.exact else sp.Float(omega), diagnostics=diagnostics, taylor=tuple(G),
-        point=(tuple(float(v) for v in x0), float(p0)),
-        parameter_values={p.name: (float(p0) if p == par else float(system.defaults[p.name]) if p in keep
-                                   else float(values[p.name])) for p in system.parameters},
-    )
 
 
 def _point_parameter_values(system, hopf, keep, par):

@@ -239,6 +239,34 @@ def modal_lqr(
     UncontrollableError
         A Jordan block that is not asymptotically stable is not controllable by b (Section 3.2).
     """
+    A, bm, Q, R = _problem_data(A, b, Q, R, method)
+    n, r = A.shape[0], bm.shape[1]
+    basis, messages = _modal_basis(A, basis, n, tol, normalization, cluster_tol, near_defective)
+    ctrl = _controllability(basis, bm, controllability_tol)
+    b1, Lam, Hm, hscale = _modal_hamiltonian(A, bm, Q, R, basis)
+    S, EF = _stable_eigenspace(Hm, n, hscale, method)
+    E1, F1, cond_EF, cond_F1 = _graph_blocks(EF, n, method, messages)
+    K1, Kc, K, imag, real_data = _riccati_matrices(A, bm, basis, E1, F1)
+    g0, G0, H1 = _gains(K1, K, Lam, b1, bm, R)
+    cl_basis_eigs = np.linalg.eigvals(A + bm @ G0.T)
+    from .jordan import _order_clusters
+
+    order, _ = _order_clusters([complex(z) for z in cl_basis_eigs], True, 1e-9)
+    cl = cl_basis_eigs[order]
+    res, care_K, care_diff = _cross_check(A, bm, Q, R, K, Kc, real_data, messages)
+    single = r == 1
+    return ModalLQR(
+        basis=basis, A=A, b=bm, Q=Q, R=R, b1=b1, controllability=ctrl, hamiltonian=Hm, S=S, E1=E1, F1=F1,
+        K1=K1, K=K, g0=g0[:, 0] if single else g0, G0=G0[:, 0] if single else G0, H1=H1,
+        closed_loop_eigenvalues=cl, method=method, riccati_residual=res, care_K=care_K,
+        care_difference=care_diff, eigenvector_condition=(cond_EF, cond_F1), imaginary_part=imag,
+        warnings=tuple(messages),
+    )
+
+
+# ---------------------------------------------------------------------- the steps of modal_lqr
+def _problem_data(A, b, Q, R, method):
+    """Step 1: validate the problem data of (27) (A square, b of (10), Q >= 0, R > 0, the method)."""
     A = np.asarray(A)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
         raise ControlDesignError(f"A must be a square matrix, got shape {A.shape}.")
@@ -248,6 +276,15 @@ def modal_lqr(
     Q, R = check_weights(Q, R, n, r)
     if method not in ("potter", "schur"):
         raise ControlDesignError(f"method must be 'potter' or 'schur', got {method!r}.")
+    return A, bm, Q, R
+
+
+def _modal_basis(A, basis, n, tol, normalization, cluster_tol, near_defective):
+    """Step 2: the modal matrices U, V, J of A (Jordan chains, (19)-(26)), near-defective fallback.
+
+    Returns the basis and the messages so far; warnings are re-issued at the caller of
+    :func:`modal_lqr` (``stacklevel=3``).
+    """
     pre_messages: list[str] = []
     if basis is None:
         with warnings.catch_warnings(record=True) as caught:
@@ -265,15 +302,19 @@ def modal_lqr(
                     "Pass near_defective=False to keep the eigenvector basis."
                 )
                 basis, caught = nd, caught2
-                warnings.warn(pre_messages[-1], IllConditionedWarning, stacklevel=2)
+                warnings.warn(pre_messages[-1], IllConditionedWarning, stacklevel=3)
         for w in caught:
-            warnings.warn(w.message, w.category, stacklevel=2)
+            warnings.warn(w.message, w.category, stacklevel=3)
     elif isinstance(basis, ExactModalBasis):
         basis = basis.numeric(normalization)
     if basis.n != n:
         raise ControlDesignError(f"the modal basis is for {basis.n} states, A has {n}.")
-    messages = pre_messages + list(basis.warnings)
+    return basis, pre_messages + list(basis.warnings)
 
+
+def _controllability(basis, bm, controllability_tol):
+    """Step 3: the Section 3.2 test -- every Jordan block that is not asymptotically stable must
+    be reached by b1 = V^H b (26) at its last chain vector."""
     ctrl = modal_controllability(basis, bm, tol=controllability_tol)
     bad = [k for k in ctrl.uncontrollable_blocks() if basis.blocks[k].eigenvalue.real >= -1e-12]
     if bad:
@@ -287,16 +328,29 @@ def modal_lqr(
             f"b1 = V^H b at the last vector of each block must be non-zero): {desc}. Move or add an actuator "
             "so that b has a component along the left eigenvector of that block."
         )
+    return ctrl
 
+
+def _modal_hamiltonian(A, bm, Q, R, basis):
+    """Step 4: the modal Hamiltonian matrix of (50), [[J^T, U^T Q U], [b1 R^-1 b1^T, -J]].
+
+    Uses V^H A U (= J up to the basis residual) for exactness; returns ``(b1, V^H A U, H, hscale)``
+    with ``hscale`` the scale of the physical Hamiltonian (47), on which the axis test is judged.
+    """
     U, V = basis.U, basis.V
     Lam = basis.modal_matrix  # = J up to the basis residual
-    b1 = V.conj().T @ bm
+    b1 = V.conj().T @ bm  # (26)
     Qm = U.T @ Q @ U
     S_in = b1 @ np.linalg.solve(R, b1.T)
-    Hm = np.block([[Lam.T, Qm], [S_in, -Lam]])
+    Hm = np.block([[Lam.T, Qm], [S_in, -Lam]])  # (50)
     # eigenvalues of (50) are those of the physical Hamiltonian (47): judge the axis test on its scale
     hscale = max(1.0, np.linalg.norm(A, 2), np.linalg.norm(Q, 2), np.linalg.norm(bm @ np.linalg.solve(R, bm.T), 2))
+    return b1, Lam, Hm, hscale
 
+
+def _stable_eigenspace(Hm, n, hscale, method):
+    """Step 5: the n eigenvalues J_C of (50) with positive real part and their eigenvectors
+    [E1; F1] (Potter, (42)-(47), (50)) or an ordered Schur basis of the same subspace."""
     if method == "potter":
         w, X = sl.eig(Hm)
         on_axis = np.abs(w.real) <= 1e-7 * hscale  # defective axis eigenvalues split by ~sqrt(eps)
@@ -310,19 +364,23 @@ def modal_lqr(
         if len(keep) != n:
             raise ControlDesignError(f"(50) has {len(keep)} eigenvalues with positive real part instead of {n}.")
         keep = keep[np.lexsort((-w[keep].imag, -np.round(w[keep].real, 10)))]
-        S = w[keep]
-        EF = X[:, keep]
-    else:
-        T, Z, sdim = sl.schur(Hm, output="complex", sort="rhp")
-        w = np.diag(T)
-        if np.any(np.abs(w.real) <= 1e-7 * hscale) or sdim != n:
-            raise ControlDesignError(
-                "the Hamiltonian (50) has eigenvalues on the imaginary axis: (A, Q) is not detectable or (A, b) not "
-                "stabilisable. Weight every unstable or undamped mode in Q."
-            )
-        S = np.diag(T)[:n]
-        S = S[np.lexsort((-S.imag, -np.round(S.real, 10)))]
-        EF = Z[:, :n]
+        return w[keep], X[:, keep]
+    T, Z, sdim = sl.schur(Hm, output="complex", sort="rhp")
+    w = np.diag(T)
+    if np.any(np.abs(w.real) <= 1e-7 * hscale) or sdim != n:
+        raise ControlDesignError(
+            "the Hamiltonian (50) has eigenvalues on the imaginary axis: (A, Q) is not detectable or (A, b) not "
+            "stabilisable. Weight every unstable or undamped mode in Q."
+        )
+    S = np.diag(T)[:n]
+    S = S[np.lexsort((-S.imag, -np.round(S.real, 10)))]
+    return S, Z[:, :n]
+
+
+def _graph_blocks(EF, n, method, messages):
+    """Step 6: split [E1; F1] (49) and check that F1 is invertible (the subspace is a graph,
+    K1 = E1 F1^-1 exists); appends a warning to ``messages`` when Potter's vectors are nearly
+    dependent."""
     E1, F1 = EF[:n], EF[n:]
     cond_EF = float(np.linalg.cond(EF))
     cond_F1 = float(np.linalg.cond(F1))
@@ -335,8 +393,14 @@ def modal_lqr(
         msg = (f"Potter's eigenvectors of (50) are nearly dependent (cond {cond_EF:.3g}); "
                "use method='schur' for a robust basis of the same subspace.")
         messages.append(msg)
-        warnings.warn(msg, IllConditionedWarning, stacklevel=2)
+        warnings.warn(msg, IllConditionedWarning, stacklevel=3)
+    return E1, F1, cond_EF, cond_F1
 
+
+def _riccati_matrices(A, bm, basis, E1, F1):
+    """Step 7: K1 = E1 F1^-1 = U^T K U (53) and K = conj(V) K1 V^H (51), made real symmetric for
+    real data; returns ``(K1, K complex, K, ||Im K||/||K||, real_data)``."""
+    V = basis.V
     K1 = E1 @ np.linalg.inv(F1)
     Kc = V.conj() @ K1 @ V.conj().T
     imag = float(np.linalg.norm(Kc.imag) / max(np.linalg.norm(Kc), 1e-300))
@@ -346,16 +410,22 @@ def modal_lqr(
     else:
         K = Kc
     K = 0.5 * (K + K.conj().T)
+    return K1, Kc, K, imag, real_data
+
+
+def _gains(K1, K, Lam, b1, bm, R):
+    """Step 8: modal gain g0^T = -R^-1 b1^T K1 (53), physical gain G0^T = -R^-1 b^T K (48), (52)
+    and the closed-loop modal matrix H1 = J + b1 g0^T (55)."""
     Rinv = np.linalg.inv(R)
     g0 = -(K1.T @ b1 @ Rinv.T)  # g0^T = -R^-1 b1^T K1  ->  g0 = -K1^T b1 R^-T
     G0 = -(K @ bm @ Rinv.T)
     H1 = Lam + b1 @ g0.T
-    cl_basis_eigs = np.linalg.eigvals(A + bm @ G0.T)
-    from .jordan import _order_clusters
+    return g0, G0, H1
 
-    order, _ = _order_clusters([complex(z) for z in cl_basis_eigs], True, 1e-9)
-    cl = cl_basis_eigs[order]
 
+def _cross_check(A, bm, Q, R, K, Kc, real_data, messages):
+    """Step 9: the diagnostics -- relative Riccati residual of (41) and the difference from
+    :func:`scipy.linalg.solve_continuous_are` (an independent solver; real data only)."""
     res = riccati_residual(A, bm, Q, R, K if real_data else Kc)
     care_K, care_diff = None, float("nan")
     if real_data:
@@ -364,11 +434,4 @@ def modal_lqr(
             care_diff = float(np.linalg.norm(K - care_K) / np.linalg.norm(care_K))
         except (np.linalg.LinAlgError, ValueError) as exc:  # pragma: no cover - diagnostic only
             messages.append(f"scipy solve_continuous_are failed for the cross-check: {exc}")
-    single = r == 1
-    return ModalLQR(
-        basis=basis, A=A, b=bm, Q=Q, R=R, b1=b1, controllability=ctrl, hamiltonian=Hm, S=S, E1=E1, F1=F1,
-        K1=K1, K=K, g0=g0[:, 0] if single else g0, G0=G0[:, 0] if single else G0, H1=H1,
-        closed_loop_eigenvalues=cl, method=method, riccati_residual=res, care_K=care_K,
-        care_difference=care_diff, eigenvector_condition=(cond_EF, cond_F1), imaginary_part=imag,
-        warnings=tuple(messages),
-    )
+    return res, care_K, care_diff
