@@ -34,7 +34,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Sequence
 
-__all__ = ["Coefficient", "Criticality", "classify", "DEFAULT_RTOL"]
+import numpy as np
+
+__all__ = ["Coefficient", "Criticality", "classify", "classify_values", "DEFAULT_RTOL"]
 
 #: Default relative threshold: ``|l_j| <= DEFAULT_RTOL * (size of its terms)`` counts as zero.
 DEFAULT_RTOL = 1e-9
@@ -181,3 +183,61 @@ def classify(coefficients: Sequence[Coefficient], rtol: float = DEFAULT_RTOL, *,
         order = next_order if next_order is not None else 2 * J + 3
         advice = f"recompute with order >= {order} to get l{J + 1}"
     return Criticality("degenerate", None, coeffs, rtol, advice)
+
+
+def classify_values(l1, scale1, l2=None, scale2=None, rtol: float = DEFAULT_RTOL, *, uncertainty1=0.0,
+                    uncertainty2=0.0) -> np.ndarray:
+    """:func:`classify` for many points at once: the verdict of each ``(l1, l2)``, as labels.
+
+    Element by element the same rule as :func:`classify` on floating-point coefficients
+    (``Coefficient(1, l1, scale1, None, uncertainty1)`` and, when ``l2`` is given,
+    ``Coefficient(2, l2, scale2, None, uncertainty2)``): ``l_j`` vanishes when it is 0 or
+    ``|l_j| <= max(rtol * |scale_j|, |uncertainty_j|)``; the first non-vanishing one decides
+    (``"supercritical"`` below zero, ``"subcritical"`` above); ``"degenerate"`` when all
+    vanish.  Where ``l1`` is not finite there is no verdict: ``""``.  A non-finite ``l2``
+    (not computed there) at a point where ``l1`` vanishes gives ``"degenerate"``.
+
+    Parameters
+    ----------
+    l1, scale1 : array_like
+        ``l1`` and the size of its terms (broadcast together).
+    l2, scale2 : array_like, optional
+        ``l2`` and the size of its terms (``scale2`` defaults to ``|l2|``, so that only an
+        exact zero vanishes).
+    rtol : float
+        Relative threshold (default :data:`DEFAULT_RTOL`).
+    uncertainty1, uncertainty2 : array_like
+        A-priori absolute uncertainties of the path (0 if none).
+
+    Returns
+    -------
+    ndarray of str
+        ``"supercritical"``, ``"subcritical"``, ``"degenerate"`` or ``""``, shaped like the
+        broadcast inputs.
+
+    Examples
+    --------
+    >>> from normalform.criticality import classify_values
+    >>> classify_values([-0.5, 3e-18, 0.0, 0.2], [1.0, 1.0, 1.0, 1.0], l2=[1.0, -0.25, 0.0, 1.0],
+    ...                 scale2=[1.0, 1.0, 1.0, 1.0]).tolist()
+    ['supercritical', 'supercritical', 'degenerate', 'subcritical']
+    """
+    l1 = np.asarray(l1, dtype=float)
+    with np.errstate(invalid="ignore"):
+        van1 = (l1 == 0) | (np.abs(l1) <= np.maximum(rtol * np.abs(np.asarray(scale1, dtype=float)),
+                                                      np.abs(np.asarray(uncertainty1, dtype=float))))
+        out = np.where(l1 < 0, "supercritical", "subcritical").astype(object)
+        shape = np.broadcast(l1, van1).shape
+        out = np.broadcast_to(out, shape).copy()
+        van1 = np.broadcast_to(van1, shape)
+        if l2 is None:
+            decided2 = np.full(shape, "degenerate", dtype=object)
+        else:
+            l2 = np.broadcast_to(np.asarray(l2, dtype=float), shape)
+            s2 = np.abs(l2) if scale2 is None else np.abs(np.asarray(scale2, dtype=float))
+            van2 = (l2 == 0) | (np.abs(l2) <= np.maximum(rtol * s2, np.abs(np.asarray(uncertainty2, dtype=float))))
+            decided2 = np.where(van2 | ~np.isfinite(l2), "degenerate",
+                                np.where(l2 < 0, "supercritical", "subcritical")).astype(object)
+        out = np.where(van1, decided2, out)
+        out = np.where(np.isfinite(np.broadcast_to(l1, shape)), out, "")
+    return out.astype(str)
