@@ -21,6 +21,7 @@ A sample that fails records its error in the ``error`` column (``"hopf: ..."``, 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import socket
@@ -32,6 +33,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
+from ..criticality import classify_values
 from ..errors import HopfNotFoundError, NormalFormError, NotAHopfPointError
 from ..kernels import compile_expressions, system_kernels
 from ..linear import HopfPoint, hopf_point, parameter_vector, refine_hopf
@@ -42,6 +44,9 @@ __all__ = ["CRITICALITY", "linear_part_parameters", "KernelQuantities", "ChunkJo
 #: Categories of the ``criticality`` column, in the order of the sign of l1.
 CRITICALITY = ("supercritical", "degenerate", "subcritical")
 _CODE = {c: i for i, c in enumerate(CRITICALITY)}
+#: A kernel sample whose ``|l1|`` is within this factor of the rule's threshold is decided by its
+#: own normal form (:attr:`NormalForm.criticality`: exact zeros, ``l2`` at a Bautin point).
+UNDECIDED_FACTOR = 1e3
 
 
 # ---------------------------------------------------------------------- classification
@@ -117,6 +122,7 @@ class KernelQuantities:
                 self._k["_l1"] = self.nf.kernel("l1")
                 terms = sp.Add.make_args(sp.expand(self.nf.lyapunov(1)))
                 self._terms = compile_expressions([sp.Abs(t) for t in terms], list(self.nf.symbolic), "l1.terms")
+                self._reference_scale = self.nf.lyapunov_entry(1).scale
             elif q.kind == "amplitude":
                 if lco is None:
                     lco = self.nf.lco()
@@ -132,15 +138,49 @@ class KernelQuantities:
                 l1 = np.broadcast_to(np.asarray(self._k["_l1"](**kw), dtype=float), (n,))
                 parts = self._terms(*[kw[s] for s in self.names]) if self.names else self._terms()
                 scale = np.broadcast_to(np.real(parts).sum(axis=0), (n,))
-                tol = self.nf.degeneracy_rtol * scale
-                code = np.where(l1 > tol, 2, np.where(l1 < -tol, 0, 1)).astype(np.int8)
-                code[~np.isfinite(l1)] = -1
-                out[q.column] = code
+                out[q.column] = self._criticality(l1, scale, kw, n)
             elif q.kind == "amplitude":
                 with np.errstate(invalid="ignore"):
                     a = self._k[q.column](q.at, **kw)
                 out[q.column] = np.broadcast_to(np.asarray(a, dtype=float), (n,)).copy()
         return out
+
+    def _criticality(self, l1: np.ndarray, scale: np.ndarray, kw: Mapping[str, np.ndarray], n: int) -> np.ndarray:
+        """The codes of :data:`CRITICALITY` (-1: no l1) by the one rule
+        (:func:`normalform.criticality.classify_values`); a sample near the rule's threshold
+        (``|l1| <= UNDECIDED_FACTOR * rtol * scale``: where the size of the terms, an exact
+        zero or ``l2`` can decide) gets the verdict of its own normal form.  The scale is the
+        larger of the polynomial terms' size and the rule's size at the reference values
+        (:meth:`NormalForm.lyapunov_entry`): a sum that cancels for every value of the swept
+        parameters shows up as one tiny polynomial term, but not in the latter."""
+        rtol = self.nf.degeneracy_rtol
+        # the size of the terms: the terms of l1 as a polynomial in the swept parameters, or the
+        # rule's own size at the reference values (terms that cancel whatever the parameters)
+        scale = np.maximum(scale, self._reference_scale)
+        labels = classify_values(l1, scale, rtol=rtol)
+        code = np.full(n, -1, dtype=np.int8)
+        for label, c in _CODE.items():
+            code[labels == label] = c
+        near = np.isfinite(l1) & (np.abs(l1) <= UNDECIDED_FACTOR * rtol * scale)
+        for r in np.flatnonzero(near):
+            values = {k: float(np.broadcast_to(v, (n,))[r]) for k, v in kw.items()}
+            verdict = self._sample_verdict(values)
+            if verdict is not None:
+                code[r] = _CODE[verdict]
+        return code
+
+    def _sample_verdict(self, values: Mapping[str, float]) -> str | None:
+        """``normal_form(...).criticality`` of one sample (None if it cannot be computed)."""
+        from ..hopf import normal_form
+
+        nf = self.nf
+        hp = nf.hopf
+        try:
+            at = dataclasses.replace(hp, parameter_values={**dict(hp.parameter_values or {}), **values})
+            return normal_form(nf.system.with_defaults(**values), nf.order, hopf=at,
+                               degeneracy_rtol=nf.degeneracy_rtol).criticality
+        except Exception:  # the kernel's verdict stands
+            return None
 
 
 # ---------------------------------------------------------------------- fold of cycles
