@@ -18,6 +18,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .._arrays import freeze
+from ..criticality import classify_values
 from ..errors import OptionError
 
 __all__ = ["Curve", "CurvePoint", "CURVE_POINT_KINDS", "plot_curves"]
@@ -166,7 +167,18 @@ class Curve:
         l1 = self.quantities.get("l1")
         if l1 is None:
             return np.array([""] * len(self))
-        return np.where(l1 > 0, "subcritical", np.where(l1 < 0, "supercritical", ""))
+        # the one rule of normal_form(...).criticality (normalform.criticality): l1 vanishes below
+        # rtol x the size of its terms, then l2 decides (a Bautin point) or the point is degenerate
+        return classify_values(l1, self._scale("l1"), self.quantities.get("l2"), self._scale("l2"))
+
+    def _scale(self, name: str) -> np.ndarray | None:
+        """Size of the terms of ``l1`` / ``l2`` along the curve (``|l_j|`` where unknown: then
+        only an exact zero vanishes)."""
+        val = self.quantities.get(name)
+        if val is None:
+            return None
+        sc = self.quantities.get(f"{name}_scale")
+        return np.abs(val) if sc is None else np.where(np.isfinite(sc), sc, np.abs(val))
 
     # ------------------------------------------------------------------ text
     def __str__(self) -> str:
@@ -304,7 +316,7 @@ def plot_curves(curves: Sequence[Curve], ax=None, *, annotate: bool = True, titl
         if c.kind == "hopf":
             seen = set()
             for crit, seg in _segments(c):
-                key = crit or "hopf"
+                key = crit if crit in ("supercritical", "subcritical") else "hopf"
                 label = {"supercritical": "Hopf, supercritical (l1 < 0)", "subcritical": "Hopf, subcritical (l1 > 0)",
                          "hopf": "Hopf"}[key]
                 ax.plot(x[seg], y[seg], **STYLES[key], label=None if key in seen else label, gid=f"hopf-{key}")

@@ -244,16 +244,19 @@ class _Evaluator:
         ev = np.linalg.eigvals(A)
         others = _pair_and_others(ev, kap)
         out = dict(kappa=kap, omega=math.sqrt(kap) if kap > 0 else float("nan"), eigenvalues=ev,
-                   l1=float("nan"), l2=float("nan"), c1=complex("nan"), c2=complex("nan"), coefficients=None)
+                   l1=float("nan"), l2=float("nan"), c1=complex("nan"), c2=complex("nan"), coefficients=None,
+                   l1_scale=float("nan"), l2_scale=float("nan"))
         order = self.order if order is None else order
         if kap > 0:
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     ic = invariant_coefficients(hs.system, x, pv, out["omega"], order=order, estimate_condition=True)
-                out.update(l1=float(ic.l1), c1=complex(ic.c1), coefficients=ic)
+                out.update(l1=float(ic.l1), c1=complex(ic.c1), coefficients=ic,
+                           l1_scale=float(ic.diagnostics.get("c1_terms_scale", abs(ic.c1))) / out["omega"])
                 if order == 2:
-                    out.update(l2=float(ic.l2), c2=complex(ic.c2))
+                    out.update(l2=float(ic.l2), c2=complex(ic.c2),
+                               l2_scale=float(ic.diagnostics.get("c2_terms_scale", abs(ic.c2))) / out["omega"])
             except NormalFormError as exc:  # resonant (near BT / ZH): no l1 there
                 out["why_no_l1"] = str(exc)
         out["tests"] = {"GH": out["l1"], "BT": kap, "ZH": _psi_zh(others), "HH": _psi_hh(others)}
@@ -678,9 +681,10 @@ def _assemble(hs: HopfCurveSystem, run: _HopfCurveRun, parts, win) -> Curve:
         internal["system"] = hs
         cps.append(CurvePoint(kind, i, {p1: float(z[n]), p2: float(z[n + 1])}, data, float(test), internal))
     q = {"omega": [p.data["omega"] for p in pts], "kappa": [p.data["kappa"] for p in pts],
-         "l1": [p.data["l1"] for p in pts]}
+         "l1": [p.data["l1"] for p in pts], "l1_scale": [p.data.get("l1_scale", math.nan) for p in pts]}
     if run.s.lyapunov_order == 2:
         q["l2"] = [p.data["l2"] for p in pts]
+        q["l2_scale"] = [p.data.get("l2_scale", math.nan) for p in pts]
     curve = Curve(
         kind="hopf", parameters=hs.names, values=np.array([p.z[n:n + 2] for p in pts]), quantities=q,
         states=np.array([p.z[:n] for p in pts]), state_names=tuple(hs.system.state_names),
