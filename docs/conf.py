@@ -1,0 +1,72 @@
+"""Sphinx configuration of the normalform documentation.
+
+Build: ``sphinx-build -W --keep-going -b html docs docs/_build/html`` (needs the ``docs`` extra).
+The API reference is generated at build time from ``__all__`` (``_ext/apigen.py``); the notebooks
+of ``notebooks/`` are copied into ``docs/notebooks/`` and executed by myst-nb.
+"""
+
+import os
+import shutil
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+ROOT = DOCS.parent
+sys.path.insert(0, str(DOCS / "_ext"))
+os.environ.setdefault("MPLBACKEND", "Agg")
+os.environ["NORMALFORM_DOCS_REPO_ROOT"] = str(ROOT)  # read by the hidden first cell of each notebook
+
+import apigen  # noqa: E402
+
+import normalform  # noqa: E402
+
+project = "normalform"
+author = "the normalform developers"
+copyright = "the normalform developers (MIT licence)"
+release = version = normalform.__version__
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.mathjax",
+    "numpydoc",
+    "myst_nb",
+]
+
+# -- API reference: generated from __all__ on every build (follows the code, never private paths)
+API_NAMESPACES = apigen.generate(DOCS / "api" / "generated")
+autosummary_generate = False          # the pages are written by apigen, not by autosummary
+autodoc_default_options = {"member-order": "bysource"}
+autodoc_typehints = "none"            # numpydoc's Parameters sections carry the types
+numpydoc_show_class_members = False   # members are documented by autodoc's :members:, not as stub tables
+numpydoc_class_members_toctree = False
+numpydoc_attributes_as_param_list = True
+numpydoc_xref_param_type = False
+
+# -- notebooks: jupytext percent scripts, copied here and executed at build time
+NOTEBOOK_DIR = DOCS / "notebooks"
+if NOTEBOOK_DIR.exists():
+    shutil.rmtree(NOTEBOOK_DIR)
+NOTEBOOK_DIR.mkdir()
+for src in sorted((ROOT / "notebooks").glob("*.py")):
+    shutil.copy2(src, NOTEBOOK_DIR / src.name)
+
+nb_custom_formats = {".py": "nbreader.reads"}
+nb_execution_mode = "force"           # every build runs every code cell: the outputs shown are current
+nb_execution_timeout = 900
+nb_execution_raise_on_error = True    # a failing cell fails the build
+nb_execution_show_tb = True
+nb_merge_streams = True
+myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
+myst_heading_anchors = 3
+
+source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".py": "myst-nb"}
+exclude_patterns = ["_build", "_ext", "conf.py", "**/.ipynb_checkpoints", "models/*"]
+suppress_warnings = []
+
+# pydata-sphinx-theme: the theme of numpy, scipy and sympy's neighbours, so users coming from them
+# find the same navigation (section tabs, per-page outline, API pages in the sidebar).
+html_theme = "pydata_sphinx_theme"
+html_title = "normalform"
+html_theme_options = {"navigation_with_keys": False, "show_toc_level": 2}
+html_static_path = []
