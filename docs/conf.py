@@ -53,6 +53,9 @@ for src in sorted((ROOT / "notebooks").glob("*.py")):
 
 nb_custom_formats = {".py": "nbreader.reads"}
 nb_execution_mode = "force"           # every build runs every code cell: the outputs shown are current
+# NORMALFORM_DOCS_NOTEBOOKS=skip renders the notebooks without executing them, for quick local
+# iterations on the other pages only (.ci/run never sets it)
+nb_execution_excludepatterns = ["notebooks/*"] if os.environ.get("NORMALFORM_DOCS_NOTEBOOKS") == "skip" else []
 nb_execution_timeout = 900
 nb_execution_raise_on_error = True    # a failing cell fails the build
 nb_execution_show_tb = True
