@@ -52,10 +52,17 @@ for src in sorted((ROOT / "notebooks").glob("*.py")):
     shutil.copy2(src, NOTEBOOK_DIR / src.name)
 
 nb_custom_formats = {".py": "nbreader.reads"}
-nb_execution_mode = "force"           # every build runs every code cell: the outputs shown are current
-# NORMALFORM_DOCS_NOTEBOOKS=skip renders the notebooks without executing them, for quick local
-# iterations on the other pages only (.ci/run never sets it)
-nb_execution_excludepatterns = ["notebooks/*"] if os.environ.get("NORMALFORM_DOCS_NOTEBOOKS") == "skip" else []
+# Every build runs every code cell, so the outputs shown are those of the code being documented
+# (CI always builds this way).  For local iterations, NORMALFORM_DOCS_NOTEBOOKS=cache reuses
+# executions of unchanged notebooks/pages (jupyter-cache in docs/_build/.jupyter_cache; it keys on
+# the cells' code, not on the package, so outputs can be stale after a library change), and
+# NORMALFORM_DOCS_NOTEBOOKS=skip renders the notebooks of notebooks/ without running them.
+_NB_MODE = os.environ.get("NORMALFORM_DOCS_NOTEBOOKS", "execute")
+if _NB_MODE not in ("execute", "cache", "skip"):
+    raise ValueError(f"NORMALFORM_DOCS_NOTEBOOKS must be execute, cache or skip, not {_NB_MODE!r}")
+nb_execution_mode = "cache" if _NB_MODE == "cache" else "force"
+nb_execution_cache_path = str(DOCS / "_build" / ".jupyter_cache")
+nb_execution_excludepatterns = ["notebooks/*"] if _NB_MODE == "skip" else []
 nb_execution_timeout = 900
 nb_execution_raise_on_error = True    # a failing cell fails the build
 nb_execution_show_tb = True
