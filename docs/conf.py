@@ -15,6 +15,9 @@ ROOT = DOCS.parent
 sys.path.insert(0, str(DOCS / "_ext"))
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ["NORMALFORM_DOCS_REPO_ROOT"] = str(ROOT)  # read by the hidden first cell of each notebook
+# Set for every kernel the build starts: a notebook may read it to choose a smaller setting for the
+# rendered site (and must say so in its output).  No notebook reads it yet (CONTRIBUTING.md).
+os.environ["NORMALFORM_DOCS_BUILD"] = "1"
 
 import apigen  # noqa: E402
 
