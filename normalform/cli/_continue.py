@@ -108,7 +108,7 @@ def run_continue(args) -> int | None:
     except WrongSideError as exc:
         raise WrongSideError(cli_wrong_side(exc, "--to", "--window"), exc.branch) from None
     except NotAHopfPointError as exc:  # the API's advice, in command-line terms
-        exc.args = (re.sub(r"Use normalform\.linear\.hopf_points\([^)]*\) to locate (the|a|one) Hopf point\.?",
+        exc.args = (re.sub(r"Use normalform\.hopf_points\([^)]*\) to locate (the|a|one) Hopf point\.?",
                            "Leave out --hopf to start at the model's Hopf point, or give --hopf-bracket LO HI to "
                            "locate one.", str(exc)),)
         raise

@@ -317,13 +317,13 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
     if up.size == 0:
         raise NotAHopfPointError(
             f"{parameter} = {value:g} is not a Hopf point: the Jacobian has no complex eigenvalues "
-            f"(eigenvalues {np.round(ev, 6)}). Use normalform.equilibria.hopf_points to locate one.")
+            f"(eigenvalues {np.round(ev, 6)}). Use normalform.hopf_points to locate one.")
     lam = up[np.argmin(np.abs(up.real) / np.abs(up))]
     if abs(lam.real) > rel_tol * abs(lam):
         raise NotAHopfPointError(
             f"{parameter} = {value:g} is not a Hopf point: the complex pair nearest the imaginary axis is "
             f"{lam.real:.6g} +- {lam.imag:.6g}i (|Re/lambda| = {abs(lam.real) / abs(lam):.3g} > {rel_tol:g}). "
-            "Use normalform.equilibria.hopf_points(system, parameter, bracket) to locate the Hopf point.")
+            "Use normalform.hopf_points(system, parameter, bracket) to locate the Hopf point.")
     return refine_hopf(system, parameter, value, parameter_values=parameter_values, guess=x0, omega=float(lam.imag))
 
 
