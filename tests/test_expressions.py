@@ -13,6 +13,7 @@
 """
 
 import ast
+import importlib
 import contextlib
 import doctest
 import json
@@ -32,7 +33,7 @@ from sympy.parsing.sympy_parser import parse_expr, standard_transformations
 
 import normalform.model._expressions as expressions
 from normalform import load_model
-from normalform.cli import main
+from normalform.cli import HANDLERS, main
 from normalform.errors import ModelError, ModelFileError, UnknownNameError, UnknownSymbolError
 from normalform.model import CONSTANTS, FUNCTIONS, parse_expression, parse_number
 from normalform.model._expressions import MAX_CHOICES, MAX_DEPTH, MAX_EXPONENT
@@ -129,6 +130,11 @@ def no_hang(seconds=30):
 def marker(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     parse_expression("x + 1", NAMES)  # warm-up: lazy imports are done before recording
+    # The command line imports its handler (and through it the mathematics) only when a subcommand
+    # runs, and class creation (dataclasses) executes generated "<string>" code: import them all
+    # first, so that the recording sees only what parsing the user's text runs.
+    for target in HANDLERS.values():
+        importlib.import_module(target.partition(":")[0])
     return tmp_path / "PWNED"
 
 
