@@ -10,6 +10,7 @@ import json
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+from ._frozen import FrozenResult, thaw
 from .convention import CONVENTION
 from .equilibria import DefectiveHopfPoint, hopf_points
 from .errors import DegenerateError, NotAHopfPointError, OptionError, OptionTypeError
@@ -21,20 +22,49 @@ from .reporting import render
 __all__ = ["Report", "build_report"]
 
 
-@dataclass(frozen=True)
-class Report:
+@dataclass(repr=False, frozen=True)
+class Report(FrozenResult):
     """A model's coefficient report; ``document`` is the JSON document."""
 
     document: Mapping[str, Any]
 
     def to_json(self, indent: int = 2) -> str:
-        return json.dumps(self.document, indent=indent)
+        return json.dumps(self.to_dict(), indent=indent)
 
     def to_markdown(self) -> str:
-        return render(self.document, "md")
+        return render(self.to_dict(), "md")
 
     def to_latex(self) -> str:
-        return render(self.document, "tex", typeset=latex_of)
+        return render(self.to_dict(), "tex", typeset=latex_of)
+
+    def to_dict(self) -> dict:
+        """The JSON document (stable keys) as plain, writeable containers.
+
+        Returns
+        -------
+        dict
+            A deep copy of :attr:`document` with dicts in place of its read-only mappings.
+        """
+        return thaw(self.document)
+
+    def _summary(self) -> dict:
+        d = self.document
+        h = d.get("hopf") or {}
+        out = {"model": (d.get("model") or {}).get("name") if isinstance(d.get("model"), Mapping) else d.get("model")}
+        if h:
+            out.update({h.get("parameter", "value"): h.get("value"), "omega": h.get("omega")})
+        ly = d.get("lyapunov")
+        if isinstance(ly, Mapping):
+            out.update({k: v.get("value") if isinstance(v, Mapping) else v for k, v in ly.items()})
+        crit = d.get("criticality")
+        if isinstance(crit, Mapping) and isinstance(crit.get("verdict", crit.get("criticality")), str):
+            out["_criticality"] = crit.get("verdict", crit.get("criticality"))
+        elif isinstance(crit, str):
+            out["_criticality"] = crit
+        return out
+
+    def _repr_latex_(self) -> str:
+        return self.to_latex()
 
     def _repr_markdown_(self) -> str:
         return self.to_markdown()

@@ -459,7 +459,7 @@ def test_resonances_and_defective_pairs():
 # ---------------------------------------------------------------------- result object
 def test_result_object():
     res = invariant_coefficients(stuart_landau(R(-1, 2), R(1, 3)), [0, 0], {"mu": 0}, 1.0)
-    text = repr(res)
+    text = str(res)  # the long text (repr is short: tests/test_results.py)
     for piece in ("A q = i omega q", "A^T p = -i omega p", "<q,q> = 1", "<p,q> = 1", "conj(a).b",
                   "c2 = G32/12", "l1 = Re c1/omega", "l2 = Re c2/omega"):
         assert piece in text
@@ -474,7 +474,7 @@ def test_result_object():
     assert res.diagnostics["G21_bordered_error"] < 1e-12
     scaled = invariant_coefficients(stuart_landau(R(-1, 2), R(1, 3)), [0, 0], {}, 1.0,
                                     q=np.array([1, -1j]), normalize=False)
-    assert "<q,q> = 2" in repr(scaled)
+    assert "<q,q> = 2" in str(scaled) and "<q,q> = 2" in repr(scaled)
 
 
 def test_parameter_vector_and_mapping_inputs():

@@ -1,6 +1,7 @@
 """Center manifold and classical Hopf normal form against closed forms, the invariant
 (Kuznetsov) formulas, continuation and direct simulation."""
 
+import dataclasses
 import math
 import numpy as np
 import pytest
@@ -323,11 +324,14 @@ def test_invariance_certificate_detects_a_wrong_coefficient():
     cm = center_manifold(m, 4)
     assert cm.residual == 0
     key = next(k for k in cm.H[0].terms if cm.ring.jkl(k) == (2, 1, 0))
-    cm.H[0].terms[key] = cm.H[0].terms[key] + cm.ring.field.one
+    H0 = cm.H[0].copy()  # the result is read-only: corrupt a copy of one term
+    H0.terms[key] = H0.terms[key] + cm.ring.field.one
+    corrupted = dataclasses.replace(cm, H=(H0,) + tuple(cm.H[1:]))
     # recompute the residual with the corrupted H: it must no longer vanish
     again = center_manifold(m, 4)
     assert again.residual == 0  # fresh computation unaffected
-    bad = _residual_of(cm)
+    assert _residual_of(cm) == 0  # nor the original result
+    bad = _residual_of(corrupted)
     assert bad > 0
 
 

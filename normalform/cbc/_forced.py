@@ -50,6 +50,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ..errors import ModelError, OptionError, ParameterError
 from ..convention import CONVENTION
 from ..equilibria._hopf_point import HopfPoint
@@ -73,7 +74,7 @@ __all__ = [
 
 # ---------------------------------------------------------------------- symbolic derivation
 @dataclass(frozen=True)
-class ForcedHopfSymbolic:
+class ForcedHopfSymbolic(FrozenResult):
     """The forced Hopf normal form (3.24) derived symbolically.
 
     Attributes
@@ -134,8 +135,8 @@ def forced_hopf_symbolic() -> ForcedHopfSymbolic:
 
 
 # ---------------------------------------------------------------------- numeric forced Hopf
-@dataclass(frozen=True)
-class PhaseLockedSolution:
+@dataclass(repr=False, frozen=True)
+class PhaseLockedSolution(FrozenResult):
     """A phase-locked (stationary in the rotating frame) solution of (3.24).
 
     Attributes
@@ -160,8 +161,8 @@ class PhaseLockedSolution:
     kind: str
 
 
-@dataclass(frozen=True)
-class ForcedHopf:
+@dataclass(repr=False, frozen=True)
+class ForcedHopf(FrozenResult):
     """Numeric forced Hopf normal form (3.19) / (3.24) in physical time.
 
     ``w' = (a1 + i b1) w + (a2 + i b2) |w|^2 w + eps e^{i w_f t}``; coefficients from
@@ -238,7 +239,7 @@ class ForcedHopf:
 
 
 @dataclass(frozen=True)
-class PhaseLockedFamily:
+class PhaseLockedFamily(FrozenResult):
     """Stable phase-locked solutions at one forcing amplitude (Def. 3.2), sampled over ``w``."""
 
     eps: float
@@ -254,8 +255,8 @@ class PhaseLockedFamily:
         return f"PhaseLockedFamily(eps={self.eps:g}, {self.w.size} stable points, frequency spread {self.spread:.4g})"
 
 
-@dataclass(frozen=True)
-class ConstantFrequencyTest:
+@dataclass(repr=False, frozen=True)
+class ConstantFrequencyTest(FrozenResult):
     """Result of the constant-frequency test (Def. 3.3)."""
 
     families: tuple = field(repr=False)
@@ -339,8 +340,8 @@ def controlled_system(system: System, coordinate: str = "h", velocity: str | Non
 
 
 # ---------------------------------------------------------------------- codimension-3 unfolding
-@dataclass(frozen=True)
-class StabilizabilityResult:
+@dataclass(repr=False, frozen=True)
+class StabilizabilityResult(FrozenResult):
     """Stability of the noninvasive LCO under PD control at ``(mu, K_p, K_d)``.
 
     Attributes
@@ -369,8 +370,8 @@ class StabilizabilityResult:
     fixed_target_stable: bool
 
 
-@dataclass(frozen=True)
-class ControlUnfolding:
+@dataclass(repr=False, frozen=True)
+class ControlUnfolding(FrozenResult):
     """The codimension-3 unfolding (3.13)-(3.14) of a Hopf point with PD gains.
 
     Attributes

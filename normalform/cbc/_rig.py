@@ -41,6 +41,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ..errors import ConvergenceError, ModelError, OptionError
 from ._forced import control_input_vector, _velocity_row
 from ..model._kernels import system_kernels
@@ -102,8 +103,8 @@ class CBCSettings:
             raise OptionError("dt, window must be > 0 and frequency_interval >= dt.")
 
 
-@dataclass(frozen=True)
-class Simulation:
+@dataclass(repr=False, frozen=True)
+class Simulation(FrozenResult):
     """Time series of one batch run (columns = experiments).
 
     Attributes
@@ -331,8 +332,8 @@ def _harmonic_fit(t, y, omega):
     return out
 
 
-@dataclass(frozen=True)
-class XiMeasurement:
+@dataclass(repr=False, frozen=True)
+class XiMeasurement(FrozenResult):
     """Steady-state measurements of the control error ``Xi(A_hat) = A_hat - A`` (one per column).
 
     Attributes
@@ -405,8 +406,8 @@ def measure_xi(rig: CBCRig, values, A_hat, settings: CBCSettings, x0=None, *, se
                          last=sim if keep_last else None)
 
 
-@dataclass(frozen=True)
-class NoninvasivePoint:
+@dataclass(repr=False, frozen=True)
+class NoninvasivePoint(FrozenResult):
     """A zero of ``Xi`` found by the Figure 1 scheme: a noninvasive LCO.
 
     Attributes
@@ -444,7 +445,7 @@ class NoninvasivePoint:
 
 
 @dataclass(frozen=True)
-class CBCSweep:
+class CBCSweep(FrozenResult):
     """Result of the Figure 1 scheme at one parameter value.
 
     Attributes
@@ -575,8 +576,8 @@ def cbc_sweep(rig: CBCRig, values, A_hat_grid: Sequence[float], settings: CBCSet
     return tuple(out)
 
 
-@dataclass(frozen=True)
-class ControlOffResult:
+@dataclass(repr=False, frozen=True)
+class ControlOffResult(FrozenResult):
     """Figure 5: the response after the controller is switched off.
 
     Attributes

@@ -11,6 +11,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from .._frozen import FrozenResult, short_repr
 from ..errors import OptionError, StateError
 # the continuation errors live in normalform.errors; re-exported here, where they used to be defined
 from ..errors import BranchLeftBracketError, ContinuationError, MaxStepsError  # noqa: F401
@@ -37,8 +38,8 @@ SPECIAL_KINDS = {
 }
 
 
-@dataclass(frozen=True)
-class Orbit:
+@dataclass(repr=False, frozen=True)
+class Orbit(FrozenResult):
     """One periodic orbit as a piecewise polynomial (collocation solution).
 
     Attributes
@@ -71,8 +72,8 @@ class Orbit:
         return np.einsum("ti,nti->nt", L, self.nodes[:, idx])
 
 
-@dataclass(frozen=True)
-class SpecialPoint:
+@dataclass(repr=False, frozen=True)
+class SpecialPoint(FrozenResult):
     """A located special point of the branch (see :data:`SPECIAL_KINDS`).
 
     Attributes
@@ -117,8 +118,8 @@ class SpecialPoint:
         return f"{self.kind} at {self.value:.10g} (period {self.period:.10g}; half peak-to-peak {amp})"
 
 
-@dataclass(frozen=True)
-class Branch:
+@dataclass(repr=False, frozen=True)
+class Branch(FrozenResult):
     """A branch of periodic orbits from a Hopf point, computed by pseudo-arclength continuation.
 
     Orbits are computed by orthogonal collocation (:mod:`normalform.continuation.collocation`)
@@ -216,6 +217,19 @@ class Branch:
         return self.special("LP")
 
     # ------------------------------------------------------------------ text
+    def __repr__(self) -> str:
+        specials = ", ".join(f"{s.kind} at {s.value:.6g}" for s in self.special_points[:6])
+        return short_repr("Branch", {"_range": f"{self.parameter} in [{self.values.min():.6g}, {self.values.max():.6g}]",
+                                     "_points": f"{len(self)} points", "_specials": specials,
+                                     "status": self.status})
+
+    def _summary(self) -> dict:
+        out = {"parameter": self.parameter, f"{self.parameter} min": float(self.values.min()),
+               f"{self.parameter} max": float(self.values.max()), "points": len(self), "status": self.status}
+        for i, s in enumerate(self.special_points[:6]):
+            out[f"{s.kind} {i + 1}"] = s.value
+        return out
+
     def __str__(self) -> str:
         lines = [
             f"Branch of periodic orbits in {self.parameter}: {len(self)} points, "

@@ -17,6 +17,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._frozen import FrozenResult
 from .._arrays import freeze
 from ..errors import OptionError
 from ..convention import CONVENTION
@@ -35,8 +36,8 @@ CURVE_POINT_KINDS = {
 }
 
 
-@dataclass(frozen=True)
-class CurvePoint:
+@dataclass(repr=False, frozen=True)
+class CurvePoint(FrozenResult):
     """A located codimension-two (or end) point of a curve.
 
     Attributes
@@ -101,8 +102,8 @@ def _jsonable(v):
     return v if isinstance(v, (str, type(None))) else str(v)
 
 
-@dataclass(frozen=True)
-class Curve:
+@dataclass(repr=False, frozen=True)
+class Curve(FrozenResult):
     """A curve of codimension-one points in the plane of two parameters.
 
     Attributes

@@ -40,6 +40,7 @@ import numpy as np
 import scipy.linalg as sl
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ..errors import ControlDesignError, IllConditionedWarning, ModelError, UncontrollableError
 
 __all__ = [
@@ -72,8 +73,8 @@ def _fmt_matrix(M: np.ndarray, digits: int = 6) -> str:
     return "\n".join(rows)
 
 
-@dataclass(frozen=True)
-class JordanBlock:
+@dataclass(repr=False, frozen=True)
+class JordanBlock(FrozenResult):
     """One Jordan block of J (9): eigenvalue, size and the columns of U it occupies.
 
     Attributes
@@ -98,8 +99,8 @@ class JordanBlock:
         return self.columns[-1]
 
 
-@dataclass(frozen=True)
-class ModalBasis:
+@dataclass(repr=False, frozen=True)
+class ModalBasis(FrozenResult):
     """Right and left generalised modal matrices of A, (7), (19)-(23).
 
     Attributes
@@ -208,8 +209,8 @@ class ModalBasis:
         return "\n".join(lines)
 
 
-@dataclass(frozen=True)
-class ModalControllability:
+@dataclass(repr=False, frozen=True)
+class ModalControllability(FrozenResult):
     """Controllability of each Jordan block by the input, Section 3.2.
 
     A Jordan block is controllable iff the entry of b1 = V^H b at its *last* chain vector is non-zero
@@ -680,8 +681,8 @@ def puiseux_coefficient(basis: ModalBasis, dA: Any, block: int = 0) -> complex:
 
 
 # ----------------------------------------------------------------------------- exact chains
-@dataclass(frozen=True)
-class ExactModalBasis:
+@dataclass(repr=False, frozen=True)
+class ExactModalBasis(FrozenResult):
     """Exact (SymPy) Jordan chains: A U = U J and V = U^{-H}, verified symbolically.
 
     Attributes

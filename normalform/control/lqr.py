@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sl
 
+from .._frozen import FrozenResult
 from ..errors import ControlDesignError, IllConditionedWarning, UncontrollableError
 from .jordan import ExactModalBasis, ModalBasis, ModalControllability, _fmt, _fmt_matrix, jordan_chains, modal_controllability
 from .jordan import _order_clusters
@@ -88,8 +89,8 @@ def riccati_residual(A: np.ndarray, b: np.ndarray, Q: np.ndarray, R: np.ndarray,
     return float(np.linalg.norm(res) / sum(np.linalg.norm(t) for t in terms))
 
 
-@dataclass(frozen=True)
-class ModalLQR:
+@dataclass(repr=False, frozen=True)
+class ModalLQR(FrozenResult):
     """Result of :func:`modal_lqr`: the zero-order optimal gain, (27)-(55).
 
     Attributes

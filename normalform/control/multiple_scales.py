@@ -29,6 +29,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._frozen import FrozenResult
 from ..errors import ControlDesignError, IllConditionedWarning, UncontrollableError
 from .jordan import ModalBasis, _fmt, _fmt_matrix, jordan_chains
 from .lqr import ModalLQR
@@ -36,8 +37,8 @@ from .lqr import ModalLQR
 __all__ = ["FirstOrderCorrection", "MultipleScalesSolution", "first_order_correction", "multiple_scales_solution"]
 
 
-@dataclass(frozen=True)
-class FirstOrderCorrection:
+@dataclass(repr=False, frozen=True)
+class FirstOrderCorrection(FrozenResult):
     """Result of :func:`first_order_correction`, (58)-(84).
 
     Attributes
@@ -255,8 +256,8 @@ def first_order_correction(
     )
 
 
-@dataclass(frozen=True)
-class MultipleScalesSolution:
+@dataclass(repr=False, frozen=True)
+class MultipleScalesSolution(FrozenResult):
     """Zero-order multiple-scales solution x0(t) = U U1 zeta0(t), (72)-(73), (109)-(113).
 
     Attributes

@@ -24,6 +24,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .._frozen import FrozenResult
 from ..errors import ControlDesignError, ModelError
 from .multiple_scales import FirstOrderCorrection, MultipleScalesSolution
 from ..model._kernels import system_kernels
@@ -68,8 +69,8 @@ def paper_feedforward_law(correction: FirstOrderCorrection, solution: MultipleSc
     return FeedbackLaw(z, "paper (82)-(83): z = G0^T x + eps G1^T x0(t) (feed-forward of the predicted x0)")
 
 
-@dataclass(frozen=True)
-class ClosedLoopSimulation:
+@dataclass(repr=False, frozen=True)
+class ClosedLoopSimulation(FrozenResult):
     """A simulated closed-loop trajectory.
 
     Attributes
@@ -163,8 +164,8 @@ def simulate_closed_loop(
                                 message=str(sol.message))
 
 
-@dataclass(frozen=True)
-class Comparison:
+@dataclass(repr=False, frozen=True)
+class Comparison(FrozenResult):
     """Difference between a simulation and the multiple-scales prediction x0(t).
 
     Attributes

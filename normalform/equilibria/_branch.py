@@ -76,6 +76,7 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from .._frozen import FrozenResult
 from .._arrays import freeze as _freeze
 from ..errors import ConvergenceError, EquilibriumWarning, ModelError, NotAHopfPointError, OptionError, ParameterError
 from ..model._kernels import system_kernels
@@ -665,8 +666,8 @@ class _Runner:
 
 
 # ====================================================================== results
-@dataclass(frozen=True)
-class SpecialEquilibrium:
+@dataclass(repr=False, frozen=True)
+class SpecialEquilibrium(FrozenResult):
     """A special point of an equilibrium branch (see :data:`SPECIAL_TYPES`).
 
     Attributes
@@ -744,7 +745,7 @@ def _num(v):
 
 
 @dataclass(frozen=True)
-class EquilibriumBranch:
+class EquilibriumBranch(FrozenResult):
     """A branch of equilibria ``f(x, p) = 0`` followed by pseudo-arclength continuation.
 
     Attributes

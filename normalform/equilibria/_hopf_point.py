@@ -32,6 +32,7 @@ import numpy as np
 import scipy.optimize as sopt
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ..errors import ConvergenceError, ModelError, NotAHopfPointError
 from ..model._kernels import system_kernels
 from ..model._system import System
@@ -185,8 +186,8 @@ def _pairs(z) -> list:
     return [[float(v.real), float(v.imag)] for v in z]
 
 
-@dataclass(frozen=True)
-class ImaginaryPair:
+@dataclass(repr=False, frozen=True)
+class ImaginaryPair(FrozenResult):
     """What every critical point with eigenvalues ``+-i omega`` carries (base of the two kinds).
 
     Attributes
@@ -237,8 +238,13 @@ class ImaginaryPair:
     def _repr_markdown_(self) -> str:
         return render_markdown_hopf(self.to_dict(), self.system.state_names)
 
+    def _summary(self) -> dict:
+        d = self.to_dict()
+        return {d["parameter"]: d["value"], "omega": d["omega"], f"dRe(lambda)/d{d['parameter']}": d["transversality"],
+                "n": len(self.equilibrium), "kind": d["kind"]}
 
-@dataclass(frozen=True)
+
+@dataclass(repr=False, frozen=True)
 class HopfPoint(ImaginaryPair):
     """A simple Hopf point: one simple pair ``+-i omega`` on the imaginary axis.
 
@@ -281,7 +287,7 @@ class HopfPoint(ImaginaryPair):
         )
 
 
-@dataclass(frozen=True)
+@dataclass(repr=False, frozen=True)
 class DefectiveHopfPoint(ImaginaryPair):
     """A non-semi-simple imaginary pair: ``+-i omega`` is a double eigenvalue with one Jordan block.
 

@@ -12,6 +12,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._frozen import FrozenResult
 from ..errors import HopfNotFoundError, ModelError
 from ..model._kernels import system_kernels
 from ..model._system import System
@@ -23,7 +24,7 @@ __all__ = ["EigenvalueLoci", "eigenvalue_loci", "hopf_points", "hopf_point"]
 
 
 @dataclass(frozen=True)
-class EigenvalueLoci:
+class EigenvalueLoci(FrozenResult):
     """Eigenvalues of the Jacobian along a parameter sweep (following the equilibrium).
 
     Attributes

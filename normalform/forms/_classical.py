@@ -30,6 +30,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ._criticality import DEFAULT_RTOL, Coefficient, Criticality, classify
 from ..manifold._center_manifold import CenterManifold, center_manifold
 from ..errors import CrossCheckWarning, DegenerateError, NormalFormError, OptionError, ParameterError, ValidityWarning
@@ -59,8 +60,8 @@ def _imag_part(e: sp.Expr) -> sp.Expr:
     return _real_part(-sp.I * sp.sympify(e))
 
 
-@dataclass(frozen=True)
-class NormalForm:
+@dataclass(repr=False, frozen=True)
+class NormalForm(FrozenResult):
     """The classical Hopf normal form ``w' = lambda(mu) w + sum_j c_j(mu) w|w|^{2j}``.
 
     Attributes
@@ -260,6 +261,13 @@ class NormalForm:
     def _repr_markdown_(self) -> str:
         return "\n".join(render_normal_form_markdown(_report_entries(self)))
 
+    def _summary(self) -> dict:
+        out = {"_order": f"order {self.order}", self.parameter: self.value, "omega": self.omega}
+        for j in range(1, self.max_j + 1):
+            out[f"l{j}"] = self.lyapunov_entry(j).value
+        out["_criticality"] = self.criticality
+        return out
+
 
 def normal_form(
     system: System,
@@ -409,8 +417,8 @@ def lyapunov_coefficients(system: System, order: int = 3, **kwargs) -> dict:
 
 
 # ---------------------------------------------------------------------- LCO predictor
-@dataclass(frozen=True)
-class LCOPrediction:
+@dataclass(repr=False, frozen=True)
+class LCOPrediction(FrozenResult):
     """Limit cycles born at the Hopf point, as series in ``mu = parameter - p_c``.
 
     Attributes

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Sequence
+from .._frozen import FrozenResult
 
 __all__ = ["Coefficient", "Criticality", "classify", "DEFAULT_RTOL"]
 
@@ -40,8 +41,8 @@ __all__ = ["Coefficient", "Criticality", "classify", "DEFAULT_RTOL"]
 DEFAULT_RTOL = 1e-9
 
 
-@dataclass(frozen=True)
-class Coefficient:
+@dataclass(repr=False, frozen=True)
+class Coefficient(FrozenResult):
     """One Lyapunov coefficient as the rule sees it.
 
     Attributes
@@ -88,8 +89,8 @@ def _point_name(nvanish: int) -> str | None:
     return f"degenerate Hopf of codimension {nvanish + 1}"
 
 
-@dataclass(frozen=True)
-class Criticality:
+@dataclass(repr=False, frozen=True)
+class Criticality(FrozenResult):
     """The verdict of :func:`classify`.
 
     Attributes

@@ -63,6 +63,7 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from .._frozen import FrozenResult, short_repr
 from ..errors import (
     DefectivePairError,
     IllConditionedWarning,
@@ -96,7 +97,7 @@ _COND_FAIL = 1e13  # ResonanceError above this (the solve has lost almost all di
 
 
 @dataclass(frozen=True, repr=False)
-class InvariantCoefficients:
+class InvariantCoefficients(FrozenResult):
     """Hopf normal-form coefficients from Kuznetsov's invariant formulas.
 
     Attributes
@@ -159,7 +160,18 @@ class InvariantCoefficients:
         norm = "<q,q> = 1" if abs(qq - 1.0) <= 1e-12 else f"<q,q> = {qq:.12g} (caller's q, not renormalised)"
         return f"{CONVENTION.rstrip('.')}; formulas: {FORMULA_NOTE}; {norm}"
 
+    def _summary(self) -> dict:
+        out = {"c1": self.c1, "l1": self.l1, "c2": self.c2, "l2": self.l2, "omega": self.omega, "n": self.q.size,
+               "order": self.order}
+        qq = float(np.vdot(self.q, self.q).real)
+        if abs(qq - 1.0) > 1e-12:
+            out["_norm"] = f"<q,q> = {qq:.12g}"
+        return out
+
     def __repr__(self) -> str:
+        return short_repr("InvariantCoefficients", self._summary())
+
+    def __str__(self) -> str:
         def c(z):
             return "None" if z is None else f"{z.real:.15g}{z.imag:+.15g}j"
 

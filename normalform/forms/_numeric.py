@@ -18,6 +18,7 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from .._frozen import FrozenResult, short_repr
 from .._arrays import freeze as _freeze
 from ..convention import CONVENTION  # the one pinned convention text
 from ..errors import (
@@ -115,7 +116,7 @@ def _bordered_vectors(A, omega: float, seed: int = 20240531):
 
 # ====================================================================== result
 @dataclass(frozen=True, repr=False)
-class NumericLyapunov:
+class NumericLyapunov(FrozenResult):
     """First Lyapunov coefficient of a numeric model (Kuznetsov (3.20), forms from circles).
 
     Attributes
@@ -195,7 +196,15 @@ class NumericLyapunov:
     def degeneracy(self) -> dict | None:
         return self.criticality_info.degeneracy
 
+    def _summary(self) -> dict:
+        d = self.diagnostics
+        return {"c1": self.c1, "l1": self.l1, "omega": self.omega, "n": self.q.size, "_criticality": self.criticality,
+                "c1_radius_error": d.get("c1_radius_error"), "re_lambda": d.get("re_lambda")}
+
     def __repr__(self) -> str:
+        return short_repr("NumericLyapunov", self._summary())
+
+    def __str__(self) -> str:
         d = self.diagnostics
         return (f"NumericLyapunov(c1={self.c1.real:.15g}{self.c1.imag:+.15g}j, l1={self.l1:.15g}, "
                 f"omega={self.omega:.15g}, n={self.q.size}, {self.criticality}; "

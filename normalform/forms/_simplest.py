@@ -57,6 +57,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ._criticality import Coefficient, Criticality, classify
 from ..manifold._center_manifold import CenterManifold, center_manifold
 from ..errors import CrossCheckWarning, DegenerateError, InternalError, OptionError, ParameterError, ValidityWarning
@@ -223,8 +224,8 @@ def _solve_dense(M: list, rhs: list, ring: SeriesRing) -> list:
 
 
 # ---------------------------------------------------------------------- core recursion
-@dataclass(frozen=True)
-class SNFCore:
+@dataclass(repr=False, frozen=True)
+class SNFCore(FrozenResult):
     """The SNF of a scalar complex vector field ``z' = F(z, zbar, mu)`` (``F = i z + ...``).
 
     All series are in the input coordinates (time already divided by omega).
@@ -541,8 +542,8 @@ def _truncate_mu(e: sp.Expr, n: int) -> sp.Expr:
     return sp.Add(*[e.coeff(MU, m) * MU**m for m in range(n + 1)])
 
 
-@dataclass(frozen=True)
-class SimplestNormalForm:
+@dataclass(repr=False, frozen=True)
+class SimplestNormalForm(FrozenResult):
     """Simplest normal form of a model at a Hopf point, paper 001 (3.5)-(3.10).
 
     ``u' = (i + sigma v) u + a u^2 ubar + i b(v) u^2 ubar`` in ``tau`` (``omega dt = (1 + T) dtau``),

@@ -56,6 +56,7 @@ import numpy as np
 import scipy.optimize as sopt
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ..errors import (ConvergenceError, DataError, FlutterSpeedMismatchError, InfeasibleStartError, ModelError,
                       NormalFormError, ParameterError)
 from ..convention import CONVENTION
@@ -86,8 +87,8 @@ def _reporter(progress):
 
 
 # ---------------------------------------------------------------------- evaluations
-@dataclass(frozen=True)
-class LCOEvaluation:
+@dataclass(repr=False, frozen=True)
+class LCOEvaluation(FrozenResult):
     """One forward evaluation at the measured speeds.
 
     Attributes
@@ -454,7 +455,7 @@ def order3_band(model, hopf, meas: LCOMeasurements, names: Sequence[str], *, sca
 
 # ---------------------------------------------------------------------- results
 @dataclass(frozen=True)
-class BranchFit:
+class BranchFit(FrozenResult):
     """Result of :func:`fit_lco_branch`.
 
     Attributes
@@ -1132,7 +1133,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
 
 # ---------------------------------------------------------------------- prediction with bands
 @dataclass(frozen=True)
-class LCOPrediction:
+class LCOPrediction(FrozenResult):
     """The identified model's LCO branch at given (measured) speeds, with 2-sigma delta-method bands.
 
     Attributes

@@ -50,6 +50,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._frozen import FrozenResult
 from ..errors import ConvergenceError, FlutterSpeedMismatchError, NormalFormError, ParameterError
 from ..equilibria._hopf_point import refine_hopf
 from .flutter import find_hopf
@@ -61,7 +62,7 @@ CALIBRATIONS = ("aero-factor", "wind-speed", "none")  # and "auto", which picks 
 
 
 @dataclass(frozen=True)
-class Calibration:
+class Calibration(FrozenResult):
     """A flutter-speed calibration (module docstring).
 
     Attributes

@@ -13,6 +13,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .._frozen import FrozenResult
 from ..errors import ConvergenceError, NormalFormError
 from .branchfit import fit_lco_branch
 from .structure import DEFAULT_STRUCTURES
@@ -21,7 +22,7 @@ __all__ = ["StructureComparison", "compare_structures"]
 
 
 @dataclass(frozen=True)
-class StructureComparison:
+class StructureComparison(FrozenResult):
     """Structures ranked on the LCO data (:func:`compare_structures`).
 
     Attributes

@@ -17,6 +17,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._frozen import FrozenResult
 from ..errors import DataError, OptionError
 
 __all__ = [
@@ -77,7 +78,7 @@ def _float_column(header, rows, name, where) -> np.ndarray:
 
 # ---------------------------------------------------------------------- free decay
 @dataclass(frozen=True)
-class FreeDecayRecord:
+class FreeDecayRecord(FrozenResult):
     """A zero-wind free-decay record, validated.
 
     Attributes
@@ -354,7 +355,7 @@ def load_free_decay(path: str | Path, records: str | Path | None = None, *, segm
 
 # ---------------------------------------------------------------------- LCO measurements
 @dataclass(frozen=True)
-class LCOMeasurements:
+class LCOMeasurements(FrozenResult):
     """Measured (unstable) LCOs: one row per CBC record.
 
     Attributes

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import scipy.stats as sst
 
+from .._frozen import FrozenResult
 from ..errors import DataError, HopfNotFoundError, ModelError
 from .data import LCOMeasurements
 from ..equilibria._search import hopf_point
@@ -78,7 +79,7 @@ def _ols(x, y):
 
 
 @dataclass(frozen=True)
-class FlutterEstimate:
+class FlutterEstimate(FrozenResult):
     """Flutter speed/frequency from LCO measurements.
 
     Attributes

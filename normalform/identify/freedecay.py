@@ -40,6 +40,7 @@ import scipy.optimize as sopt
 import scipy.stats as sst
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ..errors import ConvergenceError, DataError, DegenerateError, ModelError, OptionError, ParameterError
 from ..model._kernels import compile_expressions, system_kernels
 from ..convention import CONVENTION
@@ -412,8 +413,8 @@ class LinearGreyBox:
 
 
 # ---------------------------------------------------------------------- whiteness
-@dataclass(frozen=True)
-class Whiteness:
+@dataclass(repr=False, frozen=True)
+class Whiteness(FrozenResult):
     """Whiteness of a residual channel: autocorrelation and Ljung-Box test.
 
     Attributes
@@ -459,7 +460,7 @@ def whiteness_test(e, max_lag: int = 50) -> Whiteness:
 
 # ---------------------------------------------------------------------- results
 @dataclass(frozen=True)
-class LinearHopfEstimate:
+class LinearHopfEstimate(FrozenResult):
     """Hopf (flutter) point of an identified linear model, with delta-method uncertainty.
 
     ``gradient`` holds ``dU_f/dtheta`` and ``domega/dtheta`` from the eigenvalue sensitivity
@@ -492,7 +493,7 @@ class LinearHopfEstimate:
 
 
 @dataclass(frozen=True)
-class FreeDecayFit:
+class FreeDecayFit(FrozenResult):
     """Result of :func:`fit_free_decay`.
 
     Attributes

@@ -30,6 +30,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ..errors import ModelFileError
 from ..model._system import load_model
 
@@ -189,8 +190,8 @@ def write_identified_model(path: str | Path, system, *, parameters: Sequence[str
     return path
 
 
-@dataclass(frozen=True)
-class Identification:
+@dataclass(repr=False, frozen=True)
+class Identification(FrozenResult):
     """The ``[identification]`` table of an identified model file (:func:`read_identification`).
 
     Attributes

@@ -38,6 +38,7 @@ import scipy.optimize as sopt
 import scipy.stats as sst
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ..errors import (ConvergenceError, DataError, DegenerateError, IdentificationError, ModelError, OptionError,
                       ParameterError)
 from ..model._kernels import compile_expressions
@@ -229,7 +230,7 @@ class ContinuationForward:
 
 # ---------------------------------------------------------------------- results
 @dataclass(frozen=True)
-class NonlinearFit:
+class NonlinearFit(FrozenResult):
     """Result of :func:`fit_lco_amplitudes`.
 
     Attributes
@@ -503,7 +504,7 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
 
 # ---------------------------------------------------------------------- branch prediction
 @dataclass(frozen=True)
-class BranchPrediction:
+class BranchPrediction(FrozenResult):
     """The full LCO branch of the identified model, with a delta-method confidence band.
 
     Attributes

@@ -34,6 +34,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from .._frozen import FrozenResult
 from ..errors import DataError, ParameterError
 from ..convention import CONVENTION
 from .modelfile import write_identified_model
@@ -61,7 +62,7 @@ def _f(x):
 
 
 @dataclass(frozen=True)
-class IdentificationRun:
+class IdentificationRun(FrozenResult):
     """Result of :func:`identify_run` (module docstring); every stage's result is kept.
 
     Attributes

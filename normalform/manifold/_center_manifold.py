@@ -43,6 +43,7 @@ import scipy.linalg as sla
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
+from .._frozen import FrozenResult, freeze, jsonable
 from ..errors import (
     DefectivePairError,
     ModelError,
@@ -66,8 +67,8 @@ __all__ = ["CenterManifold", "center_manifold", "CERTIFICATE_ORDER_TOL"]
 CERTIFICATE_ORDER_TOL = 0.25
 
 
-@dataclass(frozen=True)
-class CenterManifold:
+@dataclass(repr=False, frozen=True)
+class CenterManifold(FrozenResult):
     """Center manifold and reduced dynamics at a Hopf point (see the module docstring).
 
     The series are stored in the internal parametrisation ``y = q0 z + ...`` with the
@@ -200,7 +201,7 @@ class CenterManifold:
         for key, v in total.items():
             j, k, l = fring.jkl(key)
             out[(j, k, l)] = float(v) * qn2 ** ((1 - j - k) / 2)
-        self.__dict__["_scales"] = out  # a cache on the frozen result
+        out = self.__dict__["_scales"] = freeze(out)  # a cache on the frozen result (read-only too)
         return out
 
     def certificate(self, eps_max: float = 0.5, n_eps: int = 30, n_theta: int = 7,
@@ -362,6 +363,27 @@ class CenterManifold:
             f"{'exact' if self.exact else 'floating'}, symbolic {[s.name for s in self.symbolic]}, "
             f"invariance residual {self.residual:.3g})\nConvention: {CONVENTION}"
         )
+
+    def to_dict(self) -> dict:
+        """The manifold's key data and diagnostics as JSON data.
+
+        Returns
+        -------
+        dict
+            ``order``, ``style``, ``exact``, ``residual`` (the invariance residual), the Hopf
+            point (``HopfPoint.to_dict()``), the number of terms of ``H`` and ``R``, the
+            expansion point and parameter values, and the diagnostics.
+        """
+        return {"model": self.system.name, "order": int(self.order), "mu_weight": int(self.mu_weight),
+                "style": self.style, "exact": bool(self.exact), "symbolic": [str(s) for s in self.symbolic],
+                "residual": jsonable(self.residual), "hopf": self.hopf.to_dict(),
+                "terms": {"H": [len(h) for h in self.H], "R": len(self.R)},
+                "point": jsonable(self.point), "parameter_values": jsonable(self.parameter_values),
+                "diagnostics": jsonable(self.diagnostics)}
+
+    def _summary(self) -> dict:
+        return {"_order": f"order {self.order}", self.hopf.parameter: self.hopf.value, "omega": self.hopf.omega,
+                "n": len(self.H), "style": self.style, "exact": bool(self.exact), "residual": self.residual}
 
 
 # ---------------------------------------------------------------------- set-up

@@ -20,6 +20,7 @@ edges (:meth:`Series.to_expr`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any, Sequence
 
 import sympy as sp
@@ -207,6 +208,18 @@ class Series:
     # arithmetic -------------------------------------------------------------------
     def copy(self) -> "Series":
         return Series(self.ring, dict(self.terms))
+
+    def __freeze__(self) -> "Series":
+        """A read-only copy, for series kept in frozen results (``copy()`` gives a writeable one).
+
+        Returns
+        -------
+        Series
+            The same terms, held in a ``MappingProxyType``.
+        """
+        if isinstance(self.terms, MappingProxyType):
+            return self
+        return Series(self.ring, MappingProxyType(dict(self.terms)))
 
     def __add__(self, other: "Series") -> "Series":
         out = dict(self.terms)

@@ -59,6 +59,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import scipy.sparse as sps
 
+from .._frozen import FrozenResult
 from .._arrays import freeze as _freeze
 from ..errors import ModelError, OptionError, ParameterError
 from ._kernels import system_kernels
@@ -223,7 +224,7 @@ class NumericModel:
 
 # ====================================================================== multilinear forms
 @dataclass(frozen=True, repr=False)
-class FormEvaluation:
+class FormEvaluation(FrozenResult):
     """A multilinear form ``D^k f(x0)(v1, ..., vk)`` computed on circles.
 
     Attributes

@@ -28,6 +28,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._frozen import FrozenResult
 from ..errors import OptionError
 from .spec import Interface
 from ..convention import CONVENTION
@@ -50,8 +51,8 @@ def _normal_ppf(p: float) -> float:
     return float(norm.ppf(p))
 
 
-@dataclass(frozen=True)
-class MarginDistribution:
+@dataclass(repr=False, frozen=True)
+class MarginDistribution(FrozenResult):
     """The flutter margin's distribution: sampled quantiles beside the delta-method band.
 
     Attributes
