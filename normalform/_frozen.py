@@ -12,7 +12,6 @@ notebook displays (rendered by :mod:`normalform.reporting`).
 from __future__ import annotations
 
 import dataclasses
-import math
 import numbers
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -96,8 +95,7 @@ def jsonable(value: Any) -> Any:
 
     Returns
     -------
-    floats, ints, bools, strings and None as they are (non-finite floats as strings, as the
-    report's JSON); complex numbers as ``[re, im]``; arrays as nested lists; mappings as dicts
+    floats, ints, bools, strings and None as they are; complex numbers as ``[re, im]``; arrays as nested lists; mappings as dicts
     with string keys; sequences as lists; SymPy expressions as strings; results through their
     ``to_dict()``; the model a result refers to by its name.
     """
@@ -108,8 +106,7 @@ def jsonable(value: Any) -> Any:
     if isinstance(value, numbers.Integral):
         return int(value)
     if isinstance(value, numbers.Real) and not hasattr(value, "free_symbols"):
-        x = float(value)
-        return x if math.isfinite(x) else str(x)
+        return float(value)  # non-finite ones stay floats (NaN, Infinity), as the report's JSON writes them
     if isinstance(value, complex):
         return [jsonable(value.real), jsonable(value.imag)]
     if isinstance(value, np.ndarray):
@@ -197,6 +194,14 @@ class FrozenResult:
             __post_init__._freezes = True
             __post_init__.__doc__ = own.__doc__
             cls.__post_init__ = __post_init__
+        own_dict = cls.__dict__.get("to_dict")
+        if own_dict is not None and not getattr(own_dict, "_jsonable", False):
+            def to_dict(self, *args, _own=own_dict, **kwargs):
+                return jsonable(_own(self, *args, **kwargs))  # read-only containers inside become plain JSON
+            to_dict._jsonable = True
+            to_dict.__doc__ = own_dict.__doc__
+            to_dict.__name__ = "to_dict"
+            cls.to_dict = to_dict
 
     def __post_init__(self):
         freeze_fields(self)

@@ -974,6 +974,13 @@ class EquilibriumBranch(FrozenResult):
         return (f"EquilibriumBranch({self.model}, {self.parameter} in [{self.interval[0]:.6g}, {self.interval[1]:.6g}], "
                 f"{len(self)} points; {kinds or 'no special points'})")
 
+    def _summary(self) -> dict:
+        out = {"model": str(self.model), "parameter": self.parameter, f"{self.parameter} from": self.interval[0],
+               f"{self.parameter} to": self.interval[1], "points": len(self), "status": getattr(self, "status", None)}
+        for i, s in enumerate([s for s in self.special_points if s.type != "EP"][:8]):
+            out[f"{s.type} {i + 1}"] = float(s.value)
+        return out
+
 
 # ====================================================================== locators
 def _null_vectors(be, A, rng):
