@@ -78,7 +78,7 @@ def check_shows(result, *numbers, digits=6):
     """to_dict goes through JSON; repr is short; repr and the displays show ``numbers``."""
     doc = json.loads(json.dumps(result.to_dict()))
     text = repr(result)
-    assert len(text) < 600 and "\n" not in text.strip() or len(text.splitlines()) <= 8, text
+    assert len(text) < 600 and len(text.splitlines()) <= 8, text
     assert "array(" not in text, text
     md, tex = result._repr_markdown_(), result._repr_latex_()
     for x in numbers:
@@ -295,3 +295,30 @@ def test_pickling_keeps_results_frozen(sl_nf):
     crit = sl_nf.criticality_info
     again = pickle.loads(pickle.dumps(crit))
     assert again == crit and offences(again) == []
+
+
+def test_forced_hopf_results():
+    from normalform.cbc import ForcedHopf
+    fh = ForcedHopf(a1=-0.1, b1=1.0, a2=-1.0, b2=0.0)
+    check_frozen(fh)
+    sols = fh.phase_locked(w=0.5, eps=0.05)
+    fam = fh.family(0.05, np.linspace(0.0, 2.0, 41))
+    for result in (*sols, fam):
+        check_frozen(result)
+        json.dumps(result.to_dict())
+        assert len(repr(result)) < 600 and "array(" not in repr(result)
+    for p in sols:  # the amplitude solves the locking condition P(R, w, eps) = 0 (checked against P itself)
+        assert abs(fh.P(json.loads(json.dumps(p.to_dict()))["R"], 0.5, 0.05)) < 1e-10
+
+
+def test_jordan_chain_results():
+    from normalform.control import jordan_chains
+    J = np.array([[0.0, -1, 1, 0], [1, 0, 0, 1], [0, 0, 0, -1], [0, 0, 1, 0]])  # +-i, each a 2x2 Jordan block
+    basis = jordan_chains(J)
+    check_frozen(basis)
+    doc = json.loads(json.dumps(basis.to_dict()))
+    assert doc and len(repr(basis)) < 600
+    lam = [complex(b.eigenvalue) for b in basis.blocks]
+    assert min(abs(z - 1j) for z in lam) < 1e-6
+    for block in basis.blocks:
+        check_frozen(block)
