@@ -207,7 +207,7 @@ def test_hopf_point(hp, tmp_path):
     compile_latex(hp._repr_latex_(), tmp_path)
 
 
-def test_equilibrium_branch_and_its_special_points(bruss):
+def test_equilibrium_branch_and_its_special_points(bruss, tmp_path):
     br = nf.continue_equilibria(bruss, "B", (2.5, 4.0))
     check_frozen(br)
     doc = check_shows(br)
@@ -218,6 +218,7 @@ def test_equilibrium_branch_and_its_special_points(bruss):
     assert abs(sd["value"] - B_C) < 1e-6
     assert f"{B_C:.6g}" in br._repr_markdown_() and f"{B_C:.6g}" in br._repr_latex_()
     assert len(repr(br)) < 600 and json.dumps(doc)
+    compile_latex(br._repr_latex_() + hopfs[0]._repr_latex_(), tmp_path)
 
 
 def test_center_manifold_normal_form_and_lco(sl, sl_nf, tmp_path):
@@ -242,7 +243,7 @@ def test_center_manifold_normal_form_and_lco(sl, sl_nf, tmp_path):
     assert abs(json.loads(json.dumps(sl_nf.lyapunov_entry(1).to_dict()))["value"] - L1) < 1e-12
 
 
-def test_simplest_normal_form(sl):
+def test_simplest_normal_form(sl, tmp_path):
     snf = nf.simplest_normal_form(sl, 3, exact=False)
     check_frozen(snf)
     doc = json.loads(json.dumps(snf.to_dict()))
@@ -250,9 +251,10 @@ def test_simplest_normal_form(sl):
     text = repr(snf)
     assert len(text) < 600 and "array(" not in text
     assert snf._repr_markdown_() and snf._repr_latex_()
+    compile_latex(snf._repr_latex_(), tmp_path)
 
 
-def test_invariant_and_numeric_coefficients(sl):
+def test_invariant_and_numeric_coefficients(sl, tmp_path):
     h = nf.hopf_point(sl)
     inv = nf.invariant_coefficients(sl, h.equilibrium, h.parameter_values, h.omega)
     check_frozen(inv)
@@ -262,9 +264,10 @@ def test_invariant_and_numeric_coefficients(sl):
     check_frozen(num)
     doc = check_shows(num, L1, digits=4)
     assert abs(doc["l1"] - L1) < 1e-6
+    compile_latex(inv._repr_latex_() + num._repr_latex_(), tmp_path)
 
 
-def test_periodic_orbit_branch(sl):
+def test_periodic_orbit_branch(sl, tmp_path):
     br = nf.continue_from_hopf(sl, to=0.2)
     check_frozen(br)
     doc = check_shows(br)
@@ -272,6 +275,7 @@ def test_periodic_orbit_branch(sl):
     r_end = float(br.values.max())
     assert abs(r_end - 0.2) < 1e-6 and f"{r_end:.6g}" in repr(br) and f"{len(br)} points" in repr(br)
     assert doc["parameter"] == "r" and doc["status"] == br.status
+    compile_latex(br._repr_latex_(), tmp_path)
     for obj in (*br.special_points, *[o for o in getattr(br, "orbits", ())][-1:]):
         check_frozen(obj)
         json.dumps(obj.to_dict())
