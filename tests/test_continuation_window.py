@@ -37,7 +37,7 @@ def test_window_to_passes_the_fold_and_stops_at_the_hopf_value(rig):
     # the branch turned at the fold and ended at the other end of the window [14, U_f]
     assert b.values[-1] == pytest.approx(uf, abs=1e-9) and b.amplitudes[-1, 0] > b.folds[0].amplitude["h"]
     assert np.all((b.values >= 14.0) & (b.values <= uf + 1e-9))
-    assert len(b) < 80 and b.diagnostics["window"] == [14.0, pytest.approx(uf)]
+    assert len(b) < 80 and list(b.diagnostics["window"]) == [14.0, pytest.approx(uf)]  # a tuple: results are read-only
 
 
 def test_user_window_follows_the_branch_to_its_end(rig):

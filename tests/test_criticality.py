@@ -122,7 +122,7 @@ def test_simplest_normal_form_refuses_with_the_verdict(case, float_version):
 @pytest.mark.parametrize("case", list(CASES))
 def test_report_verdicts(case):
     build, order, verdict, vanishing, _ = CASES[case]
-    doc = build_report(rotated(build()), order=order).document
+    doc = build_report(rotated(build()), order=order).to_dict()  # plain JSON data (.document is read-only)
     assert doc["criticality"] == verdict
     assert doc["degeneracy"]["vanishing"] == vanishing
     json.dumps(doc)  # the document stays JSON
