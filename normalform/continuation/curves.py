@@ -17,6 +17,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .._frozen import FrozenResult
 from .._arrays import freeze
 from ..forms._criticality import classify_values
 from ..errors import OptionError
@@ -36,8 +37,8 @@ CURVE_POINT_KINDS = {
 }
 
 
-@dataclass(frozen=True)
-class CurvePoint:
+@dataclass(repr=False, frozen=True)
+class CurvePoint(FrozenResult):
     """A located codimension-two (or end) point of a curve.
 
     Attributes
@@ -128,8 +129,8 @@ def _jsonable(v):
     return v if isinstance(v, (str, type(None))) else str(v)
 
 
-@dataclass(frozen=True)
-class Curve:
+@dataclass(repr=False, frozen=True)
+class Curve(FrozenResult):
     """A curve of codimension-one points in the plane of two parameters.
 
     Attributes

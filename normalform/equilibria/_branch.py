@@ -76,6 +76,7 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from .._frozen import FrozenResult
 from .._arrays import freeze as _freeze
 from ..errors import ConvergenceError, EquilibriumWarning, ModelError, NotAHopfPointError, OptionError, ParameterError
 from ..model._kernels import system_kernels
@@ -676,8 +677,8 @@ class _Runner:
 
 
 # ====================================================================== results
-@dataclass(frozen=True)
-class SpecialEquilibrium:
+@dataclass(repr=False, frozen=True)
+class SpecialEquilibrium(FrozenResult):
     """A special point of an equilibrium branch (see :data:`SPECIAL_TYPES`).
 
     Attributes
@@ -791,7 +792,7 @@ def _num(v):
 
 
 @dataclass(frozen=True)
-class EquilibriumBranch:
+class EquilibriumBranch(FrozenResult):
     """A branch of equilibria ``f(x, p) = 0`` followed by pseudo-arclength continuation.
 
     Attributes
@@ -1127,6 +1128,13 @@ class EquilibriumBranch:
         kinds = ", ".join(f"{s.type} {s.value:.6g}" for s in self.special_points if s.type != "EP")
         return (f"EquilibriumBranch({self.model}, {self.parameter} in [{self.interval[0]:.6g}, {self.interval[1]:.6g}], "
                 f"{len(self)} points; {kinds or 'no special points'})")
+
+    def _summary(self) -> dict:
+        out = {"model": str(self.model), "parameter": self.parameter, f"{self.parameter} from": self.interval[0],
+               f"{self.parameter} to": self.interval[1], "points": len(self), "status": getattr(self, "status", None)}
+        for i, s in enumerate([s for s in self.special_points if s.type != "EP"][:8]):
+            out[f"{s.type} {i + 1}"] = float(s.value)
+        return out
 
 
 # ====================================================================== locators

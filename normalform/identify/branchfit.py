@@ -56,6 +56,7 @@ import numpy as np
 import scipy.optimize as sopt
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ..errors import (ConvergenceError, DataError, FlutterSpeedMismatchError, InfeasibleStartError, ModelError,
                       NormalFormError, ParameterError)
 from ..convention import CONVENTION
@@ -86,8 +87,8 @@ def _reporter(progress):
 
 
 # ---------------------------------------------------------------------- evaluations
-@dataclass(frozen=True)
-class LCOEvaluation:
+@dataclass(repr=False, frozen=True)
+class LCOEvaluation(FrozenResult):
     """One forward evaluation of the fit (5.13) of paper 001 at the measured speeds.
 
     Parameters
@@ -730,7 +731,7 @@ def order3_band(model, hopf, meas: LCOMeasurements, names: Sequence[str], *, sca
 
 # ---------------------------------------------------------------------- results
 @dataclass(frozen=True)
-class BranchFit:
+class BranchFit(FrozenResult):
     """Result of :func:`fit_lco_branch`: the estimate of (5.13) of paper 001 with its uncertainty.
 
     Parameters
@@ -1668,7 +1669,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
 
 # ---------------------------------------------------------------------- prediction with bands
 @dataclass(frozen=True)
-class LCOPrediction:
+class LCOPrediction(FrozenResult):
     """The identified model's LCO branch at given (measured) speeds, with 2-sigma delta-method bands.
 
     Built by :func:`predict_lco_branch`.

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import scipy.stats as sst
 
+from .._frozen import FrozenResult
 from ..errors import DataError, HopfNotFoundError, ModelError
 from .data import LCOMeasurements
 from ..equilibria._search import hopf_point
@@ -113,7 +114,7 @@ def _ols(x, y):
 
 
 @dataclass(frozen=True)
-class FlutterEstimate:
+class FlutterEstimate(FrozenResult):
     """Flutter speed and frequency from LCO measurements (paper 001, Fig. 8).
 
     Near the Hopf point ``A^2 = a + b U`` (truncation at third order, Assumption 3.1 of paper

@@ -38,6 +38,7 @@ import scipy.optimize as sopt
 import scipy.stats as sst
 import sympy as sp
 
+from .._frozen import FrozenResult
 from ..errors import (ConvergenceError, DataError, DegenerateError, IdentificationError, ModelError, OptionError,
                       ParameterError)
 from ..model._kernels import compile_expressions
@@ -363,7 +364,7 @@ class ContinuationForward:
 
 # ---------------------------------------------------------------------- results
 @dataclass(frozen=True)
-class NonlinearFit:
+class NonlinearFit(FrozenResult):
     """Result of :func:`fit_lco_amplitudes`: the estimate of (5.14) of paper 001.
 
     Parameters
@@ -828,7 +829,7 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
 
 # ---------------------------------------------------------------------- branch prediction
 @dataclass(frozen=True)
-class BranchPrediction:
+class BranchPrediction(FrozenResult):
     """The full LCO branch of the identified model, with a delta-method confidence band.
 
     Built by :func:`predict_branch` from a :class:`NonlinearFit`.
