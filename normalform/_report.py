@@ -163,7 +163,7 @@ def build_report(
     ...     ["x", "y"], ["mu*x - y + x*y**2", "x + mu*y + y**3"], {"mu": 0},
     ...     name="planar", hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
     >>> report = nf.build_report(planar)
-    >>> doc = report.document
+    >>> doc = report.to_dict()  # plain dicts (report.document is read-only)
     >>> round(doc["hopf"]["value"], 9) + 0.0, round(doc["hopf"]["omega"], 9), doc["lyapunov"]["l1"]
     (0.0, 1.0, {'expr': '1', 'value': 1.0})
     """
