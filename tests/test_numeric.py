@@ -97,7 +97,7 @@ def test_from_system_matches_sympy_paths(make):
     for mine, theirs in ((res.h20, inv.h20), (res.h11, inv.h11)):
         assert np.max(np.abs(mine - theirs)) <= RTOL * size2
     assert res.diagnostics["c1_radius_error"] < 1e-11
-    assert "<q,q> = 1" in res.convention and "A^T p = -i omega p" in repr(res)
+    assert "<q,q> = 1" in res.convention and "A^T p = -i omega p" in str(res)  # the long text; repr is short
 
 
 def test_flutter_rig_reference_value():
