@@ -27,7 +27,8 @@ from normalform.continuation import (
 )
 from normalform.errors import ConvergenceError, NotAHopfPointError
 from normalform.model import system_kernels
-from normalform.equilibria import hopf_point, hopf_points, parameter_vector
+from normalform.equilibria import hopf_point, hopf_points
+from normalform.equilibria._hopf_point import parameter_vector
 from reference import FLUTTER_RIG as RIG
 
 MODELS = Path(__file__).resolve().parent.parent / "models"

@@ -17,7 +17,7 @@ import normalform as nf
 from normalform.continuation import continue_from_hopf, continue_from_period_doubling
 from normalform.errors import OptionError
 from normalform.model import system_kernels
-from normalform.equilibria import parameter_vector
+from normalform.equilibria._hopf_point import parameter_vector
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 

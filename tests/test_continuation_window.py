@@ -110,7 +110,7 @@ def test_condensed_solve_matches_a_dense_solve():
     from normalform.continuation.collocation import Collocation
     from normalform.continuation.condensation import CondensedLU
     from normalform.model import system_kernels
-    from normalform.equilibria import parameter_vector
+    from normalform.equilibria._hopf_point import parameter_vector
 
     s = nf.load_model(MODELS / "flutter_rig.py")
     rng = np.random.default_rng(3)

@@ -34,7 +34,8 @@ import normalform.model._expressions as expressions
 from normalform import load_model
 from normalform.cli import main
 from normalform.errors import ModelError, ModelFileError, UnknownNameError, UnknownSymbolError
-from normalform.model import CONSTANTS, FUNCTIONS, parse_expression, parse_number
+from normalform.model import CONSTANTS, FUNCTIONS, parse_expression
+from normalform.model._expressions import parse_number
 from normalform.model._expressions import MAX_CHOICES, MAX_DEPTH, MAX_EXPONENT
 from normalform.model._system import _to_expr
 

@@ -20,11 +20,14 @@ import sympy as sp
 from normalform import datasets, hopf_point, load_model
 from normalform.errors import DataError, FlutterSpeedMismatchError, HopfNotFoundError, InfeasibleStartError, ModelError, ModelFileError, ParameterError
 from normalform.cli import main
-from normalform.identify import (LCOEvaluation, augment_model, calibrate_flutter, default_free_parameters,
-                                 detect_segment, find_hopf, fit_free_decay, fit_lco_branch, flutter_from_lcos,
-                                 free_decay_record, free_parametrisation, lco_measurements, load_free_decay,
-                                 load_lco_measurements, nonlinear_parameters, paper_parametrisation,
+from normalform.identify import (augment_model, calibrate_flutter, find_hopf, fit_free_decay, fit_lco_branch,
+                                 flutter_from_lcos, free_decay_record, free_parametrisation, lco_measurements,
+                                 load_free_decay, load_lco_measurements, paper_parametrisation,
                                  read_identification, simulate_free_decay, write_identified_model)
+from normalform.identify.branchfit import LCOEvaluation  # internal pieces, from their modules
+from normalform.identify.data import detect_segment
+from normalform.identify.freedecay import default_free_parameters
+from normalform.identify.structure import nonlinear_parameters
 from normalform.identify.lsq import scaled_gauss_newton
 
 ROOT = Path(__file__).resolve().parents[1]

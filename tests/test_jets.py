@@ -8,7 +8,8 @@ import sympy as sp
 
 from normalform import System, center_manifold, invariant_coefficients, hopf_point, normal_form
 from normalform.errors import NonSmoothError, ModelError, UnsupportedFunctionError
-from normalform.manifold import SUPPORTED_FUNCTIONS, JetRing, NotExact, expand
+from normalform.manifold import SUPPORTED_FUNCTIONS
+from normalform.manifold._jets import JetRing, NotExact, expand
 
 x, y = sp.symbols("x y", real=True)
 t = sp.Symbol("t")

@@ -17,7 +17,7 @@ import sympy as sp
 from normalform import System, hopf_point, invariant_coefficients, load_model, normal_form
 from normalform.errors import ModelError, NotAHopfPointError, ParameterError, ResonanceError
 from normalform.model import system_kernels
-from normalform.equilibria import parameter_vector
+from normalform.equilibria._hopf_point import parameter_vector
 from normalform.forms import numeric_lyapunov
 from normalform.model import NumericModel, multilinear_form
 

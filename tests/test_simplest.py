@@ -16,12 +16,13 @@ from sympy import QQ_I
 from conftest import MODELS
 from normalform import System, continue_from_hopf, hopf_point, load_model, normal_form
 from normalform.errors import DegenerateError
-from normalform.manifold import DomainField, Series, SeriesRing
+from normalform.manifold._series import DomainField, Series, SeriesRing
 from reference import FLUTTER_RIG as RIG
 from normalform.forms._simplest import snf_report_entries
 from normalform.model import latex_of
 from normalform.reporting import render_snf_markdown, render_snf_tex
-from normalform.forms import simplest_from_series, simplest_normal_form
+from normalform.forms import simplest_normal_form
+from normalform.forms._simplest import simplest_from_series
 
 V = sp.Symbol("v", real=True)
 MU = sp.Symbol("mu", real=True)

@@ -24,7 +24,7 @@ from ..errors import InternalError, NormalFormError, OptionError
 from ._arguments import (EPILOG, add_continue_command, add_curve_command, add_identify_command, add_report_command,
                          add_sweep_command)
 
-__all__ = ["main", "build_parser", "HANDLERS"]
+__all__ = ["main"]
 
 #: subcommand -> "module:function" of its handler, imported when the subcommand runs (so that
 #: ``--help`` and argument errors never import the mathematics)

@@ -6,4 +6,11 @@ from ._search import *  # noqa: F401,F403
 from ._validity import *  # noqa: F401,F403
 from ._branch import *  # noqa: F401,F403
 
-__all__ = [*_hopf_point.__all__, *_search.__all__, *_validity.__all__, *_branch.__all__]
+# The contract is this list; ImaginaryPair (the base of the Hopf-point classes) and parameter_vector
+# stay importable from ._hopf_point.
+__all__ = [
+    "HopfPoint", "DefectiveHopfPoint", "equilibrium", "jacobian_at", "refine_hopf",
+    "EigenvalueLoci", "eigenvalue_loci", "hopf_points", "hopf_point",
+    "VALIDITY_DISTANCE", "validity_warnings",
+    "EquilibriumSettings", "EquilibriumBranch", "SpecialEquilibrium", "SPECIAL_TYPES", "continue_equilibria",
+]

@@ -7,4 +7,11 @@ from ._invariant import *  # noqa: F401,F403
 from ._numeric import *  # noqa: F401,F403
 from ._criticality import *  # noqa: F401,F403
 
-__all__ = [*_classical.__all__, *_simplest.__all__, *_invariant.__all__, *_numeric.__all__, *_criticality.__all__]
+# The contract is this list; SNFCore and simplest_from_series stay importable from ._simplest.
+__all__ = [
+    "NormalForm", "LCOPrediction", "normal_form", "lyapunov_coefficients",
+    "SimplestNormalForm", "simplest_normal_form",
+    "InvariantCoefficients", "invariant_coefficients",
+    "NumericLyapunov", "numeric_lyapunov",
+    "Coefficient", "Criticality", "classify", "classify_values", "DEFAULT_RTOL",
+]

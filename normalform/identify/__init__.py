@@ -20,32 +20,34 @@
 * :mod:`.modelfile` -- identified model files (TOML with an ``[identification]`` table).
 """
 
-from .data import (FreeDecayRecord, LCOMeasurements, detect_segment, free_decay_record, lco_measurements,
+from .data import (FreeDecayRecord, LCOMeasurements, free_decay_record, lco_measurements,
                    load_free_decay, load_lco_measurements)
-from .freedecay import (FreeDecayFit, GreyBoxParametrisation, LinearGreyBox, LinearHopfEstimate, Whiteness,
-                        authors_parametrisation, default_free_parameters, fit_free_decay, free_parametrisation,
+from .freedecay import (FreeDecayFit, GreyBoxParametrisation, LinearHopfEstimate, Whiteness,
+                        authors_parametrisation, fit_free_decay, free_parametrisation,
                         paper_parametrisation, simulate_free_decay, whiteness_test)
 from .flutter import FlutterEstimate, find_hopf, flutter_from_lcos
 from .nonlinear import (BranchPrediction, ContinuationForward, NonlinearFit, NormalFormForward, fit_lco_amplitudes,
                         predict_branch)
 from .calibration import CALIBRATIONS, Calibration, calibrate_flutter
-from .branchfit import (BranchFit, BranchForward, KernelForward, LCOEvaluation, LCOPrediction, fit_lco_branch,
+from .branchfit import (BranchFit, BranchForward, KernelForward, LCOPrediction, fit_lco_branch,
                         order3_band, predict_lco_branch)
 from .comparison import StructureComparison, compare_structures
-from .structure import (CATALOGUE, DEFAULT_STRUCTURES, Term, augment_model,
-                        nonlinear_parameters, parse_term)
+from .structure import CATALOGUE, DEFAULT_STRUCTURES, augment_model
 from .modelfile import Identification, read_identification, write_identified_model
 from .pipeline import IdentificationRun, identify_run
 
+# The contract is this list.  Internal pieces stay importable from their modules: detect_segment
+# (.data), LinearGreyBox and default_free_parameters (.freedecay), LCOEvaluation (.branchfit), Term,
+# parse_term and nonlinear_parameters (.structure).
 __all__ = [
-    "FreeDecayRecord", "LCOMeasurements", "detect_segment", "free_decay_record", "lco_measurements",
-    "load_free_decay", "load_lco_measurements", "FreeDecayFit", "GreyBoxParametrisation", "LinearGreyBox",
-    "LinearHopfEstimate", "Whiteness", "authors_parametrisation", "default_free_parameters", "fit_free_decay",
+    "FreeDecayRecord", "LCOMeasurements", "free_decay_record", "lco_measurements",
+    "load_free_decay", "load_lco_measurements", "FreeDecayFit", "GreyBoxParametrisation",
+    "LinearHopfEstimate", "Whiteness", "authors_parametrisation", "fit_free_decay",
     "free_parametrisation", "paper_parametrisation", "simulate_free_decay", "whiteness_test", "FlutterEstimate",
     "find_hopf", "flutter_from_lcos", "BranchPrediction", "ContinuationForward", "NonlinearFit", "NormalFormForward",
     "fit_lco_amplitudes", "predict_branch", "CALIBRATIONS", "Calibration", "calibrate_flutter", "BranchFit",
-    "BranchForward", "KernelForward", "LCOEvaluation", "LCOPrediction", "fit_lco_branch", "order3_band",
-    "predict_lco_branch", "CATALOGUE", "DEFAULT_STRUCTURES", "StructureComparison", "Term", "augment_model",
-    "compare_structures", "nonlinear_parameters", "parse_term", "Identification", "read_identification",
+    "BranchForward", "KernelForward", "LCOPrediction", "fit_lco_branch", "order3_band",
+    "predict_lco_branch", "CATALOGUE", "DEFAULT_STRUCTURES", "StructureComparison", "augment_model",
+    "compare_structures", "Identification", "read_identification",
     "write_identified_model", "IdentificationRun", "identify_run",
 ]

@@ -325,7 +325,8 @@ def detect_segment(t, y, *, skip: float = 1.0, duration: float | None = 3.0) -> 
     Examples
     --------
     >>> from normalform import datasets
-    >>> from normalform.identify import detect_segment, load_free_decay
+    >>> from normalform.identify import load_free_decay
+    >>> from normalform.identify.data import detect_segment
     >>> rec = load_free_decay(datasets.path("flutter_rig", "free_decay_model1.csv"), segment=None)
     >>> detect_segment(rec.t, rec.y)
     (5382, 20382, 0.0766)

@@ -170,7 +170,7 @@ def default_free_parameters(model, outputs: Sequence[str] = ("h", "alpha"),
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.identify import default_free_parameters
+    >>> from normalform.identify.freedecay import default_free_parameters
     >>> default_free_parameters(rig)
     ('k_h', 'c_h', 'k_a', 'c_a')
     """
@@ -429,7 +429,8 @@ class LinearGreyBox:
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.identify import LinearGreyBox, free_parametrisation
+    >>> from normalform.identify import free_parametrisation
+    >>> from normalform.identify.freedecay import LinearGreyBox
     >>> gb = LinearGreyBox(rig, free_parametrisation(rig, ["k_a", "c_a"]))
     >>> gb.names
     ('k_a', 'c_a', 'h(0)', 'h_dot(0)', 'alpha(0)', 'alpha_dot(0)')

@@ -5,4 +5,7 @@ from ._series import *  # noqa: F401,F403
 from ._jets import *  # noqa: F401,F403
 from ._center_manifold import *  # noqa: F401,F403
 
-__all__ = [*_series.__all__, *_jets.__all__, *_center_manifold.__all__]
+# The contract is this list; the series and jet arithmetic (Field, FloatField, DomainField, SeriesRing,
+# Series, JetRing, Jet, expand, NotExact, ParameterNotPolynomial) stays importable from ._series and ._jets.
+__all__ = ["CenterManifold", "center_manifold", "CERTIFICATE_ORDER_TOL", "SUPPORTED_FUNCTIONS",
+           "unsupported_functions"]

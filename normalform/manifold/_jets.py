@@ -44,7 +44,7 @@ Functions outside :data:`SUPPORTED_FUNCTIONS` raise
 Examples
 --------
 >>> import sympy as sp
->>> from normalform.manifold import JetRing, expand
+>>> from normalform.manifold._jets import JetRing, expand
 >>> x, y = sp.symbols("x y")
 >>> ring = JetRing(nvars=2, order=3)
 >>> jets = expand([sp.log(1 + x * y) + sp.sin(x)], {x: ring.variable(0), y: ring.variable(1)})

@@ -24,19 +24,19 @@ from .. import _lazy_namespace
 #: public name -> defining module; imported on first use, so that ``normalform.sweep.spec`` (the
 #: command line's help text) does not import the engine
 _PUBLIC = {
-    **dict.fromkeys(["CRITICALITY", "KernelQuantities", "fold_speed", "linear_part_parameters"], f"{__name__}.compute"),
+    "CRITICALITY": f"{__name__}.compute",
     **dict.fromkeys(["criticality_map", "flutter_boundary_map", "margin_histogram"], f"{__name__}.plots"),
-    **dict.fromkeys(["executor", "sweep"], f"{__name__}.run"),
-    **dict.fromkeys(["Axis", "Quantity", "SampleSet", "parse_over", "parse_quantities"], f"{__name__}.spec"),
+    "sweep": f"{__name__}.run",
     "read_sweep": f"{__name__}.store",
     **dict.fromkeys(["IdentifiedModel", "read_identified_model"], f"{__name__}.identified"),
     **dict.fromkeys(["MarginDistribution", "margin_distribution"], f"{__name__}.uncertainty"),
 }
 
+# The contract.  The engine's pieces (KernelQuantities, linear_part_parameters, fold_speed in .compute;
+# SampleSet, Quantity, Axis, parse_over, parse_quantities in .spec; executor in .run) are internal.
 __all__ = [
     "sweep", "read_sweep", "margin_distribution", "MarginDistribution", "IdentifiedModel", "read_identified_model",
-    "criticality_map", "flutter_boundary_map", "margin_histogram", "parse_over", "parse_quantities", "Axis",
-    "Quantity", "SampleSet", "executor", "linear_part_parameters", "KernelQuantities", "fold_speed", "CRITICALITY",
+    "criticality_map", "flutter_boundary_map", "margin_histogram", "CRITICALITY",
 ]
 
 __getattr__, __dir__ = _lazy_namespace(__name__, _PUBLIC)

@@ -102,7 +102,7 @@ def executor(scheduler: Any = None, workers: int | None = None, *, ui: Interface
 
     Examples
     --------
-    >>> from normalform.sweep import executor
+    >>> from normalform.sweep.run import executor
     >>> with executor("synchronous") as ex:
     ...     ex.kind, ex.client
     ('in-process', None)
