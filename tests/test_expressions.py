@@ -302,7 +302,7 @@ def test_report_documents_are_rendered_without_evaluating_them(marker):
     """render_snf_tex may be given a JSON document from anywhere: same LaTeX as before, payloads stay text."""
     from normalform.forms._simplest import snf_report_entries
     from normalform.model import latex_of
-    from normalform.reporting import render_snf_tex
+    from normalform.reporting._render import render_snf_tex
 
     doc = snf_report_entries(load_model(MODELS / "brusselator.toml"), None, 3)
     polar = doc["normal_form"]["polar_form"]

@@ -20,7 +20,7 @@ from normalform.manifold._series import DomainField, Series, SeriesRing
 from reference import FLUTTER_RIG as RIG
 from normalform.forms._simplest import snf_report_entries
 from normalform.model import latex_of
-from normalform.reporting import render_snf_markdown, render_snf_tex
+from normalform.reporting._render import render_snf_markdown, render_snf_tex
 from normalform.forms import simplest_normal_form
 from normalform.forms._simplest import simplest_from_series
 

@@ -89,7 +89,25 @@ DEBUG_HINT = "rerun with --debug for the traceback, and please report it"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 success, 2 user error, 1 internal error)."""
+    """Run the command line (``normalform COMMAND ...``) and return its exit status.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0 success, 2 user error (one line on stderr), 1 internal error,
+        3 a failed built-in check of ``report`` (module docstring).
+
+    Examples
+    --------
+    >>> from normalform.cli import main
+    >>> main(["--no-such-option"])
+    2
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     try:

@@ -549,12 +549,45 @@ def refine_hopf(
 ) -> HopfPoint:
     """Newton's method on the simple-Hopf defining system from a starting parameter value.
 
+    Parameters
+    ----------
+    system : System
+        The model.
+    parameter : str or None
+        The bifurcation parameter (None: the model's ``hopf`` specification's).
+    value : float
+        Starting value of the parameter.
+    parameter_values : mapping, optional
+        Values of the other parameters (default: the model's defaults).
+    guess : array_like, optional
+        Starting equilibrium (default: the model's ``hopf`` equilibrium guess, or the origin).
+    omega : float, optional
+        Starting frequency (default: from the eigenvalues at the starting point).
+
+    Returns
+    -------
+    HopfPoint
+        The refined Hopf point (equilibrium, parameter value, omega, eigenvectors q and p).
+
     Raises
     ------
     NotAHopfPointError
         No complex pair at the starting value, or a singular defining system (not a simple pair).
     ConvergenceError
         Newton did not converge (the same type as every Newton failure of the toolkit).
+
+    Examples
+    --------
+    The Brusselator has its Hopf point at ``B = 1 + A**2`` with ``omega = A``:
+
+    >>> import normalform as nf
+    >>> bru = nf.System.from_equations(
+    ...     ["x", "y"], ["A - (B + 1)*x + x**2*y", "B*x - x**2*y"], {"A": 1, "B": 2},
+    ...     name="brusselator", hopf={"parameter": "B", "bracket": (1.5, 3), "equilibrium": {"x": 1, "y": 2}})
+    >>> from normalform.equilibria import refine_hopf
+    >>> h = refine_hopf(bru, "B", 1.9, guess=[1, 2])
+    >>> round(h.value, 9), round(h.omega, 9)
+    (2.0, 1.0)
     """
     parameter = _resolve_parameter(system, parameter)
     if value is None:

@@ -54,6 +54,7 @@ def validity_warnings(eigenvalues, omega: float, transversality: float | None = 
     eigenvalues : array
         All eigenvalues of the Jacobian at the Hopf point (the critical pair included).
     omega : float
+        The Hopf frequency (``> 0``).
     transversality : float, optional
         ``Re lambda'(0)``, for the estimate of the trustworthy ``|mu|``.
     distance : float
@@ -63,9 +64,21 @@ def validity_warnings(eigenvalues, omega: float, transversality: float | None = 
 
     Returns
     -------
-    list of dict with ``kind`` ("near-resonance" or "weakly damped"), ``eigenvalue``
-    ``[re, im]``, ``distance`` (relative to omega), ``k`` (resonances), ``mu_limit`` and
-    ``message``.
+    list of dict
+        One per warning, with ``kind`` ("near-resonance" or "weakly damped"), ``eigenvalue``
+        ``[re, im]``, ``distance`` (relative to omega), ``k`` (resonances), ``mu_limit`` and
+        ``message``.
+
+    Examples
+    --------
+    A third eigenvalue at ``2.05 i`` lies within 10 % of the resonance ``2 omega``:
+
+    >>> from normalform.equilibria import validity_warnings
+    >>> ws = validity_warnings([1j, -1j, -0.01 + 2.05j, -0.01 - 2.05j, -3.0], 1.0)
+    >>> [(w["kind"], w["k"], round(w["distance"], 4)) for w in ws]  # |2.05i - 0.01 - 2i| / omega
+    [('near-resonance', 2, 0.051)]
+    >>> validity_warnings([1j, -1j, -3.0], 1.0)
+    []
     """
     ev = np.asarray(eigenvalues, dtype=complex).ravel()
     omega = float(omega)

@@ -59,6 +59,15 @@ class Coefficient:
         for floating-point values (the threshold then decides).
     uncertainty : float
         A-priori absolute uncertainty of the path (0 if none).
+
+    Examples
+    --------
+    >>> from normalform.forms import Coefficient
+    >>> c = Coefficient(1, 1e-12, 1.0)
+    >>> c.vanishes(1e-9), c.why(1e-9)
+    (True, '|l1| = 1e-12 <= 1e-09 (1e-09 x size of its terms 1)')
+    >>> Coefficient(1, -0.5, 1.0).vanishes(1e-9)
+    False
     """
 
     j: int
@@ -68,11 +77,35 @@ class Coefficient:
     uncertainty: float = 0.0
 
     def vanishes(self, rtol: float) -> bool:
+        """Whether ``l_j`` counts as zero at the relative threshold ``rtol``.
+
+        Parameters
+        ----------
+        rtol : float
+            Relative threshold on ``|value| / scale``.
+
+        Returns
+        -------
+        bool
+            The exact verdict when known, else ``|value| <= max(rtol |scale|, |uncertainty|)``.
+        """
         if self.exact_zero is not None:
             return bool(self.exact_zero)
         return self.value == 0 or abs(self.value) <= max(rtol * abs(self.scale), abs(self.uncertainty))
 
     def why(self, rtol: float) -> str:
+        """The reason for the verdict of :meth:`vanishes`, in words.
+
+        Parameters
+        ----------
+        rtol : float
+            Relative threshold on ``|value| / scale``.
+
+        Returns
+        -------
+        str
+            For example ``"l1 = -0.5"`` or ``"|l1| = 1e-12 <= 1e-09 (...)"``.
+        """
         if self.exact_zero is not None:
             return f"l{self.j} = 0 exactly" if self.exact_zero else f"l{self.j} = {self.value:.6g}"
         if self.vanishes(rtol):
@@ -97,12 +130,26 @@ class Criticality:
     Attributes
     ----------
     verdict : {"supercritical", "subcritical", "degenerate"}
+        The criticality of the Hopf bifurcation.
     deciding : int or None
         ``j`` of the deciding ``l_j`` (None when degenerate).
     coefficients : tuple of Coefficient
+        The coefficients the rule looked at, sorted by ``j``.
     rtol : float
+        The relative threshold used.
     advice : str
         What to do when degenerate ("" otherwise).
+
+    Examples
+    --------
+    At a Bautin point ``l1 = 0`` and ``l2`` decides:
+
+    >>> from normalform.forms import Coefficient, classify
+    >>> crit = classify([Coefficient(1, 0.0, 1.0, exact_zero=True), Coefficient(2, -3.0, 3.0)])
+    >>> crit.verdict, crit.deciding, crit.vanishing, crit.amplitude_exponent
+    ('supercritical', 2, ['l1'], 0.25)
+    >>> crit.to_dict()["degeneracy"]
+    {'vanishing': ['l1'], 'point': 'Bautin'}
     """
 
     verdict: str
@@ -113,6 +160,7 @@ class Criticality:
 
     @property
     def vanishing(self) -> list[str]:
+        """Names (``"l1"``, ...) of the coefficients that vanish before the deciding one."""
         return [f"l{c.j}" for c in self.coefficients if c.vanishes(self.rtol)
                 and (self.deciding is None or c.j < self.deciding)]
 
@@ -132,6 +180,7 @@ class Criticality:
 
     @property
     def note(self) -> str:
+        """The verdict with its reason, one line (printed in reports)."""
         parts = [c.why(self.rtol) for c in self.coefficients
                  if self.deciding is None or c.j <= self.deciding]
         why = "; ".join(parts)
@@ -145,6 +194,14 @@ class Criticality:
                 f"so l{k} decides: the order-{2 * k + 1} normal form is {self.verdict}; LCO amplitude ~ |mu|^(1/{2 * k})")
 
     def to_dict(self) -> dict:
+        """The verdict as plain data (JSON-ready).
+
+        Returns
+        -------
+        dict
+            ``verdict``, ``deciding`` (``"l1"``, ... or None), ``degeneracy``, ``note``, ``rtol``
+            and one entry per coefficient.
+        """
         return {
             "verdict": self.verdict,
             "deciding": None if self.deciding is None else f"l{self.deciding}",
@@ -171,6 +228,28 @@ def classify(coefficients: Sequence[Coefficient], rtol: float = DEFAULT_RTOL, *,
         Advice when all vanish (default: raise the order to ``next_order``, i.e.
         ``2 J + 3`` for ``J`` computed coefficients).
     next_order : int, optional
+        The normal-form order the default advice asks for.
+
+    Returns
+    -------
+    Criticality
+        The verdict, the deciding coefficient and the advice when degenerate.
+
+    Raises
+    ------
+    ValueError
+        No coefficient given.
+
+    Examples
+    --------
+    The first ``l_j`` that does not vanish decides, by its sign:
+
+    >>> from normalform.forms import Coefficient, classify
+    >>> classify([Coefficient(1, 0.25, 1.0)]).verdict
+    'subcritical'
+    >>> crit = classify([Coefficient(1, 1e-15, 1.0)])
+    >>> crit.verdict, crit.advice
+    ('degenerate', 'recompute with order >= 5 to get l2')
     """
     coeffs = tuple(sorted(coefficients, key=lambda c: c.j))
     if not coeffs:

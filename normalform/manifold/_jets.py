@@ -628,7 +628,29 @@ _FUNCS = {getattr(sp, n): n for n in SUPPORTED_FUNCTIONS if n != "sqrt"}
 
 
 def unsupported_functions(exprs: Sequence[sp.Expr], variables) -> list[str]:
-    """Names of the functions of ``variables`` in ``exprs`` that the jets cannot expand."""
+    """Names of the functions of ``variables`` in ``exprs`` that the jets cannot expand.
+
+    Parameters
+    ----------
+    exprs : sequence of sympy.Expr
+        The expressions (a model's right-hand side).
+    variables : iterable of sympy.Symbol
+        The symbols expanded in (states and the bifurcation parameter); functions of other
+        symbols only are constants and fine.
+
+    Returns
+    -------
+    list of str
+        Sorted names; empty when every function is in :data:`SUPPORTED_FUNCTIONS`.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from normalform.manifold import unsupported_functions
+    >>> x, k = sp.symbols("x k")
+    >>> unsupported_functions([sp.sin(x) + sp.besselj(0, x) + sp.gamma(k)], [x])
+    ['besselj']
+    """
     variables = set(variables)
     bad = set()
     for e in exprs:

@@ -603,10 +603,30 @@ def parse_name(text: Any, *, where: str = "name") -> str:
 
 
 def parse_assignment(item: str, *, option: str = "--set") -> tuple[str, sp.Expr]:
-    """A command-line ``NAME=VALUE``: a plain name and a number (:func:`parse_number`), both as data.
+    """A command-line ``NAME=VALUE``: a plain name and a number, both read as data.
+
+    The number is exact (a decimal becomes a rational), never evaluated as code.
+
+    Parameters
+    ----------
+    item : str
+        The ``NAME=VALUE`` text.
+    option : str, default "--set"
+        The option named in error messages.
+
+    Returns
+    -------
+    tuple of (str, sympy.Expr)
+        The name and the exact number.
+
+    Raises
+    ------
+    ModelFileError
+        Not ``NAME=VALUE``, a name that is not plain, or a value that is not a number.
 
     Examples
     --------
+    >>> from normalform.model import parse_assignment
     >>> parse_assignment("k_a=54.1223")
     ('k_a', 541223/10000)
     """
@@ -644,6 +664,24 @@ def latex_of(text: str) -> str | None:
 
     The typesetter of :meth:`normalform.Report.to_latex`: a report document may come from a JSON
     file, so its expressions are parsed, never evaluated.
+
+    Parameters
+    ----------
+    text : str
+        An expression in the model language.
+
+    Returns
+    -------
+    str or None
+        LaTeX (SymPy's printer), or None when ``text`` is not a valid expression.
+
+    Examples
+    --------
+    >>> from normalform.model import latex_of
+    >>> print(latex_of("k_a*alpha**3"))
+    \\alpha^{3} k_{a}
+    >>> latex_of("1 +") is None
+    True
     """
     try:
         return sp.latex(parse_expression(str(text), names_in(str(text))))

@@ -33,7 +33,25 @@ class Kernel:
     """A compiled, vectorised function returning ``len(exprs)`` values.
 
     Calling it returns an array of shape ``(len(exprs),) + broadcast_shape`` (complex if
-    any expression is complex, float otherwise).
+    any expression is complex, float otherwise).  Built by :func:`compile_expressions`.
+
+    Attributes
+    ----------
+    exprs : tuple of sympy.Expr
+        The compiled expressions.
+    func : callable
+        The lambdified function (returns one value per expression).
+    name : str, default "kernel"
+        Name used in messages and reprs.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from normalform.model import compile_expressions
+    >>> x, y = sp.symbols("x y")
+    >>> kern = compile_expressions([x + y, x * y], [x, y], "sum_product")
+    >>> kern(2.0, 3.0).tolist(), kern.name
+    ([5.0, 6.0], 'sum_product')
     """
 
     exprs: tuple[sp.Expr, ...]
@@ -75,8 +93,33 @@ def compile_expressions(exprs: Sequence[sp.Expr], args: Sequence[Any], name: str
     """Compile expressions of ``args`` (symbols or lists of symbols) into a :class:`Kernel`.
 
     This is the single place where the toolkit calls :func:`sympy.lambdify` (``cse=True``).
-    Exact numbers are converted to floats first (:func:`numeric_constants`), so kernels of
-    exact models with large rationals evaluate in float64.
+    Exact numbers are converted to floats first, so kernels of exact models with large
+    rationals evaluate in float64.
+
+    Parameters
+    ----------
+    exprs : sequence of sympy.Expr
+        The expressions.
+    args : sequence
+        The arguments of the kernel, each a symbol or a list of symbols (then passed as one
+        array).
+    name : str, default "kernel"
+        Name of the kernel.
+
+    Returns
+    -------
+    Kernel
+        Vectorised over broadcastable array arguments.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import sympy as sp
+    >>> from normalform.model import compile_expressions
+    >>> x, mu = sp.symbols("x mu")
+    >>> kern = compile_expressions([mu * x - x**3], [[x], [mu]])
+    >>> kern([np.array([0.0, 1.0, 2.0])], [1.0]).tolist()
+    [[0.0, 0.0, -6.0]]
     """
     exprs = tuple(sp.sympify(e) for e in exprs)
     if not exprs:
@@ -172,7 +215,28 @@ class SystemKernels:
     """Compiled numeric evaluators of a :class:`~normalform.model.System`.
 
     All take ``(x, p)``: the state vector and the vector of *all* parameter values in
-    ``system.parameters`` order.  Tensors are compiled on first use and cached.
+    ``system.parameters`` order.  Tensors are compiled on first use and cached.  Get them
+    with :func:`system_kernels` (cached per system).  The attribute ``f`` is the compiled
+    right-hand side (a :class:`Kernel` of ``(x, p)``), ``system`` the model.
+
+    Parameters
+    ----------
+    system : System
+        The model.
+
+    Examples
+    --------
+    The van der Pol oscillator ``x'' - (mu - x^2) x' + x = 0`` at ``mu = 0.5``:
+
+    >>> import normalform as nf
+    >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+    ...                                 parameters={"mu": 0.5}, name="vdp")
+    >>> from normalform.model import system_kernels
+    >>> k = system_kernels(vdp)
+    >>> k.f([1.0, 2.0], [0.5]).tolist()  # (x_dot, mu x_dot - x^2 x_dot - x)
+    [2.0, -2.0]
+    >>> k.jacobian([0.0, 0.0], [0.5]).tolist()
+    [[0.0, 1.0], [-1.0, 0.5]]
     """
 
     def __init__(self, system):
@@ -187,26 +251,73 @@ class SystemKernels:
         return self._cache[key]
 
     def derivative(self, order: int) -> SparseTensor:
-        """``d^order f / dx^order`` as a sparse tensor (order 1: the Jacobian)."""
+        """``d^order f / dx^order`` as a sparse tensor (order 1: the Jacobian).
+
+        Parameters
+        ----------
+        order : int
+            The order of the derivative (``>= 1``).
+
+        Returns
+        -------
+        SparseTensor
+            Shape ``(n,) * (order + 1)``; its nonzero entries are compiled kernels of ``(x, p)``.
+        """
         return self._get(("dx", order), lambda: compile_derivative_tensor(
             list(self.system.rhs), list(self.system.states), order, self._args, f"{self.system.name}.D{order}f"))
 
     @property
     def jac(self) -> SparseTensor:
+        """The Jacobian ``df/dx`` as a sparse tensor (``derivative(1)``)."""
         return self.derivative(1)
 
     def jacobian(self, x, p) -> np.ndarray:
-        """Dense Jacobian at ``(x, p)``."""
+        """Dense Jacobian at ``(x, p)``.
+
+        Parameters
+        ----------
+        x : array_like
+            The state.
+        p : array_like
+            All parameter values, in ``system.parameters`` order.
+
+        Returns
+        -------
+        ndarray
+            The ``n x n`` matrix ``df/dx``.
+        """
         return self.jac.dense(x, p)
 
     def dfdp(self, k: int) -> Kernel:
-        """``df/dp_k`` for parameter index ``k``."""
+        """``df/dp_k`` for parameter index ``k``.
+
+        Parameters
+        ----------
+        k : int
+            Index into ``system.parameters``.
+
+        Returns
+        -------
+        Kernel
+            ``df/dp_k`` as a function of ``(x, p)``.
+        """
         par = self.system.parameters[k]
         return self._get(("dp", k), lambda: compile_expressions(
             [sp.diff(e, par) for e in self.system.rhs], self._args, f"{self.system.name}.df/d{par}"))
 
     def djac_dp(self, k: int) -> SparseTensor:
-        """``d(df/dx)/dp_k`` as a sparse matrix tensor."""
+        """``d(df/dx)/dp_k`` as a sparse matrix tensor.
+
+        Parameters
+        ----------
+        k : int
+            Index into ``system.parameters``.
+
+        Returns
+        -------
+        SparseTensor
+            Shape ``(n, n)``, the nonzero entries compiled.
+        """
         par = self.system.parameters[k]
 
         def build():
@@ -224,7 +335,27 @@ _KERNELS: "weakref.WeakKeyDictionary[Any, SystemKernels]" = weakref.WeakKeyDicti
 
 
 def system_kernels(system) -> SystemKernels:
-    """The (cached) compiled kernels of ``system``."""
+    """The (cached) compiled kernels of ``system``.
+
+    Parameters
+    ----------
+    system : System
+        The model.
+
+    Returns
+    -------
+    SystemKernels
+        The same object on every call for the same system (compiled once).
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+    ...                                 parameters={"mu": 0.5}, name="vdp")
+    >>> from normalform.model import system_kernels
+    >>> system_kernels(vdp) is system_kernels(vdp)
+    True
+    """
     k = _KERNELS.get(system)
     if k is None:
         k = SystemKernels(system)

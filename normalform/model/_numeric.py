@@ -112,7 +112,7 @@ class NumericModel:
 
     >>> import numpy as np
     >>> import normalform as nf
-    >>> quad = nf.NumericModel(lambda x, p: np.array([x[0]**2, x[0]*x[1]]),
+    >>> quad = nf.model.NumericModel(lambda x, p: np.array([x[0]**2, x[0]*x[1]]),
     ...                        lambda x, p: np.array([[2*x[0], 0], [x[1], x[0]]]), 2)
     >>> quad
     NumericModel(name='numeric_model', n=2, parameters={})
@@ -319,9 +319,9 @@ class FormEvaluation:
     --------
     >>> import numpy as np
     >>> import normalform as nf
-    >>> quad = nf.NumericModel(lambda x, p: np.array([x[0]**2, x[0]*x[1]]),
+    >>> quad = nf.model.NumericModel(lambda x, p: np.array([x[0]**2, x[0]*x[1]]),
     ...                        lambda x, p: np.array([[2*x[0], 0], [x[1], x[0]]]), 2)
-    >>> fe = nf.multilinear_form(quad, [0, 0], [np.array([1.0, 0.0]), np.array([0.0, 1.0])])
+    >>> fe = nf.model.multilinear_form(quad, [0, 0], [np.array([1.0, 0.0]), np.array([0.0, 1.0])])
     >>> fe.order, np.round(fe.value.real, 12) + 0.0, fe.relative_error < 1e-12
     (2, array([0., 1.]), True)
     """
@@ -539,9 +539,9 @@ def multilinear_form(
 
     >>> import numpy as np
     >>> import normalform as nf
-    >>> quad = nf.NumericModel(lambda x, p: np.array([x[0]**2, x[0]*x[1]]),
+    >>> quad = nf.model.NumericModel(lambda x, p: np.array([x[0]**2, x[0]*x[1]]),
     ...                        lambda x, p: np.array([[2*x[0], 0], [x[1], x[0]]]), 2)
-    >>> fe = nf.multilinear_form(quad, [0, 0], [np.array([1.0, 0.0]), np.array([0.0, 1.0])])
+    >>> fe = nf.model.multilinear_form(quad, [0, 0], [np.array([1.0, 0.0]), np.array([0.0, 1.0])])
     >>> np.round(fe.value.real, 12) + 0.0
     array([0., 1.])
     """

@@ -168,7 +168,37 @@ class HopfSpec:
 
 @dataclass(frozen=True)
 class MechanicalForm:
-    """The second-order form ``M q'' + D q' + K q + N(q, q') = F(t)`` a system was built from."""
+    """The second-order form ``M q'' + D q' + K q + N(q, q') = F(t)`` a system was built from.
+
+    Kept in :attr:`System.mechanical` by :meth:`System.from_mechanical`.
+
+    Attributes
+    ----------
+    coordinates : tuple of sympy.Symbol
+        The coordinates ``q``.
+    velocities : tuple of sympy.Symbol
+        Their velocities ``q'`` (named ``<coordinate>_dot``).
+    M, D, K : sympy.ImmutableMatrix
+        Mass, damping and stiffness matrices.
+    N : sympy.ImmutableMatrix
+        Column of the nonlinear forces ``N(q, q')``.
+    F : sympy.ImmutableMatrix
+        Column of the forcing ``F(t)``.
+    ordering : str
+        Order of the first-order state vector (``"displacement_first"``, ``"velocity_first"``
+        or ``"interleaved"``).
+
+    Examples
+    --------
+    The van der Pol oscillator ``x'' - (mu - x^2) x' + x = 0``:
+
+    >>> import normalform as nf
+    >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
+    ...                                 parameters={"mu": 0.5}, name="vdp")
+    >>> m = vdp.mechanical
+    >>> m.coordinates, m.velocities, m.D, m.ordering
+    ((x,), (x_dot,), Matrix([[-mu]]), 'displacement_first')
+    """
 
     coordinates: tuple[sp.Symbol, ...]
     velocities: tuple[sp.Symbol, ...]

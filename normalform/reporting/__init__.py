@@ -6,5 +6,7 @@ Imports nothing mathematical; :func:`normalform.build_report` assembles the docu
 from ._render import (TEX_COLUMNS, TEX_PREAMBLE, Typeset, check_failures, render, render_markdown_hopf,
                       render_normal_form_markdown, render_snf_markdown, render_snf_tex, tex_code, tex_expr)
 
-__all__ = ["render", "render_markdown_hopf", "render_normal_form_markdown", "render_snf_markdown", "render_snf_tex",
-           "tex_code", "tex_expr", "TEX_PREAMBLE", "TEX_COLUMNS", "check_failures", "Typeset"]
+# The contract: a report document in, text out.  The section renderers (render_markdown_hopf,
+# render_normal_form_markdown, render_snf_markdown, render_snf_tex), the TeX helpers (tex_code, tex_expr,
+# TEX_PREAMBLE, TEX_COLUMNS) and the Typeset alias stay importable from ._render.
+__all__ = ["render", "check_failures"]

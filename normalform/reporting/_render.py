@@ -73,7 +73,44 @@ def render(doc: Mapping[str, Any], fmt: str = "md", *, typeset: Typeset | None =
     """Render a report document as ``"json"``, ``"md"`` (Markdown) or ``"tex"`` (LaTeX).
 
     ``typeset`` turns a short expression string into LaTeX math (``"tex"`` only); without it
-    expressions are typewriter text.
+    expressions are typewriter text.  The documents come from :func:`normalform.build_report`
+    (``Report.doc``) or from a saved JSON report.
+
+    Parameters
+    ----------
+    doc : mapping
+        The report document (plain data).
+    fmt : {"md", "tex", "json"}, default "md"
+        The output format.
+    typeset : callable, optional
+        ``str -> str or None``: LaTeX math for an expression string (for example
+        :func:`normalform.model.latex_of`); None keeps expressions as typewriter text.
+
+    Returns
+    -------
+    str
+        The rendered text.
+
+    Raises
+    ------
+    OptionError
+        An unknown ``fmt``.
+
+    Examples
+    --------
+    >>> from normalform.reporting import render
+    >>> print(render({"model": "demo", "c1": [-0.125, 0.0]}, "json"))
+    {
+      "model": "demo",
+      "c1": [
+        -0.125,
+        0.0
+      ]
+    }
+    >>> render({}, "pdf")
+    Traceback (most recent call last):
+    ...
+    normalform.errors.OptionError: unknown format 'pdf'; use 'json', 'md' or 'tex'.
     """
     if fmt == "json":
         return json.dumps(doc, indent=2)
@@ -304,6 +341,25 @@ def check_failures(doc: Mapping[str, Any]) -> list[str]:
 
     The CLI exits non-zero when this is not empty: a certificate that fails, or two independent
     paths that disagree, mean the printed coefficients cannot be trusted.
+
+    Parameters
+    ----------
+    doc : mapping
+        A report document (its ``checks`` entry is read).
+
+    Returns
+    -------
+    list of str
+        One message per failed check.
+
+    Examples
+    --------
+    >>> from normalform.reporting import check_failures
+    >>> check_failures({"checks": {"certificate": {"ok": True}}})
+    []
+    >>> doc = {"checks": {"certificate": {"ok": False, "observed_order": 3.0, "expected_order": 4}}}
+    >>> print(*check_failures(doc))  # doctest: +ELLIPSIS
+    the certificate failed: ... scales like eps^3.00, expected eps^4 (...)
     """
     out = []
     checks = doc.get("checks") or {}
