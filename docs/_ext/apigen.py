@@ -38,6 +38,8 @@ def public_namespaces(root: str = ROOT_PACKAGE) -> list[str]:
 
 
 def _kind(obj) -> str:
+    if inspect.ismodule(obj):
+        return "module"
     if inspect.isclass(obj):
         return "exception" if issubclass(obj, BaseException) else "class"
     if callable(obj):
@@ -63,14 +65,15 @@ def generate(outdir: Path, root: str = ROOT_PACKAGE) -> list[str]:
             obj = getattr(mod, name)
             key = id(obj)
             # data (strings, numbers, dicts) is documented where it is exported, every time
-            if _kind(obj) != "data" and key in documented:
+            if _kind(obj) not in ("data", "module") and key in documented:
                 linked.append((name, documented[key]))
                 continue
             full = f"{ns}.{name}"
             if _kind(obj) != "data":
                 documented[key] = full
             own.append((name, full, _kind(obj)))
-            _write_object_page(outdir, ns, name, full, _kind(obj))
+            _write_object_page(outdir, ns, name, full, _kind(obj), obj.__name__ in namespaces
+                               if inspect.ismodule(obj) else False)
         lines = [_title(ns), f".. automodule:: {ns}\n   :no-members:\n"]
         if own:
             lines += [".. currentmodule:: " + ns + "\n", ".. autosummary::\n   :nosignatures:\n"]
@@ -83,7 +86,16 @@ def generate(outdir: Path, root: str = ROOT_PACKAGE) -> list[str]:
     return namespaces
 
 
-def _write_object_page(outdir: Path, ns: str, name: str, full: str, kind: str) -> None:
+def _write_object_page(outdir: Path, ns: str, name: str, full: str, kind: str, is_namespace: bool = False) -> None:
+    if kind == "module":
+        # a subpackage exported by its parent: its namespace page documents it (an automodule here
+        # would describe the module twice); a plain module without a namespace page is documented here
+        if is_namespace:
+            body = [_title(full), f"The namespace :doc:`{full} <../{full}>` (its page lists every public name)."]
+        else:
+            body = [_title(full), f".. automodule:: {full}\n   :members:"]
+        (outdir / "obj" / f"{full}.rst").write_text("\n".join(body) + "\n", encoding="utf-8")
+        return
     directive = {"class": "autoclass", "exception": "autoexception", "function": "autofunction",
                  "data": "autodata"}[kind]
     body = [_title(full), f".. currentmodule:: {ns}\n", f".. {directive}:: {name}"]

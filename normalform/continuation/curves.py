@@ -232,7 +232,13 @@ class Curve:
 
     @property
     def criticality(self) -> np.ndarray:
-        """Hopf curve: ``"subcritical"`` (l1 > 0), ``"supercritical"`` (l1 < 0) or ``""`` per point."""
+        """Hopf curve: the criticality of each point by the one rule (:func:`normalform.forms.classify_values`).
+
+        ``"supercritical"`` or ``"subcritical"`` by the sign of the first Lyapunov coefficient that
+        does not vanish (``l1``, else ``l2`` at a Bautin point), ``"degenerate"`` where all the
+        computed ones vanish relative to the size of their terms, ``""`` where ``l1`` is not
+        available (a fold curve, or a point where it could not be computed).
+        """
         l1 = self.quantities.get("l1")
         if l1 is None:
             return np.array([""] * len(self))

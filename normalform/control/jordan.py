@@ -322,7 +322,7 @@ class ModalControllability:
     last_entries : tuple
         Per block, the row of b1 at the block's last chain vector.
     measure : tuple of float
-        Per block, |b1[last]| / ||b1|| (relative; multi-block eigenvalues: smallest singular value of
+        Per block, ``|b1[last]| / ||b1||`` (relative; multi-block eigenvalues: smallest singular value of
         the stacked rows, relative).
     controllable : tuple of bool
         Per block, the verdict.
@@ -828,7 +828,7 @@ def modal_controllability(basis: ModalBasis, b: Any, tol: float = 1e-9) -> Modal
     b : array_like (n,) or (n, r)
         Input vector or matrix.
     tol : float, default 1e-9
-        A block is declared uncontrollable if |b1[last]| <= tol * ||b1|| (for several blocks of one
+        A block is declared uncontrollable if ``|b1[last]| <= tol * ||b1||`` (for several blocks of one
         eigenvalue: the smallest singular value of the stacked last rows, relative).
 
     Returns

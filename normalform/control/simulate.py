@@ -299,11 +299,11 @@ class Comparison:
     Parameters
     ----------
     max_abs : ndarray
-        Per state, max_t |x_sim - x0|.
+        Per state, ``max_t |x_sim - x0|``.
     max_abs_overall : float
         Largest of ``max_abs``.
     relative : float
-        max_abs_overall / max_t |x_sim|.
+        ``max_abs_overall / max_t |x_sim|``.
     description : str
         Which trajectory is which.
 
@@ -336,7 +336,7 @@ class Comparison:
 
 
 def compare_with_prediction(simulation: ClosedLoopSimulation, prediction: MultipleScalesSolution) -> Comparison:
-    """The difference max |x_sim(t) - x0(t)| on the simulation's time grid, with an honest description.
+    """The difference ``max |x_sim(t) - x0(t)|`` on the simulation's time grid, with an honest description.
 
     Parameters
     ----------

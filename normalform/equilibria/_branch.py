@@ -147,7 +147,7 @@ class EquilibriumSettings:
     Examples
     --------
     >>> import normalform as nf
-    >>> s = nf.EquilibriumSettings(max_steps=200)
+    >>> s = nf.equilibria.EquilibriumSettings(max_steps=200)
     >>> s.max_steps, s.newton_tol
     (200, 1e-11)
     """

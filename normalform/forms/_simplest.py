@@ -448,7 +448,8 @@ def simplest_from_series(
     >>> cm = nf.center_manifold(planar, 5, style="graph", mu_weight=2)
     >>> ring = cm.R.ring
     >>> F = cm.R + ring.monomial(1, 0, 0, ring.field.from_sympy(sp.I))  # add i z
-    >>> core = nf.simplest_from_series(F, 3)
+    >>> from normalform.forms._simplest import simplest_from_series
+    >>> core = simplest_from_series(F, 3)
     >>> core.a.param_expr(), core.sigma.param_expr(), core.residual
     (2, 1, 0.0)
     """

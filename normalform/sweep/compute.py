@@ -139,11 +139,15 @@ class KernelQuantities:
     parameters evaluates the compiled kernels for all samples at once
     (``l_j = Re c_j / omega``, Kuznetsov's convention).
 
-    Criticality: ``"subcritical"`` where ``l1 > t``, ``"supercritical"`` where ``l1 < -t``,
-    ``"degenerate"`` otherwise, with ``t`` a relative tolerance times ``sum_k |l1 term_k|`` (the
-    terms of ``l1`` as a polynomial in the symbolic parameters): ``l1`` is zero relative to the
-    size of its parts, the rule of :attr:`NormalForm.criticality`.  The result holds the index
-    into :data:`CRITICALITY`.
+    Criticality: the one rule of :attr:`NormalForm.criticality`, applied to all samples at once
+    by :func:`normalform.forms.classify_values` with the normal form's ``degeneracy_rtol``:
+    ``l1`` vanishes when ``|l1| <= rtol * scale``, ``scale`` the larger of ``sum_k |l1 term_k|``
+    (the terms of ``l1`` as a polynomial in the symbolic parameters) and the rule's own size of
+    the terms at the reference values; otherwise its sign decides.  A sample near that
+    threshold (``|l1| <= UNDECIDED_FACTOR * rtol * scale``, where an exact zero, the size of
+    the terms or ``l2`` can change the verdict) gets the verdict of its own
+    ``normal_form(...).criticality`` (the kernel's label stands if that fails).  The result
+    holds the index into :data:`CRITICALITY`.
 
     Parameters
     ----------
