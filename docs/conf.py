@@ -16,7 +16,8 @@ sys.path.insert(0, str(DOCS / "_ext"))
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ["NORMALFORM_DOCS_REPO_ROOT"] = str(ROOT)  # read by the hidden first cell of each notebook
 # Set for every kernel the build starts: a notebook may read it to choose a smaller setting for the
-# rendered site (and must say so in its output).  No notebook reads it yet (CONTRIBUTING.md).
+# rendered site (and must say so in its output): notebooks/paper001_identification.py skips its profile
+# likelihood and structure comparison (CONTRIBUTING.md).
 os.environ["NORMALFORM_DOCS_BUILD"] = "1"
 
 import apigen  # noqa: E402

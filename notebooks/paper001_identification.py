@@ -17,6 +17,7 @@
 
 # %%
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -38,6 +39,13 @@ DATA = datasets.path("flutter_rig")  # shipped with the package (normalform.data
 OUT = ROOT / "notebooks" / "figures"
 OUT.mkdir(exist_ok=True)
 T0 = time.perf_counter()
+# The documentation build sets NORMALFORM_DOCS_BUILD=1: the online page then skips the two expensive
+# steps of section 5 (the profile likelihood and the structure comparison, about 5 minutes together),
+# and says so where they would be.  Run the notebook without the variable to get them.
+DOCS_BUILD = os.environ.get("NORMALFORM_DOCS_BUILD") == "1"
+SKIPPED_NOTE = ("[skipped in the online documentation: {what} takes minutes. Run it with "
+                "`python notebooks/paper001_identification.py` from the repository root (or in Jupyter), "
+                "without the environment variable NORMALFORM_DOCS_BUILD.]")
 print("Convention:", CONVENTION)
 model = load_model(ROOT / "models" / "flutter_rig.py")
 sets = json.loads((DATA / "parameter_sets.json").read_text())["sets"]
@@ -151,12 +159,19 @@ print(f"total {time.perf_counter() - T0:.1f} s")
 # the robust continuation fit (order-3 band multi-start, protected evaluations), profile-likelihood
 # intervals, and the branch at exactly the requested speeds with 2-sigma bands.  Reference analysis of
 # the rig: fold at 14.76 +- 0.31 m/s.
+#
+# **In the online documentation** the profile-likelihood intervals of this section and the structure
+# comparison below are skipped (they take about 5 minutes; the page says so where they would be). Run
+# the notebook yourself (`python notebooks/paper001_identification.py` from the repository root, or in
+# Jupyter) to get them; the test suite runs it in full.
 
 # %%
 from normalform.identify import compare_structures, identify_run, read_identification  # noqa: E402
 
+if DOCS_BUILD:
+    print(SKIPPED_NOTE.format(what="the profile likelihood (profile=True, the default of identify_run)"))
 run = identify_run(model, DATA / "free_decay_model1.csv", DATA / "lco_unstable_model1.csv",
-                   predict_at=[14.9, 15.0, 15.5, 15.7, 15.8, 16.0, 16.5, 17.0, 17.2])
+                   predict_at=[14.9, 15.0, 15.5, 15.7, 15.8, 16.0, 16.5, 17.0, 17.2], profile=not DOCS_BUILD)
 print(run.to_markdown())
 print("calibrations compared (Fig. 8 match; order-3 rms of the LCO amplitudes):")
 print(run.calibration.table())
@@ -175,7 +190,11 @@ print("  stderr", np.round(ident.stderr, 6).tolist())
 
 # %%
 cal = run.calibration
-comp = compare_structures(cal.model, run.measurements, [("k_a2", "k_a3"), ("k_a3", "k_a5"), ("k_a2", "k_a3", "c_a3")],
-                          fit_options=dict(scale=cal.scale, hopf=cal.hopf))
-print(comp)
+if DOCS_BUILD:
+    print(SKIPPED_NOTE.format(what="compare_structures (three structures, leave-one-out refits)"))
+else:
+    comp = compare_structures(cal.model, run.measurements, [("k_a2", "k_a3"), ("k_a3", "k_a5"),
+                                                            ("k_a2", "k_a3", "c_a3")],
+                              fit_options=dict(scale=cal.scale, hopf=cal.hopf))
+    print(comp)
 print(f"total {time.perf_counter() - T0:.1f} s")
