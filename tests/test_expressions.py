@@ -35,7 +35,8 @@ import normalform.model._expressions as expressions
 from normalform import load_model
 from normalform.cli import HANDLERS, main
 from normalform.errors import ModelError, ModelFileError, UnknownNameError, UnknownSymbolError
-from normalform.model import CONSTANTS, FUNCTIONS, parse_expression, parse_number
+from normalform.model import CONSTANTS, FUNCTIONS, parse_expression
+from normalform.model._expressions import parse_number
 from normalform.model._expressions import MAX_CHOICES, MAX_DEPTH, MAX_EXPONENT
 from normalform.model._system import _to_expr
 
@@ -307,7 +308,7 @@ def test_report_documents_are_rendered_without_evaluating_them(marker):
     """render_snf_tex may be given a JSON document from anywhere: same LaTeX as before, payloads stay text."""
     from normalform.forms._simplest import snf_report_entries
     from normalform.model import latex_of
-    from normalform.reporting import render_snf_tex
+    from normalform.reporting._render import render_snf_tex
 
     doc = snf_report_entries(load_model(MODELS / "brusselator.toml"), None, 3)
     polar = doc["normal_form"]["polar_form"]

@@ -44,7 +44,7 @@ Functions outside :data:`SUPPORTED_FUNCTIONS` raise
 Examples
 --------
 >>> import sympy as sp
->>> from normalform.manifold import JetRing, expand
+>>> from normalform.manifold._jets import JetRing, expand
 >>> x, y = sp.symbols("x y")
 >>> ring = JetRing(nvars=2, order=3)
 >>> jets = expand([sp.log(1 + x * y) + sp.sin(x)], {x: ring.variable(0), y: ring.variable(1)})
@@ -628,7 +628,29 @@ _FUNCS = {getattr(sp, n): n for n in SUPPORTED_FUNCTIONS if n != "sqrt"}
 
 
 def unsupported_functions(exprs: Sequence[sp.Expr], variables) -> list[str]:
-    """Names of the functions of ``variables`` in ``exprs`` that the jets cannot expand."""
+    """Names of the functions of ``variables`` in ``exprs`` that the jets cannot expand.
+
+    Parameters
+    ----------
+    exprs : sequence of sympy.Expr
+        The expressions (a model's right-hand side).
+    variables : iterable of sympy.Symbol
+        The symbols expanded in (states and the bifurcation parameter); functions of other
+        symbols only are constants and fine.
+
+    Returns
+    -------
+    list of str
+        Sorted names; empty when every function is in :data:`SUPPORTED_FUNCTIONS`.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from normalform.manifold import unsupported_functions
+    >>> x, k = sp.symbols("x k")
+    >>> unsupported_functions([sp.sin(x) + sp.besselj(0, x) + sp.gamma(k)], [x])
+    ['besselj']
+    """
     variables = set(variables)
     bad = set()
     for e in exprs:

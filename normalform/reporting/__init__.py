@@ -7,6 +7,8 @@ from ._render import (TEX_COLUMNS, TEX_PREAMBLE, Typeset, check_failures, render
                       render_normal_form_markdown, render_snf_markdown, render_snf_tex, tex_code, tex_expr)
 from ._results import render_result_latex, render_result_markdown
 
-__all__ = ["render", "render_markdown_hopf", "render_normal_form_markdown", "render_snf_markdown", "render_snf_tex",
-           "tex_code", "tex_expr", "TEX_PREAMBLE", "TEX_COLUMNS", "check_failures", "Typeset",
-           "render_result_markdown", "render_result_latex"]
+# The contract: a report document in, text out.  The section renderers (render_markdown_hopf,
+# render_normal_form_markdown, render_snf_markdown, render_snf_tex), the TeX helpers (tex_code, tex_expr,
+# TEX_PREAMBLE, TEX_COLUMNS) and the Typeset alias stay importable from ._render; the results' displays
+# (render_result_markdown, render_result_latex) from ._results.
+__all__ = ["render", "check_failures"]

@@ -95,7 +95,7 @@ def linear_part_parameters(system, names: Sequence[str], hopf=None, values: Mapp
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.sweep import linear_part_parameters
+    >>> from normalform.sweep.compute import linear_part_parameters
     >>> linear_part_parameters(rig, ["k_a", "k_a3", "rho"])
     ('k_a', 'rho')
     """
@@ -139,11 +139,15 @@ class KernelQuantities:
     parameters evaluates the compiled kernels for all samples at once
     (``l_j = Re c_j / omega``, Kuznetsov's convention).
 
-    Criticality: ``"subcritical"`` where ``l1 > t``, ``"supercritical"`` where ``l1 < -t``,
-    ``"degenerate"`` otherwise, with ``t`` a relative tolerance times ``sum_k |l1 term_k|`` (the
-    terms of ``l1`` as a polynomial in the symbolic parameters): ``l1`` is zero relative to the
-    size of its parts, the rule of :attr:`NormalForm.criticality`.  The result holds the index
-    into :data:`CRITICALITY`.
+    Criticality: the one rule of :attr:`NormalForm.criticality`, applied to all samples at once
+    by :func:`normalform.forms.classify_values` with the normal form's ``degeneracy_rtol``:
+    ``l1`` vanishes when ``|l1| <= rtol * scale``, ``scale`` the larger of ``sum_k |l1 term_k|``
+    (the terms of ``l1`` as a polynomial in the symbolic parameters) and the rule's own size of
+    the terms at the reference values; otherwise its sign decides.  A sample near that
+    threshold (``|l1| <= UNDECIDED_FACTOR * rtol * scale``, where an exact zero, the size of
+    the terms or ``l2`` can change the verdict) gets the verdict of its own
+    ``normal_form(...).criticality`` (the kernel's label stands if that fails).  The result
+    holds the index into :data:`CRITICALITY`.
 
     Parameters
     ----------
@@ -173,7 +177,9 @@ class KernelQuantities:
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
     >>> import numpy as np
-    >>> from normalform.sweep import CRITICALITY, KernelQuantities, parse_quantities
+    >>> from normalform.sweep import CRITICALITY
+    >>> from normalform.sweep.compute import KernelQuantities
+    >>> from normalform.sweep.spec import parse_quantities
     >>> kq = KernelQuantities(rig, nf.hopf_point(rig), 3, ["k_a2", "k_a3"],
     ...                       parse_quantities("l1,criticality"), "h")
     >>> out = kq({"k_a2": np.array([0.0, 750.0]), "k_a3": np.array([3000.0, 5000.0])}, 2)
@@ -312,7 +318,7 @@ def fold_speed(system, hopf: HopfPoint, *, window: float, lo: float, settings) -
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.sweep import fold_speed
+    >>> from normalform.sweep.compute import fold_speed
     >>> round(fold_speed(rig, nf.hopf_point(rig), window=0.25, lo=5.0, settings=None), 3)
     10.379
     """
