@@ -12,6 +12,7 @@ notebook displays (rendered by :mod:`normalform.reporting`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import numbers
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -196,11 +197,10 @@ class FrozenResult:
             cls.__post_init__ = __post_init__
         own_dict = cls.__dict__.get("to_dict")
         if own_dict is not None and not getattr(own_dict, "_jsonable", False):
+            @functools.wraps(own_dict)  # the class's own signature and docstring (inspect follows __wrapped__)
             def to_dict(self, *args, _own=own_dict, **kwargs):
                 return jsonable(_own(self, *args, **kwargs))  # read-only containers inside become plain JSON
             to_dict._jsonable = True
-            to_dict.__doc__ = own_dict.__doc__
-            to_dict.__name__ = "to_dict"
             cls.to_dict = to_dict
 
     def __post_init__(self):
