@@ -67,7 +67,7 @@ def bench_numeric(N: int, repeat: int) -> dict:
     d = br.diagnostics
     (h,) = br.hopf_points
     t0 = time.perf_counter()
-    ly = numeric_lyapunov(model, h.state, h.parameter_values, omega=h.omega)
+    ly = numeric_lyapunov(model, x0=h.state, parameter_values=h.parameter_values, omega=h.omega)
     t_ly = time.perf_counter() - t0
     print(f"N = {N:6d} (n = {2 * N:6d})  Hopf located in {t:7.3f} s  (continuation {d['time_continuation']:6.3f}, "
           f"eigenvalues {d['time_eigenvalues']:6.3f}, location {d['time_special_points']:6.3f})  "

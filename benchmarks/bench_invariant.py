@@ -42,7 +42,7 @@ def run(n: int, order: int) -> dict[str, float]:
         tensor = kern.derivative(k)
         times[f"compile D{k}f ({tensor.nnz} entries)"] = time.perf_counter() - t
     t = time.perf_counter()
-    res = invariant_coefficients(system, x0, {}, omega, order=order, sparse=True)
+    res = invariant_coefficients(system, x0=x0, parameter_values={}, omega=omega, order=order, sparse=True)
     times["invariant solve"] = time.perf_counter() - t
     total = sum(times.values())
     exact = -(omega**2 + 2) / (2 * omega * (2 * omega**2 + 1))

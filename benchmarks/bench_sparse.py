@@ -12,7 +12,7 @@ With Du >= Dv every non-uniform Fourier mode is damped at B_c, so the uniform mo
 critical one, omega = A, and for q = q0 (x) 1/sqrt(N) the ODE value l1 = -(A^2+2)/(2A(2A^2+1))
 = -1/6 becomes N l1 = -1/6 (c1 scales by 1/N).
 
-The run uses ``numeric_lyapunov(model, x0, omega_guess=1.9)`` (shift-invert ARPACK finds
+The run uses ``numeric_lyapunov(model, x0=x0, omega_guess=1.9)`` (shift-invert ARPACK finds
 omega): time split into the eigenvector stage (Jacobian, eigs, bordered LU), the forms
 (evaluations of f on circles) and the solves (splu of 2 i omega - A and A, condition
 estimates).  The best of ``--repeat`` runs is printed, with time/n.
@@ -84,7 +84,7 @@ def run(n: int, repeat: int) -> dict[str, float]:
     model, x0, a = brusselator_1d(N)
     best = None
     for _ in range(repeat):
-        res = numeric_lyapunov(model, x0, omega_guess=0.95 * a)
+        res = numeric_lyapunov(model, x0=x0, omega_guess=0.95 * a)
         if best is None or res.timings["total"] < best.timings["total"]:
             best = res
     t = best.timings

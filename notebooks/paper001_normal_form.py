@@ -93,7 +93,7 @@ assert abs(float(l1.coeff_monomial(form.symbolic[0] ** 2)) / 8.4150e-7 - 1) < 1e
 # exact derivatives gives the same $c_1, c_2$ at the default stiffnesses.
 
 # %%
-inv = nf.invariant_coefficients(rig, h.equilibrium, h.parameter_values, h.omega, q=h.q, p=h.p, order=2)
+inv = nf.invariant_coefficients(rig, h, order=2)
 c1 = form.evaluate(form.c(1))
 c2 = form.evaluate(form.c(2))
 print(f"c1: recursion {c1:.12g}, invariant {inv.c1:.12g}")

@@ -100,7 +100,7 @@ def test_numeric_path_says_degenerate(case, float_version):
     """numeric_lyapunov has l1 only: a vanishing l1 is 'degenerate' with the advice to get l2 elsewhere."""
     build = CASES[case][0]
     m = rotated(build()) if float_version else build()
-    res = numeric_lyapunov(NumericModel.from_system(m), [0.0, 0.0], {"mu": 0.0}, omega=1.0)
+    res = numeric_lyapunov(NumericModel.from_system(m), x0=[0.0, 0.0], parameter_values={"mu": 0.0}, omega=1.0)
     assert res.criticality == "degenerate"
     assert res.degeneracy["vanishing"] == ["l1"]
     assert "l1 only" in res.criticality_info.note
@@ -134,7 +134,7 @@ def test_rule_on_one_point_is_the_same_on_every_path():
     """A generic point: classical NF, numeric path and SNF agree on the verdict."""
     m = cartesian_hopf(-1 + sp.I / 2, 1)
     nf = normal_form(m, 5)
-    num = numeric_lyapunov(NumericModel.from_system(m), [0.0, 0.0], {"mu": 0.0}, omega=1.0)
+    num = numeric_lyapunov(NumericModel.from_system(m), x0=[0.0, 0.0], parameter_values={"mu": 0.0}, omega=1.0)
     snf = quiet(simplest_normal_form, m, 3)
     assert nf.criticality == num.criticality == snf.criticality == "supercritical"
     assert nf.degeneracy is None and num.degeneracy is None

@@ -300,7 +300,7 @@ def test_sparse_brusselator_hopf_found_then_lyapunov():
     assert [s.value for s in br.hopf_points[1:]] == pytest.approx([5 + 1.5 * k for k in kappa], abs=1e-9)
     # stability: stable below B_c, one pair unstable between the first two Hopf points
     assert br.stable[br.values < 4.99].all() and not br.stable[br.values > 5.01].any()
-    lyap = numeric_lyapunov(model, h.state, h.parameter_values, omega=h.omega)
+    lyap = numeric_lyapunov(model, x0=h.state, parameter_values=h.parameter_values, omega=h.omega)
     assert lyap.l1 * N == pytest.approx(-1 / 6, rel=1e-8)
 
 

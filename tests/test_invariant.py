@@ -124,7 +124,7 @@ SL_CASES = [
 # ---------------------------------------------------------------------- oracles
 @pytest.mark.parametrize("c3,c5", SL_CASES)
 def test_stuart_landau(c3, c5):
-    res = invariant_coefficients(stuart_landau(c3, c5), [0, 0], {"mu": 0}, 1.0)
+    res = invariant_coefficients(stuart_landau(c3, c5), x0=[0, 0], parameter_values={"mu": 0}, omega=1.0)
     assert_close(res.c1, complex(2 * c3), what="c1 = 2 c3")
     assert_close(res.c2, complex(4 * c5), what="c2 = 4 c5")
     assert_close(res.l1, float(2 * sp.re(c3)), what="l1 = 2 Re c3")
@@ -142,7 +142,7 @@ def test_stuart_landau_after_nonlinear_change_of_coordinates(c3, c5):
     system = triangular_transform(base, R(3, 5) * s**2 - R(1, 4) * s**3, -R(2, 3) * s**2 + R(1, 2) * s**3)
     kern = system_kernels(system)
     assert system_kernels(system).derivative(4).nnz > 0 and kern.derivative(2).nnz > 0
-    res = invariant_coefficients(system, [0, 0], {}, 1.0)
+    res = invariant_coefficients(system, x0=[0, 0], parameter_values={}, omega=1.0)
     assert_close(res.c1, complex(2 * c3), what="c1")
     assert_close(res.c2.real, float(4 * sp.re(c5)), what="Re c2")
     assert_close(res.l2, float(4 * sp.re(c5)), what="l2")
@@ -154,10 +154,10 @@ def test_modified_van_der_pol():
     C(q,q,qbar)_2 = -i/sqrt 2 and conj(p_2) = -i/sqrt 2, so c1 = (-1/2)/2); for
     q = (1, i) (<q,q> = 2) it is -1/2, consistent with Duffing-van der Pol at beta = 0."""
     system = modified_van_der_pol()
-    res = invariant_coefficients(system, [0, 0], {"mu": 0}, 1.0)
+    res = invariant_coefficients(system, x0=[0, 0], parameter_values={"mu": 0}, omega=1.0)
     assert_close(res.c1, -0.25, what="c1 (<q,q> = 1)")
     assert_close(res.l1, -0.25)
-    res2 = invariant_coefficients(system, [0, 0], {"mu": 0}, 1.0, q=np.array([1, 1j]), normalize=False)
+    res2 = invariant_coefficients(system, x0=[0, 0], parameter_values={"mu": 0}, omega=1.0, q=np.array([1, 1j]), normalization="none")
     assert_close(res2.c1, -0.5, what="c1 (q = (1, i))")
 
 
@@ -166,11 +166,11 @@ def test_duffing_van_der_pol(beta):
     system = duffing_van_der_pol()
     b = float(beta)
     # with q = (1, i), as the closed form is stated (tests/reference/README.md)
-    res = invariant_coefficients(system, [0, 0], {"beta": beta}, 1.0, q=np.array([1, 1j]), normalize=False)
+    res = invariant_coefficients(system, x0=[0, 0], parameter_values={"beta": beta}, omega=1.0, q=np.array([1, 1j]), normalization="none")
     assert_close(res.c1, -0.5 + 1.5j * b, what="c1 (q = (1, i))")
     assert_close(res.c2.real, b / 2, what="Re c2 (q = (1, i))")
     # rescaled to <q,q> = 1: s = 1/sqrt 2, c_k -> s^(2k) c_k
-    res1 = invariant_coefficients(system, [0, 0], {"beta": beta}, 1.0)
+    res1 = invariant_coefficients(system, x0=[0, 0], parameter_values={"beta": beta}, omega=1.0)
     assert_close(res1.c1, (-0.5 + 1.5j * b) / 2, what="c1 (<q,q> = 1)")
     assert_close(res1.c2.real, b / 8, what="Re c2 (<q,q> = 1)")
     assert_close(res1.l2, b / 8)
@@ -181,7 +181,7 @@ def test_duffing_van_der_pol(beta):
 @pytest.mark.parametrize("a", [0.5, 1, 2, 3])
 def test_brusselator_first_coefficient(a):
     x0, pars, omega = brusselator_point(a)
-    res = invariant_coefficients(brusselator(), x0, pars, omega, order=1)
+    res = invariant_coefficients(brusselator(), x0=x0, parameter_values=pars, omega=omega, order=1)
     assert res.c2 is None and res.l2 is None and res.h21 is None
     assert_close(res.l1, brusselator_l1(a), what="l1")
     assert_close(res.c1.imag, brusselator_im_c1(a), what="Im c1")
@@ -190,7 +190,7 @@ def test_brusselator_first_coefficient(a):
 @pytest.mark.parametrize("a,re_c2", [(1, -1 / 54), (2, -16 / 81)])
 def test_brusselator_second_coefficient(a, re_c2):
     x0, pars, omega = brusselator_point(a)
-    res = invariant_coefficients(brusselator(), x0, pars, omega, order=2)
+    res = invariant_coefficients(brusselator(), x0=x0, parameter_values=pars, omega=omega, order=2)
     assert_close(res.c2.real, re_c2, what="Re c2")
     assert_close(res.l2, re_c2 / a, what="l2")
     assert_close(res.l1, brusselator_l1(a))
@@ -200,7 +200,7 @@ def test_brusselator_second_coefficient(a, re_c2):
 def test_subcritical_planar_example():
     x, y, mu = sp.symbols("x y mu", real=True)
     system = System.from_equations(["x", "y"], [mu * x - y + x * y**2, x + mu * y + y**3], {"mu": 0})
-    res = invariant_coefficients(system, [0, 0], {"mu": 0}, 1.0, order=1)
+    res = invariant_coefficients(system, x0=[0, 0], parameter_values={"mu": 0}, omega=1.0, order=1)
     assert_close(res.l1, 1.0, what="l1")
 
 
@@ -222,17 +222,17 @@ def test_linear_change_of_coordinates_brusselator(seed):
     Tf = np.array(T.evalf(), dtype=float)
     x0, pars, omega = brusselator_point(a)
     base = brusselator()
-    ref = invariant_coefficients(base, x0, pars, omega)
+    ref = invariant_coefficients(base, x0=x0, parameter_values=pars, omega=omega)
     moved = base.linear_transform(T)
     y0 = np.linalg.solve(Tf, x0)
     qy, py = np.linalg.solve(Tf, ref.q), Tf.T @ ref.p
-    same = invariant_coefficients(moved, y0, pars, omega, q=qy, p=py, normalize=False)
+    same = invariant_coefficients(moved, x0=y0, parameter_values=pars, omega=omega, q=qy, p=py, normalization="none")
     assert_close(same.c1.real, a * brusselator_l1(a), what="Re c1")
     assert_close(same.c1.imag, brusselator_im_c1(a), what="Im c1")
     assert_close(same.c2.real, -16 / 81, what="Re c2")
     assert_close(same.c2, ref.c2, what="c2 (complex; <p,h21> = 0 is preserved by linear maps)")
     np.testing.assert_allclose(same.h21, np.linalg.solve(Tf, ref.h21), rtol=0, atol=1e-12)
-    unit = invariant_coefficients(moved, y0, pars, omega)
+    unit = invariant_coefficients(moved, x0=y0, parameter_values=pars, omega=omega)
     s2 = 1.0 / np.linalg.norm(qy) ** 2
     assert_close(unit.l1, brusselator_l1(a) * s2, what="l1 scaled")
     assert_close(unit.c1.imag, brusselator_im_c1(a) * s2, what="Im c1 scaled")
@@ -253,13 +253,13 @@ def test_linear_change_of_coordinates_three_states():
                                                      -2 * w + y1**2 - y1 * y2 * w + y2**3], {})
     T = _random_T(3, 7)
     Tf = np.array(T.evalf(), dtype=float)
-    ref = invariant_coefficients(base, [0, 0, 0], {}, 1.0)
+    ref = invariant_coefficients(base, x0=[0, 0, 0], parameter_values={}, omega=1.0)
     moved = base.linear_transform(T)
-    same = invariant_coefficients(moved, [0, 0, 0], {}, 1.0, q=np.linalg.solve(Tf, ref.q), p=Tf.T @ ref.p,
-                                  normalize=False)
+    same = invariant_coefficients(moved, x0=[0, 0, 0], parameter_values={}, omega=1.0, q=np.linalg.solve(Tf, ref.q), p=Tf.T @ ref.p,
+                                  normalization="none")
     assert_close(same.c1, ref.c1)
     assert_close(same.c2, ref.c2)
-    unit = invariant_coefficients(moved, [0, 0, 0], {}, 1.0)
+    unit = invariant_coefficients(moved, x0=[0, 0, 0], parameter_values={}, omega=1.0)
     s2 = 1.0 / np.linalg.norm(np.linalg.solve(Tf, ref.q)) ** 2
     assert_close(unit.c1, ref.c1 * s2)
     assert_close(unit.c2, ref.c2 * s2**2)
@@ -270,10 +270,10 @@ def test_rescaling_and_rephasing_q(s):
     c3, c5 = R(-3, 7) + R(5, 11) * sp.I, R(2, 13) - R(7, 17) * sp.I
     system = stuart_landau(c3, c5)
     q1 = np.array([1, -1j]) / np.sqrt(2)
-    scaled = invariant_coefficients(system, [0, 0], {}, 1.0, q=s * q1, normalize=False)
+    scaled = invariant_coefficients(system, x0=[0, 0], parameter_values={}, omega=1.0, q=s * q1, normalization="none")
     assert_close(scaled.c1, complex(2 * c3) * abs(s) ** 2, what="c1 |s|^2")
     assert_close(scaled.c2, complex(4 * c5) * abs(s) ** 4, what="c2 |s|^4")
-    renorm = invariant_coefficients(system, [0, 0], {}, 1.0, q=s * q1)  # normalize=True: phase only kept
+    renorm = invariant_coefficients(system, x0=[0, 0], parameter_values={}, omega=1.0, q=s * q1)  # normalize=True: phase only kept
     assert_close(renorm.c1, complex(2 * c3))
     assert_close(renorm.c2, complex(4 * c5))
     # p adjusted: <p, q> = 1 for the caller's q
@@ -350,7 +350,7 @@ def test_homological_equation_is_solved(seed, sparse):
     every w^j wbar^k with j + k <= 4, and its w^3 wbar^2 component is orthogonal to p (the
     solvability condition that defines G32).  Independent of K1-K9: f is evaluated directly."""
     system, omega = _random_system(seed)
-    res = invariant_coefficients(system, [0, 0, 0], {}, omega, sparse=sparse)
+    res = invariant_coefficients(system, x0=[0, 0, 0], parameter_values={}, omega=omega, sparse=sparse)
     assert res.sparse is sparse
     coef, size = _taylor_residual(system, res)
     ref = max(size.values())
@@ -368,8 +368,8 @@ def test_homological_equation_is_solved(seed, sparse):
 
 def test_dense_and_sparse_paths_agree():
     system, omega = _random_system(5)
-    d = invariant_coefficients(system, [0, 0, 0], {}, omega, sparse=False)
-    s = invariant_coefficients(system, [0, 0, 0], {}, omega, sparse=True)
+    d = invariant_coefficients(system, x0=[0, 0, 0], parameter_values={}, omega=omega, sparse=False)
+    s = invariant_coefficients(system, x0=[0, 0, 0], parameter_values={}, omega=omega, sparse=True)
     assert_close(s.c1, d.c1, rtol=1e-12)
     assert_close(s.c2, d.c2, rtol=1e-12)
     phase = np.vdot(d.q, s.q)  # the two paths may choose different phases of q
@@ -383,14 +383,15 @@ def test_sparse_brusselator_uniform_mode():
     (q = q0 (x) 1/sqrt N) they scale as c_k -> c_k / N^k."""
     N = 60
     system, x0, a = brusselator_1d(N)
-    res = invariant_coefficients(system, x0, {}, a, sparse=True)
+    res = invariant_coefficients(system, x0=x0, parameter_values={}, omega=a, sparse=True)
     assert res.sparse
     assert_close(res.l1 * N, brusselator_l1(a), what="N l1")
     assert_close(res.c1.imag * N, brusselator_im_c1(a), what="N Im c1")
     assert_close(res.c2.real * N**2, -16 / 81, what="N^2 Re c2")
-    q0 = invariant_coefficients(brusselator(), *brusselator_point(a)).q
-    per_node = invariant_coefficients(system, x0, {}, a, q=np.r_[np.full(N, q0[0]), np.full(N, q0[1])],
-                                      sparse=True, normalize=False)
+    bx0, bpars, bomega = brusselator_point(a)
+    q0 = invariant_coefficients(brusselator(), x0=bx0, parameter_values=bpars, omega=bomega).q
+    per_node = invariant_coefficients(system, x0=x0, parameter_values={}, omega=a, q=np.r_[np.full(N, q0[0]), np.full(N, q0[1])],
+                                      sparse=True, normalization="none")
     assert_close(per_node.l1, brusselator_l1(a), what="l1 (per-node q)")
     assert_close(per_node.c1.imag, brusselator_im_c1(a), what="Im c1 (per-node q)")
     assert_close(per_node.c2.real, -16 / 81, what="Re c2 (per-node q)")
@@ -402,9 +403,9 @@ def test_sparse_brusselator_uniform_mode():
 def test_sparse_auto_switch_and_dense_agreement():
     N = 150  # n = 300 >= SPARSE_THRESHOLD
     system, x0, a = brusselator_1d(N, a=1)
-    auto = invariant_coefficients(system, x0, {}, a, order=1)
+    auto = invariant_coefficients(system, x0=x0, parameter_values={}, omega=a, order=1)
     assert auto.sparse
-    dense = invariant_coefficients(system, x0, {}, a, order=1, sparse=False)
+    dense = invariant_coefficients(system, x0=x0, parameter_values={}, omega=a, order=1, sparse=False)
     assert not dense.sparse
     assert_close(auto.l1 * N, brusselator_l1(1.0))
     assert_close(dense.l1 * N, brusselator_l1(1.0))
@@ -413,7 +414,7 @@ def test_sparse_auto_switch_and_dense_agreement():
 def test_sparse_wrong_omega():
     system, x0, a = brusselator_1d(20)
     with pytest.raises(NotAHopfPointError):
-        invariant_coefficients(system, x0, {}, 1.1 * a, sparse=True)
+        invariant_coefficients(system, x0=x0, parameter_values={}, omega=1.1 * a, sparse=True)
 
 
 # ---------------------------------------------------------------------- bad input
@@ -421,44 +422,44 @@ def test_order_must_be_1_or_2():
     system = stuart_landau(R(-1), R(0))
     for order in (0, 3, 1.5, True):
         with pytest.raises(ValueError, match="order"):
-            invariant_coefficients(system, [0, 0], {}, 1.0, order=order)
+            invariant_coefficients(system, x0=[0, 0], parameter_values={}, omega=1.0, order=order)
 
 
 def test_not_a_hopf_point():
     system = stuart_landau(R(-1), R(0))
     with pytest.raises(NotAHopfPointError, match="no eigenvalue"):
-        invariant_coefficients(system, [0, 0], {}, 2.0)
+        invariant_coefficients(system, x0=[0, 0], parameter_values={}, omega=2.0)
     with pytest.raises(NotAHopfPointError):  # Re lambda = 0.1: not at the bifurcation
-        invariant_coefficients(system, [0, 0], {"mu": 0.1}, 1.0)
+        invariant_coefficients(system, x0=[0, 0], parameter_values={"mu": 0.1}, omega=1.0)
     with pytest.raises(NotAHopfPointError, match="not an equilibrium"):
-        invariant_coefficients(brusselator(), [1.0, 1.0], {"A": 1, "B": 2}, 1.0)
+        invariant_coefficients(brusselator(), x0=[1.0, 1.0], parameter_values={"A": 1, "B": 2}, omega=1.0)
     with pytest.raises(NotAHopfPointError, match="not an eigenvector"):
-        invariant_coefficients(system, [0, 0], {}, 1.0, q=np.array([1, 1j]))
+        invariant_coefficients(system, x0=[0, 0], parameter_values={}, omega=1.0, q=np.array([1, 1j]))
     with pytest.raises(ValueError, match="omega"):
-        invariant_coefficients(system, [0, 0], {}, -1.0)
+        invariant_coefficients(system, x0=[0, 0], parameter_values={}, omega=-1.0)
     with pytest.raises(ParameterError):
-        invariant_coefficients(system, [0, 0], {"nu": 0}, 1.0)
+        invariant_coefficients(system, x0=[0, 0], parameter_values={"nu": 0}, omega=1.0)
 
 
 def test_resonances_and_defective_pairs():
     x, y, z, u, v = sp.symbols("x y z u v", real=True)
     zero = System.from_equations(["x", "y", "z"], [-y - x**3, x - y**3 + z * x, x**2 + y**2], {})
     with pytest.raises(ResonanceError, match="0 i omega|zero"):
-        invariant_coefficients(zero, [0, 0, 0], {}, 1.0)
+        invariant_coefficients(zero, x0=[0, 0, 0], parameter_values={}, omega=1.0)
     one_two = System.from_equations(["x", "y", "u", "v"], [-y + u * x, x, -2 * v, 2 * u + x * y], {})
     with pytest.raises(ResonanceError, match="1:2"):
-        invariant_coefficients(one_two, [0, 0, 0, 0], {}, 1.0)
+        invariant_coefficients(one_two, x0=[0, 0, 0, 0], parameter_values={}, omega=1.0)
     double = System.from_equations(["x", "y", "u", "v"], [-y - x**3, x, -v + x * u, u], {})
     with pytest.raises(ResonanceError, match="multiplicity"):
-        invariant_coefficients(double, [0, 0, 0, 0], {}, 1.0)
+        invariant_coefficients(double, x0=[0, 0, 0, 0], parameter_values={}, omega=1.0)
     jordan = System.from_equations(["x", "y", "u", "v"], [-y + u, x + v, -v - x**3, u], {})
     with pytest.raises(DefectivePairError):
-        invariant_coefficients(jordan, [0, 0, 0, 0], {}, 1.0)
+        invariant_coefficients(jordan, x0=[0, 0, 0, 0], parameter_values={}, omega=1.0)
 
 
 # ---------------------------------------------------------------------- result object
 def test_result_object():
-    res = invariant_coefficients(stuart_landau(R(-1, 2), R(1, 3)), [0, 0], {"mu": 0}, 1.0)
+    res = invariant_coefficients(stuart_landau(R(-1, 2), R(1, 3)), x0=[0, 0], parameter_values={"mu": 0}, omega=1.0)
     text = repr(res)
     for piece in ("A q = i omega q", "A^T p = -i omega p", "<q,q> = 1", "<p,q> = 1", "conj(a).b",
                   "c2 = G32/12", "l1 = Re c1/omega", "l2 = Re c2/omega"):
@@ -472,20 +473,20 @@ def test_result_object():
                 "G21_bordered_error"):
         assert key in res.diagnostics
     assert res.diagnostics["G21_bordered_error"] < 1e-12
-    scaled = invariant_coefficients(stuart_landau(R(-1, 2), R(1, 3)), [0, 0], {}, 1.0,
-                                    q=np.array([1, -1j]), normalize=False)
+    scaled = invariant_coefficients(stuart_landau(R(-1, 2), R(1, 3)), x0=[0, 0], parameter_values={}, omega=1.0,
+                                    q=np.array([1, -1j]), normalization="none")
     assert "<q,q> = 2" in repr(scaled)
 
 
 def test_parameter_vector_and_mapping_inputs():
     system = brusselator()
     x0, pars, omega = brusselator_point(2)
-    by_name = invariant_coefficients(system, {"x": x0[0], "y": x0[1]}, pars, omega, order=1)
-    by_vec = invariant_coefficients(system, x0, [2.0, 5.0], omega, order=1)
+    by_name = invariant_coefficients(system, x0={"x": x0[0], "y": x0[1]}, parameter_values=pars, omega=omega, order=1)
+    by_vec = invariant_coefficients(system, x0=x0, parameter_values=[2.0, 5.0], omega=omega, order=1)
     assert_close(by_name.l1, brusselator_l1(2))
     assert_close(by_vec.l1, brusselator_l1(2))
     with pytest.raises(ValueError):
-        invariant_coefficients(system, x0, [2.0], omega)
+        invariant_coefficients(system, x0=x0, parameter_values=[2.0], omega=omega)
 
 
 def test_other_imaginary_pair_warns_and_one_to_four_resonance_skips_h40():
@@ -499,7 +500,7 @@ def test_other_imaginary_pair_warns_and_one_to_four_resonance_skips_h40():
         system = System.from_equations(["x", "y", "u", "v"], [sl.rhs[0], sl.rhs[1], -freq * v + x**2 * u,
                                                               freq * u + y**3], {})
         with pytest.warns(IllConditionedWarning, match="imaginary axis"):
-            res = invariant_coefficients(system, [0, 0, 0, 0], {}, 1.0)
+            res = invariant_coefficients(system, x0=[0, 0, 0, 0], parameter_values={}, omega=1.0)
         assert res.diagnostics["imaginary_axis_eigenvalues"] == 2
         assert_close(res.c1, complex(2 * c3))
         assert_close(res.c2, complex(4 * c5))

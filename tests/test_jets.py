@@ -148,7 +148,7 @@ def test_reproducer_l1_exact_and_floating():
     flt = normal_form(m, 3, hopf=hp, exact=False)
     assert not flt.exact
     assert abs(flt.lyapunov_value(1) - 7 / 2720) < 1e-12
-    ic = invariant_coefficients(m, hp.equilibrium, hp.parameter_values, hp.omega, order=1)
+    ic = invariant_coefficients(m, hp, order=1)
     assert abs(ic.l1 - 7 / 2720) < 1e-12
     # the same engine on the degree-4 Taylor polynomial (expanded by SymPy, not by the jets)
     ts = sp.Symbol("ts")

@@ -209,7 +209,7 @@ def test_recursion_matches_invariant_formulas(n, seed):
     m = random_hopf_system(n, seed)
     h = hopf_point(m)
     assert h.value == pytest.approx(0, abs=1e-13)
-    inv = invariant_coefficients(m, h.equilibrium, h.parameter_values, h.omega, q=h.q, p=h.p, order=2)
+    inv = invariant_coefficients(m, h, order=2)
     for exact in (True, False):
         nf = normal_form(m, 5, hopf=h, exact=exact)
         assert nf.exact == exact

@@ -18,6 +18,7 @@ from normalform import System, hopf_point, invariant_coefficients, load_model, n
 from normalform.errors import ModelError, NotAHopfPointError, ParameterError, ResonanceError
 from normalform.model import system_kernels
 from normalform.equilibria import parameter_vector
+from normalform.progress import ProgressEvent
 from normalform.forms import numeric_lyapunov
 from normalform.model import NumericModel, multilinear_form
 
@@ -78,8 +79,8 @@ def test_from_system_matches_sympy_paths(make):
     m = make()
     h = hopf_point(m)
     model = NumericModel.from_system(m)
-    res = numeric_lyapunov(model, h.equilibrium, h.parameter_values, omega_guess=0.97 * h.omega)
-    inv = invariant_coefficients(m, h.equilibrium, h.parameter_values, h.omega, order=1)
+    res = numeric_lyapunov(model, x0=h.equilibrium, parameter_values=h.parameter_values, omega_guess=0.97 * h.omega)
+    inv = invariant_coefficients(m, h, order=1)
     nf = normal_form(m, 3, hopf=h)
     assert res.omega == pytest.approx(h.omega, rel=1e-12)
     assert rel(res.c1, inv.c1) <= RTOL  # complex c1 (Im c1 too)
@@ -105,7 +106,7 @@ def test_flutter_rig_reference_value():
     m = _flutter()
     h = hopf_point(m)
     assert h.value == pytest.approx(RIG["flutter_speed"], abs=1e-4) and h.omega == pytest.approx(RIG["flutter_omega"], abs=1e-4)
-    res = numeric_lyapunov(NumericModel.from_system(m), h.equilibrium, h.parameter_values, omega=h.omega)
+    res = numeric_lyapunov(NumericModel.from_system(m), h)
     expected = RIG["l1_k_a3"] * RIG["k_a3"] + RIG["l1_k_a2_squared"] * RIG["k_a2"] ** 2
     assert res.l1 == pytest.approx(expected, rel=2e-4)
     assert res.criticality == "subcritical"
@@ -115,9 +116,9 @@ def test_omega_guess_and_given_q_p_agree():
     m = random_hopf_system(11)
     h = hopf_point(m)
     model = NumericModel.from_system(m)
-    a = numeric_lyapunov(model, h.equilibrium, h.parameter_values, omega=h.omega)
-    b = numeric_lyapunov(model, h.equilibrium, h.parameter_values, q=3j * h.q, p=h.p)
-    inv = invariant_coefficients(m, h.equilibrium, h.parameter_values, h.omega, q=h.q, p=h.p, order=1)
+    a = numeric_lyapunov(model, h)
+    b = numeric_lyapunov(model, x0=h.equilibrium, parameter_values=h.parameter_values, q=3j * h.q, p=h.p)
+    inv = invariant_coefficients(m, h, order=1)
     assert rel(a.c1, inv.c1) <= RTOL and rel(b.c1, inv.c1) <= RTOL
 
 
@@ -159,7 +160,7 @@ def test_sparse_brusselator_uniform_mode(N, A):
     """q = q0 (x) 1/sqrt(N) gives c1 = c1_ODE / N: N l1 = -(A^2+2)/(2A(2A^2+1)),
     N Im c1 = -(4A^4 - 7A^2 + 4)/(6A(2A^2+1)) (closed form, tests/reference/README.md)."""
     model, x0 = brusselator_pde(N, A)
-    res = numeric_lyapunov(model, x0, omega_guess=0.97 * A)
+    res = numeric_lyapunov(model, x0=x0, omega_guess=0.97 * A)
     assert res.omega == pytest.approx(A, rel=1e-12)
     assert rel(N * res.l1, -(A**2 + 2) / (2 * A * (2 * A**2 + 1))) <= RTOL
     assert rel(N * res.c1.imag, -(4 * A**4 - 7 * A**2 + 4) / (6 * A * (2 * A**2 + 1))) <= RTOL
@@ -168,8 +169,9 @@ def test_sparse_brusselator_uniform_mode(N, A):
     assert np.ptp(np.abs(u)) < 1e-10 and np.ptp(np.abs(v)) < 1e-10
     # the same with omega given (bordered LU only)
     stages = []
-    res2 = numeric_lyapunov(model, x0, omega=A, progress=stages.append)
-    assert stages == ["eigenvectors", "forms", "solves", "forms (second stage)"]
+    res2 = numeric_lyapunov(model, x0=x0, omega=A, progress=stages.append)
+    assert [e.data["stage"] for e in stages] == ["eigenvectors", "forms", "solves", "forms (second stage)"]
+    assert all(isinstance(e, ProgressEvent) and e.task == "numeric_lyapunov" and e.total == 4 for e in stages)
     assert rel(res2.c1, res.c1) <= RTOL
     assert set(res.timings) == {"eigenvectors", "forms", "solves", "total"}
 
@@ -189,8 +191,8 @@ def test_sparse_brusselator_against_sympy_model():
     rhs = [a - (b + 1) * u[i] + u[i] ** 2 * v[i] + du * lap(u, i) for i in range(N)]
     rhs += [b * u[i] - u[i] ** 2 * v[i] + dv * lap(v, i) for i in range(N)]
     m = System.from_equations([s.name for s in u + v], rhs, {"A": A, "B": 1 + A**2, "Du": 1, "Dv": R(1, 2)})
-    inv = invariant_coefficients(m, x0, {}, float(A), order=1)
-    res = numeric_lyapunov(model, x0, omega=float(A))
+    inv = invariant_coefficients(m, x0=x0, parameter_values={}, omega=float(A), order=1)
+    res = numeric_lyapunov(model, x0=x0, omega=float(A))
     assert rel(res.c1, inv.c1) <= RTOL
 
 
@@ -211,8 +213,8 @@ def test_non_polynomial_model_matches_sympy_path():
     h = hopf_point(m)
     assert h.value == pytest.approx(0, abs=1e-12) and h.omega == pytest.approx(2, rel=1e-12)
     model = NumericModel.from_system(m)
-    res = numeric_lyapunov(model, h.equilibrium, h.parameter_values, omega_guess=1.9)
-    inv = invariant_coefficients(m, h.equilibrium, h.parameter_values, h.omega, order=1)
+    res = numeric_lyapunov(model, x0=h.equilibrium, parameter_values=h.parameter_values, omega_guess=1.9)
+    inv = invariant_coefficients(m, h, order=1)
     assert rel(res.c1, inv.c1) <= RTOL
     assert rel(res.l1, normal_form(m, 3, hopf=h).lyapunov_value(1)) <= RTOL
     assert res.diagnostics["c1_radius_error"] < 1e-10
@@ -275,23 +277,23 @@ def test_not_a_hopf_point_reports_re_lambda():
     x0b = np.r_[np.full(40, 2.0), np.full(40, B / 2.0)]
     # uniform mode: lambda = (B - B_c)/2 + i sqrt(A^2 - (B - B_c)^2/4) = 0.1 + 1.99750i
     with pytest.raises(NotAHopfPointError, match=r"(0\.1|0\.09999999\d*)\+1\.9974984\d*j: \|Re lambda\| = 0\.1 "):
-        numeric_lyapunov(model, x0b, {"B": B}, omega_guess=1.95)
+        numeric_lyapunov(model, x0=x0b, parameter_values={"B": B}, omega_guess=1.95)
     with pytest.raises(NotAHopfPointError, match=r"\|Re lambda\| = 0\.1,"):
-        numeric_lyapunov(model, x0b, {"B": B}, omega=2.0)
+        numeric_lyapunov(model, x0=x0b, parameter_values={"B": B}, omega=2.0)
     with pytest.raises(NotAHopfPointError, match="not an eigenvalue"):
-        numeric_lyapunov(model, x0, omega=2.3)
+        numeric_lyapunov(model, x0=x0, omega=2.3)
     with pytest.raises(NotAHopfPointError, match="not an equilibrium"):
-        numeric_lyapunov(model, x0 + 0.1, omega_guess=2.0)
+        numeric_lyapunov(model, x0=x0 + 0.1, omega_guess=2.0)
     with pytest.raises(ValueError, match="omega_guess"):
-        numeric_lyapunov(model, x0)
+        numeric_lyapunov(model, x0=x0)
     with pytest.raises(ValueError, match="positive"):
-        numeric_lyapunov(model, x0, omega=-2.0)
+        numeric_lyapunov(model, x0=x0, omega=-2.0)
     with pytest.raises(ValueError, match="entries"):
-        numeric_lyapunov(model, x0[:-1], omega=2.0)
+        numeric_lyapunov(model, x0=x0[:-1], omega=2.0)
     with pytest.raises(ParameterError, match="Dw"):
-        numeric_lyapunov(model, x0, {"Dw": 1.0}, omega=2.0)
+        numeric_lyapunov(model, x0=x0, parameter_values={"Dw": 1.0}, omega=2.0)
     with pytest.raises(ValueError, match="points"):
-        numeric_lyapunov(model, x0, omega=2.0, points=2)
+        numeric_lyapunov(model, x0=x0, omega=2.0, points=2)
 
 
 def test_bad_models():
@@ -301,12 +303,12 @@ def test_bad_models():
         NumericModel("f", lambda x, p: sps.eye(2), 2)
     wrong_f = NumericModel(lambda x, p: np.zeros(3), lambda x, p: sps.csr_matrix([[0, -1.0], [1.0, 0]]), 2)
     with pytest.raises(ModelError, match="shape"):
-        numeric_lyapunov(wrong_f, np.zeros(2), omega=1.0)
+        numeric_lyapunov(wrong_f, x0=np.zeros(2), omega=1.0)
     wrong_j = NumericModel(lambda x, p: x, lambda x, p: sps.eye(3), 2)
     with pytest.raises(ModelError, match="jacobian"):
-        numeric_lyapunov(wrong_j, np.zeros(2), omega=1.0)
+        numeric_lyapunov(wrong_j, x0=np.zeros(2), omega=1.0)
     with pytest.raises(TypeError, match="NumericModel"):
-        numeric_lyapunov(_brusselator(), [1.0, 2.0], omega=1.0)
+        numeric_lyapunov(_brusselator(), x0=[1.0, 2.0], omega=1.0)
 
 
 def test_zero_eigenvalue_is_a_resonance():
@@ -319,7 +321,7 @@ def test_zero_eigenvalue_is_a_resonance():
 
     model = NumericModel(f, jac, 3)
     with pytest.raises(ResonanceError):
-        numeric_lyapunov(model, np.zeros(3), omega=1.0)
+        numeric_lyapunov(model, x0=np.zeros(3), omega=1.0)
 
 
 def test_non_vectorised_f_is_called_column_by_column():
@@ -335,6 +337,6 @@ def test_non_vectorised_f_is_called_column_by_column():
 
     model = NumericModel(f, lambda x, p: kern.jac.to_scipy(x, p), 2, parameters={"A": 1.0, "B": 2.0},
                          vectorized=False)
-    res = numeric_lyapunov(model, h.equilibrium, h.parameter_values, omega=h.omega)
+    res = numeric_lyapunov(model, h)
     assert rel(res.l1, -0.5) <= RTOL  # A = 1: -(1+2)/(2*3)
     assert len(calls) == res.diagnostics["f_evaluations"] + 1

@@ -37,7 +37,7 @@ def l1_formula(k2, k3):
 
 def invariant_l1(system, values, order=1):
     hp = hopf_point(system.with_defaults(**values))
-    return invariant_coefficients(system, hp.equilibrium, {**values, "U": hp.value}, hp.omega, order=order)
+    return invariant_coefficients(system, x0=hp.equilibrium, parameter_values={**values, "U": hp.value}, omega=hp.omega, order=order)
 
 
 @pytest.fixture(scope="module")

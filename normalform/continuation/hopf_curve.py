@@ -249,7 +249,7 @@ class _Evaluator:
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    ic = invariant_coefficients(hs.system, x, pv, out["omega"], order=order, estimate_condition=True)
+                    ic = invariant_coefficients(hs.system, x0=x, parameter_values=pv, omega=out["omega"], order=order, estimate_condition=True)
                 out.update(l1=float(ic.l1), c1=complex(ic.c1), coefficients=ic)
                 if order == 2:
                     out.update(l2=float(ic.l2), c2=complex(ic.c2))

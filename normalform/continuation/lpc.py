@@ -507,7 +507,7 @@ def _predictor_at_bautin(gh: CurvePoint, s: FoldCurveSettings, R: float | None):
     pv = hs.params(a_star)
     x0 = _newton_equilibrium(hs.system, pv, x)
 
-    icH = invariant_coefficients(hs.system, x, hs.params(a), math.sqrt(kap), order=1)
+    icH = invariant_coefficients(hs.system, x0=x, parameter_values=hs.params(a), omega=math.sqrt(kap), order=1)
     return dict(hs=hs, R=R, a=a_star, x0=x0, q=np.asarray(icH.q), h20=np.asarray(icH.h20), h11=np.asarray(icH.h11),
                 omega=math.sqrt(kap), imc1=float(np.imag(icH.c1)), s_along=sv, a_gh=np.array(list(gh.values.values())),
                 x_gh=hs.split(data["z"])[0], omega_gh=om, l2=float(rc2 / om))

@@ -331,7 +331,7 @@ def invariant_cross_check(nf: "NormalForm") -> dict:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            ic = invariant_coefficients(nf.system, np.asarray(x0), pv, hp.omega, order=order, estimate_condition=True,
+            ic = invariant_coefficients(nf.system, x0=np.asarray(x0), parameter_values=pv, omega=hp.omega, order=order, estimate_condition=True,
                                         forms="circles", jacobian=hp.jacobian)
     except NormalFormError as exc:
         return {"ok": None, "status": f"not computed: {exc}", "c1_rel_diff": None, "c2_rel_diff": None}

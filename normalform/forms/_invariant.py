@@ -77,6 +77,9 @@ from ..model._kernels import system_kernels
 from . import _kuznetsov as kz
 from ..convention import CONVENTION
 from ..model._numeric import NumericModel, _check_circle, _forms_at, _scale_vector
+from .._keywords import renamed_keywords
+from ..equilibria._hopf_point import HopfPoint
+from ._at_hopf import point_of
 
 __all__ = ["InvariantCoefficients", "invariant_coefficients"]
 
@@ -90,6 +93,8 @@ FORMULA_NOTE = (
 
 #: Dimension from which ``sparse="auto"`` switches to sparse linear algebra.
 SPARSE_THRESHOLD = 300
+#: ``normalization=`` of :func:`invariant_coefficients`: the convention (<q, q> = 1, <p, q> = 1) or a given q as it is.
+NORMALIZATIONS = ("convention", "none")
 
 _COND_WARN = 1e10  # IllConditionedWarning above this 1-norm condition estimate
 _COND_FAIL = 1e13  # ResonanceError above this (the solve has lost almost all digits)
@@ -109,7 +114,7 @@ class InvariantCoefficients:
     omega : float
     q, p : ndarray (complex)
         The eigenvectors used: ``A q = i omega q``, ``A^T p = -i omega p``, ``<p, q> = 1``.
-        ``<q, q> = 1`` unless the caller passed ``q`` with ``normalize=False``; then the
+        ``<q, q> = 1`` unless the caller passed ``q`` with ``normalization="none"``; then the
         coefficients refer to that ``q`` (they scale as ``c_k -> |s|^(2k) c_k`` under
         ``q -> s q``).
     h20, h11, h30, h21, h40, h31, h22 : ndarray or None
@@ -433,17 +438,19 @@ def _sparse_eigvecs(A, omega: float, need_q: bool, need_p: bool, q=None, p=None)
 
 
 # ---------------------------------------------------------------------- main entry
+@renamed_keywords({"normalize": "normalization"})
 def invariant_coefficients(
     system,
-    x0: Sequence[float] | Mapping[str, float],
-    parameter_values: Mapping[str, Any] | Sequence[float] | None,
-    omega: float,
+    hopf: HopfPoint | None = None,
+    *,
+    parameter_values: Mapping[str, Any] | Sequence[float] | None = None,
+    x0: Sequence[float] | Mapping[str, float] | None = None,
+    omega: float | None = None,
     q: np.ndarray | None = None,
     p: np.ndarray | None = None,
     order: int = 2,
     sparse: bool | str = "auto",
-    *,
-    normalize: bool = True,
+    normalization: str = "convention",
     tol: float = 1e-8,
     estimate_condition: bool = True,
     forms: str = "derivatives",
@@ -462,13 +469,17 @@ def invariant_coefficients(
     Parameters
     ----------
     system : normalform.System
-    x0 : sequence of float or mapping state -> value
-        The equilibrium at the Hopf point (checked: ``||f(x0)||`` must be small).
-    parameter_values : mapping name -> value, sequence, or None
-        Parameter values at the Hopf point (a mapping overrides the defaults; a sequence
-        gives every parameter in ``system.parameters`` order).
-    omega : float
-        The Hopf frequency, ``omega > 0``; ``i omega`` must be an eigenvalue of ``A``.
+    hopf : HopfPoint, optional
+        The Hopf point (:func:`normalform.hopf_point`): its equilibrium, parameter values,
+        ``omega``, ``q``, ``p`` and Jacobian are used.  Located from the model when neither
+        ``hopf`` nor ``x0`` is given.
+    parameter_values : mapping name -> value, sequence, or None, keyword-only
+        With ``x0``: parameter values at the Hopf point (a mapping overrides the defaults; a
+        sequence gives every parameter in ``system.parameters`` order).
+    x0 : sequence of float or mapping state -> value, keyword-only
+        Instead of ``hopf``: the equilibrium at the Hopf point (checked: ``||f(x0)||`` must be small).
+    omega : float, keyword-only
+        With ``x0``: the Hopf frequency, ``omega > 0``; ``i omega`` must be an eigenvalue of ``A``.
     q, p : ndarray, optional
         Right and adjoint eigenvectors (``A q = i omega q``, ``A^T p = -i omega p``).
         Computed when not given (dense: LAPACK ``eig``; sparse: a bordered solve at
@@ -478,9 +489,9 @@ def invariant_coefficients(
     sparse : bool or "auto"
         Sparse (SuperLU) linear algebra; ``"auto"`` uses it for ``n >= 300``.  The sparse
         path never forms a dense ``n x n`` matrix.
-    normalize : bool, keyword-only
-        True (default): scale ``q`` to ``<q, q> = 1`` (keeping the phase of a given ``q``)
-        and ``p`` to ``<p, q> = 1``.  False: use a given ``q`` as it is (the coefficients
+    normalization : {"convention", "none"}, keyword-only
+        ``"convention"`` (default): scale ``q`` to ``<q, q> = 1`` (keeping the phase of a given ``q``)
+        and ``p`` to ``<p, q> = 1``.  ``"none"``: use a given ``q`` as it is (the coefficients
         then refer to that ``q``; ``c_k`` scales as ``|s|^(2k)``), and a given ``p`` must
         already satisfy ``<p, q> = 1``; a computed ``p`` is scaled to it.
     tol : float, keyword-only
@@ -541,6 +552,13 @@ def invariant_coefficients(
     """
     if order not in (1, 2) or isinstance(order, bool):
         raise OptionError(f"order must be 1 (c1, l1) or 2 (c1, c2, l1, l2), got {order!r}.")
+    if normalization not in NORMALIZATIONS:
+        raise OptionError(f"normalization must be one of {NORMALIZATIONS}, got {normalization!r}.")
+    normalize = normalization == "convention"
+    x0, parameter_values, omega, q, p, hopf = point_of("invariant_coefficients", system, hopf, x0, parameter_values,
+                                                       omega, q, p)
+    if hopf is not None and jacobian is None:
+        jacobian = hopf.jacobian
     omega = float(omega)
     if not np.isfinite(omega) or omega <= 0:
         raise OptionError(f"omega must be a positive frequency (eigenvalues +-i omega, omega > 0), got {omega!r}.")
@@ -616,7 +634,7 @@ def invariant_coefficients(
     if normalize or not p_given:
         p = p / np.conj(pq)
     elif abs(pq - 1) > 1e-8:
-        raise OptionError(f"normalize=False needs <p, q> = 1 for the given p and q, got {pq:.12g}.")
+        raise OptionError(f"normalization='none' needs <p, q> = 1 for the given p and q, got {pq:.12g}.")
 
     diag["pq_error"] = float(abs(np.vdot(p, q) - 1))
     diag["qq_error"] = float(abs(np.vdot(q, q) - 1))

@@ -33,6 +33,10 @@ from ..model._numeric import (DEFAULT_POINTS, DEFAULT_RADIUS, NumericModel, _che
                               _scale_vector)
 from ._criticality import Coefficient, classify
 from ._kuznetsov import c1_terms, project
+from .._keywords import renamed_keywords
+from ..equilibria._hopf_point import HopfPoint
+from ..progress import Progress, progress_reporter, report_progress
+from ._at_hopf import point_of
 
 __all__ = ["NumericLyapunov", "numeric_lyapunov"]
 
@@ -205,21 +209,23 @@ class NumericLyapunov:
 
 
 # ====================================================================== main entry
+@renamed_keywords({"params": "parameter_values"})
 def numeric_lyapunov(
     model: NumericModel,
-    x0: Sequence[float],
-    params: Mapping[str, float] | Sequence[float] | None = None,
+    hopf: HopfPoint | None = None,
+    *,
+    parameter_values: Mapping[str, float] | Sequence[float] | None = None,
+    x0: Sequence[float] | None = None,
     omega: float | None = None,
     omega_guess: float | None = None,
     q: np.ndarray | None = None,
     p: np.ndarray | None = None,
-    *,
     radius: float = DEFAULT_RADIUS,
     points: int = DEFAULT_POINTS,
     scale: float | Sequence[float] | None = None,
     tol: float = 1e-8,
     estimate_condition: bool = True,
-    progress: Callable[[str], None] | None = None,
+    progress: Progress = None,
 ) -> NumericLyapunov:
     """First Lyapunov coefficient ``l1 = Re c1 / omega`` of a numeric model at a Hopf point.
 
@@ -230,10 +236,14 @@ def numeric_lyapunov(
     Parameters
     ----------
     model : NumericModel
-    x0 : array (n,)
-        The equilibrium at the Hopf point (checked: ``||f(x0)||_inf`` small).
-    params : mapping or sequence, optional
-        Parameter values (mapping: overrides of the defaults; sequence: all, in order).
+    hopf : HopfPoint, optional
+        The Hopf point (:func:`normalform.hopf_point`): its equilibrium, parameter values,
+        ``omega``, ``q`` and ``p`` are used.  Located from ``model.system`` when neither
+        ``hopf`` nor ``x0`` is given.
+    parameter_values : mapping or sequence, optional, keyword-only
+        With ``x0``: parameter values (mapping: overrides of the defaults; sequence: all, in order).
+    x0 : array (n,), keyword-only
+        Instead of ``hopf``: the equilibrium at the Hopf point (checked: ``||f(x0)||_inf`` small).
     omega : float, optional
         The Hopf frequency if known: ``q``, ``p`` then come from one bordered sparse LU at
         ``i omega`` (checked by the Rayleigh quotient).
@@ -257,8 +267,9 @@ def numeric_lyapunov(
     estimate_condition : bool, keyword-only
         1-norm condition estimates of ``2 i omega - A`` and ``A`` (detect resonances; a few
         extra solves).
-    progress : callable(str), optional
-        Called with the name of each stage as it starts.
+    progress : bool or callable, optional
+        True prints; a callable receives a :class:`normalform.progress.ProgressEvent` as each
+        stage starts (``data["stage"]`` is its name).
 
     Returns
     -------
@@ -300,9 +311,16 @@ def numeric_lyapunov(
     ``cond(A) ~ 1/h^2``.
     """
     t_start = time.perf_counter()
-    say = progress or (lambda stage: None)
+    reporter = progress_reporter(progress)
+    stages = ("eigenvectors", "forms", "solves", "forms (second stage)")
+
+    def say(stage):
+        report_progress(reporter, "numeric_lyapunov", stages.index(stage), len(stages), f"numeric_lyapunov: {stage}",
+                        stage=stage)
+
     if not isinstance(model, NumericModel):
         raise OptionTypeError(f"model must be a NumericModel (use NumericModel.from_system for a System), got {type(model).__name__}.")
+    x0, params, omega, q, p, hopf = point_of("numeric_lyapunov", model.system, hopf, x0, parameter_values, omega, q, p)
     radius, points = _check_circle(radius, points)
     n = model.n
     x0 = _point(model, x0)
