@@ -29,7 +29,7 @@ _PUBLIC = {
     **dict.fromkeys(["Report", "build_report"], "normalform._report"),
     "NormalFormError": "normalform.errors",
 }
-_SUBPACKAGES = ("errors", "progress", "model", "equilibria", "manifold", "forms", "continuation", "cbc", "identify", "control",
+_SUBPACKAGES = ("errors", "config", "progress", "model", "equilibria", "manifold", "forms", "continuation", "cbc", "identify", "control",
                 "sweep", "datasets", "reporting", "plotting")
 
 __all__ = [*_PUBLIC, *_SUBPACKAGES]

@@ -10,6 +10,7 @@ import json
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+from . import config as _config
 from .convention import CONVENTION
 from .equilibria import DefectiveHopfPoint, hopf_points
 from .errors import DegenerateError, NotAHopfPointError, OptionError, OptionTypeError
@@ -49,7 +50,7 @@ def build_report(
     parameter: str | None = None,
     bracket: Sequence[float] | None = None,
     parameter_values: Mapping[str, Any] | None = None,
-    samples: int = 201,
+    samples: int | None = None,
     **options: Any,
 ) -> Report:
     """Locate the model's Hopf point(s) and assemble the report document.
@@ -61,7 +62,7 @@ def build_report(
     """
     if parameter_values:
         system = system.with_defaults(**parameter_values)
-    points = hopf_points(system, parameter, bracket, samples=samples)
+    points = hopf_points(system, parameter, bracket, samples=_config.resolve(samples, "hopf.samples"))
     doc: dict[str, Any] = {
         "model": system.name,
         "description": system.description,

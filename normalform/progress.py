@@ -111,7 +111,7 @@ def progress_reporter(progress: Progress) -> Callable[[ProgressEvent], Any] | No
                           f"got {type(progress).__name__}.")
 
 
-def report_progress(progress, task: str, done: int, total: int | None = None, message: str = "",
+def report_progress(progress, task: str, done: int, total: int | None = None, message: str = "", /,
                     **data: Any) -> None:
     """Send one :class:`ProgressEvent` to ``progress`` (a value of :func:`progress_reporter`, or None)."""
     if progress is not None:

@@ -147,9 +147,9 @@ t = np.linspace(0, 20, 801)
 ms0 = multiple_scales_solution(first_order_correction(lqr, {0: 0, 1: 0}), [1, 0, 0, 0], eps)
 sims = {
     "nonlinear (85), z = (G0 + eps G1)^T x": simulate_closed_loop(
-        model, b, state_feedback(fo.gain(eps)), [1, 0, 0, 0], (0, 20), t_eval=t, parameters={"p": p_c}),
+        model, b, state_feedback(fo.gain(eps)), [1, 0, 0, 0], (0, 20), t_eval=t, parameter_values={"p": p_c}),
     "nonlinear (85), z = G0^T x + eps G1^T x0(t) (82)": simulate_closed_loop(
-        model, b, paper_feedforward_law(fo, ms), [1, 0, 0, 0], (0, 20), t_eval=t, parameters={"p": p_c}),
+        model, b, paper_feedforward_law(fo, ms), [1, 0, 0, 0], (0, 20), t_eval=t, parameter_values={"p": p_c}),
 }
 for name, sim in sims.items():
     print(compare_with_prediction(sim, ms))

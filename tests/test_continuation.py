@@ -444,4 +444,5 @@ def test_export_and_plot(tmp_path, flutter_branch):
 def test_progress_callback(hopf_nf):
     seen = []
     b = continue_from_hopf(hopf_nf, to=0.3, progress=seen.append)
-    assert len(seen) == len(b) and seen[0]["label"] == "HB" and seen[-1]["label"] == "EP"
+    assert len(seen) == len(b) and seen[0].data["label"] == "HB" and seen[-1].data["label"] == "EP"
+    assert [e.done for e in seen] == list(range(len(b))) and {e.task for e in seen} == {"continue"}

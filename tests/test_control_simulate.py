@@ -50,7 +50,7 @@ def test_full_state_law_is_not_x0(design):
     # independent recomputation: z = (G0 + eps G1)^T x differs from x0(t) by up to ~1.1 (eps G1 is not small next to G0)
     A, L, F, S = design
     sim = simulate_closed_loop(D.MODEL, D.B_INPUT, state_feedback(F.gain(D.EPS)), [1, 0, 0, 0], (0, 30),
-                               t_eval=T, parameters={"p": D.P_C})
+                               t_eval=T, parameter_values={"p": D.P_C})
     assert sim.success
     cmp = compare_with_prediction(sim, S)
     assert 0.9 < cmp.max_abs_overall < 1.3
@@ -64,7 +64,7 @@ def test_full_state_law_is_not_x0(design):
 def test_paper_feedforward_law_and_zero_order_law_stabilise(design):
     A, L, F, S = design
     for law in (paper_feedforward_law(F, S), state_feedback(L.G0)):
-        sim = simulate_closed_loop(D.MODEL, D.B_INPUT, law, [1, 0, 0, 0], (0, 30), t_eval=T, parameters={"p": D.P_C})
+        sim = simulate_closed_loop(D.MODEL, D.B_INPUT, law, [1, 0, 0, 0], (0, 30), t_eval=T, parameter_values={"p": D.P_C})
         assert sim.success and np.abs(sim.x[:, -1]).max() < 1e-3
         assert "model 'wang_airfoil'" in str(sim)
 

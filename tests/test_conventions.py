@@ -65,6 +65,18 @@ def test_old_keyword_names_the_new_one(system, hopf, call, old, new):
         call(system, hopf, {old: None})
 
 
+def test_old_keyword_in_the_numeric_and_control_layers():
+    from normalform.control import simulate_closed_loop
+    from normalform.model import multilinear_form
+
+    with pytest.raises(OptionTypeError, match="'parameters'.*'parameter_values'"):
+        simulate_closed_loop(np.zeros((2, 2)), np.zeros(2), lambda t, x: 0.0, [1, 0], (0, 1), parameters={})
+    model = NumericModel.from_system(_hopf_normal_form())
+    with pytest.raises(OptionTypeError, match="'params'.*'parameter_values'"):
+        multilinear_form(model, np.zeros(2), [np.ones(2)] * 2, params={"mu": 0.0})
+    assert multilinear_form(model, np.zeros(2), [np.ones(2)] * 2, parameter_values={"mu": 0.0}) is not None
+
+
 def test_renamed_keyword_negative_control(system, hopf):
     """The new keyword goes through (the guard is not a blanket refusal)."""
     assert invariant_coefficients(system, hopf, order=1, normalization="convention").order == 1

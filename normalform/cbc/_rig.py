@@ -36,16 +36,18 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import sympy as sp
 
+from .. import config as _config
 from ..errors import ConvergenceError, ModelError, OptionError
 from ._forced import control_input_vector, _velocity_row
 from ..model._kernels import system_kernels
 from ..equilibria._hopf_point import _index, _resolve_parameter, equilibrium, parameter_vector
 from ..model._system import System
+from ..progress import Progress, progress_reporter, report_progress
 
 __all__ = [
     "CBCSettings",
@@ -88,7 +90,7 @@ class CBCSettings:
     frequency_interval: float = 1.0
     settle: float = 6.0
     window: float = 2.0
-    steady_tol: float = 2e-3
+    steady_tol: float = field(default_factory=_config.default("cbc.steady_tol"))
     max_wait: float = 40.0
     noise: float = 0.0
     velocity_noise: float | None = None
@@ -478,7 +480,7 @@ class CBCSweep:
 
 
 def cbc_sweep(rig: CBCRig, values, A_hat_grid: Sequence[float], settings: CBCSettings, delta: float, *,
-              max_iter: int = 12, progress: bool | Callable[[dict], None] = False) -> tuple[CBCSweep, ...]:
+              max_iter: int = 12, progress: Progress = False) -> tuple[CBCSweep, ...]:
     """The Figure 1 scheme at each parameter value (all run as one vectorised batch).
 
     Parameters
@@ -489,15 +491,19 @@ def cbc_sweep(rig: CBCRig, values, A_hat_grid: Sequence[float], settings: CBCSet
     settings : CBCSettings
     delta : zero tolerance on ``|Xi|`` (units of the coordinate)
     max_iter : Illinois iterations per root at most
-    progress : True to print, or a callable receiving a dict per stage
+    progress : True to print, or a callable receiving a :class:`normalform.progress.ProgressEvent` per
+        stage (``data``: ``stage``, ``message``)
 
     Returns
     -------
     tuple of CBCSweep, one per value
     """
     tic = time.perf_counter()
-    report = progress if callable(progress) else (
-        (lambda d: print(f"[cbc] {d['stage']}: {d['message']}", flush=True)) if progress else (lambda d: None))
+    reporter, events = progress_reporter(progress), iter(range(1 << 62))
+
+    def report(d):
+        report_progress(reporter, "cbc", next(events), None, f"[cbc] {d['stage']}: {d['message']}", **d)
+
     values = [float(v) for v in np.atleast_1d(values)]
     grid = np.asarray(A_hat_grid, dtype=float)
     if grid.ndim != 1 or grid.size < 2 or np.any(np.diff(grid) <= 0):

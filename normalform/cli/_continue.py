@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import re
 import sys
-from ..errors import ModelFileError, NotAHopfPointError, OptionError, WrongSideError
-from ..model._expressions import parse_assignment
-from ._support import check_arguments, check_model_options, check_state, save_figure, write_text
+from typing import Any
+
+from ..errors import NotAHopfPointError, OptionError, WrongSideError
+from ..progress import print_event
+from ._support import check_arguments, check_model_options, check_state, parameter_assignments, save_figure, write_text
 from ._equilibria import run_equilibria
 from ..model._system import load_model
 from ..continuation import ContinuationError, continue_from_hopf
@@ -22,15 +24,9 @@ __all__ = ["run_continue", "report_continuation", "branch_summary",
            "cli_wrong_side"]
 
 
-def _values(items) -> dict[str, float]:
-    out = {}
-    for item in items or []:
-        name, value = parse_assignment(item)
-        try:
-            out[name] = float(value)
-        except (TypeError, OverflowError):
-            raise ModelFileError(f"--set {name}: {value} is not a finite real number.") from None
-    return out
+def _values(items) -> dict[str, Any]:
+    """``--set`` items as exact values (:func:`~normalform.cli._support.parameter_assignments`)."""
+    return parameter_assignments(items)
 
 
 def _branch_text(branch, fmt: str) -> str:
@@ -103,7 +99,7 @@ def run_continue(args) -> int | None:
             system, args.hopf, parameter=args.parameter, to=args.to, window=args.window, bracket=args.bracket,
             parameter_values=values, hopf_bracket=args.hopf_bracket, values=args.values,
             ntst=args.ntst, ncol=args.ncol, ds=min(args.ds, args.ds_max), ds_max=args.ds_max,
-            max_steps=args.max_steps, adapt=0 if args.no_adapt else 3, progress=args.progress,
+            max_steps=args.max_steps, adapt=0 if args.no_adapt else 3, progress=print_event if args.progress else None,
         )
     except WrongSideError as exc:
         raise WrongSideError(cli_wrong_side(exc, "--to", "--window"), exc.branch) from None

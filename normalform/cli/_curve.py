@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import sys
 from ..errors import CurveError, OptionError, WrongSideError
+from ..progress import print_event
 from ._support import check_arguments, save_figure, write_text
 from ..continuation.curves import plot_curves
 from ..model._system import load_model
@@ -99,7 +100,7 @@ def run_curve(args) -> int | None:
     values = _values(args.set)
     if values:
         system = system.with_defaults(**values)
-    common = dict(parameter=args.parameter, hopf_bracket=args.hopf_bracket, progress=args.progress)
+    common = dict(parameter=args.parameter, hopf_bracket=args.hopf_bracket, progress=print_event if args.progress else None)
     try:
         if args.type == "hopf":
             curve = continue_hopf_curve(system, args.hopf, second=args.second, to=args.to, window=args.window,
@@ -111,7 +112,7 @@ def run_curve(args) -> int | None:
                     try:
                         extra.append(continue_fold_of_cycles(gh, window=args.window or _window(args, curve),
                                                              first_window=args.first_window,
-                                                             progress=args.progress))
+                                                             progress=print_event if args.progress else None))
                     except WrongSideError as exc:
                         print(f"normalform: note: {exc}", file=sys.stderr)
             _write(curve, args, extra)
@@ -126,7 +127,7 @@ def run_curve(args) -> int | None:
                       f"{args.bautin_window[1]:g}] (l1 from {hc['l1'][0]:.4g} to {hc['l1'][-1]:.4g}); widen "
                       "--bautin-window or use --start fold.")
             curve = continue_fold_of_cycles(ghs[0], to=args.to, window=args.window, first_window=args.first_window,
-                                            values=args.values, progress=args.progress, **lpc_opts)
+                                            values=args.values, progress=print_event if args.progress else None, **lpc_opts)
         else:
             par = _resolve_parameter(system, args.parameter)
             fw = args.fold_window
@@ -142,7 +143,7 @@ def run_curve(args) -> int | None:
                       f"[{fw[0]:g}, {fw[1]:g}]; widen --fold-window or use --start bautin.")
             curve = continue_fold_of_cycles(b, second=args.second, to=args.to, window=args.window,
                                             first_window=args.first_window, values=args.values,
-                                            progress=args.progress, **lpc_opts)
+                                            progress=print_event if args.progress else None, **lpc_opts)
         extra = []
         if args.plot:  # the Hopf curve over the same range, for the picture
             try:

@@ -19,9 +19,11 @@ from pathlib import Path
 
 from ..errors import OptionError
 from ..model._expressions import parse_assignment
+from ..progress import print_event
 from ..equilibria._hopf_point import _resolve_parameter, parameter_vector
 from ..equilibria._branch import continue_equilibria
 from ..model._system import load_model
+from ._support import parameter_assignments
 
 __all__ = ["run_equilibria"]
 
@@ -62,7 +64,7 @@ def _validate(args, system):
     to, window = getattr(args, "to", None), getattr(args, "window", None)
     if to is not None and window is not None:
         raise OptionError("give --to VALUE or --window LO HI, not both.")
-    values = _pairs(getattr(args, "set", None), "--set")
+    values = parameter_assignments(getattr(args, "set", None))
     guess = _pairs(getattr(args, "guess", None), "--guess") or None
     if guess:
         bad = [k for k in guess if k not in system.state_names]
@@ -102,7 +104,7 @@ def run_equilibria(args) -> int:
     system = load_model(args.model)
     parameter, window, start, guess, values = _validate(args, system)
     branch = continue_equilibria(system, parameter, window, start=start, guess=guess, parameter_values=values,
-                                 progress=bool(args.progress), max_steps=args.max_steps)
+                                 progress=print_event if args.progress else None, max_steps=args.max_steps)
     fmt = args.format or ("json" if args.output and args.output.lower().endswith(".json") else "csv")
     text = branch.to_json() + "\n" if fmt == "json" else branch.to_csv()
     if args.output:

@@ -19,9 +19,8 @@ import json
 import math
 import sys
 from typing import Any
-from ..errors import ModelFileError, OptionError, ParameterError
-from ..model._expressions import parse_assignment
-from ._support import check_arguments, check_assignments, check_output, save_figure, write_text
+from ..errors import OptionError, ParameterError
+from ._support import check_arguments, check_assignments, check_output, parameter_assignments, save_figure, write_text
 from ..model._system import load_model
 from ..identify import authors_parametrisation, fit_free_decay, fit_lco_amplitudes, flutter_from_lcos, free_parametrisation, load_free_decay, load_lco_measurements, paper_parametrisation, predict_branch
 from ..identify.pipeline import identify_run
@@ -29,15 +28,9 @@ from ..identify.pipeline import identify_run
 __all__ = ["run_identify"]
 
 
-def _set(items) -> dict[str, float]:
-    out = {}
-    for item in items or []:
-        name, value = parse_assignment(item)
-        try:
-            out[name] = float(value)
-        except (TypeError, OverflowError):
-            raise ModelFileError(f"--set {name}: {value} is not a finite real number.") from None
-    return out
+def _set(items) -> dict[str, Any]:
+    """``--set`` items as exact values (:func:`~normalform.cli._support.parameter_assignments`)."""
+    return parameter_assignments(items)
 
 
 def _emit(doc, args):
@@ -102,7 +95,7 @@ def run_identify(args) -> int | None:
         return 0
     meas = load_lco_measurements(args.lco, column=args.column, configuration=args.configuration,
                                  branch=args.lco_branch)
-    start = {k: over.pop(k) for k in ("k_a2", "k_a3") if k in over}
+    start = {k: float(over.pop(k)) for k in ("k_a2", "k_a3") if k in over}
     if over:
         model = model.with_defaults(**over)
     fit = fit_lco_amplitudes(model, meas, args.forward, order=args.order, start=start or None,

@@ -7,17 +7,17 @@ from typing import Any, Sequence
 
 from .._report import build_report
 from ..errors import OptionError
-from ..model import load_model, parse_assignment, parse_name
+from ..model import load_model, parse_name
 from ..reporting import check_failures
 from ._continue import report_continuation
-from ._support import check_arguments, check_model_options, write_text
+from ._support import check_arguments, check_model_options, parameter_assignments, write_text
 
 __all__ = ["run_report"]
 
 
 def _parse_set(items: Sequence[str] | None) -> dict[str, Any]:
     """``--set NAME=VALUE`` options: a plain name and a number, parsed as data (never evaluated)."""
-    return dict(parse_assignment(item) for item in items or [])
+    return parameter_assignments(items)
 
 
 def _parse_symbolic(text: str | None) -> str | None:

@@ -33,6 +33,7 @@ __all__ = [
     "check_output",
     "check_plot",
     "check_assignments",
+    "parameter_assignments",
     "check_model_options",
     "check_state",
     "flag",
@@ -154,6 +155,17 @@ def check_assignments(items: Sequence[str] | None, option: str = "--set") -> dic
             raise OptionError(f"{option} {item}: {value!r} is not a finite number (give e.g. {option} {name}=1.5).")
         out[name] = value
     return out
+
+
+def parameter_assignments(items: Sequence[str] | None, option: str = "--set") -> dict[str, Any]:
+    """The ``--set NAME=VALUE`` items of every subcommand, as exact values (one parser, one meaning).
+
+    Checked by :func:`check_assignments`; each value is the exact number written
+    (``k_a=54.1223`` gives the rational ``541223/10000``; the numeric analyses convert it to
+    the nearest float, the symbolic ones keep it exact).
+    """
+    check_assignments(items, option)
+    return dict(parse_assignment(item, option=option) for item in items or [])
 
 
 def _finite(dest: str, value: Any) -> None:

@@ -51,7 +51,6 @@ computed) and :func:`_step` (one accepted step, events included).
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping, Sequence
@@ -59,6 +58,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from .. import config as _config
 from ..errors import (ConvergenceError, DefectivePairError, ModelError, NotAHopfPointError, OptionError,
                       OptionTypeError, WrongSideError)
 from ..model._kernels import system_kernels
@@ -74,6 +74,7 @@ from .branch import (
     SpecialPoint,
 )
 from .collocation import Collocation
+from ..progress import Progress, progress_reporter, report_progress
 from ..equilibria._hopf_point import equilibrium
 
 __all__ = ["continue_from_hopf", "continue_orbit", "ContinuationSettings", "resolve_hopf", "parameter_window",
@@ -116,13 +117,13 @@ class ContinuationSettings:
 
     ntst: int = 40
     ncol: int = 4
-    ds: float = 0.02
-    ds_min: float = 1e-8
-    ds_max: float = 0.5
+    ds: float = field(default_factory=_config.default("continuation.ds"))
+    ds_min: float = field(default_factory=_config.default("continuation.ds_min"))
+    ds_max: float = field(default_factory=_config.default("continuation.ds_max"))
     max_steps: int = 400
     max_angle: float = 0.2
     growth: float = 1.4
-    newton_tol: float = 1e-10
+    newton_tol: float = field(default_factory=_config.default("continuation.newton_tol"))
     newton_maxiter: int = 12
     easy_correction: float = 1e-3
     hard_correction: float = 3e-2
@@ -130,8 +131,8 @@ class ContinuationSettings:
     chord_contraction: float = 0.5
     adapt: int = 3
     weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    stability_tol: float = 1e-6
-    locate_tol: float = 1e-10
+    stability_tol: float = field(default_factory=_config.default("continuation.stability_tol"))
+    locate_tol: float = field(default_factory=_config.default("continuation.locate_tol"))
     solver: str = "auto"
 
     def __post_init__(self):
@@ -579,14 +580,12 @@ class _Record:
         amp = 0.5 * (mx - mn)
         info = dict(point=len(self.points) - 1, value=p, period=T, amplitude=amp, stable=pt.mult["n_unstable"] == 0,
                     label=label or "", ds=pt.step, elapsed=time.perf_counter() - self.t_start)
-        if callable(problem.progress):
-            problem.progress(info)
-        else:
-            j = int(np.argmax(amp))
-            print(f"[continue] {info['point']:4d} {label or '':2s} {eng.parameter} = {p:.8g}  T = {T:.8g}  "
-                  f"amp({eng.system.state_names[j]}) = {amp[j]:.6g}  "
-                  f"{'stable' if info['stable'] else 'unstable'}  ds = {pt.step:.3g}  "
-                  f"{info['elapsed']:.1f}s", file=sys.stderr, flush=True)
+        j = int(np.argmax(amp))
+        line = (f"[continue] {info['point']:4d} {label or '':2s} {eng.parameter} = {p:.8g}  T = {T:.8g}  "
+                f"amp({eng.system.state_names[j]}) = {amp[j]:.6g}  "
+                f"{'stable' if info['stable'] else 'unstable'}  ds = {pt.step:.3g}  "
+                f"{info['elapsed']:.1f}s")
+        report_progress(problem.progress, "continue", info["point"], None, line, **info)
 
     def build(self, problem: _Problem, status: str, message: str) -> Branch:
         eng = problem.engine
@@ -901,7 +900,7 @@ def continue_from_hopf(
     amplitude0: float | None = None,
     values: Sequence[float] = (),
     settings: ContinuationSettings | None = None,
-    progress: bool | Callable[[dict], None] = False,
+    progress: Progress = False,
     **options,
 ) -> Branch:
     """Continue the branch of periodic orbits born at a Hopf point.
@@ -940,7 +939,9 @@ def continue_from_hopf(
         Parameter values at which to locate and label orbits (``UZ``); inside the window.
     settings : ContinuationSettings, optional; keyword ``options`` override its fields.
     progress : bool or callable
-        ``True`` prints one line per accepted point to stderr; a callable receives a dict.
+        ``True`` prints (a bar, or one line per accepted point on stderr); a callable receives a
+        :class:`normalform.progress.ProgressEvent` per accepted point (``data``: ``point``,
+        ``value``, ``period``, ``amplitude``, ``stable``, ``label``, ``ds``, ``elapsed``).
 
     Returns
     -------
@@ -994,7 +995,7 @@ def continue_from_hopf(
     start = _hopf_start(eng, hp, initial_guess, amplitude0)
     request = (f"to = {to:g}" if to is not None else
                f"window [{win[0]:g}, {win[1]:g}]" if win is not None else "no window")
-    return _run(_Problem(eng, start, win, bracket, values, progress, request))
+    return _run(_Problem(eng, start, win, bracket, values, progress_reporter(progress), request))
 
 
 def continue_orbit(*args, **kwargs) -> Branch:  # pragma: no cover - alias

@@ -55,20 +55,21 @@ the first (``first_window``); a window around the start is followed in both dire
 from __future__ import annotations
 
 import math
-import sys
 import time
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .. import config as _config
 from ..errors import CurveError, NormalFormError, OptionError, OptionTypeError
 from ..model._kernels import system_kernels
 from ..equilibria._hopf_point import HopfPoint, _hess_vec, _index, _resolve_parameter, parameter_vector
 from ..model._system import System
 from .arclength import parameter_window, resolve_hopf
 from .curves import Curve, CurvePoint
+from ..progress import Progress, progress_reporter, report_progress
 from ..forms._invariant import invariant_coefficients
 
 __all__ = ["CurveSettings", "continue_hopf_curve", "HopfCurveSystem"]
@@ -91,15 +92,15 @@ class CurveSettings:
     detect : which codimension-two points to detect
     """
 
-    ds: float = 0.05
-    ds_min: float = 1e-8
-    ds_max: float = 0.2
+    ds: float = field(default_factory=_config.default("hopf_curve.ds"))
+    ds_min: float = field(default_factory=_config.default("hopf_curve.ds_min"))
+    ds_max: float = field(default_factory=_config.default("hopf_curve.ds_max"))
     max_steps: int = 400
     max_angle: float = 0.3
     growth: float = 1.5
-    newton_tol: float = 1e-12
+    newton_tol: float = field(default_factory=_config.default("hopf_curve.newton_tol"))
     newton_maxiter: int = 12
-    locate_tol: float = 1e-13
+    locate_tol: float = field(default_factory=_config.default("hopf_curve.locate_tol"))
     lyapunov_order: int = 1
     detect: tuple[str, ...] = ("GH", "BT", "ZH", "HH")
 
@@ -274,7 +275,8 @@ class _HopfCurveRun:
     def __init__(self, hs: HopfCurveSystem, z0: np.ndarray, s: CurveSettings, window, first_window, values,
                  progress):
         self.hs, self.s = hs, s
-        self.window, self.first_window, self.values, self.progress = window, first_window, values, progress
+        self.window, self.first_window, self.values = window, first_window, values
+        self.progress, self._reported = progress_reporter(progress), 0
         n = hs.n
         x0, a0, kap0, _ = hs.split(z0)
         w = np.zeros(hs.size)
@@ -339,12 +341,11 @@ class _HopfCurveRun:
         a = self.hs.split(pt.z)[1]
         info = dict(point=None, values=dict(zip(self.hs.names, map(float, a))), omega=pt.data["omega"],
                     l1=pt.data["l1"], label=label or "", ds=pt.step, elapsed=time.perf_counter() - self.t_start)
-        if callable(self.progress):
-            self.progress(info)
-        else:
-            p1, p2 = self.hs.names
-            print(f"[hopf curve] {label or '':2s} {p1} = {a[0]:.10g}  {p2} = {a[1]:.10g}  omega = {pt.data['omega']:.8g}"
-                  f"  l1 = {pt.data['l1']:.6g}  ds = {pt.step:.3g}  {info['elapsed']:.1f}s", file=sys.stderr, flush=True)
+        p1, p2 = self.hs.names
+        line = (f"[hopf curve] {label or '':2s} {p1} = {a[0]:.10g}  {p2} = {a[1]:.10g}  omega = {pt.data['omega']:.8g}"
+                f"  l1 = {pt.data['l1']:.6g}  ds = {pt.step:.3g}  {info['elapsed']:.1f}s")
+        self._reported += 1
+        report_progress(self.progress, "hopf curve", self._reported, None, line, **info)
 
     # one direction
     def run(self, z0, direction: int):
@@ -556,7 +557,7 @@ def continue_hopf_curve(
     hopf_bracket: Sequence[float] | None = None,
     values: Sequence[float] = (),
     settings: CurveSettings | None = None,
-    progress: Any = False,
+    progress: Progress = False,
     **options,
 ) -> Curve:
     """Continue the Hopf curve through a Hopf point in the parameters ``(parameter, second)``.
@@ -581,6 +582,7 @@ def continue_hopf_curve(
     settings : CurveSettings; keyword ``options`` override its fields (``lyapunov_order=2``
         gives ``l2`` along the curve).
     progress : bool or callable
+        ``True`` prints; a callable receives a :class:`normalform.progress.ProgressEvent` per point.
 
     Returns
     -------

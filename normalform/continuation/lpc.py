@@ -46,14 +46,14 @@ Bautin point along the curve).
 from __future__ import annotations
 
 import math
-import sys
 import time
-from dataclasses import dataclass, replace
-from typing import Any, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Sequence
 
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from .. import config as _config
 from ..errors import CurveError, DegenerateError, OptionError, OptionTypeError, WrongSideError
 from ..model._kernels import system_kernels
 from ..equilibria._hopf_point import _index, _newton_equilibrium, _resolve_parameter
@@ -61,6 +61,7 @@ from .arclength import parameter_window
 from .branch import Branch, Orbit, SpecialPoint
 from .collocation import Collocation, _broadcast_rows
 from .curves import Curve, CurvePoint
+from ..progress import Progress, progress_reporter, report_progress
 from ..forms._invariant import invariant_coefficients
 
 __all__ = ["FoldCurveSettings", "continue_fold_of_cycles"]
@@ -87,13 +88,13 @@ class FoldCurveSettings:
 
     ntst: int = 40
     ncol: int = 4
-    ds: float = 0.02
-    ds_min: float = 1e-9
-    ds_max: float = 0.2
+    ds: float = field(default_factory=_config.default("fold_curve.ds"))
+    ds_min: float = field(default_factory=_config.default("fold_curve.ds_min"))
+    ds_max: float = field(default_factory=_config.default("fold_curve.ds_max"))
     max_steps: int = 300
     max_angle: float = 0.3
     growth: float = 1.4
-    newton_tol: float = 1e-10
+    newton_tol: float = field(default_factory=_config.default("fold_curve.newton_tol"))
     newton_maxiter: int = 10
     end_amplitude: float = 0.05
     amplitude0: float | None = None
@@ -269,7 +270,8 @@ class _P:
 
 class _FoldRun:
     def __init__(self, fs: FoldOfCyclesSystem, u0, s: FoldCurveSettings, window, first_window, values, progress):
-        self.s, self.window, self.first_window, self.values, self.progress = s, window, first_window, values, progress
+        self.s, self.window, self.first_window, self.values = s, window, first_window, values
+        self.progress, self._reported = progress_reporter(progress), 0
         X, T, a = fs.split(u0)
         self.sx = max(float(np.abs(X - X.mean(axis=1, keepdims=True)).max()), 1e-12)
         self.sT = max(abs(T), 1e-12)
@@ -343,13 +345,11 @@ class _FoldRun:
         _, T, a = fs.split(p.u)
         info = dict(values=dict(zip(fs.names, map(float, a))), period=T, amplitude=p.amp, label=label, ds=p.step,
                     elapsed=time.perf_counter() - self.t_start)
-        if callable(self.progress):
-            self.progress(info)
-        else:
-            j = int(np.argmax(p.amp))
-            print(f"[fold of cycles] {label:3s} {fs.names[0]} = {a[0]:.10g}  {fs.names[1]} = {a[1]:.10g}  T = {T:.8g}  "
-                  f"amp({fs.system.state_names[j]}) = {p.amp[j]:.6g}  ds = {p.step:.3g}  {info['elapsed']:.1f}s",
-                  file=sys.stderr, flush=True)
+        j = int(np.argmax(p.amp))
+        line = (f"[fold of cycles] {label:3s} {fs.names[0]} = {a[0]:.10g}  {fs.names[1]} = {a[1]:.10g}  T = {T:.8g}  "
+                f"amp({fs.system.state_names[j]}) = {p.amp[j]:.6g}  ds = {p.step:.3g}  {info['elapsed']:.1f}s")
+        self._reported += 1
+        report_progress(self.progress, "fold of cycles", self._reported, None, line, **info)
 
     def run(self, fs, u, t, first: _P | None, direction_row=None):
         """Continue from the corrected point ``u`` with tangent ``t``; ``first`` is recorded before it."""
@@ -540,7 +540,7 @@ def continue_fold_of_cycles(
     first_window: Sequence[float] | None = None,
     values: Sequence[float] = (),
     settings: FoldCurveSettings | None = None,
-    progress: Any = False,
+    progress: Progress = False,
     **options,
 ) -> Curve:
     """Continue the curve of folds of cycles in two parameters.

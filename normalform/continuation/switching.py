@@ -20,10 +20,11 @@ variational equation on the orbit's own mesh.
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 
+from ..progress import Progress, progress_reporter
 from ..errors import OptionError
 from .arclength import ContinuationSettings, _Engine, _Problem, _run, _settings, _Start, parameter_window
 from .branch import Branch, SpecialPoint
@@ -69,7 +70,7 @@ def continue_from_period_doubling(
     amplitude: float | None = None,
     values: Sequence[float] = (),
     settings: ContinuationSettings | None = None,
-    progress: Any = False,
+    progress: Progress = False,
     **options,
 ) -> Branch:
     """Switch at a period-doubling point of ``branch`` onto the period-doubled cycles and continue them.
@@ -145,4 +146,4 @@ def continue_from_period_doubling(
         bracket = tuple(float(b) for b in bracket)
     request = (f"to = {to:g}" if to is not None else f"window [{win[0]:g}, {win[1]:g}]" if win is not None
                else "no window")
-    return _run(_Problem(eng, start, win, bracket, values, progress, request))
+    return _run(_Problem(eng, start, win, bracket, values, progress_reporter(progress), request))

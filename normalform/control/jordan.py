@@ -40,6 +40,7 @@ import numpy as np
 import scipy.linalg as sl
 import sympy as sp
 
+from .. import config as _config
 from ..errors import ControlDesignError, IllConditionedWarning, ModelError, UncontrollableError
 
 __all__ = [
@@ -452,7 +453,7 @@ def _order_clusters(centers: list[complex], real_matrix: bool, tol: float) -> tu
 
 def jordan_chains(
     A: Any,
-    tol: float = 1e-9,
+    tol: float | None = None,
     normalization: str = "unit",
     cluster_tol: float | None = None,
     cond_warn: float = 1e3,
@@ -487,6 +488,7 @@ def jordan_chains(
     ModelError
         A is not square or not finite.
     """
+    tol = _config.resolve(tol, "control.tol")
     A = np.asarray(A)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
         raise ModelError(f"A must be a square matrix, got shape {A.shape}.")
@@ -633,7 +635,7 @@ def _finish(A, U, V, J, blocks, normalization, tol, cluster_tol, svals, messages
 
 
 # ----------------------------------------------------------------------------- controllability
-def modal_controllability(basis: ModalBasis, b: Any, tol: float = 1e-9) -> ModalControllability:
+def modal_controllability(basis: ModalBasis, b: Any, tol: float | None = None) -> ModalControllability:
     """Controllability of each Jordan block by b: the last entry of b1 = V^H b (Section 3.2).
 
     Parameters
@@ -644,6 +646,7 @@ def modal_controllability(basis: ModalBasis, b: Any, tol: float = 1e-9) -> Modal
         A block is declared uncontrollable if |b1[last]| <= tol * ||b1|| (for several blocks of one
         eigenvalue: the smallest singular value of the stacked last rows, relative).
     """
+    tol = _config.resolve(tol, "control.tol")
     b = np.asarray(b, dtype=complex)
     if b.ndim == 1:
         b = b[:, None]

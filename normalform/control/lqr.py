@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sl
 
+from .. import config as _config
 from ..errors import ControlDesignError, IllConditionedWarning, UncontrollableError
 from .jordan import ExactModalBasis, ModalBasis, ModalControllability, _fmt, _fmt_matrix, jordan_chains, modal_controllability
 from .jordan import _order_clusters
@@ -45,7 +46,7 @@ def _as_input_matrix(b: Any, n: int) -> np.ndarray:
     return b
 
 
-def check_weights(Q: Any, R: Any, n: int, r: int, tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+def check_weights(Q: Any, R: Any, n: int, r: int, tol: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Validate the weights of (27): Q symmetric positive semi-definite (n x n), R symmetric positive definite.
 
     Raises
@@ -53,6 +54,7 @@ def check_weights(Q: Any, R: Any, n: int, r: int, tol: float = 1e-12) -> tuple[n
     ControlDesignError
         With a message naming the offending eigenvalue and what to change.
     """
+    tol = _config.resolve(tol, "control.weights_tol")
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     R = np.atleast_2d(np.asarray(R, dtype=float))
     if Q.shape != (n, n):
@@ -195,9 +197,9 @@ def modal_lqr(
     *,
     basis: ModalBasis | ExactModalBasis | None = None,
     normalization: str = "unit",
-    tol: float = 1e-9,
+    tol: float | None = None,
     cluster_tol: float | None = None,
-    controllability_tol: float = 1e-9,
+    controllability_tol: float | None = None,
     method: str = "potter",
     near_defective: bool = True,
 ) -> ModalLQR:
@@ -240,6 +242,8 @@ def modal_lqr(
     UncontrollableError
         A Jordan block that is not asymptotically stable is not controllable by b (Section 3.2).
     """
+    tol = _config.resolve(tol, "control.tol")
+    controllability_tol = _config.resolve(controllability_tol, "control.tol")
     A = np.asarray(A)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
         raise ControlDesignError(f"A must be a square matrix, got shape {A.shape}.")

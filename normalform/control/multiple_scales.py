@@ -29,6 +29,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .. import config as _config
 from ..errors import ControlDesignError, IllConditionedWarning, UncontrollableError
 from .jordan import ModalBasis, _fmt, _fmt_matrix, jordan_chains
 from .lqr import ModalLQR
@@ -140,7 +141,7 @@ def first_order_correction(
     mu: Mapping[int, complex] | Sequence[complex | None],
     *,
     closed_loop_basis: ModalBasis | None = None,
-    tol: float = 1e-9,
+    tol: float | None = None,
 ) -> FirstOrderCorrection:
     """First-order modification of the gain by assignment of the mu_ii, (58)-(84).
 
@@ -168,6 +169,7 @@ def first_order_correction(
     UncontrollableError
         Some b2_i = 0: that closed-loop mode cannot be shifted by g1 (74)-(76).
     """
+    tol = _config.resolve(tol, "control.tol")
     if not lqr.single_input:
         raise ControlDesignError("the first-order correction (58)-(84) is derived for a single input; b has "
                                  f"{lqr.b.shape[1]} columns.")

@@ -24,6 +24,8 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .._keywords import renamed_keywords
+from .. import config as _config
 from ..errors import ControlDesignError, ModelError
 from .multiple_scales import FirstOrderCorrection, MultipleScalesSolution
 from ..model._kernels import system_kernels
@@ -112,13 +114,14 @@ def _plant(system_or_rhs: Any, parameters: Mapping[str, Any] | None):
     vals = system.parameter_values(parameters or {})
     missing = [k for k, v in vals.items() if v is None]
     if missing:
-        raise ModelError(f"parameters {missing} have no default; pass them in parameters=.")
+        raise ModelError(f"parameters {missing} have no default; pass them in parameter_values=.")
     pvec = np.array([float(vals[p.name]) for p in system.parameters])
     f = system_kernels(system).f
     desc = f"model {system.name!r} at " + ", ".join(f"{k} = {float(v):.10g}" for k, v in vals.items())
     return (lambda x: np.asarray(f(x, pvec), dtype=float).ravel()), desc
 
 
+@renamed_keywords({"parameters": "parameter_values"})
 def simulate_closed_loop(
     system_or_rhs: Any,
     b: Any,
@@ -127,9 +130,9 @@ def simulate_closed_loop(
     t_span: Sequence[float],
     *,
     t_eval: Any = None,
-    parameters: Mapping[str, Any] | None = None,
-    rtol: float = 1e-10,
-    atol: float = 1e-12,
+    parameter_values: Mapping[str, Any] | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
     method: str = "DOP853",
 ) -> ClosedLoopSimulation:
     """Integrate x' = f(x) + b z(t, x) with :func:`scipy.integrate.solve_ivp`, (85) with (10).
@@ -138,7 +141,7 @@ def simulate_closed_loop(
     ----------
     system_or_rhs : normalform.System, ndarray or callable
         A model (its right-hand side is compiled by :func:`normalform.kernels.system_kernels`;
-        ``parameters`` override the defaults, e.g. ``{"p": p_c}``), a matrix A (linear plant) or a
+        ``parameter_values`` override the defaults, e.g. ``{"p": p_c}``), a matrix A (linear plant) or a
         callable f(x).
     b : array_like (n,)
         Input vector.
@@ -147,7 +150,7 @@ def simulate_closed_loop(
     t_span : (t0, t1)
     t_eval : array_like, optional
     """
-    f, plant = _plant(system_or_rhs, parameters)
+    f, plant = _plant(system_or_rhs, parameter_values)
     b = np.asarray(b, dtype=float).ravel()
     x_initial = np.asarray(x_initial, dtype=float).ravel()
     if b.shape != x_initial.shape:
@@ -157,7 +160,7 @@ def simulate_closed_loop(
     def rhs(t, x):
         return f(x) + b * law(t, x)
 
-    sol = solve_ivp(rhs, tuple(t_span), x_initial, t_eval=t_eval, rtol=rtol, atol=atol, method=method)
+    sol = solve_ivp(rhs, tuple(t_span), x_initial, t_eval=t_eval, rtol=_config.resolve(rtol, "simulate.rtol"), atol=_config.resolve(atol, "simulate.atol"), method=method)
     z = np.array([law(t, sol.y[:, k]) for k, t in enumerate(sol.t)])
     return ClosedLoopSimulation(t=sol.t, x=sol.y, z=z, law=desc, plant=plant, success=bool(sol.success),
                                 message=str(sol.message))

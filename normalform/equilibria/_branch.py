@@ -63,19 +63,19 @@ import csv
 import io
 import json
 import math
-import sys
 import time
 import types
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from .. import config as _config
 from .._arrays import freeze as _freeze
 from ..errors import ConvergenceError, EquilibriumWarning, ModelError, NotAHopfPointError, OptionError, ParameterError
 from ..model._kernels import system_kernels
@@ -84,6 +84,7 @@ from ._hopf_point import _classify, _hess_vec, _index, _initial_state, _refine_d
 from ..model._system import System
 from ..model._numeric import NumericModel
 from ..plotting import _pyplot
+from ..progress import Progress, progress_reporter, report_progress
 
 __all__ = [
     "EquilibriumSettings",
@@ -148,12 +149,12 @@ class EquilibriumSettings:
     max_steps: int = 1000
     growth: float = 1.5
     max_angle: float = 0.35
-    newton_tol: float = 1e-11
+    newton_tol: float = field(default_factory=_config.default("equilibria.newton_tol"))
     newton_maxiter: int = 12
     nev: int = 8
     shifts: tuple = (0.0,)
-    eig_tol: float = 1e-12
-    stability_tol: float = 1e-9
+    eig_tol: float = field(default_factory=_config.default("equilibria.eig_tol"))
+    stability_tol: float = field(default_factory=_config.default("equilibria.stability_tol"))
 
     def __post_init__(self):
         for name in ("ds", "ds_min", "ds_max", "max_parameter_step"):
@@ -1197,13 +1198,12 @@ def _setup(model, parameter, bracket, parameter_values, guess):
 
 
 def _progress_fn(progress):
-    if progress is True:
-        return lambda msg: print(msg, file=sys.stderr, flush=True)
-    if progress in (None, False):
+    """The runner's ``say(message)``: one :class:`~normalform.progress.ProgressEvent` per message (None: silent)."""
+    reporter = progress_reporter(progress)
+    if reporter is None:
         return None
-    if not callable(progress):
-        raise OptionError("progress must be True, False or a callable taking one string.")
-    return progress
+    count = iter(range(1 << 62))
+    return lambda msg: report_progress(reporter, "equilibria", next(count), None, msg)
 
 
 def continue_equilibria(
@@ -1215,7 +1215,7 @@ def continue_equilibria(
     guess: Any = None,
     parameter_values: Mapping[str, Any] | None = None,
     settings: EquilibriumSettings | None = None,
-    progress: bool | Callable[[str], None] | None = None,
+    progress: Progress = None,
     locate: bool = True,
     **options,
 ) -> EquilibriumBranch:
@@ -1239,7 +1239,8 @@ def continue_equilibria(
     parameter_values : mapping, optional
         Other parameter values (and the start value of ``parameter``, if ``start`` is not given).
     settings : EquilibriumSettings, optional; ``**options`` are its fields, as a shortcut.
-    progress : True (one line per point on stderr) or a callable.
+    progress : True (a bar, or one line per point on stderr) or a callable receiving
+        :class:`normalform.progress.ProgressEvent` s.
     locate : bool
         Locate the special points by Newton (default); otherwise only detect them.
 

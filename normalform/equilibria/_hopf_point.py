@@ -32,6 +32,7 @@ import numpy as np
 import scipy.optimize as sopt
 import sympy as sp
 
+from .. import config as _config
 from ..errors import ConvergenceError, ModelError, NotAHopfPointError
 from ..model._kernels import system_kernels
 from ..model._system import System
@@ -121,7 +122,7 @@ def equilibrium(
     parameter_values: Mapping[str, Any] | None = None,
     guess: Any = None,
     *,
-    tol: float = 1e-13,
+    tol: float | None = None,
     maxiter: int = 50,
 ) -> np.ndarray:
     """Solve ``f(x, p) = 0`` by Newton's method with the exact Jacobian.
@@ -136,6 +137,7 @@ def equilibrium(
     ConvergenceError
         Newton did not converge (singular Jacobian, or no equilibrium near the guess).
     """
+    tol = _config.resolve(tol, "equilibria.equilibrium_tol")
     pv = parameter_vector(system, parameter_values)
     return _newton_equilibrium(system, pv, _initial_state(system, guess), tol, maxiter)
 

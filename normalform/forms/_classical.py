@@ -31,6 +31,7 @@ import numpy as np
 import sympy as sp
 
 from ._criticality import DEFAULT_RTOL, Coefficient, Criticality, classify
+from .. import config as _config
 from ..manifold._center_manifold import CenterManifold, center_manifold
 from ..errors import CrossCheckWarning, DegenerateError, NormalFormError, OptionError, ParameterError, ValidityWarning
 from ..model._kernels import compile_expressions
@@ -269,7 +270,7 @@ def normal_form(
     hopf: HopfPoint | None = None,
     mu_weight: int = 1,
     exact: bool | str = "auto",
-    degeneracy_rtol: float = DEFAULT_RTOL,
+    degeneracy_rtol: float | None = None,
     checks: bool = True,
 ) -> NormalForm:
     """The classical Hopf normal form to weighted order ``order`` (any ``order >= 3``).
@@ -282,8 +283,9 @@ def normal_form(
     symbolic : parameter names kept as symbols (e.g. ``"k_a2,k_a3"``)
     hopf : HopfPoint, optional (default: the model's first Hopf point)
     mu_weight, exact : see :func:`normalform.center_manifold`
-    degeneracy_rtol : float
-        ``l_j`` counts as zero when ``|l_j|`` is below this times the size of its terms.
+    degeneracy_rtol : float, optional
+        ``l_j`` counts as zero when ``|l_j|`` is below this times the size of its terms
+        (default: ``normalform.config.defaults["criticality.rtol"]``).
     checks : bool
         Compute the certificate against the model's ``f`` and the cross-check by the invariant
         formulas (default; :attr:`NormalForm.checks`).  A failed check warns
@@ -299,15 +301,15 @@ def normal_form(
         raise OptionError(f"the normal form needs order >= 3 (c1 is cubic), got {order}.")
     cm = center_manifold(system, order, symbolic=symbolic, hopf=hopf, style="normal_form", mu_weight=mu_weight,
                          exact=exact)
-    nf = _from_manifold(cm, degeneracy_rtol, checks=checks)
+    nf = _from_manifold(cm, _config.resolve(degeneracy_rtol, "criticality.rtol"), checks=checks)
     for w in nf.validity_warnings:
         warnings.warn(w["message"], ValidityWarning, stacklevel=2)
     return nf
 
 
-#: Relative tolerance of the cross-check by the invariant formulas (raised to 100 u cond for
-#: ill-conditioned solves).
-CROSS_CHECK_RTOL = 1e-8
+#: Factory value of the relative tolerance of the cross-check by the invariant formulas (raised to
+#: 100 u cond for ill-conditioned solves); the current one is ``config.defaults["checks.cross_check_rtol"]``.
+CROSS_CHECK_RTOL = _config.defaults["checks.cross_check_rtol"]
 
 
 def invariant_cross_check(nf: "NormalForm") -> dict:
@@ -336,7 +338,7 @@ def invariant_cross_check(nf: "NormalForm") -> dict:
     except NormalFormError as exc:
         return {"ok": None, "status": f"not computed: {exc}", "c1_rel_diff": None, "c2_rel_diff": None}
     conds = [v for k, v in ic.diagnostics.items() if k.startswith("cond_") and np.isfinite(v)]
-    base = max(CROSS_CHECK_RTOL, 100 * np.finfo(float).eps * max(conds, default=1.0))
+    base = max(_config.defaults["checks.cross_check_rtol"], 100 * np.finfo(float).eps * max(conds, default=1.0))
 
     def compare(name, a, b, scale):
         err = ic.diagnostics.get(f"{name}_circle_error", 0.0)

@@ -34,10 +34,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Sequence
 
+from .. import config as _config
+
 __all__ = ["Coefficient", "Criticality", "classify", "DEFAULT_RTOL"]
 
-#: Default relative threshold: ``|l_j| <= DEFAULT_RTOL * (size of its terms)`` counts as zero.
-DEFAULT_RTOL = 1e-9
+#: Factory value of the relative threshold ``|l_j| <= rtol * (size of its terms)`` (counts as zero);
+#: the current one is ``normalform.config.defaults["criticality.rtol"]``.
+DEFAULT_RTOL = _config.defaults["criticality.rtol"]
 
 
 @dataclass(frozen=True)
@@ -155,7 +158,7 @@ class Criticality:
         }
 
 
-def classify(coefficients: Sequence[Coefficient], rtol: float = DEFAULT_RTOL, *, advice: str | None = None,
+def classify(coefficients: Sequence[Coefficient], rtol: float | None = None, *, advice: str | None = None,
              next_order: int | None = None) -> Criticality:
     """Apply the rule of the module docstring to ``l_1, l_2, ...`` (in order).
 
@@ -163,13 +166,14 @@ def classify(coefficients: Sequence[Coefficient], rtol: float = DEFAULT_RTOL, *,
     ----------
     coefficients : sequence of Coefficient
         Every computed ``l_j``, ``j = 1, 2, ...``.
-    rtol : float
-        Relative threshold (default :data:`DEFAULT_RTOL`).
+    rtol : float, optional
+        Relative threshold (default: ``normalform.config.defaults["criticality.rtol"]``, read now).
     advice : str, optional
         Advice when all vanish (default: raise the order to ``next_order``, i.e.
         ``2 J + 3`` for ``J`` computed coefficients).
     next_order : int, optional
     """
+    rtol = _config.resolve(rtol, "criticality.rtol")
     coeffs = tuple(sorted(coefficients, key=lambda c: c.j))
     if not coeffs:
         raise ValueError("classify needs at least one Lyapunov coefficient.")

@@ -78,6 +78,7 @@ from . import _kuznetsov as kz
 from ..convention import CONVENTION
 from ..model._numeric import NumericModel, _check_circle, _forms_at, _scale_vector
 from .._keywords import renamed_keywords
+from .. import config as _config
 from ..equilibria._hopf_point import HopfPoint
 from ._at_hopf import point_of
 
@@ -451,7 +452,7 @@ def invariant_coefficients(
     order: int = 2,
     sparse: bool | str = "auto",
     normalization: str = "convention",
-    tol: float = 1e-8,
+    tol: float | None = None,
     estimate_condition: bool = True,
     forms: str = "derivatives",
     radius: float = 0.4,
@@ -494,8 +495,8 @@ def invariant_coefficients(
         and ``p`` to ``<p, q> = 1``.  ``"none"``: use a given ``q`` as it is (the coefficients
         then refer to that ``q``; ``c_k`` scales as ``|s|^(2k)``), and a given ``p`` must
         already satisfy ``<p, q> = 1``; a computed ``p`` is scaled to it.
-    tol : float, keyword-only
-        Relative tolerance of the eigenpair check (``||A q - i omega q|| <= tol scale ||q||``,
+    tol : float, keyword-only, optional
+        (Default ``normalform.config.defaults["invariant.tol"]``.)  Relative tolerance of the eigenpair check (``||A q - i omega q|| <= tol scale ||q||``,
         ``scale = max(||A||_1, omega)``) and of the equilibrium check.
     estimate_condition : bool, keyword-only
         Compute 1-norm condition estimates of the solves (a few extra solves when sparse).
@@ -555,6 +556,7 @@ def invariant_coefficients(
     if normalization not in NORMALIZATIONS:
         raise OptionError(f"normalization must be one of {NORMALIZATIONS}, got {normalization!r}.")
     normalize = normalization == "convention"
+    tol = _config.resolve(tol, "invariant.tol")
     x0, parameter_values, omega, q, p, hopf = point_of("invariant_coefficients", system, hopf, x0, parameter_values,
                                                        omega, q, p)
     if hopf is not None and jacobian is None:

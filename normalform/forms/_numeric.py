@@ -11,7 +11,7 @@ import time
 import types
 import warnings
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import scipy.linalg as sla
@@ -34,6 +34,7 @@ from ..model._numeric import (DEFAULT_POINTS, DEFAULT_RADIUS, NumericModel, _che
 from ._criticality import Coefficient, classify
 from ._kuznetsov import c1_terms, project
 from .._keywords import renamed_keywords
+from .. import config as _config
 from ..equilibria._hopf_point import HopfPoint
 from ..progress import Progress, progress_reporter, report_progress
 from ._at_hopf import point_of
@@ -223,7 +224,7 @@ def numeric_lyapunov(
     radius: float = DEFAULT_RADIUS,
     points: int = DEFAULT_POINTS,
     scale: float | Sequence[float] | None = None,
-    tol: float = 1e-8,
+    tol: float | None = None,
     estimate_condition: bool = True,
     progress: Progress = None,
 ) -> NumericLyapunov:
@@ -260,8 +261,8 @@ def numeric_lyapunov(
         each direction to ``max_i |w_i| / scale_i = 1``; default 16 points, radius 0.2,
         ``scale = max(1, ||x0||_inf)``.  Exact (to round-off ``~ eps |f| / radius^k``) for
         polynomial ``f`` of degree < ``points``.
-    tol : float, keyword-only
-        Tolerance of the Hopf checks: ``|Re lambda| <= tol |lambda|``,
+    tol : float, keyword-only, optional
+        (Default ``normalform.config.defaults["numeric.tol"]``.)  Tolerance of the Hopf checks: ``|Re lambda| <= tol |lambda|``,
         ``|lambda - i omega| <= tol omega``, eigenvector residuals ``<= tol``, and
         ``||f(x0)||_inf <= tol max(1, ||A||_1 ||x0||_inf)``.
     estimate_condition : bool, keyword-only
@@ -311,6 +312,7 @@ def numeric_lyapunov(
     ``cond(A) ~ 1/h^2``.
     """
     t_start = time.perf_counter()
+    tol = _config.resolve(tol, "numeric.tol")
     reporter = progress_reporter(progress)
     stages = ("eigenvectors", "forms", "solves", "forms (second stage)")
 

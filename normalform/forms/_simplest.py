@@ -52,7 +52,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import sympy as sp
@@ -66,6 +66,7 @@ from ..equilibria._hopf_point import HopfPoint
 from ..model._system import System
 from ..manifold._series import Series, SeriesRing
 from ._classical import _real_part, normal_form
+from ..progress import Progress, progress_reporter, report_progress
 
 __all__ = [
     "SimplestNormalForm",
@@ -292,8 +293,8 @@ def _poincare(F: Series, ring: SeriesRing, K: int, Fh: _F, progress=None):
                 g.terms[key] = g.terms.get(key, f.zero) + c
             else:
                 h.terms[key] = c * f.from_sympy(1 / (sp.I * (j - k - 1)))
-        if progress:
-            progress({"stage": "poincare", "degree": d, "of": K})
+        report_progress(progress, "simplest normal form", d, K, f"poincare: degree {d} of {K}", stage="poincare",
+                        degree=d, of=K)
     return h.prune(), g.prune()
 
 
@@ -366,8 +367,9 @@ def _orbital(A: Series, B: Series, sring: SeriesRing, Nmax: int, Nint: int, angu
             E = E + _shift(sol[k - 1], sring.key(k, 0, N - 1 - k))
         bkey = sring.key(0, 0, N - 2) if angular == "parameter" else sring.key(N - 1, 0, 0)
         b = b + _shift(sol[N - 1], bkey)
-        if progress:
-            progress({"stage": "orbital", "degree": 2 * N + 1, "of": 2 * Nint + 1})
+        report_progress(progress, "simplest normal form", 2 * N + 1, 2 * Nint + 1,
+                        f"orbital: degree {2 * N + 1} of {2 * Nint + 1}", stage="orbital", degree=2 * N + 1,
+                        of=2 * Nint + 1)
     # truncate to the SNF order
     E = E.truncate(Nmax).prune()
     P = P.truncate(Nmax).prune()
@@ -395,7 +397,7 @@ def simplest_from_series(
     angular: str = "parameter",
     closure: bool = True,
     weights: Sequence[float] | None = None,
-    progress: Callable[[dict], None] | None = None,
+    progress: Progress = None,
 ) -> SNFCore:
     """The SNF of ``z' = F(z, zbar, mu)`` with ``F = i z + O(2)`` (time already divided by omega).
 
@@ -412,8 +414,12 @@ def simplest_from_series(
         Run the recursion two orders further (needs ``a`` numeric); otherwise the top angular
         coefficient is fixed by a vanishing time-rescaling coefficient.
     weights : values of the symbolic parameters used to weigh the certificate residual.
+    progress : bool or callable, optional
+        As :func:`simplest_normal_form`.
     """
     import time
+
+    progress = progress_reporter(progress)
 
     if angular not in ("parameter", "yu"):
         raise OptionError(f"angular must be 'parameter' or 'yu', got {angular!r}.")
@@ -837,7 +843,7 @@ def simplest_normal_form(
     angular: str = "parameter",
     closure: bool | str = "auto",
     exact: bool | str = "auto",
-    progress: Callable[[dict], None] | None = None,
+    progress: Progress = None,
 ) -> SimplestNormalForm:
     """Simplest normal form (paper 001 (3.5)-(3.10); Yu and Leung 2003) to order ``order``.
 
@@ -855,7 +861,9 @@ def simplest_normal_form(
         Run the recursion two orders further so the top angular coefficient is the invariant
         one ("auto": when ``a`` is numeric).
     exact : see :func:`normalform.center_manifold`.
-    progress : optional callable receiving ``{"stage", "degree", "of"}`` dicts.
+    progress : bool or callable, optional
+        True prints; a callable receives a :class:`normalform.progress.ProgressEvent` per degree
+        (``data``: ``stage``, ``degree``, ``of``).
 
     Examples
     --------
@@ -865,6 +873,7 @@ def simplest_normal_form(
     if not isinstance(order, (int, np.integer)) or order < 3:
         raise OptionError(f"the simplest normal form needs an integer order >= 3, got {order!r}.")
     K = int(order) if order % 2 else int(order) - 1
+    progress = progress_reporter(progress)
     want = closure
     cm = center_manifold(system, K + 2 if want in (True, "auto") else K, symbolic=symbolic, hopf=hopf, style="graph",
                          mu_weight=2, exact=exact)

@@ -50,6 +50,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .. import config as _config
 from ..errors import ConvergenceError, FlutterSpeedMismatchError, NormalFormError, ParameterError
 from ..equilibria._hopf_point import refine_hopf
 from .flutter import find_hopf
@@ -244,7 +245,7 @@ def _refine(model, hp, values: Mapping[str, float]):
 def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float, linear_names: Sequence[str] = (),
                       linear_covariance=None, method: str = "aero-factor", hopf=None, parameter: str = "rho",
                       bracket=None, meas=None, compare: bool = True, z_threshold: float = 2.0,
-                      tol: float = 1e-10) -> Calibration:
+                      tol: float | None = None) -> Calibration:
     """Make the identified linear ``model`` agree with the CBC flutter speed (module docstring).
 
     Parameters
@@ -268,6 +269,7 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
     ConvergenceError
         The aero factor could not be solved for (no Hopf point near the target).
     """
+    tol = _config.resolve(tol, "identify.calibration_tol")
     if method not in CALIBRATIONS + ("auto",):
         raise ParameterError(f"calibration must be one of {CALIBRATIONS + ('auto',)}, got {method!r}.")
     hp0 = hopf if hopf is not None else find_hopf(model, bracket=bracket)

@@ -38,6 +38,7 @@ import scipy.optimize as sopt
 import scipy.stats as sst
 import sympy as sp
 
+from .. import config as _config
 from ..errors import (ConvergenceError, DataError, DegenerateError, IdentificationError, ModelError, OptionError,
                       ParameterError)
 from ..model._kernels import compile_expressions
@@ -344,7 +345,7 @@ class NonlinearFit:
 
 def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "normal_form", *, order: int = 3,
                        symbolic: Sequence[str] = ("k_a2", "k_a3"), start: Mapping[str, float] | None = None,
-                       k2_reference: float | None = None, identifiability_tol: float = 1e-6,
+                       k2_reference: float | None = None, identifiability_tol: float | None = None,
                        diff_step: float = 1e-5, l1_min: float = 1e-12, progress: bool | Callable = False,
                        **forward_options) -> NonlinearFit:
     """Fit the nonlinear stiffness to measured unstable-LCO amplitudes, (5.13)-(5.14).
@@ -369,6 +370,7 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
     ConvergenceError
         The optimiser failed, or (continuation) the branch cannot be computed at the start.
     """
+    identifiability_tol = _config.resolve(identifiability_tol, "identify.identifiability_tol")
     if isinstance(forward, str):
         if forward in ("normal_form", "classical"):
             fwd = NormalFormForward(model, order, symbolic, meas.state, "classical", **forward_options)

@@ -61,6 +61,7 @@ import scipy.sparse as sps
 
 from .._arrays import freeze as _freeze
 from ..errors import ModelError, OptionError, ParameterError
+from .._keywords import renamed_keywords
 from ._kernels import system_kernels
 
 __all__ = [
@@ -167,25 +168,25 @@ class NumericModel:
                    state_names=tuple(system.state_names), vectorized=True, system=system)
 
     # ------------------------------------------------------------------ evaluation
-    def parameter_vector(self, params: Mapping[str, float] | Sequence[float] | None = None) -> np.ndarray:
+    def parameter_vector(self, parameter_values: Mapping[str, float] | Sequence[float] | None = None) -> np.ndarray:
         """Parameter values as a float vector: defaults, a mapping of overrides, or a full sequence."""
         names = list(self.parameters)
-        if params is None or isinstance(params, Mapping):
+        if parameter_values is None or isinstance(parameter_values, Mapping):
             vals = dict(self.parameters)
-            for k, v in (params or {}).items():
+            for k, v in (parameter_values or {}).items():
                 key = getattr(k, "name", k)
                 if key not in vals:
                     raise ParameterError(f"{key!r} is not a parameter of {self.name!r}; parameters are {names}.")
                 vals[key] = float(v)
             vec = np.array([vals[k] for k in names], dtype=float)
         else:
-            vec = np.asarray(params, dtype=float).reshape(-1)
+            vec = np.asarray(parameter_values, dtype=float).reshape(-1)
             if vec.size != len(names):
-                raise OptionError(f"params has {vec.size} entries but {self.name!r} has {len(names)} parameters "
+                raise OptionError(f"parameter_values has {vec.size} entries but {self.name!r} has {len(names)} parameters "
                                  f"{names}; pass a mapping name -> value or one value per parameter.")
         bad = [names[i] for i in np.flatnonzero(~np.isfinite(vec))]
         if bad:
-            raise ParameterError(f"parameter(s) {bad} of {self.name!r} have no finite value; pass them in params.")
+            raise ParameterError(f"parameter(s) {bad} of {self.name!r} have no finite value; pass them in parameter_values.")
         return vec
 
     def evaluate(self, x: np.ndarray, pvec: np.ndarray) -> np.ndarray:
@@ -403,11 +404,12 @@ def _point(model: NumericModel, x0) -> np.ndarray:
     return x
 
 
+@renamed_keywords({"params": "parameter_values"})
 def multilinear_form(
     model: NumericModel,
     x0: Sequence[float],
     vectors: Sequence[np.ndarray],
-    params: Mapping[str, float] | Sequence[float] | None = None,
+    parameter_values: Mapping[str, float] | Sequence[float] | None = None,
     *,
     radius: float = DEFAULT_RADIUS,
     points: int = DEFAULT_POINTS,
@@ -428,7 +430,7 @@ def multilinear_form(
     FormEvaluation
     """
     x0 = _point(model, x0)
-    pvec = model.parameter_vector(params)
+    pvec = model.parameter_vector(parameter_values)
     radius, points = _check_circle(radius, points)
     vectors = tuple(vectors)
     vals, rounds, sizes, nev = _forms_at(model, x0, pvec, [vectors], _scale_vector(model, x0, scale),

@@ -32,6 +32,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import sympy as sp
 
+from ..progress import ProgressEvent
 from ..errors import HopfNotFoundError, NormalFormError, NotAHopfPointError
 from ..model._kernels import compile_expressions, system_kernels
 from ..equilibria._hopf_point import HopfPoint, parameter_vector, refine_hopf
@@ -151,9 +152,9 @@ class _FoldReached(Exception):
         self.value = value
 
 
-def _stop_at_fold(info: Mapping[str, Any]) -> None:
-    if info.get("label") == "LP":
-        raise _FoldReached(float(info["value"]))
+def _stop_at_fold(event: ProgressEvent) -> None:
+    if event.data.get("label") == "LP":
+        raise _FoldReached(float(event.data["value"]))
 
 
 def fold_speed(system, hopf: HopfPoint, *, window: float, lo: float, settings) -> float:
