@@ -496,8 +496,9 @@ def invariant_coefficients(
         then refer to that ``q``; ``c_k`` scales as ``|s|^(2k)``), and a given ``p`` must
         already satisfy ``<p, q> = 1``; a computed ``p`` is scaled to it.
     tol : float, keyword-only, optional
-        (Default ``normalform.config.defaults["invariant.tol"]``.)  Relative tolerance of the eigenpair check (``||A q - i omega q|| <= tol scale ||q||``,
-        ``scale = max(||A||_1, omega)``) and of the equilibrium check.
+        Relative tolerance of the eigenpair check (``||A q - i omega q|| <= tol scale ||q||``,
+        ``scale = max(||A||_1, omega)``) and of the equilibrium check (default
+        ``normalform.config.defaults["invariant.tol"]``).
     estimate_condition : bool, keyword-only
         Compute 1-norm condition estimates of the solves (a few extra solves when sparse).
     forms : {"derivatives", "circles"}, keyword-only
@@ -575,7 +576,40 @@ def invariant_coefficients(
     kern = system_kernels(system)
     diag: dict[str, float] = {}
 
-    # ---- the linearisation and the equilibrium check
+    # ---- the pipeline: linearisation, eigenvectors, forms, then K1-K3 (and K4-K9) per set of forms
+    A, normA, scale = _linearisation(kern, x0, pvec, n, omega, jacobian, use_sparse, tol, diag)
+    q, p = _eigenvectors(A, n, omega, q, p, use_sparse, tol, scale, order, normalize, diag)
+    providers, circles = _form_providers(system, kern, x0, pvec, forms, radius, points, diag)
+    solvers = _Solvers(A, omega, use_sparse, estimate_condition)
+
+    def kuznetsov(B, C, more, prefetch, diag):
+        """K1-K9 of the module docstring with the forms B, C (and D, E from ``more()``)."""
+        result = _first_coefficient(B, C, prefetch, solvers, q, p, omega, order, diag)
+        if order == 2:
+            result.update(_second_coefficient(B, C, more, prefetch, solvers, A, q, p, omega, n, use_sparse,
+                                              estimate_condition, result, diag))
+        return result
+
+    result = kuznetsov(*providers[0], diag)
+    if len(providers) > 1:
+        second = kuznetsov(*providers[1], {})
+        # error estimate: the two radii, but never below the round-off of the forms (all-zero forms)
+        floor = 10 * float(np.sum(np.abs(p))) * max(c.roundoff for c in circles)
+        diag["c1_circle_error"] = max(float(abs(result["c1"] - second["c1"])), floor)
+        if order == 2:
+            diag["c2_circle_error"] = max(float(abs(result["c2"] - second["c2"])), floor)
+
+    result.pop("R21")
+    arrays = {k: _freeze(v) for k, v in result.items() if k.startswith("h")}
+    scalars = {k: v for k, v in result.items() if not k.startswith("h")}
+    return InvariantCoefficients(
+        omega=omega, q=_freeze(q), p=_freeze(p), order=order, sparse=use_sparse,
+        diagnostics=types.MappingProxyType(diag), **scalars, **arrays,
+    )
+
+
+def _linearisation(kern, x0, pvec, n, omega, jacobian, use_sparse, tol, diag):
+    """Step 1: ``A = f_x(x0)`` (given or compiled; dense or sparse) and the equilibrium check on ``f(x0)``."""
     if jacobian is not None:
         J = jacobian.toarray() if sps.issparse(jacobian) else np.asarray(jacobian)
         if J.shape != (n, n) or not np.all(np.isfinite(J)) or np.iscomplexobj(J) and np.any(J.imag != 0):
@@ -595,8 +629,11 @@ def invariant_coefficients(
             f"x0 is not an equilibrium: ||f(x0)||_inf = {diag['equilibrium_residual']:.3g}. "
             "Pass the equilibrium at the Hopf point."
         )
+    return A, normA, scale
 
-    # ---- eigenvectors
+
+def _eigenvectors(A, n, omega, q, p, use_sparse, tol, scale, order, normalize, diag):
+    """Step 2: ``A q = i omega q``, ``A^T p = -i omega p``, checked, then ``<q, q> = 1``, ``<p, q> = 1``."""
     for name, v in (("q", q), ("p", p)):
         if v is not None and np.asarray(v).reshape(-1).size != n:
             raise OptionError(f"{name} must have {n} entries, got {np.asarray(v).size}.")
@@ -628,16 +665,15 @@ def invariant_coefficients(
         if not q_given:
             q = _fix_phase(q)
     pq = np.vdot(p, q)
-    if abs(pq) < 1e-8 * np.linalg.norm(p) * np.linalg.norm(q):
+    if abs(pq) < 1e-8 * np.linalg.norm(p) * np.linalg.norm(q):  # numerical guard: <p, q> ~ 0 is a Jordan block
         raise DefectivePairError(
             "<p, q> is (nearly) zero: the imaginary pair is non-semi-simple (a Jordan block) "
             "or p is not the adjoint eigenvector of q."
         )
     if normalize or not p_given:
         p = p / np.conj(pq)
-    elif abs(pq - 1) > 1e-8:
+    elif abs(pq - 1) > 1e-8:  # numerical guard on a given normalisation
         raise OptionError(f"normalization='none' needs <p, q> = 1 for the given p and q, got {pq:.12g}.")
-
     diag["pq_error"] = float(abs(np.vdot(p, q) - 1))
     diag["qq_error"] = float(abs(np.vdot(q, q) - 1))
     diag["imaginary_axis_eigenvalues"] = float(imag_axis)
@@ -646,120 +682,118 @@ def invariant_coefficients(
             f"A has {imag_axis} other eigenvalue(s) on the imaginary axis: the centre manifold is "
             "higher-dimensional; c1, c2 are those of the i omega pair only.",
             IllConditionedWarning,
-            stacklevel=2,
+            stacklevel=4,
         )
+    return q, p
 
-    # ---- multilinear forms at the point (entries evaluated once)
+
+def _form_providers(system, kern, x0, pvec, forms, radius, points, diag):
+    """Step 3: the multilinear forms ``B, C`` (and ``D, E``): derivative tensors, or circles at two radii."""
     if forms == "derivatives":
         providers = [(_Form(kern.derivative(2), x0, pvec), _Form(kern.derivative(3), x0, pvec),
                       lambda: (_Form(kern.derivative(4), x0, pvec), _Form(kern.derivative(5), x0, pvec)),
                       lambda requests: None)]
-    else:
-        # the circles at radius and at 0.7 radius: the difference of the coefficients is their error estimate
-        providers = []
-        circles = []
-        for r in (radius, 0.7 * radius):
-            circ = _CircleForms(system, x0, pvec, r, points, diag)
-            circles.append(circ)
-            providers.append((circ.form(2), circ.form(3), lambda circ=circ: (circ.form(4), circ.form(5)),
-                              circ.prefetch))
-    qb = q.conj()
-    iw = 1j * omega
+        return providers, []
+    # the circles at radius and at 0.7 radius: the difference of the coefficients is their error estimate
+    providers = []
+    circles = []
+    for r in (radius, 0.7 * radius):
+        circ = _CircleForms(system, x0, pvec, r, points, diag)
+        circles.append(circ)
+        providers.append((circ.form(2), circ.form(3), lambda circ=circ: (circ.form(4), circ.form(5)),
+                          circ.prefetch))
+    return providers, circles
 
-    solvers: dict[Any, _Solve] = {}
 
-    def solver(k: int, diag) -> _Solve:
-        if k not in solvers:
+class _Solvers:
+    """Step 4: the factorisations of ``k i omega - A`` (k = 0, 2, 3, 4), each made once, with residuals."""
+
+    def __init__(self, A, omega, use_sparse, estimate_condition):
+        self.A, self.iw, self.use_sparse, self.estimate_condition = A, 1j * omega, use_sparse, estimate_condition
+        self._cache: dict[Any, _Solve] = {}
+
+    def get(self, k: int, diag) -> _Solve:
+        if k not in self._cache:
             label = "A" if k == 0 else f"{k} i omega - A"
-            s = _Solve(_shifted(A, k * iw, use_sparse), use_sparse, label)
-            if estimate_condition:
+            s = _Solve(_shifted(self.A, k * self.iw, self.use_sparse), self.use_sparse, label)
+            if self.estimate_condition:
                 cond = s.condition()
                 diag[f"cond_{k}"] = cond
                 _check_condition(cond, label)
-            solvers[k] = s
-        return solvers[k]
+            self._cache[k] = s
+        return self._cache[k]
 
-    def kuznetsov(B, C, more, prefetch, diag):
-        """K1-K9 of the module docstring with the forms B, C (and D, E from ``more()``);
-        ``prefetch`` batches the forms each stage needs (circles: one set of ``f`` calls)."""
+    def solve(self, k: int, rhs: np.ndarray, name: str, diag, real: bool = False) -> np.ndarray:
+        """``(k i omega - A) h = rhs`` (``-A h = rhs`` for k = 0), its backward error in ``diag``."""
+        s = self.get(k, diag)
+        if real:
+            rhs = rhs.real
+        h = s.solve(rhs)
+        if real:
+            h = np.asarray(h).real
+        diag[f"residual_{name}"] = s.backward_error(h, rhs)
+        return h
 
-        def solve(k: int, rhs: np.ndarray, name: str, real: bool = False) -> np.ndarray:
-            s = solver(k, diag)
-            if real:
-                rhs = rhs.real
-            h = s.solve(rhs)
-            if real:
-                h = np.asarray(h).real
-            diag[f"residual_{name}"] = s.backward_error(h, rhs)
-            return h
 
-        # K1, K2, K3
-        prefetch([(q, q), (q, qb), (q, q, qb)] + ([(q, q, q), (q, q, q, q), (q, q, q, qb), (q, q, qb, qb),
-                                                  (q, q, q, qb, qb)] if order == 2 else []))
-        h20 = solve(2, kz.rhs_h20(B, q), "h20")
-        h11 = solve(0, kz.rhs_h11(B, q), "h11", real=True)
-        h02 = h20.conj()
-        prefetch([(qb, h20), (q, h11)] + ([
-            (q, h20), (q, q, h20), (h20, h20), (q, q, h11), (q, qb, h20), (h20, h11), (q, qb, h11), (q, q, h02),
-            (qb, qb, h20), (h20, h02), (h11, h11), (q, q, q, h02), (q, q, qb, h11), (q, qb, qb, h20), (q, h20, h02),
-            (q, h11, h11), (qb, h20, h11)] if order == 2 else []))
-        parts21 = kz.c1_terms(C(q, q, qb), B(qb, h20), B(q, h11))
-        R21 = np.sum(parts21, axis=0)
-        c1, diag["c1_terms_scale"] = kz.project(p, parts21, 2)
-        G21 = 2 * c1
-        result = dict(c1=c1, l1=c1.real / omega, c2=None, l2=None, G21=G21, G32=None, h20=h20, h11=h11)
+def _first_coefficient(B, C, prefetch, solvers, q, p, omega, order, diag):
+    """Step 5: K1 h20, K2 h11, K3 ``c1 = <p, C(q,q,qbar) + B(qbar,h20) + 2 B(q,h11)> / 2`` (Kuznetsov (3.20))."""
+    qb = q.conj()
+    # K1, K2, K3 (``prefetch`` batches the forms each stage needs: circles make one set of ``f`` calls)
+    prefetch([(q, q), (q, qb), (q, q, qb)] + ([(q, q, q), (q, q, q, q), (q, q, q, qb), (q, q, qb, qb),
+                                              (q, q, q, qb, qb)] if order == 2 else []))
+    h20 = solvers.solve(2, kz.rhs_h20(B, q), "h20", diag)
+    h11 = solvers.solve(0, kz.rhs_h11(B, q), "h11", diag, real=True)
+    h02 = h20.conj()
+    prefetch([(qb, h20), (q, h11)] + ([
+        (q, h20), (q, q, h20), (h20, h20), (q, q, h11), (q, qb, h20), (h20, h11), (q, qb, h11), (q, q, h02),
+        (qb, qb, h20), (h20, h02), (h11, h11), (q, q, q, h02), (q, q, qb, h11), (q, qb, qb, h20), (q, h20, h02),
+        (q, h11, h11), (qb, h20, h11)] if order == 2 else []))
+    parts21 = kz.c1_terms(C(q, q, qb), B(qb, h20), B(q, h11))
+    R21 = np.sum(parts21, axis=0)
+    c1, diag["c1_terms_scale"] = kz.project(p, parts21, 2)
+    G21 = 2 * c1
+    return dict(c1=c1, l1=c1.real / omega, c2=None, l2=None, G21=G21, G32=None, h20=h20, h11=h11, R21=R21)
 
-        if order == 2:
-            D, E = more()
-            # K5: bordered (Fredholm) solve for h21
-            Kb = _Solve(_bordered(_shifted(A, iw, use_sparse), q, p, use_sparse), use_sparse,
-                        "the bordered matrix [[i omega - A, q], [p^H, 0]]")
-            rhs = np.concatenate([R21, [0.0]])
-            sol = Kb.solve(rhs)
-            h21, s21 = sol[:n], complex(sol[n])
-            diag["residual_h21"] = Kb.backward_error(sol, rhs)
-            diag["G21_bordered_error"] = float(abs(s21 - G21) / abs(G21)) if G21 != 0 else float(abs(s21))
-            diag["ph21"] = float(abs(np.vdot(p, h21)))
-            if estimate_condition:
-                diag["cond_bordered"] = Kb.condition()
-                _check_condition(diag["cond_bordered"], "the bordered matrix")
-            h12 = h21.conj()
-            # K4
-            h30 = solve(3, kz.rhs_h30(B, C, q, h20), "h30")
-            prefetch([(q, h30), (q, h21), (qb, h30), (q, h12), (qb, h21), (q, q, h12), (q, qb, h21), (qb, qb, h30),
-                      (h20, h12), (h11, h21), (h30, h02)])
-            # K6 (not needed for c2; None if 4 i omega is an eigenvalue)
-            try:
-                h40 = solve(4, kz.rhs_h40(B, C, D, q, h20, h30), "h40")
-            except ResonanceError:
-                h40 = None
-            # K7
-            h31 = solve(2, kz.rhs_h31(B, C, D, q, h20, h11, h21, h30, G21), "h31")
-            # K8
-            h22 = solve(0, kz.rhs_h22(B, C, D, q, h20, h11, h21, G21), "h22", real=True)
-            prefetch([(q, h22), (qb, h31)])
-            # K9
-            parts32 = kz.c2_terms(B, C, D, E, q, h20, h11, h21, h30, h31, h22)
-            c2, diag["c2_terms_scale"] = kz.project(p, parts32, 12)
-            G32 = 12 * c2
-            result.update(c2=c2, l2=c2.real / omega, G32=G32, h30=h30, h21=h21, h40=h40, h31=h31, h22=h22)
-        return result
 
-    result = kuznetsov(*providers[0], diag)
-    if len(providers) > 1:
-        second = kuznetsov(*providers[1], {})
-        # error estimate: the two radii, but never below the round-off of the forms (all-zero forms)
-        floor = 10 * float(np.sum(np.abs(p))) * max(c.roundoff for c in circles)
-        diag["c1_circle_error"] = max(float(abs(result["c1"] - second["c1"])), floor)
-        if order == 2:
-            diag["c2_circle_error"] = max(float(abs(result["c2"] - second["c2"])), floor)
-
-    arrays = {k: _freeze(v) for k, v in result.items() if k.startswith("h")}
-    scalars = {k: v for k, v in result.items() if not k.startswith("h")}
-    return InvariantCoefficients(
-        omega=omega, q=_freeze(q), p=_freeze(p), order=order, sparse=use_sparse,
-        diagnostics=types.MappingProxyType(diag), **scalars, **arrays,
-    )
+def _second_coefficient(B, C, more, prefetch, solvers, A, q, p, omega, n, use_sparse, estimate_condition, first, diag):
+    """Step 6: K4-K9 of the module docstring: ``h30, h21`` (bordered), ``h40, h31, h22`` and ``c2`` (Kuznetsov 8.7)."""
+    qb = q.conj()
+    iw = 1j * omega
+    h20, h11, G21, R21 = first["h20"], first["h11"], first["G21"], first["R21"]
+    h02 = h20.conj()
+    D, E = more()
+    # K5: bordered (Fredholm) solve for h21
+    Kb = _Solve(_bordered(_shifted(A, iw, use_sparse), q, p, use_sparse), use_sparse,
+                "the bordered matrix [[i omega - A, q], [p^H, 0]]")
+    rhs = np.concatenate([R21, [0.0]])
+    sol = Kb.solve(rhs)
+    h21, s21 = sol[:n], complex(sol[n])
+    diag["residual_h21"] = Kb.backward_error(sol, rhs)
+    diag["G21_bordered_error"] = float(abs(s21 - G21) / abs(G21)) if G21 != 0 else float(abs(s21))
+    diag["ph21"] = float(abs(np.vdot(p, h21)))
+    if estimate_condition:
+        diag["cond_bordered"] = Kb.condition()
+        _check_condition(diag["cond_bordered"], "the bordered matrix")
+    h12 = h21.conj()
+    # K4
+    h30 = solvers.solve(3, kz.rhs_h30(B, C, q, h20), "h30", diag)
+    prefetch([(q, h30), (q, h21), (qb, h30), (q, h12), (qb, h21), (q, q, h12), (q, qb, h21), (qb, qb, h30),
+              (h20, h12), (h11, h21), (h30, h02)])
+    # K6 (not needed for c2; None if 4 i omega is an eigenvalue)
+    try:
+        h40 = solvers.solve(4, kz.rhs_h40(B, C, D, q, h20, h30), "h40", diag)
+    except ResonanceError:
+        h40 = None
+    # K7
+    h31 = solvers.solve(2, kz.rhs_h31(B, C, D, q, h20, h11, h21, h30, G21), "h31", diag)
+    # K8
+    h22 = solvers.solve(0, kz.rhs_h22(B, C, D, q, h20, h11, h21, G21), "h22", diag, real=True)
+    prefetch([(q, h22), (qb, h31)])
+    # K9
+    parts32 = kz.c2_terms(B, C, D, E, q, h20, h11, h21, h30, h31, h22)
+    c2, diag["c2_terms_scale"] = kz.project(p, parts32, 12)
+    G32 = 12 * c2
+    return dict(c2=c2, l2=c2.real / omega, G32=G32, h30=h30, h21=h21, h40=h40, h31=h31, h22=h22)
 
 
 def _check_condition(cond: float, label: str) -> None:

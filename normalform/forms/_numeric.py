@@ -262,7 +262,7 @@ def numeric_lyapunov(
         ``scale = max(1, ||x0||_inf)``.  Exact (to round-off ``~ eps |f| / radius^k``) for
         polynomial ``f`` of degree < ``points``.
     tol : float, keyword-only, optional
-        (Default ``normalform.config.defaults["numeric.tol"]``.)  Tolerance of the Hopf checks: ``|Re lambda| <= tol |lambda|``,
+        Tolerance (default ``normalform.config.defaults["numeric.tol"]``) of the Hopf checks: ``|Re lambda| <= tol |lambda|``,
         ``|lambda - i omega| <= tol omega``, eigenvector residuals ``<= tol``, and
         ``||f(x0)||_inf <= tol max(1, ||A||_1 ||x0||_inf)``.
     estimate_condition : bool, keyword-only
@@ -334,9 +334,54 @@ def numeric_lyapunov(
     diag: dict[str, float] = {"radius": radius, "points": float(points)}
     timings: dict[str, float] = {}
 
-    # ---- linearisation and equilibrium
+    # ---- the pipeline: linearisation, the pair +-i omega, its eigenvectors, forms, solves, c1
     say("eigenvectors")
     t0 = time.perf_counter()
+    A, normA = _linearisation(model, x0, pvec, tol, diag)
+    omega, q, p = _imaginary_pair(A, normA, n, omega, omega_guess, q, p, tol)
+    q, p, lam_rq = _normalised_pair(A, normA, n, omega, q, p, tol, diag)
+    timings["eigenvectors"] = time.perf_counter() - t0
+
+    say("forms")
+    t0 = time.perf_counter()
+    qb = q.conj()
+    r2 = radius / 2
+    V1, RO1, S1, nev1 = _forms_at(model, x0, pvec, [(q, q), (q, qb), (q, q, qb)], sc, (radius, r2), points)
+    timings["forms"] = time.perf_counter() - t0
+
+    say("solves")
+    t0 = time.perf_counter()
+    L2, L0 = _factorisations(A, n, omega, estimate_condition, diag)
+    sols = [_h_vectors(L2, L0, V1[0][j], V1[1][j]) for j in range(2)]
+    h20, h11 = sols[0]
+    diag["residual_h20"] = L2.backward_error(h20, V1[0][0])
+    diag["residual_h11"] = L0.backward_error(h11, V1[1][0].real)
+    diag["imag_h11"] = float(np.max(np.abs(V1[1][0].imag)) / S1[1][0]) if S1[1][0] > 0 else 0.0
+    timings["solves"] = time.perf_counter() - t0
+
+    # ---- forms, stage 2 (at both radii, each with its own h20, h11)
+    say("forms (second stage)")
+    t0 = time.perf_counter()
+    # the primary h20, h11 at both radii (the forms' own error estimates) ...
+    V2, RO2, S2, nev2 = _forms_at(model, x0, pvec, [(qb, h20), (q, h11)], sc, (radius, r2), points)
+    # ... and the second radius's h20, h11 at the second radius (c1 entirely from radius / 2)
+    V2b, _, _, nev2b = _forms_at(model, x0, pvec, [(qb, sols[1][0]), (q, sols[1][1])], sc, (r2,), points)
+    timings["forms"] += time.perf_counter() - t0
+
+    c1 = _c1_at_both_radii(p, V1, V2, V2b, diag)
+    evals = _form_evaluations(V1, RO1, S1, V2, RO2, S2, radius, points, diag)
+    diag["f_evaluations"] = float(nev1 + nev2 + nev2b)
+    timings["total"] = time.perf_counter() - t_start
+    return NumericLyapunov(
+        c1=c1, l1=c1.real / omega, omega=omega, q=_freeze(q), p=_freeze(p), h20=_freeze(h20), h11=_freeze(h11),
+        eigenvalue=lam_rq, forms=types.MappingProxyType({nm: fe.value for nm, fe in evals.items()}),
+        diagnostics=types.MappingProxyType(diag), timings=types.MappingProxyType(timings),
+        model=model, x0=_freeze(x0),
+    )
+
+
+def _linearisation(model, x0, pvec, tol, diag):
+    """Step 1: ``A = f_x(x0)`` and the equilibrium check ``||f(x0)||_inf <= tol max(1, ||A||_1 ||x0||_inf)``."""
     A = model.jacobian_at(x0, pvec)
     normA = float(spla.norm(A, 1))
     fx = model.evaluate(x0.astype(float), pvec)
@@ -344,31 +389,38 @@ def numeric_lyapunov(
     if not diag["equilibrium_residual"] <= tol * max(1.0, normA * float(np.max(np.abs(x0)))):
         raise NotAHopfPointError(f"x0 is not an equilibrium of {model.name!r}: ||f(x0)||_inf = "
                                  f"{diag['equilibrium_residual']:.3g}. Pass the equilibrium at the Hopf point.")
+    return A, normA
 
-    # ---- the imaginary eigenvalue
-    lam_found = None
+
+def _hopf_eigenvalue(A, normA, n, omega_guess, tol):
+    """Step 2a: the eigenvalue ``i omega`` (dense ``eig`` for small n, else shift-invert at ``i omega_guess``)."""
+    if omega_guess is None:
+        if n > _DENSE_MAX:
+            raise OptionError("pass omega (the Hopf frequency) or omega_guess (for the shift-invert "
+                             f"eigenvalue search at i*omega_guess); n = {n} is too large for a dense search.")
+        lam = sla.eigvals(A.toarray())
+        up = lam[lam.imag > tol * max(1.0, normA)]
+        if up.size == 0:
+            raise NotAHopfPointError(f"A has no complex eigenvalue pair (eigenvalues {np.round(lam, 6)}).")
+        lam_found = complex(up[np.argmin(np.abs(up.real) / np.abs(up))])
+    else:
+        lam_found = complex(_nearest_eigenvalues(A, 1j * float(omega_guess), 1)[0])
+    if lam_found.imag < 0:
+        lam_found = lam_found.conjugate()
+    if not abs(lam_found.real) <= tol * abs(lam_found) or lam_found.imag <= 0:
+        where = f"near i*{omega_guess:.12g}" if omega_guess is not None else "closest to the imaginary axis"
+        raise NotAHopfPointError(
+            f"the eigenvalue of A {where} is {lam_found:.12g}: |Re lambda| = {abs(lam_found.real):.3g} > "
+            f"tol |lambda| = {tol * abs(lam_found):.3g}, so this is not a Hopf point (move the parameter "
+            "to where Re lambda = 0, or give a better omega_guess).")
+    return lam_found.imag
+
+
+def _imaginary_pair(A, normA, n, omega, omega_guess, q, p, tol):
+    """Step 2: ``omega`` and raw ``q``, ``p`` (``A q = i omega q``, ``A^T p = -i omega p``; bordered LU)."""
     if q is None or p is None:
         if omega is None:
-            if omega_guess is None:
-                if n > _DENSE_MAX:
-                    raise OptionError("pass omega (the Hopf frequency) or omega_guess (for the shift-invert "
-                                     f"eigenvalue search at i*omega_guess); n = {n} is too large for a dense search.")
-                lam = sla.eigvals(A.toarray())
-                up = lam[lam.imag > tol * max(1.0, normA)]
-                if up.size == 0:
-                    raise NotAHopfPointError(f"A has no complex eigenvalue pair (eigenvalues {np.round(lam, 6)}).")
-                lam_found = complex(up[np.argmin(np.abs(up.real) / np.abs(up))])
-            else:
-                lam_found = complex(_nearest_eigenvalues(A, 1j * float(omega_guess), 1)[0])
-            if lam_found.imag < 0:
-                lam_found = lam_found.conjugate()
-            if not abs(lam_found.real) <= tol * abs(lam_found) or lam_found.imag <= 0:
-                where = f"near i*{omega_guess:.12g}" if omega_guess is not None else "closest to the imaginary axis"
-                raise NotAHopfPointError(
-                    f"the eigenvalue of A {where} is {lam_found:.12g}: |Re lambda| = {abs(lam_found.real):.3g} > "
-                    f"tol |lambda| = {tol * abs(lam_found):.3g}, so this is not a Hopf point (move the parameter "
-                    "to where Re lambda = 0, or give a better omega_guess).")
-            omega = lam_found.imag
+            omega = _hopf_eigenvalue(A, normA, n, omega_guess, tol)
         omega = float(omega)
         qb_, pb_ = _bordered_vectors(A, omega)
         q = qb_ if q is None else q
@@ -381,6 +433,11 @@ def numeric_lyapunov(
             omega = float((np.vdot(qa, A @ qa) / np.vdot(qa, qa)).imag)
             if omega <= 0:
                 raise OptionError("with q, p given and no omega, q must belong to +i omega, omega > 0.")
+    return omega, q, p
+
+
+def _normalised_pair(A, normA, n, omega, q, p, tol, diag):
+    """Step 3: the convention ``<q, q> = 1``, ``<p, q> = 1`` (largest entry of q real), checked by residuals."""
     for name, v in (("q", q), ("p", p)):
         v = np.asarray(v)
         if v.size != n:
@@ -394,7 +451,7 @@ def numeric_lyapunov(
     j = int(np.argmax(np.abs(q)))
     q *= abs(q[j]) / q[j]
     pq = np.vdot(p, q)
-    if abs(pq) < 1e-8 * np.linalg.norm(p):
+    if abs(pq) < 1e-8 * np.linalg.norm(p):  # numerical guard: <p, q> ~ 0 means a Jordan block
         raise DefectivePairError("<p, q> is (nearly) zero: the imaginary pair is non-semi-simple (a Jordan block) "
                                  "or p is not the adjoint eigenvector of q.")
     p = p / np.conj(pq)
@@ -413,19 +470,11 @@ def numeric_lyapunov(
             "or omega_guess to search for it.")
     diag["pq_error"] = float(abs(np.vdot(p, q) - 1))
     diag["qq_error"] = float(abs(np.vdot(q, q) - 1))
-    timings["eigenvectors"] = time.perf_counter() - t0
+    return q, p, lam_rq
 
-    # ---- forms, stage 1
-    say("forms")
-    t0 = time.perf_counter()
-    qb = q.conj()
-    r2 = radius / 2
-    V1, RO1, S1, nev1 = _forms_at(model, x0, pvec, [(q, q), (q, qb), (q, q, qb)], sc, (radius, r2), points)
-    timings["forms"] = time.perf_counter() - t0
 
-    # ---- solves
-    say("solves")
-    t0 = time.perf_counter()
+def _factorisations(A, n, omega, estimate_condition, diag):
+    """Step 5: sparse LUs of ``2 i omega - A`` and ``-A`` (the operators of K1, K2), with condition estimates."""
     iw = 1j * omega
     L2 = _LU((2 * iw * sps.identity(n, dtype=complex, format="csc") - A).tocsc(), "2 i omega - A")
     L0 = _LU((-A).tocsc(), "A")
@@ -439,34 +488,29 @@ def numeric_lyapunov(
                     "the formula for c1 needs it invertible.")
             if diag[key] > _COND_WARN:
                 warnings.warn(f"{lu.label} is ill-conditioned (condition estimate {diag[key]:.3g}).",
-                              IllConditionedWarning, stacklevel=2)
+                              IllConditionedWarning, stacklevel=4)
+    return L2, L0
 
-    def h_vectors(Bqq, Bqqb):
-        h20 = L2.solve(Bqq)
-        h11 = L0.solve(np.ascontiguousarray(Bqqb.real)).real
-        return h20, h11
 
-    sols = [h_vectors(V1[0][j], V1[1][j]) for j in range(2)]
-    h20, h11 = sols[0]
-    diag["residual_h20"] = L2.backward_error(h20, V1[0][0])
-    diag["residual_h11"] = L0.backward_error(h11, V1[1][0].real)
-    diag["imag_h11"] = float(np.max(np.abs(V1[1][0].imag)) / S1[1][0]) if S1[1][0] > 0 else 0.0
-    timings["solves"] = time.perf_counter() - t0
+def _h_vectors(L2, L0, Bqq, Bqqb):
+    """Step 6: K1 ``h20 = (2 i omega - A)^-1 B(q, q)``, K2 ``h11 = -A^-1 B(q, qbar)`` (Kuznetsov 2004, (3.20))."""
+    h20 = L2.solve(Bqq)
+    h11 = L0.solve(np.ascontiguousarray(Bqqb.real)).real
+    return h20, h11
 
-    # ---- forms, stage 2 (at both radii, each with its own h20, h11)
-    say("forms (second stage)")
-    t0 = time.perf_counter()
-    # the primary h20, h11 at both radii (the forms' own error estimates) ...
-    V2, RO2, S2, nev2 = _forms_at(model, x0, pvec, [(qb, h20), (q, h11)], sc, (radius, r2), points)
-    # ... and the second radius's h20, h11 at the second radius (c1 entirely from radius / 2)
-    V2b, _, _, nev2b = _forms_at(model, x0, pvec, [(qb, sols[1][0]), (q, sols[1][1])], sc, (r2,), points)
-    timings["forms"] += time.perf_counter() - t0
 
-    # c1 at both radii (Kuznetsov (3.20)); the size of its three terms for the criticality rule
+def _c1_at_both_radii(p, V1, V2, V2b, diag):
+    """Step 8: K3 ``c1 = <p, C(q,q,qbar) + B(qbar,h20) + 2 B(q,h11)> / 2`` (Kuznetsov 2004 (3.20)) at both radii."""
+    # the size of its three terms for the criticality rule
     (c1, diag["c1_terms_scale"]), (c1b, _) = (
         project(p, c1_terms(V1[2][j], B1, B2), 2)
         for j, (B1, B2) in enumerate(((V2[0][0], V2[1][0]), (V2b[0][0], V2b[1][0]))))
     diag["c1_radius_error"] = abs(c1 - c1b) / abs(c1) if c1 != 0 else abs(c1b)
+    return c1
+
+
+def _form_evaluations(V1, RO1, S1, V2, RO2, S2, radius, points, diag):
+    """Step 9: each multilinear form with its error and round-off estimates (diagnostics ``form_*``)."""
     names = ["B(q,q)", "B(q,qbar)", "C(q,q,qbar)", "B(qbar,h20)", "B(q,h11)"]
     orders = [2, 2, 3, 2, 2]
     pairs = [(V1[i][0], V1[i][1], RO1[i][0], S1[i][0]) for i in range(3)] + [
@@ -476,11 +520,4 @@ def numeric_lyapunov(
     for nm, fe in evals.items():
         diag[f"form_error_{nm}"] = fe.relative_error
         diag[f"form_roundoff_{nm}"] = fe.relative_roundoff
-    diag["f_evaluations"] = float(nev1 + nev2 + nev2b)
-    timings["total"] = time.perf_counter() - t_start
-    return NumericLyapunov(
-        c1=c1, l1=c1.real / omega, omega=omega, q=_freeze(q), p=_freeze(p), h20=_freeze(h20), h11=_freeze(h11),
-        eigenvalue=lam_rq, forms=types.MappingProxyType({nm: fe.value for nm, fe in evals.items()}),
-        diagnostics=types.MappingProxyType(diag), timings=types.MappingProxyType(timings),
-        model=model, x0=_freeze(x0),
-    )
+    return evals
