@@ -41,6 +41,7 @@ import scipy.linalg as sl
 import sympy as sp
 
 from .._frozen import FrozenResult
+from .. import config as _config
 from ..errors import ControlDesignError, IllConditionedWarning, ModelError, UncontrollableError
 
 __all__ = [
@@ -609,7 +610,7 @@ def _order_clusters(centers: list[complex], real_matrix: bool, tol: float) -> tu
 
 def jordan_chains(
     A: Any,
-    tol: float = 1e-9,
+    tol: float | None = None,
     normalization: str = "unit",
     cluster_tol: float | None = None,
     cond_warn: float = 1e3,
@@ -673,6 +674,7 @@ def jordan_chains(
     >>> round(float(basis.U[2, 0].real), 7)  # (92), first column: 0.15665366
     0.1566537
     """
+    tol = _config.resolve(tol, "control.tol")
     A = np.asarray(A)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:
         raise ModelError(f"A must be a square matrix, got shape {A.shape}.")
@@ -819,7 +821,7 @@ def _finish(A, U, V, J, blocks, normalization, tol, cluster_tol, svals, messages
 
 
 # ----------------------------------------------------------------------------- controllability
-def modal_controllability(basis: ModalBasis, b: Any, tol: float = 1e-9) -> ModalControllability:
+def modal_controllability(basis: ModalBasis, b: Any, tol: float | None = None) -> ModalControllability:
     """Controllability of each Jordan block by b: the last entry of b1 = V^H b (paper 000, Section 3.2).
 
     Parameters
@@ -851,6 +853,7 @@ def modal_controllability(basis: ModalBasis, b: Any, tol: float = 1e-9) -> Modal
     >>> modal_controllability(basis, [0, 0, 1.0, 0]).all_controllable  # a displacement input
     True
     """
+    tol = _config.resolve(tol, "control.tol")
     b = np.asarray(b, dtype=complex)
     if b.ndim == 1:
         b = b[:, None]

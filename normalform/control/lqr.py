@@ -28,6 +28,7 @@ import numpy as np
 import scipy.linalg as sl
 
 from .._frozen import FrozenResult
+from .. import config as _config
 from ..errors import ControlDesignError, IllConditionedWarning, UncontrollableError
 from .jordan import ExactModalBasis, ModalBasis, ModalControllability, _fmt, _fmt_matrix, jordan_chains, modal_controllability
 from .jordan import _order_clusters
@@ -46,7 +47,7 @@ def _as_input_matrix(b: Any, n: int) -> np.ndarray:
     return b
 
 
-def check_weights(Q: Any, R: Any, n: int, r: int, tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+def check_weights(Q: Any, R: Any, n: int, r: int, tol: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Validate the weights of (27) of paper 000: Q symmetric positive semi-definite (n x n), R symmetric positive definite.
 
     Parameters
@@ -83,6 +84,7 @@ def check_weights(Q: Any, R: Any, n: int, r: int, tol: float = 1e-12) -> tuple[n
     ...
     normalform.errors.ControlDesignError: ...
     """
+    tol = _config.resolve(tol, "control.weights_tol")
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     R = np.atleast_2d(np.asarray(R, dtype=float))
     if Q.shape != (n, n):
@@ -285,9 +287,9 @@ def modal_lqr(
     *,
     basis: ModalBasis | ExactModalBasis | None = None,
     normalization: str = "unit",
-    tol: float = 1e-9,
+    tol: float | None = None,
     cluster_tol: float | None = None,
-    controllability_tol: float = 1e-9,
+    controllability_tol: float | None = None,
     method: str = "potter",
     near_defective: bool = True,
 ) -> ModalLQR:
@@ -363,6 +365,8 @@ def modal_lqr(
     >>> sorted(np.round(lqr.closed_loop_eigenvalues, 6).tolist(), key=lambda z: (z.real, z.imag))
     [(-1.084343-0.663583j), (-1.084343+0.663583j), (-0.310525-0.625549j), (-0.310525+0.625549j)]
     """
+    tol = _config.resolve(tol, "control.tol")
+    controllability_tol = _config.resolve(controllability_tol, "control.tol")
     A, bm, Q, R = _problem_data(A, b, Q, R, method)
     n, r = A.shape[0], bm.shape[1]
     basis, messages = _modal_basis(A, basis, n, tol, normalization, cluster_tol, near_defective)

@@ -30,6 +30,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .._frozen import FrozenResult
+from .. import config as _config
 from ..errors import ControlDesignError, IllConditionedWarning, UncontrollableError
 from .jordan import ModalBasis, _fmt, _fmt_matrix, jordan_chains
 from .lqr import ModalLQR
@@ -173,7 +174,7 @@ def first_order_correction(
     mu: Mapping[int, complex] | Sequence[complex | None],
     *,
     closed_loop_basis: ModalBasis | None = None,
-    tol: float = 1e-9,
+    tol: float | None = None,
 ) -> FirstOrderCorrection:
     """First-order modification of the gain by assignment of the mu_ii, paper 000, (58)-(84).
 
@@ -225,6 +226,7 @@ def first_order_correction(
     >>> np.round(corr.G1, 6).tolist()
     [21.285444, 1.821361, -0.760973, -8.190393]
     """
+    tol = _config.resolve(tol, "control.tol")
     if not lqr.single_input:
         raise ControlDesignError("the first-order correction (58)-(84) is derived for a single input; b has "
                                  f"{lqr.b.shape[1]} columns.")

@@ -33,6 +33,7 @@ import scipy.optimize as sopt
 import sympy as sp
 
 from .._frozen import FrozenResult
+from .. import config as _config
 from ..errors import ConvergenceError, ModelError, NotAHopfPointError
 from ..model._kernels import system_kernels
 from ..model._system import System
@@ -122,7 +123,7 @@ def equilibrium(
     parameter_values: Mapping[str, Any] | None = None,
     guess: Any = None,
     *,
-    tol: float = 1e-13,
+    tol: float | None = None,
     maxiter: int = 50,
 ) -> np.ndarray:
     """Solve ``f(x, p) = 0`` by Newton's method with the exact Jacobian.
@@ -166,6 +167,7 @@ def equilibrium(
     >>> nf.equilibrium(bru, {"B": 1.5}, guess=[1, 1])
     array([1. , 1.5])
     """
+    tol = _config.resolve(tol, "equilibria.equilibrium_tol")
     pv = parameter_vector(system, parameter_values)
     return _newton_equilibrium(system, pv, _initial_state(system, guess), tol, maxiter)
 

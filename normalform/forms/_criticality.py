@@ -37,10 +37,13 @@ from .._frozen import FrozenResult
 
 import numpy as np
 
+from .. import config as _config
+
 __all__ = ["Coefficient", "Criticality", "classify", "classify_values", "DEFAULT_RTOL"]
 
-#: Default relative threshold: ``|l_j| <= DEFAULT_RTOL * (size of its terms)`` counts as zero.
-DEFAULT_RTOL = 1e-9
+#: Factory value of the relative threshold ``|l_j| <= rtol * (size of its terms)`` (counts as zero);
+#: the current one is ``normalform.config.defaults["criticality.rtol"]``.
+DEFAULT_RTOL = _config.defaults["criticality.rtol"]
 
 
 @dataclass(repr=False, frozen=True)
@@ -215,7 +218,7 @@ class Criticality(FrozenResult):
         }
 
 
-def classify(coefficients: Sequence[Coefficient], rtol: float = DEFAULT_RTOL, *, advice: str | None = None,
+def classify(coefficients: Sequence[Coefficient], rtol: float | None = None, *, advice: str | None = None,
              next_order: int | None = None) -> Criticality:
     """Apply the rule of the module docstring to ``l_1, l_2, ...`` (in order).
 
@@ -223,8 +226,8 @@ def classify(coefficients: Sequence[Coefficient], rtol: float = DEFAULT_RTOL, *,
     ----------
     coefficients : sequence of Coefficient
         Every computed ``l_j``, ``j = 1, 2, ...``.
-    rtol : float
-        Relative threshold (default :data:`DEFAULT_RTOL`).
+    rtol : float, optional
+        Relative threshold (default: ``normalform.config.defaults["criticality.rtol"]``, read now).
     advice : str, optional
         Advice when all vanish (default: raise the order to ``next_order``, i.e.
         ``2 J + 3`` for ``J`` computed coefficients).
@@ -252,6 +255,7 @@ def classify(coefficients: Sequence[Coefficient], rtol: float = DEFAULT_RTOL, *,
     >>> crit.verdict, crit.advice
     ('degenerate', 'recompute with order >= 5 to get l2')
     """
+    rtol = _config.resolve(rtol, "criticality.rtol")
     coeffs = tuple(sorted(coefficients, key=lambda c: c.j))
     if not coeffs:
         raise ValueError("classify needs at least one Lyapunov coefficient.")

@@ -51,6 +51,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .._frozen import FrozenResult
+from .. import config as _config
 from ..errors import ConvergenceError, FlutterSpeedMismatchError, NormalFormError, ParameterError
 from ..equilibria._hopf_point import refine_hopf
 from .flutter import find_hopf
@@ -376,7 +377,7 @@ def _refine(model, hp, values: Mapping[str, float]):
 def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float, linear_names: Sequence[str] = (),
                       linear_covariance=None, method: str = "aero-factor", hopf=None, parameter: str = "rho",
                       bracket=None, meas=None, compare: bool = True, z_threshold: float = 2.0,
-                      tol: float = 1e-10) -> Calibration:
+                      tol: float | None = None) -> Calibration:
     """Make the identified linear ``model`` agree with the CBC flutter speed (paper 001, Fig. 8).
 
     ``"aero-factor"`` solves ``U_f(kappa) = U_cbc`` with ``rho -> kappa rho`` by the secant
@@ -458,6 +459,7 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
     >>> [r["method"] for r in cal.comparison]
     ['aero-factor', 'wind-speed', 'none']
     """
+    tol = _config.resolve(tol, "identify.calibration_tol")
     if method not in CALIBRATIONS + ("auto",):
         raise ParameterError(f"calibration must be one of {CALIBRATIONS + ('auto',)}, got {method!r}.")
     hp0 = hopf if hopf is not None else find_hopf(model, bracket=bracket)

@@ -39,6 +39,7 @@ import scipy.stats as sst
 import sympy as sp
 
 from .._frozen import FrozenResult
+from .. import config as _config
 from ..errors import (ConvergenceError, DataError, DegenerateError, IdentificationError, ModelError, OptionError,
                       ParameterError)
 from ..model._kernels import compile_expressions
@@ -609,7 +610,7 @@ class NonlinearFit(FrozenResult):
 
 def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "normal_form", *, order: int = 3,
                        symbolic: Sequence[str] = ("k_a2", "k_a3"), start: Mapping[str, float] | None = None,
-                       k2_reference: float | None = None, identifiability_tol: float = 1e-6,
+                       k2_reference: float | None = None, identifiability_tol: float | None = None,
                        diff_step: float = 1e-5, l1_min: float = 1e-12, progress: bool | Callable = False,
                        **forward_options) -> NonlinearFit:
     """Fit the nonlinear stiffness to measured unstable-LCO amplitudes, (5.13)-(5.14) of paper 001.
@@ -695,6 +696,7 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
     >>> lo < fw.l1(750.0, 5000.0) < hi
     True
     """
+    identifiability_tol = _config.resolve(identifiability_tol, "identify.identifiability_tol")
     if isinstance(forward, str):
         if forward in ("normal_form", "classical"):
             fwd = NormalFormForward(model, order, symbolic, meas.state, "classical", **forward_options)
