@@ -18,7 +18,6 @@ from normalform import System, hopf_point, invariant_coefficients, load_model, n
 from normalform.errors import ModelError, NotAHopfPointError, ParameterError, ResonanceError
 from normalform.model import system_kernels
 from normalform.equilibria._hopf_point import parameter_vector
-from normalform.equilibria import parameter_vector
 from normalform.progress import ProgressEvent
 from normalform.forms import numeric_lyapunov
 from normalform.model import NumericModel, multilinear_form

@@ -589,7 +589,7 @@ def continue_fold_of_cycles(
     settings : FoldCurveSettings, optional
         Numerical settings.
     progress : bool or callable
-        True prints one line per point; a callable receives a dict.
+        True prints; a callable receives a :class:`normalform.progress.ProgressEvent` per point.
     **options
         Fields of :class:`FoldCurveSettings` overriding ``settings``.
 
