@@ -256,11 +256,11 @@ def test_simplest_normal_form(sl, tmp_path):
 
 def test_invariant_and_numeric_coefficients(sl, tmp_path):
     h = nf.hopf_point(sl)
-    inv = nf.invariant_coefficients(sl, h.equilibrium, h.parameter_values, h.omega)
+    inv = nf.invariant_coefficients(sl, h)
     check_frozen(inv)
     doc = check_shows(inv, L1, L2)
     assert abs(doc["l1"] - L1) < 1e-12 and abs(doc["c1"][0] - L1) < 1e-12  # omega = 1: c1 = l1 omega
-    num = nf.numeric_lyapunov(nf.model.NumericModel.from_system(sl), h.equilibrium, h.parameter_values, omega=h.omega)
+    num = nf.numeric_lyapunov(nf.model.NumericModel.from_system(sl), h)
     check_frozen(num)
     doc = check_shows(num, L1, digits=4)
     assert abs(doc["l1"] - L1) < 1e-6

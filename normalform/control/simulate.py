@@ -237,7 +237,7 @@ def simulate_closed_loop(
         ``(t0, t1)``.
     t_eval : array_like, optional
         Times at which the solution is stored (default the integrator's).
-    parameters : mapping of str to float, optional
+    parameter_values : mapping of str to float, optional
         Parameter values of a model.
     rtol : float, default 1e-10
         Relative tolerance.

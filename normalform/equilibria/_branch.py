@@ -1408,7 +1408,7 @@ def continue_equilibria(
         Numerical settings (default ``EquilibriumSettings()``).
     progress : bool or callable, optional
         True (a bar, or one line per point on stderr) or a callable receiving
-        :class:`normalform.progress.ProgressEvent`\ s.
+        :class:`normalform.progress.ProgressEvent` objects.
     locate : bool, default True
         Locate the special points by Newton; otherwise only detect them.
     **options

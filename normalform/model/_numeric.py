@@ -517,7 +517,7 @@ def multilinear_form(
         The point ``x0``.
     vectors : sequence of numpy.ndarray
         ``v1, ..., vk`` (complex allowed).
-    params : mapping or sequence, optional
+    parameter_values : mapping or sequence, optional
         Parameter values (mapping: overrides of the defaults; sequence: all, in order).
     radius : float, default 0.2
         Radius of the circles, in units of ``scale``.
