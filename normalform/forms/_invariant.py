@@ -155,7 +155,7 @@ class InvariantCoefficients(FrozenResult):
     >>> sl = nf.System.from_equations(
     ...     ["x", "y"], [f"mu*x - y - x*{r2} + x*{r2}**2/2", f"x + mu*y - y*{r2} + y*{r2}**2/2"],
     ...     {"mu": 0}, name="stuart_landau")
-    >>> ic = nf.invariant_coefficients(sl, [0, 0], None, 1.0)
+    >>> ic = nf.invariant_coefficients(sl, x0=[0, 0], omega=1.0)
     >>> round(ic.l1, 9), round(ic.l2, 9)
     (-2.0, 2.0)
     """
@@ -601,7 +601,7 @@ def invariant_coefficients(
     >>> sl = nf.System.from_equations(
     ...     ["x", "y"], [f"mu*x - y - x*{r2} + x*{r2}**2/2", f"x + mu*y - y*{r2} + y*{r2}**2/2"],
     ...     {"mu": 0}, name="stuart_landau")
-    >>> ic = nf.invariant_coefficients(sl, [0, 0], None, 1.0)
+    >>> ic = nf.invariant_coefficients(sl, x0=[0, 0], omega=1.0)
     >>> round(ic.c1.real, 9), round(ic.c2.real, 9), round(ic.l1, 9), round(ic.l2, 9)
     (-2.0, 2.0, -2.0, 2.0)
     """

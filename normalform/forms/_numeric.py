@@ -173,7 +173,7 @@ class NumericLyapunov(FrozenResult):
     >>> sl = nf.System.from_equations(
     ...     ["x", "y"], [f"mu*x - y - x*{r2} + x*{r2}**2/2", f"x + mu*y - y*{r2} + y*{r2}**2/2"],
     ...     {"mu": 0}, name="stuart_landau")
-    >>> res = nf.numeric_lyapunov(nf.model.NumericModel.from_system(sl), [0, 0], omega=1.0)
+    >>> res = nf.numeric_lyapunov(nf.model.NumericModel.from_system(sl), x0=[0, 0], omega=1.0)
     >>> round(res.l1, 9), res.criticality
     (-2.0, 'supercritical')
     """
@@ -344,7 +344,7 @@ def numeric_lyapunov(
     ...     ["x", "y"], [f"mu*x - y - x*{r2} + x*{r2}**2/2", f"x + mu*y - y*{r2} + y*{r2}**2/2"],
     ...     {"mu": 0}, name="stuart_landau")
     >>> model = nf.model.NumericModel.from_system(sl)
-    >>> res = nf.numeric_lyapunov(model, [0, 0])  # n <= 8: the pair nearest the axis
+    >>> res = nf.numeric_lyapunov(model, x0=[0, 0])  # n <= 8: the pair nearest the axis
     >>> round(res.l1, 9), round(res.omega, 9)
     (-2.0, 1.0)
 
