@@ -595,10 +595,11 @@ def test_random_expressions_parse_as_parse_expr_does(text):
 
 
 def _choice_arguments(text: str) -> int:
-    """Arguments of all Max/Min/Piecewise calls in ``text``, counted with the standard ``ast`` module."""
+    """Arguments of all Max/Min/Piecewise calls in ``text`` (and the Python aliases ``max``/``min``),
+    counted with the standard ``ast`` module."""
     return sum(len(node.args) for node in ast.walk(ast.parse(text, mode="eval"))
                if isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
-               and node.func.id in ("Max", "Min", "Piecewise"))
+               and node.func.id in ("Max", "Min", "max", "min", "Piecewise"))
 
 
 def test_choice_limit_counter_sees_nested_piecewise():
@@ -609,3 +610,8 @@ def test_choice_limit_counter_sees_nested_piecewise():
     with pytest.raises(ModelFileError, match="more than 8 arguments"):
         parse_expression(nested, NAMES)
     assert _choice_arguments("Max(x, 1) + Min(x, 2)") == 4
+    # the lowercase aliases count too (the case hypothesis found: 10 arguments, two of them in min)
+    aliased = "Max(Max(x, x), Piecewise((Max(x, x), x > min(x, x)), (0, True)))"
+    assert _choice_arguments(aliased) == 10
+    with pytest.raises(ModelFileError, match="more than 8 arguments"):
+        parse_expression(aliased, NAMES)
