@@ -137,6 +137,59 @@ def _reference_basis(m: int):
 
 
 @functools.lru_cache(maxsize=16)
+def _values_and_derivatives(m: int) -> np.ndarray:
+    """``[L; D]`` stacked, (2 m, m + 1): one product gives the values and the local derivatives."""
+    _, _, _, L, D = _reference_basis(m)
+    out = np.vstack([L, D])
+    out.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def _lagrange_denominators(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """For the ``m + 1`` equally spaced nodes ``s_i`` on [0, 1]: the index rows ``others[i] = [r != i]``
+    and the denominators ``prod_{r != i} (s_i - s_r)`` of the Lagrange basis (read-only)."""
+    s = _reference_basis(m)[2]
+    others = np.array([[r for r in range(m + 1) if r != i] for i in range(m + 1)], dtype=np.intp)
+    denoms = np.prod(np.where(np.eye(m + 1, dtype=bool), 1.0, s[:, None] - s[None, :]), axis=1)
+    for a in (others, denoms):
+        a.setflags(write=False)
+    return others, denoms
+
+
+def _reference_lagrange_values(m: int, points: np.ndarray) -> np.ndarray:
+    """``L[k, i] = L_i(points_k)`` for the equally spaced reference nodes (as :func:`lagrange_matrices`).
+
+    The same products ``prod_{r != i} (points_k - s_r) / prod_{r != i} (s_i - s_r)``, with the
+    index rows and denominators cached per ``m`` (remeshing evaluates this every few steps).
+    """
+    others, denoms = _lagrange_denominators(m)
+    diff = points[:, None] - _reference_basis(m)[2][None, :]  # (K, m+1)
+    return np.prod(diff[:, others], axis=2) / denoms
+
+
+@functools.lru_cache(maxsize=32)
+def _interval_node_indices(m: int, N: int) -> np.ndarray:
+    """Node index ``j m + i`` of node ``i`` of interval ``j``, (N, m + 1) (read-only)."""
+    out = np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]
+    out.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _phase_operator(n: int, m: int, N: int) -> sps.csr_matrix:
+    """The phase-condition operator of :attr:`Collocation._phase_matrix`; mesh-independent, so cached.
+
+    Interval blocks ``L^T diag(w) D`` (``D`` the Lagrange derivatives in local ``s``; the width
+    ``h_j`` cancels against ``dtau = h_j ds``), the same on every interval.  Shared between
+    discretisations: never modify it.
+    """
+    _, w, _, L, D = _reference_basis(m)
+    ref = L.T @ (w[:, None] * D)
+    return _assemble_interval_operator(np.broadcast_to(ref, (N,) + ref.shape), n)
+
+
+@functools.lru_cache(maxsize=16)
 def _derivative_identity(m: int, n: int) -> np.ndarray:
     D = _reference_basis(m)[4]
     out = D[:, None, :, None] * np.eye(n)[None, :, None, :]
@@ -433,6 +486,12 @@ class Collocation:
         G[:, m::m] += W[:, :, m]
         return G
 
+    def _colloc_values_and_derivatives(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`at_colloc` and :meth:`d_colloc` of ``X`` by one product with ``[L; D]``."""
+        n, m = X.shape[0], self.ncol
+        VD = X[:, self._interval_nodes] @ _values_and_derivatives(m).T  # (n, N, 2 m)
+        return VD[:, :, :m].reshape(n, -1), VD[:, :, m:].reshape(n, -1)
+
     def at_colloc(self, X: np.ndarray) -> np.ndarray:
         """Node values (n, nnodes) -> values at the collocation points (n, NTST NCOL).
 
@@ -491,16 +550,14 @@ class Collocation:
         ref = L.T @ (w[:, None] * L)
         return _assemble_interval_operator(self.h[:, None, None] * ref[None], self.n)
 
-    @cached_property
+    @property
     def _phase_matrix(self) -> sps.csr_matrix:
         """The phase-condition operator: ``phase_gradient(X_ref) = Phi x_ref`` (flat, node-major).
 
-        Interval blocks ``L^T diag(w) D`` (``D`` the Lagrange derivatives in local ``s``; the
-        width ``h_j`` cancels against ``dtau = h_j ds``), the same on every interval.
+        Interval blocks ``L^T diag(w) D``, the same on every interval and for every mesh
+        (:func:`_phase_operator`, cached per sizes).
         """
-        _, w, _, L, D = self._basis
-        ref = L.T @ (w[:, None] * D)
-        return _assemble_interval_operator(np.broadcast_to(ref, (self.ntst,) + ref.shape), self.n)
+        return _phase_operator(self.n, self.ncol, self.ntst)
 
     def inner_gradient(self, Y: np.ndarray) -> np.ndarray:
         """Gradient wrt the node values of ``int <x, y>``, as a flat (node-major) vector.
@@ -550,9 +607,10 @@ class Collocation:
         numpy.ndarray
             The residuals, point-major.
         """
-        F = _kernel_rows(self.kernels.f, self.at_colloc(X), pv)
+        Xc, dXc = self._colloc_values_and_derivatives(X)
+        F = _kernel_rows(self.kernels.f, Xc, pv)
         F *= T * self._hc
-        return (self.d_colloc(X) - F).T.ravel()
+        return (dXc - F).T.ravel()
 
     def residual(self, u: np.ndarray, phase_grad: np.ndarray, phase_ref: float) -> np.ndarray:
         """Collocation, periodicity and phase residuals (length ``size - 1``).
@@ -633,14 +691,15 @@ class Collocation:
         nc = N * m
         q = len(dp)
         jk = self.kernels.jac
-        vals = _kernel_rows(fused_kernel(self.kernels, tuple(dp)), self.at_colloc(X), pv)  # f, f_x, f_p rows
+        Xc, dXc = self._colloc_values_and_derivatives(X)
+        vals = _kernel_rows(fused_kernel(self.kernels, tuple(dp)), Xc, pv)  # f, f_x, f_p rows
         hc = self._hc
         # G: -h f (the T column) and -h T f_p (parameter columns), point-major rows
         Fs = vals[_f_and_fp_rows(n, jk.nnz, q)].reshape(1 + q, n, nc)
         Fs *= hc
         Fs[1:] *= T
         G = np.negative(Fs.transpose(2, 1, 0)).reshape(N, m * n, 1 + q)
-        R = (self.d_colloc(X) - T * Fs[0]).T.ravel()
+        R = (dXc - T * Fs[0]).T.ravel()
         # C = D (x) I - h T L (x) f_x, assembled in (N, m, n, m+1, n) and viewed as interval blocks
         Jd = np.zeros((nc, n * n))
         if jk.nnz:
@@ -789,7 +848,7 @@ class Collocation:
 
     @cached_property
     def _interval_nodes(self) -> np.ndarray:
-        return np.arange(self.ntst)[:, None] * self.ncol + np.arange(self.ncol + 1)[None, :]
+        return _interval_node_indices(self.ncol, self.ntst)
 
     def interval_coefficients(self, X: np.ndarray) -> np.ndarray:
         """Monomial coefficients in local ``s`` of every interval: (n, NTST, NCOL + 1), low first.
@@ -824,7 +883,7 @@ class Collocation:
         tau = np.mod(np.asarray(tau, float), 1.0)
         j = np.clip(np.searchsorted(self.mesh, tau, side="right") - 1, 0, self.ntst - 1)
         s = (tau - self.mesh[j]) / self.h[j]
-        L, _ = lagrange_matrices(self._basis[2], s, derivative=False)  # (len, m+1)
+        L = _reference_lagrange_values(self.ncol, s)  # (len, m+1)
         idx = j[:, None] * self.ncol + np.arange(self.ncol + 1)[None, :]
         return np.einsum("ti,nti->nt", L, X[:, idx])
 
