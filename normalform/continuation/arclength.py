@@ -565,27 +565,34 @@ class _Engine:
         return self.classify(mult)
 
     def classify(self, mult) -> dict:
+        """Sorted multipliers, the trivial one, stability, and what the event tests need.
+
+        Computed once per point: ``nontriv`` (the non-trivial multipliers), ``real`` (which of
+        them are real, ``|Im m| <= 1e-8 max(1, |m|)``) and ``counts`` (:meth:`counts`), which
+        the test functions of this step and of the next read.
+        """
         mult = np.asarray(mult, complex)
         mult = mult[np.argsort(-np.abs(mult), kind="stable")]
         itriv = int(np.argmin(np.abs(mult - 1.0)))
         nontriv = np.delete(mult, itriv)
         tol = self.s.stability_tol
-        return dict(mult=mult, itriv=itriv, n_unstable=int(np.sum(np.abs(nontriv) > 1 + tol)),
-                    triv_err=float(abs(mult[itriv] - 1.0)))
+        size = np.abs(nontriv)
+        out = size > 1 + tol
+        real = np.abs(nontriv.imag) <= 1e-8 * np.maximum(1.0, size)
+        counts = (int(np.count_nonzero(out & real & (nontriv.real > 0))),
+                  int(np.count_nonzero(out & real & (nontriv.real < 0))), int(np.count_nonzero(out & ~real)))
+        return dict(mult=mult, itriv=itriv, n_unstable=int(np.count_nonzero(out)),
+                    triv_err=float(abs(mult[itriv] - 1.0)), nontriv=nontriv, real=real, counts=counts)
 
     def counts(self, d):
         """(#real > +1, #real < -1, #complex outside) among non-trivial multipliers."""
-        m = np.delete(d["mult"], d["itriv"])
-        tol = self.s.stability_tol
-        out = np.abs(m) > 1 + tol
-        real = np.abs(m.imag) <= 1e-8 * np.maximum(1.0, np.abs(m))
-        return (int(np.sum(out & real & (m.real > 0))), int(np.sum(out & real & (m.real < 0))),
-                int(np.sum(out & ~real)))
+        return d["counts"]
 
 
 def _test_pd(d):
-    m = np.delete(d["mult"], d["itriv"])
-    real = m[np.abs(m.imag) <= 1e-8 * np.maximum(1.0, np.abs(m))].real
+    """Period-doubling test: ``-m - 1`` for the real negative multiplier nearest -1 (NaN if none)."""
+    m = d["nontriv"]
+    real = m[d["real"]].real
     neg = real[real < 0]
     if neg.size == 0:
         return np.nan
@@ -594,8 +601,9 @@ def _test_pd(d):
 
 
 def _test_ns(d):
-    m = np.delete(d["mult"], d["itriv"])
-    cx = m[np.abs(m.imag) > 1e-8 * np.maximum(1.0, np.abs(m))]
+    """Neimark-Sacker test: ``|m| - 1`` for the complex multiplier nearest the unit circle (NaN if none)."""
+    m = d["nontriv"]
+    cx = m[~d["real"]]
     if cx.size == 0:
         return np.nan
     a = np.abs(cx)
