@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import functools
+import math
 import weakref
 
 import numpy as np
@@ -168,6 +169,15 @@ def _reference_lagrange_values(m: int, points: np.ndarray) -> np.ndarray:
     return np.prod(diff[:, others], axis=2) / denoms
 
 
+@functools.lru_cache(maxsize=16)
+def _gram_reference(m: int) -> np.ndarray:
+    """``L^T diag(w) L`` on the reference interval, (m + 1, m + 1) (read-only)."""
+    _, w, _, L, _ = _reference_basis(m)
+    out = L.T @ (w[:, None] * L)
+    out.setflags(write=False)
+    return out
+
+
 @functools.lru_cache(maxsize=32)
 def _interval_node_indices(m: int, N: int) -> np.ndarray:
     """Node index ``j m + i`` of node ``i`` of interval ``j``, (N, m + 1) (read-only)."""
@@ -203,6 +213,16 @@ def _vander_inverse(m: int) -> np.ndarray:
     out = np.linalg.inv(np.vander(s, m + 1, increasing=True))
     out.setflags(write=False)
     return out
+
+
+def _next_interval(a: np.ndarray) -> np.ndarray:
+    """``a`` shifted so that entry ``j`` holds interval ``j + 1`` (periodic; ``np.roll(a, -1, -1)``)."""
+    return np.concatenate([a[..., 1:], a[..., :1]], axis=-1)
+
+
+def _previous_interval(a: np.ndarray) -> np.ndarray:
+    """``a`` shifted so that entry ``j`` holds interval ``j - 1`` (periodic; ``np.roll(a, 1, -1)``)."""
+    return np.concatenate([a[..., -1:], a[..., :-1]], axis=-1)
 
 
 def _broadcast_rows(vals: np.ndarray, rows: int, npts: int) -> np.ndarray:
@@ -546,9 +566,7 @@ class Collocation:
         Assembled from the interval blocks ``h_j L^T diag(w) L`` (``L`` the Lagrange values
         at the Gauss points, ``w`` their weights), exactly the quadrature of :meth:`inner`.
         """
-        _, w, _, L, _ = self._basis
-        ref = L.T @ (w[:, None] * L)
-        return _assemble_interval_operator(self.h[:, None, None] * ref[None], self.n)
+        return _assemble_interval_operator(self.h[:, None, None] * _gram_reference(self.ncol)[None], self.n)
 
     @property
     def _phase_matrix(self) -> sps.csr_matrix:
@@ -884,8 +902,7 @@ class Collocation:
         j = np.clip(np.searchsorted(self.mesh, tau, side="right") - 1, 0, self.ntst - 1)
         s = (tau - self.mesh[j]) / self.h[j]
         L = _reference_lagrange_values(self.ncol, s)  # (len, m+1)
-        idx = j[:, None] * self.ncol + np.arange(self.ncol + 1)[None, :]
-        return np.einsum("ti,nti->nt", L, X[:, idx])
+        return np.einsum("ti,nti->nt", L, X[:, self._interval_nodes[j]])
 
     def extrema(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Exact maximum and minimum over the orbit of every state (roots of the derivative).
@@ -968,14 +985,16 @@ class Collocation:
 
     def _monitor_from_coefficients(self, C: np.ndarray, h: np.ndarray) -> np.ndarray:
         """:meth:`error_monitor` from interval coefficients ``C`` (..., n, NTST, NCOL+1) and widths ``h`` (..., NTST)."""
-        import math
+        return self._monitor_from_top(C[..., self.ncol], h)
 
+    def _monitor_from_top(self, top: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """:meth:`error_monitor` from the top (degree NCOL) coefficients ``top`` (..., n, NTST) in local ``s``."""
         m = self.ncol
-        hb = h[..., None, :]
-        dm = C[..., m] * math.factorial(m) / hb ** m  # d^m x / dtau^m
-        hm = 0.5 * (h + np.roll(h, -1, axis=-1))
-        jump = np.abs(np.roll(dm, -1, axis=-1) - dm) / hm[..., None, :]  # between j and j+1 (periodic)
-        d = 0.5 * (jump + np.roll(jump, 1, axis=-1))
+        dm = top * math.factorial(m) / h[..., None, :] ** m  # d^m x / dtau^m, constant per interval
+        # differences with the next interval (periodic), divided by the mean width of the two
+        hm = 0.5 * (h + _next_interval(h))
+        jump = np.abs(_next_interval(dm) - dm) / hm[..., None, :]
+        d = 0.5 * (jump + _previous_interval(jump))  # the two jumps at the ends of interval j
         d = np.sqrt(np.sum(d ** 2, axis=-2))
         return d * h ** (m + 1)
 
@@ -999,7 +1018,9 @@ class Collocation:
         numpy.ndarray (NTST,)
             The local error indicator of every interval.
         """
-        return self._monitor_from_coefficients(self.interval_coefficients(X), self.h)
+        # only the top coefficient of each interval polynomial enters: one row of V^-1
+        top = X[:, self._interval_nodes] @ self._vander_inv[self.ncol]
+        return self._monitor_from_top(top, self.h)
 
     def adapted_mesh(self, X: np.ndarray, ntst: int | None = None) -> np.ndarray:
         """A mesh equidistributing ``|x^(NCOL+1)|^(1/(NCOL+1))`` (de Boor's criterion).
