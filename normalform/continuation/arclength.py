@@ -496,7 +496,9 @@ class _Engine:
         pg, pref = self.phase(uref)
         row = self.wgrad(direction)
         c0 = float(row @ upred)
-        border = np.vstack([np.append(pg, [0.0, 0.0]), row])
+        border = np.zeros((2, row.size))  # [phase condition; arclength condition]
+        border[0, :-2] = pg
+        border[1] = row
         s = self.s
         self.first_correction = np.inf
         solve = lin.solver(border) if lin is not None else None
@@ -513,17 +515,18 @@ class _Engine:
             F = self.residual(u, pg, pref, row, c0) if known is None else \
                 self.full_residual(known, u, pg, pref, row, c0)
             known = None
-            if not np.all(np.isfinite(F)):
+            if not np.isfinite(F).all():
                 return None
             du = solve(-F)
-            if not np.all(np.isfinite(du)):
+            if not np.isfinite(du).all():
                 return None
             u = u + du
             since += 1
             step = np.abs(du).max()
-            tol = s.newton_tol * (1.0 + np.abs(u).max())
+            scale = 1.0 + np.abs(u).max()
+            tol = s.newton_tol * scale
             if it == 1:
-                self.first_correction = step / (1.0 + np.abs(u).max())
+                self.first_correction = step / scale
             ratio = step / last
             if step <= tol:
                 return self._finish(u, it, pg, pref, row, c0, border)
@@ -543,7 +546,7 @@ class _Engine:
     def _finish(self, u, it, pg, pref, row, c0, border):
         lin = self.linearize(u, border, general=False)  # for the tangent and the multipliers first
         Fend = self.full_residual(lin.core_residual, u, pg, pref, row, c0)
-        if not np.all(np.isfinite(Fend)):
+        if not np.isfinite(Fend).all():
             return None
         return u, it, float(np.abs(Fend).max()), lin
 
@@ -552,7 +555,7 @@ class _Engine:
         rhs = np.zeros(u.size)
         rhs[-1] = 1.0
         t = lin.base(rhs)
-        if not np.all(np.isfinite(t)):
+        if not np.isfinite(t).all():
             return None
         t = t / self.wnorm(t)
         if self.wdot(t, t_old) < 0:
