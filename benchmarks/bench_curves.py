@@ -12,7 +12,11 @@ ratios normalform / AUTO.  normalform is timed on the periodic-orbit step (the H
 given, kernels compiled by a warm-up run); AUTO on its restart from its Hopf point
 (``ISW = HOPF_TO_PERIODIC_ORBIT``), right-hand side transpiled to Fortran (``transpile=True``,
 exact Jacobian ``AUTO_JACOBIAN``).  The fastest of ``--repeat`` runs counts (the machine is
-shared; compare ratios of one run).  It also times the Hopf curve and the fold-of-cycles
+shared; compare ratios of one run).  Both the elapsed (wall) time and the CPU time are
+printed: normalform's is the process CPU time (all its threads), AUTO-07p's that of the
+driver and its subprocesses (bifpy runs AUTO in a subprocess and, with ``transpile=True``,
+compiles and runs an executable), which a loaded machine disturbs less than the wall
+time.  It also times the Hopf curve and the fold-of-cycles
 curve of the rig in (U, k_a3) and, when AUTO runs, AUTO's continuation of the Hopf point
 in two parameters.
 
@@ -67,8 +71,15 @@ def auto_source(system, parameters):
 
 
 AUTO_DRIVER = r'''
-import json, sys, time
+import json, resource, sys, time
 from bifpy import auto
+
+
+def cpu_seconds():
+    # this process and its finished children: bifpy runs AUTO-07p in a subprocess (and, with
+    # transpile=True, gfortran and the compiled executable)
+    ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + ch.ru_utime + ch.ru_stime
 cfg = json.loads(sys.argv[1])
 exec(cfg["source"])
 n = cfg["n"]
@@ -85,18 +96,19 @@ eq = auto.run(func, stpnt, base, icu=[1], transpile=True, jac=auto.AUTO_JACOBIAN
 hb = [p for p in eq.branches[0].points if "HOPF" in p.point_type.name][0]
 out = {"hopf": hb.parameters[0], "runs": []}
 for nmx in cfg["nmx"]:
-    best = None
+    best = best_cpu = None
     for _ in range(cfg["repeat"]):
         s2 = dict(base, ips=auto.IPS_PERIODIC_ORBIT, ds=0.02, dsmax=0.5, nmx=nmx, rl0=cfg["window"][0],
                   rl1=cfg["window"][1])
-        t = time.perf_counter()
+        t, c = time.perf_counter(), cpu_seconds()
         r = auto.restart(func, s2, hb, icu=[1, auto.PERIOD_INDEX], isw=auto.ISW_HOPF_TO_PERIODIC_ORBIT,
                          transpile=True, jac=auto.AUTO_JACOBIAN)
-        dt = time.perf_counter() - t
+        dt, dc = time.perf_counter() - t, cpu_seconds() - c
         best = dt if best is None else min(best, dt)
+        best_cpu = dc if best_cpu is None else min(best_cpu, dc)
     pts = r.branches[0].points
     folds = [p.parameters[0] for p in pts if p.point_type.name in ("FOLD", "LIMIT_POINT")]
-    out["runs"].append({"nmx": nmx, "points": len(pts), "seconds": best, "folds": folds,
+    out["runs"].append({"nmx": nmx, "points": len(pts), "seconds": best, "cpu_seconds": best_cpu, "folds": folds,
                         "end": pts[-1].parameters[0]})
 if cfg.get("two_parameter"):
     best = None
@@ -138,19 +150,35 @@ def time_normalform(system, window, repeat):
     continue_from_hopf(system, hp, window=window)  # warm-up: compile the kernels
     out = {}
     for label, kw in (("short", dict(max_steps=11)), ("full", {})):
-        best, b = None, None
+        best, best_cpu, b = None, None, None
         for _ in range(repeat):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             try:
                 b = continue_from_hopf(system, hp, window=window, **kw)
             except nf.errors.ConvergenceError as exc:  # the short run stops on its step budget
                 b = exc.branch
-            dt = time.perf_counter() - t
+            dt, dc = time.perf_counter() - t, time.process_time() - c
             best = dt if best is None else min(best, dt)
-        out[label] = dict(points=len(b), seconds=best, folds=[s.value for s in b.folds],
+            best_cpu = dc if best_cpu is None else min(best_cpu, dc)
+        out[label] = dict(points=len(b), seconds=best, cpu_seconds=best_cpu, folds=[s.value for s in b.folds],
                           factorizations=b.diagnostics["factorizations"],
                           residuals=b.diagnostics["residual_evaluations"])
     return hp, out
+
+
+def per_point(full, short):
+    """Branch time, time per point and marginal time per point (full minus short run), wall and CPU."""
+    dn = max(full["points"] - short["points"], 1)
+    return dict(points=full["points"], branch=full["seconds"], point=full["seconds"] / full["points"],
+                marginal=(full["seconds"] - short["seconds"]) / dn, cpu_branch=full["cpu_seconds"],
+                cpu_point=full["cpu_seconds"] / full["points"],
+                cpu_marginal=(full["cpu_seconds"] - short["cpu_seconds"]) / dn)
+
+
+def row(t):
+    """One table row of :func:`per_point` figures (seconds; per point in ms)."""
+    return (f"{t['points']:6d} {t['branch']:9.3f} {1e3 * t['point']:7.2f} {1e3 * t['marginal']:7.2f} "
+            f"{t['cpu_branch']:7.3f} {1e3 * t['cpu_point']:9.2f} {1e3 * t['cpu_marginal']:9.2f}")
 
 
 def find_auto_python(arg):
@@ -171,33 +199,32 @@ def main(argv=None):
     if python is None:
         print("AUTO-07p (bifpy) not found: timing normalform only. See the module docstring to install it.\n")
     print("periodic-orbit continuation from the Hopf point, NTST = 40, NCOL = 4, mesh adaptation every 3 steps")
-    header = (f"{'model':12s} {'tool':10s} {'points':>6s} {'branch s':>9s} {'ms/point':>9s} {'marginal ms/pt':>15s} "
-              f"{'fold':>12s}")
+    print("wall = elapsed time, CPU = process CPU time (AUTO-07p: with its subprocesses); ms per point of the "
+          "branch and marginal ms per point (full run minus short run)")
+    header = (f"{'model':12s} {'tool':10s} {'points':>6s} {'branch s':>9s} {'ms/pt':>7s} {'marg.':>7s} "
+              f"{'CPU s':>7s} {'CPU ms/pt':>9s} {'CPU marg.':>9s} {'fold':>12s}")
     print(header)
     ratios = []
     for name, fname, par, window, eq_start in CASES:
         system = nf.load_model(ROOT / "models" / fname)
         hp, ours = time_normalform(system, window, args.repeat)
-        f, s = ours["full"], ours["short"]
-        marg = (f["seconds"] - s["seconds"]) / max(f["points"] - s["points"], 1)
+        ff = per_point(ours["full"], ours["short"])
+        f = ours["full"]
         fold = f"{f['folds'][0]:.8f}" if f["folds"] else "-"
-        print(f"{name:12s} {'normalform':10s} {f['points']:6d} {f['seconds']:9.3f} {1e3 * f['seconds'] / f['points']:9.2f} "
-              f"{1e3 * marg:15.2f} {fold:>12s}   ({f['factorizations'] / f['points']:.2f} factorisations, "
-              f"{f['residuals'] / f['points']:.2f} residuals per point)")
+        print(f"{name:12s} {'normalform':10s} {row(ff)} {fold:>12s}   ({f['factorizations'] / f['points']:.2f} "
+              f"factorisations, {f['residuals'] / f['points']:.2f} residuals per point)")
         if python is None:
             continue
         a = run_auto(python, system, par, window, eq_start, args.repeat)
         short, full = a["runs"]
-        amarg = (full["seconds"] - short["seconds"]) / max(full["points"] - short["points"], 1)
+        aa = per_point(full, short)
         afold = f"{full['folds'][0]:.8f}" if full["folds"] else "-"
-        print(f"{'':12s} {'AUTO-07p':10s} {full['points']:6d} {full['seconds']:9.3f} "
-              f"{1e3 * full['seconds'] / full['points']:9.2f} {1e3 * amarg:15.2f} {afold:>12s}")
-        r_point = (f["seconds"] / f["points"]) / (full["seconds"] / full["points"])
-        r_marg = marg / amarg
-        r_branch = f["seconds"] / full["seconds"]
-        ratios.append((name, r_point, r_marg, r_branch))
-        print(f"{'':12s} {'ratio':10s} normalform/AUTO: per point {r_point:.2f}, marginal per point {r_marg:.2f}, "
-              f"per branch {r_branch:.2f}")
+        print(f"{'':12s} {'AUTO-07p':10s} {row(aa)} {afold:>12s}")
+        r = {k: ff[k] / aa[k] for k in ("point", "marginal", "branch", "cpu_point", "cpu_marginal", "cpu_branch")}
+        ratios.append((name, r))
+        print(f"{'':12s} {'ratio':10s} normalform/AUTO: per point {r['point']:.2f} (CPU {r['cpu_point']:.2f}), "
+              f"marginal per point {r['marginal']:.2f} (CPU {r['cpu_marginal']:.2f}), per branch "
+              f"{r['branch']:.2f} (CPU {r['cpu_branch']:.2f})")
     if not args.no_curves:
         print("\ntwo-parameter curves of the flutter rig in (U, k_a3)")
         rig = nf.load_model(ROOT / "models" / "flutter_rig.py")
@@ -220,9 +247,10 @@ def main(argv=None):
                 print(f"  AUTO-07p Hopf curve from its Hopf point to k_a3 = 12000: {h['points']} points, "
                       f"{h['seconds']:.3f} s (no l1 along it; GH at {h['GH']})")
     if ratios:
-        print("\nsummary (normalform / AUTO-07p, < 1 means normalform is faster):")
-        for name, rp, rm, rb in ratios:
-            print(f"  {name:12s} per point {rp:.2f}   marginal per point {rm:.2f}   per branch {rb:.2f}")
+        print("\nsummary (normalform / AUTO-07p, < 1 means normalform is faster; wall, CPU in parentheses):")
+        for name, r in ratios:
+            print(f"  {name:12s} per point {r['point']:.2f} ({r['cpu_point']:.2f})   marginal per point "
+                  f"{r['marginal']:.2f} ({r['cpu_marginal']:.2f})   per branch {r['branch']:.2f} ({r['cpu_branch']:.2f})")
 
 
 if __name__ == "__main__":
