@@ -374,22 +374,22 @@ class Collocation:
     ncol: int
 
     # ---------------------------------------------------------------- sizes
-    @property
+    @cached_property
     def n(self) -> int:
         """Number of states."""
         return self.kernels.system.n
 
-    @property
+    @cached_property
     def ntst(self) -> int:
         """Number of mesh intervals (NTST)."""
         return self.mesh.size - 1
 
-    @property
+    @cached_property
     def nnodes(self) -> int:
         """Number of nodes, ``NTST NCOL + 1``."""
         return self.ntst * self.ncol + 1
 
-    @property
+    @cached_property
     def size(self) -> int:
         """Number of unknowns, ``n nnodes + 2``."""
         return self.n * self.nnodes + 2
@@ -708,7 +708,7 @@ class Collocation:
         n, m, N = self.n, self.ncol, self.ntst
         nc = N * m
         q = len(dp)
-        jk = self.kernels.jac
+        jk = self._jac
         Xc, dXc = self._colloc_values_and_derivatives(X)
         vals = _kernel_rows(fused_kernel(self.kernels, tuple(dp)), Xc, pv)  # f, f_x, f_p rows
         hc = self._hc
@@ -723,16 +723,24 @@ class Collocation:
         if jk.nnz:
             Jd[:, self._jac_flat] = vals[n:n + jk.nnz].T
         hTL = (T * self.h)[:, None, None] * self._basis[3][None]  # (N, m, m+1)
-        # the outer products h T L[k, i] f_x(z_jk)[a, b] by one einsum (a broadcast multiply over
-        # these short axes costs twice as much), then D (x) I minus them
-        C = np.einsum("ci,cab->caib", hTL.reshape(nc, m + 1), Jd.reshape(nc, n, n)).reshape(N, m, n, m + 1, n)
-        np.subtract(self._DI, C, out=C)
+        # the outer products h T L[k, i] f_x(z_jk)[a, b], in the layout (point jk, a, i b): f_x tiled
+        # over i times h T L repeated over b (contiguous rows of (m+1) n; a broadcast multiply or an
+        # einsum over the short axes a, i, b costs 1.5-2 times more), then D (x) I minus them
+        C = np.tile(Jd.reshape(nc, n, n), (1, 1, m + 1))  # (N m, n, (m+1) n)
+        C *= np.repeat(hTL.reshape(nc, m + 1), n, axis=1)[:, None, :]
+        C4 = C.reshape(N, m, n, (m + 1) * n)
+        np.subtract(self._DI.reshape(m, n, (m + 1) * n), C4, out=C4)
         return R, C.reshape(N, m * n, (m + 1) * n), G
+
+    @cached_property
+    def _jac(self):
+        """The model's compiled Jacobian (:attr:`~normalform.model.SystemKernels.jac`), looked up once."""
+        return self.kernels.jac
 
     @cached_property
     def _jac_flat(self) -> np.ndarray:
         """Flat positions ``a n + b`` of the compiled Jacobian entries."""
-        idx = self.kernels.jac.index
+        idx = self._jac.index
         return idx[:, 0] * self.n + idx[:, 1]
 
     @cached_property
