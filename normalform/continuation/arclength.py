@@ -518,11 +518,11 @@ class _Engine:
             if not np.isfinite(F).all():
                 return None
             du = solve(-F)
-            if not np.isfinite(du).all():
+            step = np.abs(du).max()  # NaN or inf unless du is finite
+            if not math.isfinite(step):
                 return None
             u = u + du
             since += 1
-            step = np.abs(du).max()
             scale = 1.0 + np.abs(u).max()
             tol = s.newton_tol * scale
             if it == 1:
@@ -813,7 +813,7 @@ def _step(problem: _Problem, state: _State, rec: _Record) -> None:
             un, it, res, lin_n = out
             tn = eng.tangent(un, lin_n, t)
             if tn is not None:
-                cosang = np.clip(eng.wdot(t, tn), -1.0, 1.0)
+                cosang = min(max(eng.wdot(t, tn), -1.0), 1.0)
                 if math.acos(cosang) > s.max_angle and ds > s.ds_min * 1.0001:
                     tn = None
         if out is not None and tn is not None:

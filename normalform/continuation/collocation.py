@@ -138,15 +138,6 @@ def _reference_basis(m: int):
 
 
 @functools.lru_cache(maxsize=16)
-def _values_and_derivatives(m: int) -> np.ndarray:
-    """``[L; D]`` stacked, (2 m, m + 1): one product gives the values and the local derivatives."""
-    _, _, _, L, D = _reference_basis(m)
-    out = np.vstack([L, D])
-    out.setflags(write=False)
-    return out
-
-
-@functools.lru_cache(maxsize=16)
 def _lagrange_denominators(m: int) -> tuple[np.ndarray, np.ndarray]:
     """For the ``m + 1`` equally spaced nodes ``s_i`` on [0, 1]: the index rows ``others[i] = [r != i]``
     and the denominators ``prod_{r != i} (s_i - s_r)`` of the Lagrange basis (read-only)."""
@@ -182,6 +173,23 @@ def _gram_reference(m: int) -> np.ndarray:
 def _interval_node_indices(m: int, N: int) -> np.ndarray:
     """Node index ``j m + i`` of node ``i`` of interval ``j``, (N, m + 1) (read-only)."""
     out = np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]
+    out.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def _uniform_points(k: int) -> np.ndarray:
+    """``np.linspace(0, 1, k)`` (read-only, cached: the mesh adaptation's equidistribution targets)."""
+    out = np.linspace(0.0, 1.0, k)
+    out.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _interval_gather_index(n: int, m: int, N: int) -> np.ndarray:
+    """Positions ``(j m + i) n + a`` in a flat node-major vector of component ``a`` of node ``i`` of
+    interval ``j``, (n, N, m + 1) (read-only): one take gathers the interval nodes of all states."""
+    out = _interval_node_indices(m, N)[None, :, :] * n + np.arange(n)[:, None, None]
     out.setflags(write=False)
     return out
 
@@ -492,10 +500,19 @@ class Collocation:
         pv[self.pindex] = p
         return pv
 
+    def _interval_values(self, X: np.ndarray) -> np.ndarray:
+        """Node values (n, nnodes) gathered per interval: ``out[a, j, i] = X[a, j m + i]``, (n, N, m + 1).
+
+        Gathered from the flat node-major vector (a view of ``u`` when ``X`` comes from
+        :meth:`split`): one take, cheaper than indexing the strided ``X``.
+        """
+        n = X.shape[0]
+        return X.T.reshape(-1)[_interval_gather_index(n, self.ncol, self.ntst)]
+
     def _apply(self, B: np.ndarray, X: np.ndarray) -> np.ndarray:
         """Interval-wise ``B`` (m, m+1) on node values (n, nnodes) -> (n, N m) (dense, vectorised)."""
         n = X.shape[0]
-        return (X[:, self._interval_nodes] @ B.T).reshape(n, -1)
+        return (self._interval_values(X) @ B.T).reshape(n, -1)
 
     def _apply_T(self, B: np.ndarray, Y: np.ndarray) -> np.ndarray:
         """Transpose of :meth:`_apply`: (n, N m) -> (n, nnodes)."""
@@ -507,10 +524,11 @@ class Collocation:
         return G
 
     def _colloc_values_and_derivatives(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`at_colloc` and :meth:`d_colloc` of ``X`` by one product with ``[L; D]``."""
-        n, m = X.shape[0], self.ncol
-        VD = X[:, self._interval_nodes] @ _values_and_derivatives(m).T  # (n, N, 2 m)
-        return VD[:, :, :m].reshape(n, -1), VD[:, :, m:].reshape(n, -1)
+        """:meth:`at_colloc` and :meth:`d_colloc` of ``X`` from one gather of the interval nodes."""
+        n = X.shape[0]
+        Xi = self._interval_values(X)
+        _, _, _, L, D = self._basis
+        return (Xi @ L.T).reshape(n, -1), (Xi @ D.T).reshape(n, -1)
 
     def at_colloc(self, X: np.ndarray) -> np.ndarray:
         """Node values (n, nnodes) -> values at the collocation points (n, NTST NCOL).
@@ -1054,7 +1072,7 @@ class Collocation:
         dens = dens + 0.05 * np.sum(dens * self.h)
         cum = np.concatenate([[0.0], np.cumsum(dens * self.h)])
         cum /= cum[-1]
-        new = np.interp(np.linspace(0, 1, ntst + 1), cum, self.mesh)
+        new = np.interp(_uniform_points(ntst + 1), cum, self.mesh)
         new[0], new[-1] = 0.0, 1.0
         return new
 
