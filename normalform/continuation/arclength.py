@@ -480,21 +480,22 @@ class _Engine:
         F[-1] = row @ u - c0
         return F
 
-    def correct(self, upred, direction, uref, lin: _Linearization | None = None):
+    def correct(self, upred, direction, uref, lin: _Linearization | None = None, direction_grad=None):
         """Newton on F(u) = 0, <direction, u - upred>_W = 0 with phase reference ``uref``.
 
         Returns ``(u, iterations, residual, linearization at u)`` or ``None``.  ``lin`` (the
         factorisation at a nearby point) is used as a chord Jacobian while it contracts.
+        ``direction_grad``: ``wgrad(direction)`` when the caller has it (the arclength row).
         """
         with np.errstate(all="ignore"):
             try:
-                return self._correct(upred, direction, uref, lin)
+                return self._correct(upred, direction, uref, lin, direction_grad)
             except (RuntimeError, ValueError, np.linalg.LinAlgError):
                 return None
 
-    def _correct(self, upred, direction, uref, lin):
+    def _correct(self, upred, direction, uref, lin, direction_grad=None):
         pg, pref = self.phase(uref)
-        row = self.wgrad(direction)
+        row = self.wgrad(direction) if direction_grad is None else direction_grad
         c0 = float(row @ upred)
         border = np.zeros((2, row.size))  # [phase condition; arclength condition]
         border[0, :-2] = pg
@@ -550,15 +551,19 @@ class _Engine:
             return None
         return u, it, float(np.abs(Fend).max()), lin
 
-    def tangent(self, u, lin: _Linearization, t_old):
-        """Unit tangent (weighted norm) at ``u``, oriented along ``t_old``: ``J t = e_last``."""
+    def tangent(self, u, lin: _Linearization, t_old, t_old_grad=None):
+        """Unit tangent (weighted norm) at ``u``, oriented along ``t_old``: ``J t = e_last``.
+
+        ``t_old_grad``: ``wgrad(t_old)`` when the caller has it (the corrector's arclength row).
+        """
         rhs = np.zeros(u.size)
         rhs[-1] = 1.0
         t = lin.base(rhs)
         if not np.isfinite(t).all():
             return None
         t = t / self.wnorm(t)
-        if self.wdot(t, t_old) < 0:
+        g_old = self.wgrad(t_old) if t_old_grad is None else t_old_grad
+        if float(t @ g_old) < 0:  # <t, t_old>_W
             t = -t
         return t
 
@@ -740,6 +745,7 @@ class _State:
     tests: dict
     ds: float
     steps: int = 1
+    tgrad: np.ndarray | None = None  # wgrad(t), when known
 
 
 class _Stop(Exception):
@@ -805,15 +811,19 @@ def _step(problem: _Problem, state: _State, rec: _Record) -> None:
         raise _Stop("max_steps", msg + f" inside the window [{problem.window[0]:g}, {problem.window[1]:g}]",
                     MaxStepsError)
     u, t = state.u, state.t
+    # W t, the gradient of <t, .>_W: the arclength row of the corrector and the orientation of the
+    # new tangent; kept from the angle test of the last step, W t_new
+    tgrad = eng.wgrad(t) if state.tgrad is None else state.tgrad
     while True:
         ds = state.ds
-        out = eng.correct(u + ds * t, t, u, state.lin if s.reuse_jacobian else None)
+        out = eng.correct(u + ds * t, t, u, state.lin if s.reuse_jacobian else None, tgrad)
         tn = None
         if out is not None:
             un, it, res, lin_n = out
-            tn = eng.tangent(un, lin_n, t)
+            tn = eng.tangent(un, lin_n, t, tgrad)
             if tn is not None:
-                cosang = min(max(eng.wdot(t, tn), -1.0), 1.0)
+                tgrad_n = eng.wgrad(tn)
+                cosang = min(max(float(t @ tgrad_n), -1.0), 1.0)  # <t, tn>_W
                 if math.acos(cosang) > s.max_angle and ds > s.ds_min * 1.0001:
                     tn = None
         if out is not None and tn is not None:
@@ -852,7 +862,7 @@ def _step(problem: _Problem, state: _State, rec: _Record) -> None:
         if kind == "EP":
             raise _Stop("complete", f"reached the end {uu[-1]:.10g} of the window")
     rec.add(problem, un, dn, ds, it, res)
-    state.u, state.t, state.d, state.lin, state.tests = un, tn, dn, lin_n, tests_n
+    state.u, state.t, state.d, state.lin, state.tests, state.tgrad = un, tn, dn, lin_n, tests_n, tgrad_n
     # step control
     e0 = eng.first_correction
     if e0 <= s.easy_correction:
@@ -1004,6 +1014,7 @@ def _adapt(eng: _Engine, state: _State) -> None:
     state.u = nc.join(Xn, T, p)
     tn = nc.join(Xtn, tT, tp)
     state.t = tn / eng.wnorm(tn)
+    state.tgrad = None  # another tangent, another Gram matrix
     state.lin = None  # another discretisation: refactorise at the next step
 
 
