@@ -582,13 +582,14 @@ class _Engine:
         mult = np.asarray(mult, complex)
         mult = mult[np.argsort(-np.abs(mult), kind="stable")]
         itriv = int(np.argmin(np.abs(mult - 1.0)))
-        nontriv = np.delete(mult, itriv)
+        nontriv = np.concatenate([mult[:itriv], mult[itriv + 1:]])
         tol = self.s.stability_tol
         size = np.abs(nontriv)
         out = size > 1 + tol
         real = np.abs(nontriv.imag) <= 1e-8 * np.maximum(1.0, size)
-        counts = (int(np.count_nonzero(out & real & (nontriv.real > 0))),
-                  int(np.count_nonzero(out & real & (nontriv.real < 0))), int(np.count_nonzero(out & ~real)))
+        out_real = out & real
+        counts = (int(np.count_nonzero(out_real & (nontriv.real > 0))),
+                  int(np.count_nonzero(out_real & (nontriv.real < 0))), int(np.count_nonzero(out & ~real)))
         return dict(mult=mult, itriv=itriv, n_unstable=int(np.count_nonzero(out)),
                     triv_err=float(abs(mult[itriv] - 1.0)), nontriv=nontriv, real=real, counts=counts)
 
