@@ -742,9 +742,9 @@ class Collocation:
             Jd[:, self._jac_flat] = vals[n:n + jk.nnz].T
         hTL = (T * self.h)[:, None, None] * self._basis[3][None]  # (N, m, m+1)
         # the outer products h T L[k, i] f_x(z_jk)[a, b], in the layout (point jk, a, i b): f_x tiled
-        # over i times h T L repeated over b (contiguous rows of (m+1) n; a broadcast multiply or an
+        # over i (np.repeat) times h T L repeated over b (contiguous rows of (m+1) n; a broadcast multiply or an
         # einsum over the short axes a, i, b costs 1.5-2 times more), then D (x) I minus them
-        C = np.tile(Jd.reshape(nc, n, n), (1, 1, m + 1))  # (N m, n, (m+1) n)
+        C = np.repeat(Jd.reshape(nc * n, 1, n), m + 1, axis=1).reshape(nc, n, (m + 1) * n)  # f_x tiled over i
         C *= np.repeat(hTL.reshape(nc, m + 1), n, axis=1)[:, None, :]
         C4 = C.reshape(N, m, n, (m + 1) * n)
         np.subtract(self._DI.reshape(m, n, (m + 1) * n), C4, out=C4)
