@@ -274,6 +274,32 @@ def _interval_pair_pattern(n: int, m: int, N: int):
     return indptr, (keys % size).astype(np.int32), position.ravel()
 
 
+@functools.lru_cache(maxsize=32)
+def _gram_slot_weights(n: int, m: int, N: int):
+    """The Gram matrix's CSR data as a function of the widths: ``data = h[j1] a1 + h[j2] a2``.
+
+    A slot of :func:`_interval_pair_pattern` gets ``h_j ref[i, i']`` (``ref`` the reference
+    Gram block) from one interval, or from two at a shared node (``j2 = j1 + 1``; else
+    ``a2 = 0``); summed in interval order, as :func:`_assemble_interval_operator` does.
+    """
+    _, _, position = _interval_pair_pattern(n, m, N)
+    ref = _gram_reference(m)
+    per_interval = (m + 1) * (m + 1) * n
+    entry_j = np.arange(position.size) // per_interval
+    entry_ref = np.broadcast_to(ref[None, :, :, None], (N, m + 1, m + 1, n)).ravel()
+    order = np.argsort(position, kind="stable")  # entries grouped by slot, in interval order
+    counts = np.bincount(position)
+    assert counts.max() <= 2
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    first = order[start]
+    second = order[np.where(counts == 2, start + 1, start)]
+    a2 = np.where(counts == 2, entry_ref[second], 0.0)
+    out = (entry_j[first], entry_ref[first], entry_j[second], a2)
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
 def _assemble_interval_operator(blocks: np.ndarray, n: int) -> sps.csr_matrix:
     """The node-major sparse operator of the interval blocks ``blocks`` (N, m+1, m+1)."""
     N, m1, _ = blocks.shape
@@ -584,7 +610,11 @@ class Collocation:
         Assembled from the interval blocks ``h_j L^T diag(w) L`` (``L`` the Lagrange values
         at the Gauss points, ``w`` their weights), exactly the quadrature of :meth:`inner`.
         """
-        return _assemble_interval_operator(self.h[:, None, None] * _gram_reference(self.ncol)[None], self.n)
+        indptr, indices, _ = _interval_pair_pattern(self.n, self.ncol, self.ntst)
+        j1, a1, j2, a2 = _gram_slot_weights(self.n, self.ncol, self.ntst)
+        h = self.h
+        data = h[j1] * a1 + h[j2] * a2  # each slot: h_j ref[i, i'] of its (one or two) intervals
+        return sps.csr_matrix((data, indices, indptr), shape=(self.size - 2, self.size - 2))
 
     @property
     def _phase_matrix(self) -> sps.csr_matrix:
