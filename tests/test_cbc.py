@@ -113,3 +113,22 @@ def test_bad_input(flutter_rig, rig):
     CBCRig(s, "x", input="acceleration", parameter="mu")
     with pytest.raises(ModelError):
         CBCRig(flutter_rig, "nope")
+
+
+def test_control_unfolding_refuses_another_hopf_point_in_a_gain():
+    """The gain-direction Hopf point must be the zero-gain point (negative control: the same point passes)."""
+    import dataclasses
+
+    import normalform as nf
+    from normalform.cbc._forced import _check_same_point, controlled_system
+    from normalform.errors import ModelError
+
+    m = nf.System.from_equations(["x", "v", "w"], ["v", "-x + mu*v + w/2 - x**2*v", "x - w"], {"mu": 0},
+                                 name="lagged_vdp", hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
+    ctrl = controlled_system(m, "x", "v", input="acceleration")
+    hp = nf.hopf_point(ctrl, "mu", (-0.5, 0.5))
+    hk = nf.hopf_point(ctrl, "K_d", (-1.0, 1.0), parameter_values={"mu": hp.value})
+    _check_same_point(hp, hk, "K_d")  # the same point, found in K_d at zero gain
+    for other in (dataclasses.replace(hk, value=0.3), dataclasses.replace(hk, omega=hk.omega * 1.01)):
+        with pytest.raises(ModelError, match="not the zero-gain Hopf point.*narrow gain_bracket"):
+            _check_same_point(hp, other, "K_d")

@@ -967,6 +967,23 @@ class ControlUnfolding(FrozenResult):
         return float(best), float(freq)
 
 
+def _check_same_point(hp, hg, gain: str, rtol: float = 1e-7) -> None:
+    """The Hopf point found in ``gain`` must be the zero-gain point ``hp``: gain 0, same omega and equilibrium.
+
+    A bracket that holds another Hopf point of the controlled system (or none at zero gain) would
+    otherwise give transversality coefficients and a c1 of a different point.
+    """
+    scale = 1.0 + float(np.max(np.abs(hp.equilibrium)))
+    off = {"gain value": abs(float(hg.value)), "omega": abs(float(hg.omega) - float(hp.omega)) / float(hp.omega),
+           "equilibrium": float(np.max(np.abs(np.asarray(hg.equilibrium) - np.asarray(hp.equilibrium)))) / scale}
+    bad = {k: v for k, v in off.items() if v > rtol}
+    if bad:
+        raise ModelError(
+            f"the Hopf point found in {gain} is not the zero-gain Hopf point at {hp.parameter} = {hp.value:.10g} "
+            f"({gain} = {float(hg.value):.6g}, omega {float(hg.omega):.10g} against {float(hp.omega):.10g}); "
+            f"narrow gain_bracket so that it holds only the zero-gain point")
+
+
 def control_unfolding(system: System, coordinate: str = "h", velocity: str | None = None, *,
                       input: str = "force", parameter: str | None = None, bracket: Sequence[float] | None = None,
                       parameter_values: Mapping[str, Any] | None = None, order: int = 3,
@@ -1008,7 +1025,8 @@ def control_unfolding(system: System, coordinate: str = "h", velocity: str | Non
     ------
     ModelError
         The point is not a Hopf point in one of the gains (the gain does not move the
-        critical eigenvalue across the axis).
+        critical eigenvalue across the axis), or the Hopf point found in a gain is another
+        point (not at zero gain, or with another omega or equilibrium).
     HopfNotFoundError
         No Hopf point of the model in the bracket.
 
@@ -1041,6 +1059,7 @@ def control_unfolding(system: System, coordinate: str = "h", velocity: str | Non
         except Exception as exc:  # noqa: BLE001 -- re-raised with advice
             raise ModelError(f"the Hopf point is not a Hopf point in {g} (the gain does not move the critical "
                              f"eigenvalue across the axis?): {exc}") from exc
+        _check_same_point(hp, hg, g)
         nfs[g] = normal_form(ctrl, order, hopf=hg)
     lam = {k: complex(nf.evaluate(nf.eigenvalue[1])) for k, nf in nfs.items()}
     nfU = nfs[par]
