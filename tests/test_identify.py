@@ -303,3 +303,17 @@ def test_continuation_forward_and_fit(flutter_rig, nf3):
     f0 = fit_lco_amplitudes(flutter_rig, meas, nf3, k2_reference=720.0)
     fit = fit_lco_amplitudes(flutter_rig, meas, cf, start={"k_a2": 720.0, "k_a3": float(f0.estimate[1])})
     assert abs(fit.estimate[0] - 750.67) < 0.5 and abs(fit.estimate[1] - 5007.38) < 5
+
+
+def test_paper_parametrisation_on_another_model_names_the_missing_parameter():
+    import normalform as nf
+    """A model without the rig's I_a/k_a gets a ParameterError naming it and the way out, not a KeyError."""
+    from normalform.errors import ParameterError
+    from normalform.identify import paper_parametrisation
+
+    other = nf.System.from_mechanical(["h", "alpha"], M=[[2, 0], [0, "J"]], D=[["c_h", 0], [0, "c_a"]],
+                                      K=[["k_h", 0], [0, "k_t"]],
+                                      parameters={"J": 0.2, "c_a": 0.5, "c_h": 1.0, "k_h": 30.0, "k_t": 5.0},
+                                      ordering="interleaved")
+    with pytest.raises(ParameterError, match=r"'k_a'.*free_parametrisation"):
+        paper_parametrisation(other)

@@ -127,7 +127,14 @@ class GreyBoxParametrisation:
 
 
 def _float_default(model, name):
-    return float(model.defaults[name])
+    """The model's default of parameter ``name`` as a float; a ParameterError naming it if the model has none."""
+    try:
+        return float(model.defaults[name])
+    except KeyError:
+        raise ParameterError(
+            f"this parametrisation needs the parameter {name!r}, which model {model.name!r} does not have "
+            f"(its parameters: {', '.join(sorted(model.defaults))}); use free_parametrisation(model, ...) "
+            f"for a model other than the rig of paper 001") from None
 
 
 def default_free_parameters(model, outputs: Sequence[str] = ("h", "alpha"),
@@ -290,6 +297,12 @@ def paper_parametrisation(model, w_a: float | None = None) -> GreyBoxParametrisa
     -------
     GreyBoxParametrisation
         Free ``I_a, c_a, c_h``; tied ``k_a = I_a w_a^2``; initial ``h_dot, alpha_dot``.
+
+    Raises
+    ------
+    ParameterError
+        The model has no ``k_a`` or ``I_a`` (it is not the rig of paper 001): use
+        :func:`free_parametrisation`.
 
     See Also
     --------
