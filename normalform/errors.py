@@ -9,11 +9,18 @@ The command line (:mod:`normalform.cli`) prints every :class:`NormalFormError` a
 ``normalform: error: ...`` and exits with status 2; :class:`InternalError` (a failed
 consistency check of the toolkit itself) and any other exception exit with status 1 and a
 hint to rerun with ``--debug`` for the traceback.
+
+What to do about an error can be carried as data, an :class:`Advice` with one wording per
+interface: ``str(error)`` shows the Python wording (keywords, functions), the command line shows
+its own (flags, commands).  Nothing rewrites one interface's message into the other's terms.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 __all__ = [
+    "Advice",
     "NormalFormError",
     "ModelError",
     "ModelFileError",
@@ -51,13 +58,127 @@ __all__ = [
 ]
 
 
+class Advice(NamedTuple):
+    """What to do about an error, worded for each interface that can meet it.
+
+    The message of a :class:`NormalFormError` says what happened; its ``advice`` says what to do
+    in the terms of the interface the user called: ``api`` names functions and keywords (shown by
+    ``str(error)``), ``cli`` names commands and flags (shown by the command line).  Keep the facts
+    in the message and only the remedy here.
+
+    Parameters
+    ----------
+    api : str
+        The remedy in Python terms.
+    cli : str, optional
+        The remedy in command-line terms; ``None`` (default) uses the ``api`` wording.
+
+    Examples
+    --------
+    >>> from normalform.errors import Advice, NotAHopfPointError
+    >>> exc = NotAHopfPointError("mu = 0.5 is not a Hopf point.",
+    ...                          advice=Advice(api="Pass hopf=None.", cli="Leave out --hopf."))
+    >>> str(exc)
+    'mu = 0.5 is not a Hopf point. Pass hopf=None.'
+    >>> exc.render("cli")
+    'mu = 0.5 is not a Hopf point. Leave out --hopf.'
+    """
+
+    api: str
+    cli: str | None = None
+
+    def render(self, interface: str = "api") -> str:
+        """The wording for ``interface`` (``"api"`` or ``"cli"``).
+
+        Parameters
+        ----------
+        interface : {"api", "cli"}
+            The interface the user called.
+
+        Returns
+        -------
+        str
+            The remedy in that interface's terms (the ``api`` wording where ``cli`` is ``None``).
+
+        Raises
+        ------
+        ValueError
+            For another interface name.
+
+        Examples
+        --------
+        >>> from normalform.errors import Advice
+        >>> Advice(api="Raise max_steps.").render("cli")
+        'Raise max_steps.'
+        """
+        if interface not in ("api", "cli"):
+            raise ValueError(f"interface must be 'api' or 'cli', got {interface!r}.")
+        text = self.cli if interface == "cli" else self.api
+        return self.api if text is None else text
+
+
 class NormalFormError(Exception):
     """Base class of every error raised by :mod:`normalform`.
 
     Catch it to handle every deliberate error of the toolkit at once; each subclass names one
     cause and its message says what to do.  The command line prints it as one line
     ``normalform: error: ...`` and exits with status 2.
+
+    Parameters
+    ----------
+    *args
+        The message (what happened), as for any exception.
+    advice : Advice, optional
+        What to do, per interface; ``str(error)`` appends its ``api`` wording and
+        :meth:`render` the wording of the interface asked for.  A subclass may set a class
+        default.
+
+    Examples
+    --------
+    >>> from normalform.errors import Advice, NormalFormError
+    >>> exc = NormalFormError("the step budget ran out.", advice=Advice("Raise max_steps.", "Raise --max-steps."))
+    >>> print(exc)
+    the step budget ran out. Raise max_steps.
+    >>> exc.advice.cli
+    'Raise --max-steps.'
     """
+
+    #: What to do, per interface (:class:`Advice`), or ``None``.
+    advice: Advice | None = None
+
+    def __init__(self, *args, advice: Advice | None = None):
+        super().__init__(*args)
+        if advice is not None:
+            self.advice = advice
+
+    def render(self, interface: str = "api") -> str:
+        """The message with the advice worded for ``interface`` (``"api"`` or ``"cli"``).
+
+        Parameters
+        ----------
+        interface : {"api", "cli"}
+            The interface the user called; ``str(error)`` is ``render("api")``.
+
+        Returns
+        -------
+        str
+            The message, followed by the advice in that interface's terms (if any).
+
+        Examples
+        --------
+        >>> from normalform.errors import Advice, OptionError
+        >>> OptionError("order=2 is too low.", advice=Advice("Give order=3.", "Give --order 3.")).render("cli")
+        'order=2 is too low. Give --order 3.'
+        """
+        # the message itself, never quoted (KeyError would quote it) nor shown as a tuple for one argument
+        text = str(self.args[0]) if len(self.args) == 1 else BaseException.__str__(self)
+        if self.advice is None:
+            return text
+        remedy = self.advice.render(interface)
+        return f"{text} {remedy}" if text else remedy
+
+    def __str__(self) -> str:
+        return self.render("api")
 
 
 class ModelError(NormalFormError, ValueError):
@@ -100,9 +221,6 @@ class ParameterError(ModelError, KeyError):
     coefficient that is not in the model).  The message lists the model's parameters; use one of
     them.
     """
-
-    def __str__(self) -> str:  # KeyError would quote the message
-        return str(self.args[0]) if self.args else ""
 
 
 class NonSmoothError(ModelError):
@@ -173,10 +291,12 @@ class ContinuationError(ConvergenceError):
         What happened and what to do.
     branch : Branch, optional
         The part of the branch computed before the stop.
+    advice : Advice, optional
+        What to do, per interface (see :class:`NormalFormError`).
     """
 
-    def __init__(self, message: str, branch=None):
-        super().__init__(message)
+    def __init__(self, message: str, branch=None, *, advice: Advice | None = None):
+        super().__init__(message, advice=advice)
         self.branch = branch
 
 
@@ -230,9 +350,6 @@ class StateError(ModelError, KeyError):
 
     The message lists the model's states; use one of them.
     """
-
-    def __str__(self) -> str:  # KeyError would quote the message
-        return str(self.args[0]) if self.args else ""
 
 
 class DataError(NormalFormError, ValueError):
@@ -307,18 +424,24 @@ class WrongSideError(NormalFormError, ValueError):
     """The requested parameter window lies on the side of a bifurcation point where no branch is born.
 
     ``.branch`` holds what was computed (the start point only).  Continue to the other side of
-    the Hopf point (or fold) instead.
+    the Hopf point (or fold) instead; the default :attr:`advice` says how (``to``/``window``,
+    ``--to``/``--window``).
 
     Parameters
     ----------
     message : str
-        What happened and what to do.
+        What happened (which side the branch goes to).
     branch : Branch, optional
         What was computed.
+    advice : Advice, optional
+        What to do, if not the default.
     """
 
-    def __init__(self, message: str, branch=None):
-        super().__init__(message)
+    advice = Advice(api="Give a target `to` on that side, or a `window` reaching over it.",
+                    cli="Give --to on that side, or --window LO HI reaching over it.")
+
+    def __init__(self, message: str, branch=None, *, advice: Advice | None = None):
+        super().__init__(message, advice=advice)
         self.branch = branch
 
 
@@ -333,10 +456,12 @@ class CurveError(ConvergenceError):
         What happened and what to do.
     curve : object, optional
         The part of the curve computed before the stop.
+    advice : Advice, optional
+        What to do, per interface (see :class:`NormalFormError`).
     """
 
-    def __init__(self, message: str, curve=None):
-        super().__init__(message)
+    def __init__(self, message: str, curve=None, *, advice: Advice | None = None):
+        super().__init__(message, advice=advice)
         self.curve = curve
 
 

@@ -4,7 +4,9 @@ Uses only the public API.  The error contract: a user error (every
 :class:`~normalform.errors.NormalFormError`, bad options included) prints one line
 ``normalform: error: ...`` on stderr and exits with status 2; an internal error (a bug)
 prints one line with a hint to rerun with ``--debug`` and exits with status 1; a traceback
-is shown only with ``--debug``.  Options and output paths are checked before any
+is shown only with ``--debug``.  The line gives the error's advice in command-line terms
+(:meth:`~normalform.errors.NormalFormError.render` with ``"cli"``: flags, not keywords), from the
+:class:`~normalform.errors.Advice` the error carries; no message is rewritten.  Options and output paths are checked before any
 computation (:mod:`normalform.cli._support`).  A run whose requested result was not
 computed (a normal form at a double Hopf point, a continuation stopped early) exits with
 status 2 and says why, after writing what was computed (which says it is partial).  ``report`` exits with status 3 when a built-in check fails (the
@@ -127,12 +129,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except InternalError as exc:
         if debug:
             raise
-        print(f"normalform: internal error: {one_line(exc)}; {DEBUG_HINT}.", file=sys.stderr)
+        print(f"normalform: internal error: {one_line(exc.render('cli'))}; {DEBUG_HINT}.", file=sys.stderr)
         return 1
     except NormalFormError as exc:
         if debug:
             raise
-        print(f"normalform: error: {one_line(exc)}", file=sys.stderr)
+        print(f"normalform: error: {one_line(exc.render('cli'))}", file=sys.stderr)
         return 2
     except SystemExit as exc:
         if not isinstance(exc.code, str):  # --help, --version

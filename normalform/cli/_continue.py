@@ -8,20 +8,17 @@ The handler, dispatched through :data:`normalform.cli.HANDLERS` (the parser is i
 
 from __future__ import annotations
 
-import re
 import sys
 from typing import Any
 
-from ..errors import NotAHopfPointError, OptionError, WrongSideError
+from ..errors import OptionError, WrongSideError
 from ..progress import print_event
 from ._support import check_arguments, check_model_options, check_state, parameter_assignments, save_figure, write_text
 from ._equilibria import run_equilibria
 from ..model._system import load_model
 from ..continuation import ContinuationError, continue_from_hopf
-from ..continuation.arclength import wrong_side_message
 
-__all__ = ["run_continue", "report_continuation", "branch_summary",
-           "cli_wrong_side"]
+__all__ = ["run_continue", "report_continuation", "branch_summary"]
 
 
 def _values(items) -> dict[str, Any]:
@@ -101,12 +98,8 @@ def run_continue(args) -> int | None:
             ntst=args.ntst, ncol=args.ncol, ds=min(args.ds, args.ds_max), ds_max=args.ds_max,
             max_steps=args.max_steps, adapt=0 if args.no_adapt else 3, progress=print_event if args.progress else None,
         )
-    except WrongSideError as exc:
-        raise WrongSideError(cli_wrong_side(exc, "--to", "--window"), exc.branch) from None
-    except NotAHopfPointError as exc:  # the API's advice, in command-line terms
-        exc.args = (re.sub(r"Use normalform\.hopf_points\([^)]*\) to locate (the|a|one) Hopf point\.?",
-                           "Leave out --hopf to start at the model's Hopf point, or give --hopf-bracket LO HI to "
-                           "locate one.", str(exc)),)
+    except WrongSideError as exc:  # its advice has the command-line wording (--to, --window)
+        exc.advice = exc.advice._replace(cli=f"{exc.advice.render('cli')} Nothing was written.")
         raise
     except ContinuationError as exc:
         if exc.branch is not None and len(exc.branch):
@@ -116,15 +109,6 @@ def run_continue(args) -> int | None:
         raise
     _write(branch, args)
     return 0
-
-
-def cli_wrong_side(exc, to_flag: str, window_flag: str) -> str:
-    """The wrong-side message of the API, with the advice in command-line terms."""
-    info = getattr(exc, "info", None)
-    if not info:
-        return str(exc)
-    return wrong_side_message(info, f"{to_flag} on that side, or {window_flag} LO HI reaching over it") + \
-        " Nothing was written."
 
 
 def branch_summary(branch) -> dict:
@@ -150,9 +134,10 @@ def report_continuation(system, args) -> dict | None:
         b = continue_from_hopf(system, parameter=getattr(args, "parameter", None), to=to,
                                hopf_bracket=getattr(args, "bracket", None),
                                parameter_values=_values(getattr(args, "set", None)))
-    except WrongSideError as exc:
-        raise WrongSideError(cli_wrong_side(exc, "--continue-to", "`normalform continue --window`"),
-                             exc.branch) from None
+    except WrongSideError as exc:  # this command's flag is --continue-to
+        exc.advice = exc.advice._replace(cli="Give --continue-to on that side, or run `normalform continue MODEL "
+                                             "--window LO HI` with a window reaching over it. Nothing was written.")
+        raise
     except ContinuationError as exc:
         if exc.branch is None:
             raise

@@ -114,7 +114,7 @@ def run_curve(args) -> int | None:
                                                              first_window=args.first_window,
                                                              progress=print_event if args.progress else None))
                     except WrongSideError as exc:
-                        print(f"normalform: note: {exc}", file=sys.stderr)
+                        print(f"normalform: note: {exc.render('cli')}", file=sys.stderr)
             _write(curve, args, extra)
             return 0
         lpc_opts = _settings(args, "lpc")
@@ -151,11 +151,12 @@ def run_curve(args) -> int | None:
                                                  first_window=args.first_window, parameter=args.parameter,
                                                  hopf_bracket=args.hopf_bracket))
             except (CurveError, WrongSideError) as exc:
-                print(f"normalform: note: no Hopf curve in the plot ({exc})", file=sys.stderr)
+                print(f"normalform: note: no Hopf curve in the plot ({exc.render('cli')})", file=sys.stderr)
         _write(curve, args, extra)
         return 0
-    except WrongSideError as exc:
-        raise WrongSideError(f"{exc} Give --to (or --window) on that side; nothing was written.", exc.branch) from None
+    except WrongSideError as exc:  # its advice has the command-line wording (--to, --window)
+        exc.advice = exc.advice._replace(cli=f"{exc.advice.render('cli')} Nothing was written.")
+        raise
     except CurveError as exc:
         if exc.curve is not None and len(exc.curve):
             _write(exc.curve, args)

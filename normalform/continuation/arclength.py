@@ -59,7 +59,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from .. import config as _config
-from ..errors import (ConvergenceError, DefectivePairError, ModelError, NotAHopfPointError, OptionError,
+from ..errors import (Advice, ConvergenceError, DefectivePairError, ModelError, NotAHopfPointError, OptionError,
                       OptionTypeError, WrongSideError)
 from ..model._kernels import system_kernels
 from ..equilibria._hopf_point import DefectiveHopfPoint, HopfPoint, _index, _resolve_parameter, parameter_vector, refine_hopf
@@ -229,6 +229,19 @@ def parameter_window(start: float, to: float | None = None, window: Sequence[flo
 
 
 # ---------------------------------------------------------------------- Hopf start
+_LOCATE_HOPF = Advice(
+    api="Use normalform.hopf_points(system, parameter, bracket) to locate the Hopf point.",
+    cli="Leave out --hopf to start at the model's Hopf point, or give --hopf-bracket LO HI to locate one "
+        "(`normalform continue MODEL --equilibria --window LO HI` lists the Hopf points H).")
+_SIMPLE_START = Advice(
+    api="To continue cycles, start from a simple Hopf point (hopf= another value, hopf_bracket=(lo, hi), or "
+        "parameter_values= that make the pair simple); normalform.hopf_points returns this one as a "
+        "DefectiveHopfPoint with its Jordan chains and Puiseux coefficient.",
+    cli="To continue cycles, start from a simple Hopf point (--hopf VALUE or --hopf-bracket LO HI, or --set other "
+        "parameters so that the pair is simple); `normalform report MODEL` gives the Jordan-chain data and the "
+        "Puiseux coefficient of this one.")
+
+
 def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bracket=None,
                  parameter_values: Mapping[str, Any] | None = None, rel_tol: float = 1e-3) -> HopfPoint:
     """The Hopf point to start from, checked.
@@ -318,13 +331,13 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
     if up.size == 0:
         raise NotAHopfPointError(
             f"{parameter} = {value:g} is not a Hopf point: the Jacobian has no complex eigenvalues "
-            f"(eigenvalues {np.round(ev, 6)}). Use normalform.hopf_points to locate one.")
+            f"(eigenvalues {np.round(ev, 6)}).", advice=_LOCATE_HOPF)
     lam = up[np.argmin(np.abs(up.real) / np.abs(up))]
     if abs(lam.real) > rel_tol * abs(lam):
         raise NotAHopfPointError(
             f"{parameter} = {value:g} is not a Hopf point: the complex pair nearest the imaginary axis is "
-            f"{lam.real:.6g} +- {lam.imag:.6g}i (|Re/lambda| = {abs(lam.real) / abs(lam):.3g} > {rel_tol:g}). "
-            "Use normalform.hopf_points(system, parameter, bracket) to locate the Hopf point.")
+            f"{lam.real:.6g} +- {lam.imag:.6g}i (|Re/lambda| = {abs(lam.real) / abs(lam):.3g} > {rel_tol:g}).",
+            advice=_LOCATE_HOPF)
     return refine_hopf(system, parameter, value, parameter_values=parameter_values, guess=x0, omega=float(lam.imag))
 
 
@@ -336,9 +349,7 @@ def _check_simple(hp) -> None:
             "eigenvalues split like the square root of the parameter distance), not a simple Hopf point, so the "
             "Hopf theorem does not apply and no single branch of periodic orbits is born there. What applies "
             "instead is the unfolding of this 1:1 resonance (a double imaginary pair with one Jordan block, as in "
-            "the reversible or Hamiltonian Hopf bifurcation); `normalform report` gives its Jordan-chain data and "
-            "Puiseux coefficient. To continue cycles, start from a simple Hopf point (--hopf VALUE or "
-            "--hopf-bracket LO HI, or --set other parameters so that the pair is simple).")
+            "the reversible or Hamiltonian Hopf bifurcation).", advice=_SIMPLE_START)
 
 
 # ---------------------------------------------------------------------- linear algebra
@@ -766,21 +777,23 @@ def _first_orbit(problem: _Problem, rec: _Record) -> _State:
         if not lo - tol <= p1 <= hi + tol:
             info = dict(parameter=eng.parameter, start=p0, first=p1, side=">" if p1 > p0 else "<",
                         window=(lo, hi), what=st.what)
-            raise _Stop("wrong_side", wrong_side_message(info, "a target `to` on that side, or a `window` "
-                        "reaching over it"), WrongSideError, info)
+            raise _Stop("wrong_side", wrong_side_message(info), WrongSideError, info)
     rec.add(problem, u, d, sn, it, res)
     return _State(u=u, t=t, d=d, lin=lin, tests=_tests(u, t, d), ds=s.ds)
 
 
-def wrong_side_message(info: Mapping[str, Any], advice: str) -> str:
-    """Why a branch was not continued: it is born on the other side of its start."""
+def wrong_side_message(info: Mapping[str, Any]) -> str:
+    """Why a branch was not continued: it is born on the other side of its start.
+
+    What to do is the :attr:`~normalform.errors.WrongSideError.advice`, worded per interface.
+    """
     par, p0, side = info["parameter"], info["start"], info["side"]
     other = "<" if side == ">" else ">"
     lo, hi = info["window"]
     return (f"no periodic orbits are born on the side {par} {other} {p0:.10g} of the {info['what']}: the branch "
             f"starting there goes to {par} {side} {p0:.10g} (first orbit at {par} = {info['first']:.8g}), outside "
-            f"the window [{lo:.8g}, {hi:.8g}]. Continue towards {par} {side} {p0:.6g} ({advice} to follow the "
-            "branch through a fold).")
+            f"the window [{lo:.8g}, {hi:.8g}]. Continue towards {par} {side} {p0:.6g}, through the fold if the "
+            "branch has one.")
 
 
 def _step(problem: _Problem, state: _State, rec: _Record) -> None:
