@@ -7,7 +7,7 @@ Modules: :mod:`.jordan` (Jordan chains, modal matrices, controllability, (7)-(26
 imports models/.
 """
 
-from .jordan import (
+from ._jordan import (
     ExactModalBasis,
     JordanBlock,
     ModalBasis,
@@ -18,14 +18,14 @@ from .jordan import (
     modal_controllability,
     puiseux_coefficient,
 )
-from .lqr import ModalLQR, check_weights, modal_lqr, riccati_residual
-from .multiple_scales import (
+from ._lqr import ModalLQR, check_weights, modal_lqr, riccati_residual
+from ._multiple_scales import (
     FirstOrderCorrection,
     MultipleScalesSolution,
     first_order_correction,
     multiple_scales_solution,
 )
-from .simulate import (
+from ._simulate import (
     ClosedLoopSimulation,
     Comparison,
     FeedbackLaw,

@@ -28,7 +28,7 @@ from .._frozen import FrozenResult
 from .._keywords import renamed_keywords
 from .. import config as _config
 from ..errors import ControlDesignError, ModelError
-from .multiple_scales import FirstOrderCorrection, MultipleScalesSolution
+from ._multiple_scales import FirstOrderCorrection, MultipleScalesSolution
 from ..model._kernels import system_kernels
 
 __all__ = [

@@ -32,8 +32,8 @@ import numpy as np
 from .._frozen import FrozenResult
 from .. import config as _config
 from ..errors import ControlDesignError, IllConditionedWarning, UncontrollableError
-from .jordan import ModalBasis, _fmt, _fmt_matrix, jordan_chains
-from .lqr import ModalLQR
+from ._jordan import ModalBasis, _fmt, _fmt_matrix, jordan_chains
+from ._lqr import ModalLQR
 
 __all__ = ["FirstOrderCorrection", "MultipleScalesSolution", "first_order_correction", "multiple_scales_solution"]
 

@@ -30,8 +30,8 @@ import scipy.linalg as sl
 from .._frozen import FrozenResult
 from .. import config as _config
 from ..errors import ControlDesignError, IllConditionedWarning, UncontrollableError
-from .jordan import ExactModalBasis, ModalBasis, ModalControllability, _fmt, _fmt_matrix, jordan_chains, modal_controllability
-from .jordan import _order_clusters
+from ._jordan import ExactModalBasis, ModalBasis, ModalControllability, _fmt, _fmt_matrix, jordan_chains, modal_controllability
+from ._jordan import _order_clusters
 
 __all__ = ["ModalLQR", "modal_lqr", "riccati_residual", "check_weights"]
 
