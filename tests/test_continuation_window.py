@@ -107,8 +107,8 @@ def test_condensed_and_sparse_solvers_give_the_same_branch():
 
 
 def test_condensed_solve_matches_a_dense_solve():
-    from normalform.continuation.collocation import Collocation
-    from normalform.continuation.condensation import CondensedLU
+    from normalform.continuation._collocation import Collocation
+    from normalform.continuation._condensation import CondensedLU
     from normalform.model import system_kernels
     from normalform.equilibria._hopf_point import parameter_vector
 

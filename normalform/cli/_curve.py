@@ -10,11 +10,11 @@ import sys
 from ..errors import CurveError, OptionError, WrongSideError
 from ..progress import print_event
 from ._support import check_arguments, save_figure, write_text
-from ..continuation.curves import plot_curves
+from ..continuation._curves import plot_curves
 from ..model._system import load_model
 from ._continue import _values
-from ..continuation.hopf_curve import continue_hopf_curve
-from ..continuation.lpc import continue_fold_of_cycles
+from ..continuation._hopf_curve import continue_hopf_curve
+from ..continuation._lpc import continue_fold_of_cycles
 from ..equilibria._hopf_point import _resolve_parameter
 from ..continuation import continue_from_hopf
 

@@ -13,8 +13,8 @@
 """
 
 from ..errors import CurveError, WrongSideError
-from .arclength import ContinuationSettings, continue_from_hopf, parameter_window, resolve_hopf
-from .branch import (
+from ._arclength import ContinuationSettings, continue_from_hopf, parameter_window, resolve_hopf
+from ._branch import (
     SPECIAL_KINDS,
     Branch,
     BranchLeftBracketError,
@@ -23,11 +23,11 @@ from .branch import (
     Orbit,
     SpecialPoint,
 )
-from .collocation import Collocation
-from .curves import CURVE_POINT_KINDS, Curve, CurvePoint, plot_curves
-from .hopf_curve import CurveSettings, continue_hopf_curve
-from .lpc import FoldCurveSettings, continue_fold_of_cycles
-from .switching import continue_from_period_doubling
+from ._collocation import Collocation
+from ._curves import CURVE_POINT_KINDS, Curve, CurvePoint, plot_curves
+from ._hopf_curve import CurveSettings, continue_hopf_curve
+from ._lpc import FoldCurveSettings, continue_fold_of_cycles
+from ._switching import continue_from_period_doubling
 
 __all__ = [
     "continue_from_hopf",

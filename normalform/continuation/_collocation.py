@@ -39,7 +39,7 @@ import weakref
 import numpy as np
 import scipy.sparse as sps
 from ..model._kernels import compile_expressions
-from .condensation import CondensedLU, chain_product
+from ._condensation import CondensedLU, chain_product
 
 __all__ = ["Collocation", "BorderedPattern", "lagrange_matrices", "gauss_legendre01"]
 

@@ -26,9 +26,9 @@ import numpy as np
 
 from ..progress import Progress, progress_reporter
 from ..errors import OptionError
-from .arclength import ContinuationSettings, _Engine, _Problem, _run, _settings, _Start, parameter_window
-from .branch import Branch, SpecialPoint
-from .collocation import Collocation
+from ._arclength import ContinuationSettings, _Engine, _Problem, _run, _settings, _Start, parameter_window
+from ._branch import Branch, SpecialPoint
+from ._collocation import Collocation
 from ..model._kernels import system_kernels
 from ..equilibria._hopf_point import _index
 

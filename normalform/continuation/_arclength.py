@@ -65,7 +65,7 @@ from ..model._kernels import system_kernels
 from ..equilibria._hopf_point import DefectiveHopfPoint, HopfPoint, _index, _resolve_parameter, parameter_vector, refine_hopf
 from ..equilibria._search import hopf_point
 from ..model._system import System
-from .branch import (
+from ._branch import (
     Branch,
     BranchLeftBracketError,
     ContinuationError,
@@ -73,7 +73,7 @@ from .branch import (
     Orbit,
     SpecialPoint,
 )
-from .collocation import Collocation
+from ._collocation import Collocation
 from ..progress import Progress, progress_reporter, report_progress
 from ..equilibria._hopf_point import equilibrium
 

@@ -57,10 +57,10 @@ from .. import config as _config
 from ..errors import CurveError, DegenerateError, OptionError, OptionTypeError, WrongSideError
 from ..model._kernels import system_kernels
 from ..equilibria._hopf_point import _index, _newton_equilibrium, _resolve_parameter
-from .arclength import CONDENSED_MAX_STATES, parameter_window
-from .branch import Branch, Orbit, SpecialPoint
-from .collocation import Collocation, _broadcast_rows
-from .curves import Curve, CurvePoint
+from ._arclength import CONDENSED_MAX_STATES, parameter_window
+from ._branch import Branch, Orbit, SpecialPoint
+from ._collocation import Collocation, _broadcast_rows
+from ._curves import Curve, CurvePoint
 from ..progress import Progress, progress_reporter, report_progress
 from ..forms._invariant import invariant_coefficients
 

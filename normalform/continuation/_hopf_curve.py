@@ -67,8 +67,8 @@ from ..errors import CurveError, NormalFormError, OptionError, OptionTypeError
 from ..model._kernels import system_kernels
 from ..equilibria._hopf_point import HopfPoint, _hess_vec, _index, _resolve_parameter, parameter_vector
 from ..model._system import System
-from .arclength import parameter_window, resolve_hopf
-from .curves import Curve, CurvePoint
+from ._arclength import parameter_window, resolve_hopf
+from ._curves import Curve, CurvePoint
 from ..progress import Progress, progress_reporter, report_progress
 from ..forms._invariant import invariant_coefficients
 

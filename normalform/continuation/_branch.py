@@ -15,7 +15,7 @@ from .._frozen import FrozenResult, short_repr
 from ..errors import OptionError, StateError
 # the continuation errors live in normalform.errors; re-exported here, where they used to be defined
 from ..errors import BranchLeftBracketError, ContinuationError, MaxStepsError  # noqa: F401
-from .collocation import lagrange_matrices
+from ._collocation import lagrange_matrices
 
 __all__ = [
     "Orbit",
