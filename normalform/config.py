@@ -69,7 +69,7 @@ _FACTORY: dict[str, tuple[Any, str]] = {
     # identification (identify/)
     "identify.calibration_tol": (1e-10, "convergence tolerance of calibrate_flutter"),
     "identify.identifiability_tol": (1e-6, "relative singular value below which a parameter is not identifiable"),
-    # closed-loop simulation (control/simulate.py)
+    # closed-loop simulation (control/_simulate.py)
     "simulate.rtol": (1e-10, "relative tolerance of solve_ivp"),
     "simulate.atol": (1e-12, "absolute tolerance of solve_ivp"),
 }

@@ -372,9 +372,9 @@ class IdentificationError(DataError):
 class ControlDesignError(NormalFormError, ValueError):
     """A controller cannot be designed as asked (weights not definite, wrong shapes, ...).
 
-    Raised by :mod:`normalform.control` (e.g. :func:`~normalform.control.modal_lqr`,
-    :func:`~normalform.control.check_weights`); the message names the offending weight or
-    matrix and what to change.
+    Raised by :mod:`normalform.control` (e.g. :func:`~normalform.control.modal_lqr`, whose weights
+    ``Q``, ``R`` are checked first); the message names the offending weight or matrix and what to
+    change.
     """
 
 

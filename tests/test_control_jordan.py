@@ -7,12 +7,12 @@ import pytest
 import sympy as sp
 
 from normalform.control import (
-    admissible_transform,
     jordan_chains,
     jordan_chains_exact,
     modal_controllability,
     puiseux_coefficient,
 )
+from normalform.control._jordan import admissible_transform  # the chains' freedom, for the invariance checks
 from normalform.errors import ControlDesignError, IllConditionedWarning, ModelError
 
 import test_control_data as D

@@ -6,12 +6,12 @@ import pytest
 import scipy.linalg as sl
 
 from normalform.control import (
-    admissible_transform,
     first_order_correction,
     jordan_chains,
     modal_lqr,
     multiple_scales_solution,
 )
+from normalform.control._jordan import admissible_transform  # the chains' freedom, for the invariance checks
 from normalform.errors import ControlDesignError
 
 import test_control_data as D

@@ -1,10 +1,12 @@
 """Modal optimal control at (non-semi-simple) Hopf points, paper 000 (Wang et al., OCAM 41 (2020)).
 
-Modules: :mod:`.jordan` (Jordan chains, modal matrices, controllability, (7)-(26)),
-:mod:`.lqr` (modal Riccati equation by Potter's algorithm, (27)-(55)), :mod:`.multiple_scales`
-(first-order gain correction, (58)-(84), and the zero-order solution (109)-(113)) and
-:mod:`.simulate` (the nonlinear closed loop (85)).  The core takes plain numpy arrays; it never
-imports models/.
+The steps of the design, one private module each: Jordan chains, modal matrices and
+controllability, (7)-(26) (:func:`jordan_chains`, :func:`jordan_chains_exact`,
+:func:`modal_controllability`, :func:`puiseux_coefficient`); the modal Riccati equation by
+Potter's algorithm, (27)-(55) (:func:`modal_lqr`); the first-order gain correction, (58)-(84), and
+the zero-order solution (109)-(113) (:func:`first_order_correction`,
+:func:`multiple_scales_solution`); the nonlinear closed loop (85) (:func:`simulate_closed_loop`,
+:func:`compare_with_prediction`).  The core takes plain numpy arrays; it never imports models/.
 """
 
 from ._jordan import (
@@ -12,13 +14,12 @@ from ._jordan import (
     JordanBlock,
     ModalBasis,
     ModalControllability,
-    admissible_transform,
     jordan_chains,
     jordan_chains_exact,
     modal_controllability,
     puiseux_coefficient,
 )
-from ._lqr import ModalLQR, check_weights, modal_lqr, riccati_residual
+from ._lqr import ModalLQR, modal_lqr
 from ._multiple_scales import (
     FirstOrderCorrection,
     MultipleScalesSolution,
@@ -40,15 +41,12 @@ __all__ = [
     "JordanBlock",
     "ModalBasis",
     "ModalControllability",
-    "admissible_transform",
     "jordan_chains",
     "jordan_chains_exact",
     "modal_controllability",
     "puiseux_coefficient",
     "ModalLQR",
-    "check_weights",
     "modal_lqr",
-    "riccati_residual",
     "FirstOrderCorrection",
     "MultipleScalesSolution",
     "first_order_correction",

@@ -557,7 +557,8 @@ def admissible_transform(basis: "ModalBasis", coefficients: Sequence[Sequence[co
     ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
     >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
     >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
-    >>> from normalform.control import admissible_transform, jordan_chains
+    >>> from normalform.control import jordan_chains
+    >>> from normalform.control._jordan import admissible_transform
     >>> basis = jordan_chains(A, tol=1e-6, cluster_tol=1e-3)
     >>> T = admissible_transform(basis, rng=np.random.default_rng(0))
     >>> bool(np.allclose(T @ basis.J, basis.J @ T))

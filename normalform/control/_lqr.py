@@ -75,7 +75,7 @@ def check_weights(Q: Any, R: Any, n: int, r: int, tol: float | None = None) -> t
 
     Examples
     --------
-    >>> from normalform.control import check_weights
+    >>> from normalform.control._lqr import check_weights
     >>> Q, R = check_weights([[1, 0], [0, 2]], 1.0, 2, 1)
     >>> R
     array([[1.]])
@@ -139,7 +139,8 @@ def riccati_residual(A: np.ndarray, b: np.ndarray, Q: np.ndarray, R: np.ndarray,
     ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
     >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
     >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
-    >>> from normalform.control import modal_lqr, riccati_residual
+    >>> from normalform.control import modal_lqr
+    >>> from normalform.control._lqr import riccati_residual
     >>> K = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3).K
     >>> riccati_residual(A, b, Q, np.eye(1), K) < 1e-12
     True

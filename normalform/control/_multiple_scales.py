@@ -1,6 +1,6 @@
 """First-order (multiple-scales) gain correction and the zero-order solution, paper 000 (58)-(84), (109)-(113).
 
-With the zero-order design of :mod:`.lqr` (H1 = J + b1 g0^T), the closed-loop modal matrix H1 is
+With the zero-order design of :func:`~normalform.control.modal_lqr` (H1 = J + b1 g0^T), the closed-loop modal matrix H1 is
 diagonalised, H1 U1 = U1 J1, V1^H U1 = I (59), J1 = diag(lambda_1i) (63).  The first-order gain
 g1 (G1^T = g1^T V^H, i.e. g1 = U^T G1) enters the eps-equation (65) through mu = b2 g1^T U1 (66),
 b2 = V1^H b1.  Removing secular terms (70) gives c_i(T1) = d_i exp(mu_ii T1) (71): the diagonal
@@ -18,7 +18,7 @@ The zero-order solution (109)-(113) is x0(t) = U U1 zeta0(t), zeta0_i = d_i exp(
 d = V1^H V^H x(0) (73): the solution of x' = (A1 + eps W diag(mu_e) W^{-1}) x with W = U U1.  It is
 *not* the response of the full-state law z = (G0 + eps G1)^T x, which keeps the off-diagonal
 entries of mu too (x' = (A1 + eps W mu W^{-1}) x = (A + b (G0 + eps G1)^T) x); see
-:mod:`.simulate`.
+:func:`~normalform.control.simulate_closed_loop`.
 """
 
 from __future__ import annotations
