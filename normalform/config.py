@@ -39,7 +39,7 @@ _FACTORY: dict[str, tuple[Any, str]] = {
     # locating Hopf points on a scan
     "hopf.samples": (201, "parameter samples of the scan that brackets the Hopf points (build_report)"),
     "equilibria.equilibrium_tol": (1e-13, "Newton tolerance of normalform.equilibrium"),
-    # periodic-orbit continuation (continuation/arclength.py, ContinuationSettings)
+    # periodic-orbit continuation (continuation/_arclength.py, ContinuationSettings)
     "continuation.ds": (0.02, "first pseudo-arclength step"),
     "continuation.ds_min": (1e-8, "smallest step before the run stops"),
     "continuation.ds_max": (0.5, "largest step"),
@@ -50,13 +50,13 @@ _FACTORY: dict[str, tuple[Any, str]] = {
     "equilibria.newton_tol": (1e-11, "corrector tolerance"),
     "equilibria.eig_tol": (1e-12, "eigenvalue tolerance of the spectrum tracking"),
     "equilibria.stability_tol": (1e-9, "Re lambda beyond which an eigenvalue counts as unstable"),
-    # Hopf-curve continuation (continuation/hopf_curve.py, CurveSettings)
+    # Hopf-curve continuation (continuation/_hopf_curve.py, CurveSettings)
     "hopf_curve.ds": (0.05, "first step"),
     "hopf_curve.ds_min": (1e-8, "smallest step"),
     "hopf_curve.ds_max": (0.2, "largest step"),
     "hopf_curve.newton_tol": (1e-12, "corrector tolerance"),
     "hopf_curve.locate_tol": (1e-13, "tolerance of the location of codimension-two points"),
-    # fold-of-cycles curve continuation (continuation/lpc.py, FoldCurveSettings)
+    # fold-of-cycles curve continuation (continuation/_lpc.py, FoldCurveSettings)
     "fold_curve.ds": (0.02, "first step"),
     "fold_curve.ds_min": (1e-9, "smallest step"),
     "fold_curve.ds_max": (0.2, "largest step"),

@@ -180,7 +180,7 @@ def test_every_public_result_class_freezes_itself():
     """Each result class of the subpackages' namespaces is a frozen dataclass built on the mixin."""
     import importlib
     inputs = {"System", "HopfSpec", "MechanicalForm", "Kernel", "SparseTensor", "NumericModel", "SeriesRing",
-              "Collocation", "FeedbackLaw", "GreyBoxParametrisation", "Term", "IdentifiedModel", "Axis", "Quantity",
+              "FeedbackLaw", "GreyBoxParametrisation", "Term", "IdentifiedModel", "Axis", "Quantity",
               "SampleSet"}
     missing = []
     for sub in "model equilibria manifold forms continuation cbc identify control sweep".split():

@@ -203,7 +203,7 @@ def parameter_window(start: float, to: float | None = None, window: Sequence[flo
 
     Examples
     --------
-    >>> from normalform.continuation import parameter_window
+    >>> from normalform.continuation._arclength import parameter_window
     >>> parameter_window(2.0, to=1.5), parameter_window(2.0, window=(1, 3)), parameter_window(2.0)
     ((1.5, 2.0), (1.0, 3.0), None)
     """
@@ -287,7 +287,7 @@ def resolve_hopf(system: System, hopf=None, parameter: str | None = None, *, bra
     >>> vdp = nf.System.from_mechanical(["x"], [[1]], [["-mu"]], [[1]], N=["x**2*x_dot"],
     ...                                 parameters={"mu": 0}, name="vdp",
     ...                                 hopf={"parameter": "mu", "bracket": (-0.5, 0.5)})
-    >>> from normalform.continuation import resolve_hopf
+    >>> from normalform.continuation._arclength import resolve_hopf
     >>> hp = resolve_hopf(vdp, 1e-4)
     >>> abs(hp.value) < 1e-12, round(hp.omega, 9)
     (True, 1.0)

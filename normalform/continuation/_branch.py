@@ -91,7 +91,7 @@ class Orbit(FrozenResult):
 
 @dataclass(repr=False, frozen=True)
 class SpecialPoint(FrozenResult):
-    """A located special point of the branch (see :data:`SPECIAL_KINDS`).
+    """A located special point of the branch (its :attr:`description` says what the kind means).
 
     Attributes
     ----------
@@ -132,7 +132,7 @@ class SpecialPoint(FrozenResult):
 
     @property
     def description(self) -> str:
-        """What the kind means, in words (:data:`SPECIAL_KINDS`)."""
+        """What the kind means, in words (AUTO's labels)."""
         return SPECIAL_KINDS[self.kind]
 
     def to_dict(self) -> dict:
@@ -163,11 +163,10 @@ class SpecialPoint(FrozenResult):
 class Branch(FrozenResult):
     """A branch of periodic orbits from a Hopf point, computed by pseudo-arclength continuation.
 
-    Orbits are computed by orthogonal collocation (:mod:`normalform.continuation.collocation`)
-    and continued by Keller's pseudo-arclength method (Keller 1977; Doedel's AUTO notes);
-    Floquet multipliers come from the collocation blocks (condensation of parameters, see
-    :meth:`~normalform.continuation.collocation.Collocation.monodromy`); special points are
-    located by the secant method on test functions (Kuznetsov 2004, Ch. 10.3).
+    Orbits are computed by orthogonal collocation and continued by Keller's pseudo-arclength
+    method (Keller 1977; Doedel's AUTO notes); Floquet multipliers come from the collocation
+    blocks (condensation of parameters: the monodromy matrix is the product of the blocks'
+    transfer matrices); special points are located by the secant method on test functions (Kuznetsov 2004, Ch. 10.3).
 
     Attributes
     ----------

@@ -276,7 +276,7 @@ class Collocation:
 
     >>> import numpy as np
     >>> import normalform as nf
-    >>> from normalform.continuation import Collocation
+    >>> from normalform.continuation._collocation import Collocation
     >>> from normalform.model import system_kernels
     >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
     >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],

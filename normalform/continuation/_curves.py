@@ -3,7 +3,7 @@
 A :class:`Curve` is a sequence of points in the plane of two parameters ``(P1, P2)`` with
 what the curve carries at each point (the Hopf frequency ``omega`` and the Lyapunov
 coefficients ``l1`` (``l2``) on a Hopf curve; the period and the orbit amplitudes on a
-fold-of-cycles curve) and its codimension-two points (:data:`CURVE_POINT_KINDS`).
+fold-of-cycles curve) and its codimension-two points (:class:`CurvePoint`).
 :func:`plot_curves` draws several curves in one parameter plane.
 """
 
@@ -44,7 +44,8 @@ class CurvePoint(FrozenResult):
     Attributes
     ----------
     kind : str
-        See :data:`CURVE_POINT_KINDS`.
+        ``"GH"`` (Bautin), ``"BT"``, ``"ZH"``, ``"HH"``, ``"UZ"``, ``"EP"`` or ``"LPC"``; the
+        :attr:`description` says what it means.
     index : int
         Position in the curve arrays.
     values : dict
@@ -86,7 +87,7 @@ class CurvePoint(FrozenResult):
 
     @property
     def description(self) -> str:
-        """What the kind means, in words (:data:`CURVE_POINT_KINDS`)."""
+        """What the kind means, in words (MatCont's labels)."""
         return CURVE_POINT_KINDS.get(self.kind, self.kind)
 
     def __getitem__(self, name: str) -> float:
@@ -221,8 +222,8 @@ class Curve(FrozenResult):
         Parameters
         ----------
         kind : str
-            See :data:`CURVE_POINT_KINDS` (``"GH"``, ``"BT"``, ``"ZH"``, ``"HH"``, ``"UZ"``,
-            ``"EP"``).
+            ``"GH"``, ``"BT"``, ``"ZH"``, ``"HH"``, ``"UZ"``, ``"EP"`` or ``"LPC"`` (see
+            :attr:`CurvePoint.description`).
 
         Returns
         -------

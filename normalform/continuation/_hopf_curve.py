@@ -43,12 +43,12 @@ toolkit's convention, :data:`normalform.CONVENTION`).  Test functions (Kuznetsov
 A sign change between two accepted points is located by the secant iteration on the
 arclength, safeguarded by bisection (Illinois), each iterate corrected onto the curve by
 Newton's method; at a Bautin point ``l2`` is computed there (order-2 invariant formulas) with
-what the fold-of-cycles curve emanating from it needs (:mod:`.lpc`).
+what the fold-of-cycles curve emanating from it needs (:func:`~normalform.continuation.continue_fold_of_cycles`).
 
 The step is a pseudo-arclength step in the scaled variables ``x / s_x``, ``alpha_k / s_k``
 (``s_k = max(|alpha_k|, 1)`` at the start) and ``kappa / kappa_0``; ``ds = 0.05`` is a 5 %
 step in the parameters.  The curve stops at either end of the window of the second
-parameter (``to`` or ``window``, as :func:`~.arclength.parameter_window`) and, if given, of
+parameter (``to`` or ``window``, as for :func:`~normalform.continuation.continue_from_hopf`) and, if given, of
 the first (``first_window``); a window around the start is followed in both directions.
 """
 
@@ -576,8 +576,8 @@ def continue_hopf_curve(
     ----------
     system : System
     hopf : HopfPoint, float or None
-        The start, a Hopf point in ``parameter`` at the current value of ``second`` (see
-        :func:`~.arclength.resolve_hopf`; ``None``: the model's Hopf point).
+        The start, a Hopf point in ``parameter`` at the current value of ``second`` (as for
+        :func:`~normalform.continuation.continue_from_hopf`; ``None``: the model's Hopf point).
     second : str
         The second free parameter.
     parameter : str, optional

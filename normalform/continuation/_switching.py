@@ -5,7 +5,7 @@ variational equation ``v' = f_x(x(t)) v`` has a solution with ``v(t + T) = -v(t)
 with period ``2 T``.  On the doubled cycle (``x`` traversed twice, period ``2 T``) the branch
 of cycles has a pitchfork: the doubled original branch, and the branch of period-doubled
 cycles leaving in the direction ``v`` (Kuznetsov 2004, Sec. 10.3.3; the AUTO-07P manual,
-``ISW = -1`` at ``PD``).  The start is the one used at a Hopf point (:mod:`.arclength`): the
+``ISW = -1`` at ``PD``).  The start is the one used at a Hopf point (:func:`~normalform.continuation.continue_from_hopf`): the
 predictor ``x_2 + eps v`` is corrected on the hyperplane through it orthogonal to ``v``.
 Because ``v`` is anti-periodic over ``T``, it is orthogonal (in the integral inner product
 over the doubled period) to every ``T``-periodic function, so that hyperplane does not meet
@@ -13,7 +13,7 @@ the doubled original branch near the period doubling.
 
 ``v`` is computed from the collocation blocks of the located orbit: the eigenvector of the
 monodromy matrix for the multiplier nearest ``-1``, propagated interval by interval with
-the same transfer matrices (:mod:`.condensation`), so it is the collocation solution of the
+the same transfer matrices (condensation of parameters), so it is the collocation solution of the
 variational equation on the orbit's own mesh.
 """
 
@@ -79,16 +79,16 @@ def continue_from_period_doubling(
     ----------
     branch : Branch
         A branch with a located period doubling (``PD``), e.g. from
-        :func:`~.arclength.continue_from_hopf`.
+        :func:`~normalform.continuation.continue_from_hopf`.
     point : SpecialPoint, optional
         The PD point (default: the first).
     to, window, bracket, values, settings, progress
-        As :func:`~.arclength.continue_from_hopf`; the window is about the PD value.  The
+        As :func:`~normalform.continuation.continue_from_hopf`; the window is about the PD value.  The
         mesh is the PD orbit's, doubled (``2 NTST`` intervals), unless ``ntst`` is given.
     amplitude : float, optional
         ``eps`` of the predictor ``x_2 + eps v`` in the weighted norm (default ``ds``).
     **options
-        Fields of :class:`~.arclength.ContinuationSettings` overriding ``settings``.
+        Fields of :class:`~normalform.continuation.ContinuationSettings` overriding ``settings``.
 
     Returns
     -------
