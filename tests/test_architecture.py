@@ -221,7 +221,33 @@ def test_help_imports_nothing_mathematical():
     assert _loaded(error) == []
 
 
+def public_modules(package_dir: Path) -> list[str]:
+    """The modules of a subpackage whose file name has no leading underscore (``__init__`` aside)."""
+    return sorted(p.name for p in package_dir.glob("*.py") if not p.name.startswith("_"))
+
+
+def test_continuation_and_control_modules_are_private():
+    """Their modules are private; the interface is the package's ``__all__`` (issue 16)."""
+    import importlib
+
+    for sub in ("continuation", "control"):
+        assert public_modules(PACKAGE / sub) == [], f"normalform.{sub} has public modules"
+        mod = importlib.import_module(f"normalform.{sub}")
+        for name in mod.__all__:  # each public name is defined in a private module (or errors)
+            defined_in = getattr(getattr(mod, name), "__module__", "")
+            assert defined_in == "normalform.errors" or defined_in.split(".")[-1].startswith("_"), (sub, name)
+    assert not {"resolve_hopf", "parameter_window", "Collocation", "SPECIAL_KINDS", "CURVE_POINT_KINDS"} & \
+        set(importlib.import_module("normalform.continuation").__all__)
+
+
 # ---------------------------------------------------------------------- negative controls
+def test_public_module_finder_flags_a_synthetic_module(tmp_path):
+    (tmp_path / "sub").mkdir()
+    for name in ("__init__.py", "_private.py", "arclength.py"):
+        (tmp_path / "sub" / name).write_text("")
+    assert public_modules(tmp_path / "sub") == ["arclength.py"]
+
+
 def _synthetic(tmp_path: Path, files: dict[str, str]) -> dict[str, tuple[str, bool]]:
     for rel, text in files.items():
         (tmp_path / "pkg" / rel).parent.mkdir(parents=True, exist_ok=True)
