@@ -10,11 +10,11 @@ import sys
 from ..errors import CurveError, OptionError, WrongSideError
 from ..progress import print_event
 from ._support import check_arguments, save_figure, write_text
-from ..continuation.curves import plot_curves
+from ..continuation._curves import plot_curves
 from ..model._system import load_model
 from ._continue import _values
-from ..continuation.hopf_curve import continue_hopf_curve
-from ..continuation.lpc import continue_fold_of_cycles
+from ..continuation._hopf_curve import continue_hopf_curve
+from ..continuation._lpc import continue_fold_of_cycles
 from ..equilibria._hopf_point import _resolve_parameter
 from ..continuation import continue_from_hopf
 
@@ -114,7 +114,7 @@ def run_curve(args) -> int | None:
                                                              first_window=args.first_window,
                                                              progress=print_event if args.progress else None))
                     except WrongSideError as exc:
-                        print(f"normalform: note: {exc}", file=sys.stderr)
+                        print(f"normalform: note: {exc.render('cli')}", file=sys.stderr)
             _write(curve, args, extra)
             return 0
         lpc_opts = _settings(args, "lpc")
@@ -151,11 +151,12 @@ def run_curve(args) -> int | None:
                                                  first_window=args.first_window, parameter=args.parameter,
                                                  hopf_bracket=args.hopf_bracket))
             except (CurveError, WrongSideError) as exc:
-                print(f"normalform: note: no Hopf curve in the plot ({exc})", file=sys.stderr)
+                print(f"normalform: note: no Hopf curve in the plot ({exc.render('cli')})", file=sys.stderr)
         _write(curve, args, extra)
         return 0
-    except WrongSideError as exc:
-        raise WrongSideError(f"{exc} Give --to (or --window) on that side; nothing was written.", exc.branch) from None
+    except WrongSideError as exc:  # its advice has the command-line wording (--to, --window)
+        exc.advice = exc.advice._replace(cli=f"{exc.advice.render('cli')} Nothing was written.")
+        raise
     except CurveError as exc:
         if exc.curve is not None and len(exc.curve):
             _write(exc.curve, args)
