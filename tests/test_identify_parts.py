@@ -18,7 +18,9 @@ import scipy.optimize as sopt
 import sympy as sp
 
 from normalform import datasets, hopf_point, load_model
-from normalform.errors import DataError, FlutterSpeedMismatchError, HopfNotFoundError, InfeasibleStartError, ModelError, ModelFileError, ParameterError
+from normalform.errors import (DataError, FlutterSpeedMismatchError, HopfNotFoundError, InfeasibleStartError, ModelError,
+                               ModelFileError, OptionTypeError, ParameterError)
+from normalform.progress import ProgressEvent
 from normalform.cli import main
 from normalform.identify import (augment_model, calibrate_flutter, find_hopf, fit_free_decay, fit_lco_branch,
                                  flutter_from_lcos, free_decay_record, free_parametrisation, lco_measurements,
@@ -420,3 +422,52 @@ def test_cli_bad_inputs_are_one_line_errors(capsys, tmp_path):
                      "--calibration", "none", "--quiet")
     assert code == 2 and "at or above the model's flutter speed" in out.err and "--calibration" in out.err
     assert len(out.err.strip().splitlines()) == 1
+
+
+# ---------------------------------------------------------------------- progress (normalform.progress convention)
+def _check_events(events, task):
+    """Only ProgressEvent instances, all of ``task``, ``done`` never decreasing and within ``total``."""
+    assert events and all(isinstance(e, ProgressEvent) for e in events), events
+    assert {e.task for e in events} == {task}
+    done = [e.done for e in events]
+    assert done == sorted(done) and all(e.total is None or e.done <= e.total for e in events)
+    assert all(e.message.startswith(f"[{task}] {e.data['stage']}: ") for e in events)
+
+
+def test_progress_callables_receive_progress_events(flutter_rig):
+    """fit_lco_branch, BranchFit.with_profile, find_hopf: one ProgressEvent per step, the numbers in ``data``
+    (the RSS of each start is the fit's own residual at that start, recomputed here)."""
+    meas = datasets.flutter_rig_lcos()
+    events = []
+    f = fit_lco_branch(flutter_rig, meas, ("k_a2", "k_a3"), forward="normal-form", order=3, progress=events.append)
+    _check_events(events, "fit_lco_branch")
+    starts = [e for e in events if e.data["stage"] == "start"]
+    assert len(starts) == len(f.starts) and [e.data["rss"] for e in starts] == [s["rss"] for s in f.starts]
+    last = events[-1]
+    assert last.data["stage"] == "fit" and last.data["estimate"] == dict(zip(f.names, f.estimate.tolist()))
+    assert last.data["nfev"] == f.nfev
+    with pytest.raises(TypeError):
+        last.data["rms"] = 0.0  # read-only
+    events = []
+    f.with_profile(names=("k_a3",), progress=events.append)
+    _check_events(events, "profile")
+    assert [(e.done, e.total, e.data["name"]) for e in events] == [(1, 1, "k_a3")]
+    events = []
+    stiff = flutter_rig.with_defaults(k_a=70.343)  # its Hopf point lies outside the model's (5, 25) m/s
+    hp = find_hopf(stiff, progress=events.append)
+    _check_events(events, "find_hopf")
+    assert [e.data["stage"] for e in events] == ["widen", "found"] and events[0].data["bracket"] == (5.0, 25.0)
+    assert events[-1].done == events[-1].total and events[-1].data["value"] == hp.value
+    events = []
+    find_hopf(flutter_rig, progress=events.append)  # found in the first bracket: nothing to report
+    assert events == []
+    with pytest.raises(OptionTypeError, match="progress must be"):
+        find_hopf(stiff, progress="yes")
+
+
+def test_progress_true_prints_on_stderr(flutter_rig, capsys):
+    find_hopf(flutter_rig.with_defaults(k_a=70.343), progress=True)
+    out = capsys.readouterr()
+    assert "[find_hopf] widen: no Hopf point in [5, 25]; widening" in out.err and out.out == ""
+    find_hopf(flutter_rig.with_defaults(k_a=70.343))  # default: silent
+    assert capsys.readouterr().err == ""

@@ -22,6 +22,7 @@ from normalform import continue_from_hopf, datasets, hopf_point, load_model
 from normalform.cli import main
 from normalform.identify import (authors_parametrisation, compare_structures, fit_lco_branch, identify_run,
                                  lco_measurements, read_identification)
+from normalform.progress import ProgressEvent
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "flutter_rig.py"
@@ -40,9 +41,34 @@ def _passes_through(U, A, pred, pred_sd, sigma, k=2.0):
 
 
 # ---------------------------------------------------------------------- model 1, shipped data
+RUN1_EVENTS: list = []  # the progress of run1 (normalform.progress convention)
+
+
 @pytest.fixture(scope="module")
 def run1():
-    return identify_run(MODEL, DATA / "free_decay_model1.csv", DATA / "lco_unstable_model1.csv", predict_at=PREDICT1)
+    RUN1_EVENTS.clear()
+    return identify_run(MODEL, DATA / "free_decay_model1.csv", DATA / "lco_unstable_model1.csv", predict_at=PREDICT1,
+                        progress=RUN1_EVENTS.append)
+
+
+def test_model1_progress_events(run1):
+    """One ProgressEvent per step: the chain's own stages (task "identify", done 0 .. total, ending with the
+    run's repr) and the events of the functions it calls, each task's ``done`` never decreasing."""
+    assert RUN1_EVENTS and all(isinstance(e, ProgressEvent) for e in RUN1_EVENTS)
+    tasks = {}
+    for e in RUN1_EVENTS:
+        tasks.setdefault(e.task, []).append(e)
+    assert set(tasks) == {"identify", "fit_free_decay", "fit_lco_branch", "profile", "predict_lco_branch"}
+    for evs in tasks.values():
+        done = [e.done for e in evs]
+        assert done == sorted(done) and all(e.total is None or e.done <= e.total for e in evs)
+    own = tasks["identify"]
+    assert [e.data["stage"] for e in own] == ["linear", "linear", "calibration", "calibration", "nonlinear", "profile",
+                                              "prediction", "done"]  # aero-factor: the joint fit's decision too
+    assert own[-1].done == own[-1].total == 6 and own[-1].message == f"[identify] done: {run1!r}"
+    assert tasks["fit_free_decay"][-1].data["x"]["k_a"] == run1.linear.model_values["k_a"]
+    assert tasks["predict_lco_branch"][0].data["fold_speed"] == run1.prediction.fold_speed
+    assert [e.data["name"] for e in tasks["profile"]] == list(run1.structure)
 
 
 def test_model1_end_to_end(run1):

@@ -24,6 +24,7 @@ from ._support import check_arguments, check_assignments, check_output, paramete
 from ..model._system import load_model
 from ..identify import authors_parametrisation, fit_free_decay, fit_lco_amplitudes, flutter_from_lcos, free_parametrisation, load_free_decay, load_lco_measurements, paper_parametrisation, predict_branch
 from ..identify.pipeline import identify_run
+from ..progress import print_event
 
 __all__ = ["run_identify"]
 
@@ -99,7 +100,8 @@ def run_identify(args) -> int | None:
     if over:
         model = model.with_defaults(**over)
     fit = fit_lco_amplitudes(model, meas, args.forward, order=args.order, start=start or None,
-                             k2_reference=args.k2_reference, progress=args.progress)
+                             k2_reference=args.k2_reference,
+                             progress=print_event if args.progress else None)
     print(repr(fit), file=sys.stderr)
     doc = {"nonlinear": fit.to_dict()}
     doc["nonlinear"]["parameters"] = {k: {kk: _finite(vv) for kk, vv in v.items()}
@@ -168,8 +170,7 @@ def _run_pipeline(args) -> int:
     for n in free or []:
         if n not in model.parameter_names:
             raise ParameterError(str(model._unknown_parameter(n, "--free")))
-    progress = None if args.quiet else (lambda d: print(f"[identify] {d.get('stage', '')}: {d['message']}",
-                                                       file=sys.stderr, flush=True))
+    progress = None if args.quiet else print_event
     run = identify_run(model, args.free_decay, args.lco, configuration=args.configuration, free=free,
                        forward=args.forward, order=args.order, structure=structure, compare=compare,
                        predict_at=speeds, calibration=args.calibration, bracket=args.bracket, branch=args.branch,

@@ -47,7 +47,6 @@ coefficients changing sign, so amplitudes fix ``k_a2`` only up to its sign; the 
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping, Sequence
@@ -70,20 +69,14 @@ from ..model._kernels import compile_expressions
 from ..forms._simplest import simplest_normal_form
 from ..errors import DegenerateError
 from .structure import augment_model, parse_term
+from ._progress import TaskReporter
+from ..progress import Progress
 
 __all__ = ["LCOEvaluation", "BranchForward", "KernelForward", "BranchFit", "LCOPrediction", "fit_lco_branch",
            "order3_band", "Order3Band", "predict_lco_branch"]
 
 #: Continuation settings of the forward model (coarse mesh: the first harmonic converges fast).
 FORWARD_SETTINGS = dict(ntst=16, ncol=4, ds=0.1, ds_max=2.0, adapt=0)
-
-
-def _reporter(progress):
-    if callable(progress):
-        return progress
-    if progress:
-        return lambda d: print(f"[identify] {d.get('stage', '')}: {d['message']}", file=sys.stderr, flush=True)
-    return lambda d: None
 
 
 # ---------------------------------------------------------------------- evaluations
@@ -1224,7 +1217,7 @@ class BranchFit(FrozenResult):
         quad = [n for n in self.names if any(x.name == n for x in self.band.symbols) and self.band.coefficient(n, 2) != 0]
         return tuple(quad[:1])
 
-    def with_profile(self, k: float = 2.0, names: Sequence[str] | None = None, progress=None,
+    def with_profile(self, k: float = 2.0, names: Sequence[str] | None = None, progress: Progress = False,
                      fixed: Sequence[str] = ()) -> "BranchFit":
         """A copy with profile-likelihood intervals of the coefficients at ``+- k sigma`` (:meth:`profile_end`).
 
@@ -1234,8 +1227,10 @@ class BranchFit(FrozenResult):
             Level in standard deviations.
         names : sequence of str, optional
             Coefficients profiled (default all).
-        progress : callable, optional
-            Receives a dict per interval.
+        progress : bool or callable, default False
+            True prints one line per interval; a callable receives a
+            :class:`~normalform.progress.ProgressEvent` per interval (task ``"profile"``, ``done``
+            intervals of ``total``, ``data``: ``stage`` ``"interval"``, ``name``, ``lower``, ``upper``, ``lower_end``).
         fixed : sequence of str, default ()
             Coefficients held at the estimate, e.g. a jointly fitted calibration factor.
 
@@ -1244,15 +1239,17 @@ class BranchFit(FrozenResult):
         BranchFit
             The fit with ``profile`` and ``profile_points`` filled in.
         """
-        report = _reporter(progress)
+        names = tuple(names or self.names)
+        report = TaskReporter(progress, "profile", len(names))
         prof, pts = dict(self.profile), dict(self.profile_points)
-        for n in (names or self.names):
+        for n in names:
             lo, th_lo, how_lo = self.profile_end(n, -1, k=k, fixed=fixed)
             hi, th_hi, how_hi = self.profile_end(n, +1, k=k, fixed=fixed)
             prof[n] = (lo, hi)
             pts[n] = (th_lo, th_hi, how_lo, how_hi)
             note = " (lower end at the symmetry point 0: the sign is not identifiable)" if how_lo == "symmetry" else ""
-            report({"stage": "profile", "message": f"{n}: [{lo:.6g}, {hi:.6g}]{note}"})
+            report("interval", f"{n}: [{lo:.6g}, {hi:.6g}]{note}", name=n, lower=float(lo), upper=float(hi),
+                   lower_end=how_lo)
         return replace(self, profile=prof, profile_points=pts)
 
     def to_dict(self) -> dict:
@@ -1377,7 +1374,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
                    multistart: bool = True, homotopy: bool = True, max_nfev: int = 40,
                    settings: Mapping | None = None, bracket=None, need_covariance: bool = True,
                    calibrate: str | None = None, prior: tuple[float, float] | None = None,
-                   progress: bool | Callable = False) -> BranchFit:
+                   progress: Progress = False) -> BranchFit:
     """Fit the nonlinear coefficients of ``structure`` to unstable-LCO amplitudes, (5.13) of paper 001.
 
     ``min_theta sum_i (A(s U_i; theta) - A_i)^2`` by a trust-region Gauss-Newton method
@@ -1428,7 +1425,10 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
         added as one more residual ``s_A (U_f(theta) - U_0) / sd_0``, with ``s_A`` the amplitude
         noise level.
     progress : bool or callable, default False
-        True prints the stages; a callable receives dicts.
+        True prints the stages; a callable receives a :class:`~normalform.progress.ProgressEvent`
+        per stage (task ``"fit_lco_branch"``; ``data["stage"]`` is ``"start"`` with ``start``,
+        ``rss``, ``feasible``, ``kind`` per start tried, ``"homotopy"`` with ``records``, ``"fit"``
+        with ``estimate``, ``rms``, ``nfev``, ``elapsed`` at the end).
 
     Returns
     -------
@@ -1476,7 +1476,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
     (True, 'multi-start')
     """
     t0 = time.perf_counter()
-    report = _reporter(progress)
+    report = TaskReporter(progress, "fit_lco_branch")
     structure = tuple(structure)
     names = ((calibrate,) if calibrate else ()) + structure
     M = meas.n
@@ -1561,8 +1561,8 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
         rec = {"start": dict(zip(names, map(float, th))), "rss": float(r @ r), "feasible": ev.feasible,
                "kind": label}
         tried.append(rec)
-        report({"stage": "start", "message": f"{label} {rec['start']}: RSS {rec['rss']:.4g}"
-                + ("" if ev.feasible else f" (infeasible: {ev.message or 'branch misses a measured speed'})")})
+        report("start", f"{label} {rec['start']}: RSS {rec['rss']:.4g}"
+               + ("" if ev.feasible else f" (infeasible: {ev.message or 'branch misses a measured speed'})"), **rec)
         if ev.feasible and (best is None or rec["rss"] < best[2]):
             best = (label, th, rec["rss"])
         if label == "given" and ev.feasible and not multistart:
@@ -1610,7 +1610,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
                                            f"{sub.wind_speed.min():g} m/s.")
             sol = solve(min(feas, key=lambda t: t[0])[1], sub)
             x = sol.x
-            report({"stage": "homotopy", "message": f"{k}/{M} records fitted"})
+            report("homotopy", f"{k}/{M} records fitted", records=k)
             k += 1
         if x is None:
             raise InfeasibleStartError(
@@ -1658,8 +1658,10 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
     else:
         J, cov, std = None, np.full((len(names),) * 2, np.nan), np.full(len(names), np.nan)
         sv, cond, rank = np.array([]), math.nan, 0
-    report({"stage": "fit", "message": f"{'+'.join(names)} = {np.round(x, 4).tolist()}, rms "
-            f"{1e3 * math.sqrt(rss / M):.3f} mm ({nfev[0]} evaluations, {time.perf_counter() - t0:.1f} s)"})
+    elapsed = time.perf_counter() - t0
+    report("fit", f"{'+'.join(names)} = {np.round(x, 4).tolist()}, rms {1e3 * math.sqrt(rss / M):.3f} mm "
+           f"({nfev[0]} evaluations, {elapsed:.1f} s)", estimate=dict(zip(names, map(float, x))),
+           rms=math.sqrt(rss / M), nfev=nfev[0], elapsed=elapsed)
     return BranchFit(names=names, estimate=x, stderr=std, covariance=cov, sigma=math.sqrt(s2), dof=dof, rss=rss,
                      prediction=pred, residual=r, jacobian=J, singular_values=sv, condition=cond, rank=rank, band=band,
                      starts=tuple(tried), start_method=method, forward=fwd, scale=float(scale), extra=extra_eval,
@@ -1787,7 +1789,7 @@ class LCOPrediction(FrozenResult):
 
 
 def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2.0, profile: bool = False,
-                       progress=None) -> LCOPrediction:
+                       progress: Progress = False) -> LCOPrediction:
     """Continue the identified model through the fold; orbits at exactly ``speeds`` (measured units).
 
     Bands: the delta method on forward differences (steps of 0.05 standard deviations) of the
@@ -1813,8 +1815,11 @@ def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2
         Level of the profile interval in standard deviations.
     profile : bool, default False
         Compute the fold's likelihood-ratio interval.
-    progress : callable, optional
-        Receives a dict per stage.
+    progress : bool or callable, default False
+        True prints the stages; a callable receives a :class:`~normalform.progress.ProgressEvent`
+        per stage (task ``"predict_lco_branch"``, ``done`` of ``total`` stages; ``data["stage"]``
+        is ``"predict"`` with ``fold_speed`` at the estimate, ``"sensitivity"`` with ``name`` per
+        coefficient (and ``"calibration"``), ``"profile"`` with ``lower``, ``upper`` of the fold).
 
     Returns
     -------
@@ -1849,7 +1854,10 @@ def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2
     >>> pred.fold_std < 1e-6  # a pure cubic spring scales the amplitudes, not the fold speed
     True
     """
-    report = _reporter(progress)
+    c_sd = calibration.propagation_std if calibration is not None else 0.0
+    with_cal = calibration is not None and c_sd > 0 and math.isfinite(c_sd)
+    report = TaskReporter(progress, "predict_lco_branch",
+                          1 + len(fit.names) + with_cal + bool(profile and fit.profile_points))
     fwd = fit.forward
     if not isinstance(fwd, BranchForward):
         fwd = BranchForward(fit.model, fit.names, fit.measurements.state, hopf=fit.forward.hopf)
@@ -1865,7 +1873,7 @@ def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2
     q0, v0 = quantities(fit.estimate)
     if not math.isfinite(v0[0]):
         raise ConvergenceError(f"the identified model's branch has no fold up to the prediction range ({q0.message}).")
-    report({"stage": "predict", "message": f"branch at the estimate: fold {v0[0]:.4f} m/s"})
+    report("predict", f"branch at the estimate: fold {v0[0]:.4f} m/s", fold_speed=float(v0[0]))
     p = len(fit.names)
     h = np.where(np.isfinite(fit.stderr) & (fit.stderr > 0), 0.05 * fit.stderr, 1e-3 * fit.scales)
 
@@ -1884,11 +1892,10 @@ def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2
         e = np.zeros(p)
         e[i] = h[i]
         G[:, i] = diff(quantities(fit.estimate + e)[1], np.full(v0.size, np.nan), h[i])
-        report({"stage": "predict", "message": f"sensitivity to {fit.names[i]}"})
+        report("sensitivity", f"sensitivity to {fit.names[i]}", name=fit.names[i])
     var = np.einsum("ij,jk,ik->i", G, fit.covariance, G)
     grad = {"theta": G}
-    c_sd = calibration.propagation_std if calibration is not None else 0.0
-    if calibration is not None and c_sd > 0 and math.isfinite(c_sd):
+    if with_cal:
         hc = 0.05 * c_sd
         sc_p, ex_p = calibration.apply(calibration.factor + hc)
         meas = fit.measurements
@@ -1904,7 +1911,7 @@ def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2
         total = dq + G @ dth
         var = var + total**2 * c_sd**2
         grad.update(calibration=total, theta_per_factor=dth)
-        report({"stage": "predict", "message": "sensitivity to the calibration"})
+        report("sensitivity", "sensitivity to the calibration", name="calibration")
     sd = np.sqrt(np.maximum(var, 0.0))
     n = U.size
     fold_prof = None
@@ -1930,7 +1937,7 @@ def predict_lco_branch(fit: BranchFit, speeds, *, calibration=None, k: float = 2
             extra_sd = abs(grad["calibration"][0]) * c_sd
             lo, hi = v0[0] - math.hypot(v0[0] - lo, k * extra_sd), v0[0] + math.hypot(hi - v0[0], k * extra_sd)
         fold_prof = (float(lo), float(hi))
-        report({"stage": "profile", "message": f"fold: [{lo:.4f}, {hi:.4f}] m/s"})
+        report("profile", f"fold: [{lo:.4f}, {hi:.4f}] m/s", lower=float(lo), upper=float(hi))
     return LCOPrediction(speeds=U, unstable=v0[2:2 + n], stable=v0[2 + n:], unstable_std=sd[2:2 + n],
                          stable_std=sd[2 + n:], fold_speed=float(v0[0]), fold_std=float(sd[0]),
                          fold_amplitude=float(v0[1]), fold_amplitude_std=float(sd[1]), hopf_speed=float(q0.hopf_speed / s),

@@ -17,6 +17,8 @@ from .._frozen import FrozenResult
 from ..errors import ConvergenceError, NormalFormError
 from .branchfit import fit_lco_branch
 from .structure import DEFAULT_STRUCTURES
+from ._progress import TaskReporter
+from ..progress import Progress
 
 __all__ = ["StructureComparison", "compare_structures"]
 
@@ -133,7 +135,7 @@ def _information(rss, M, p):
 
 def compare_structures(model, meas, structures: Sequence[Sequence[str]] = DEFAULT_STRUCTURES, *,
                        fit_options: dict | None = None, loo: bool = True, delta_aicc: float = 2.0,
-                       fits: dict | None = None, progress: bool | Callable = False) -> StructureComparison:
+                       fits: dict | None = None, progress: Progress = False) -> StructureComparison:
     """Fit each structure and rank them by leave-one-out prediction error and AICc.
 
     Each structure is fitted to all ``M`` records by (5.13) of paper 001
@@ -165,7 +167,10 @@ def compare_structures(model, meas, structures: Sequence[Sequence[str]] = DEFAUL
     fits : dict, optional
         Fits already done (structure -> BranchFit), reused.
     progress : bool or callable, default False
-        True prints the stages; a callable receives dicts.
+        True prints the stages; a callable receives a :class:`~normalform.progress.ProgressEvent`
+        per stage (task ``"compare_structures"``, ``done`` structures of ``total``;
+        ``data["stage"]`` is ``"structure"`` when a fit starts, ``"loo"`` after the
+        leave-one-out refits, ``"done"`` when a structure is finished, with ``structure``).
 
     Returns
     -------
@@ -204,15 +209,14 @@ def compare_structures(model, meas, structures: Sequence[Sequence[str]] = DEFAUL
     'The data (4 LCO records) support k_a3: ...'
     """
     t0 = time.perf_counter()
-    report = progress if callable(progress) else (
-        (lambda d: print(f"[structure] {d['message']}", flush=True)) if progress else (lambda d: None))
+    structures = [tuple(st) for st in structures]
+    report = TaskReporter(progress, "compare_structures", len(structures))
     opts = dict(fit_options or {})
     M = meas.n
     done = dict(fits or {})
     rows, fits = [], {}
-    for st in structures:
-        st = tuple(st)
-        report({"stage": "structure", "message": f"fitting {'+'.join(st)}"})
+    for i, st in enumerate(structures):
+        report("structure", f"fitting {'+'.join(st)}", done=i, structure=st)
         row = {"structure": st, "parameters": len(st), "feasible": True, "message": ""}
         try:
             f = done[st] if st in done else fit_lco_branch(model, meas, st, **opts)
@@ -220,6 +224,7 @@ def compare_structures(model, meas, structures: Sequence[Sequence[str]] = DEFAUL
             row.update(rss=math.inf, rms=math.inf, loo_rms=math.inf, loo_errors=[], aic=math.inf, aicc=math.inf,
                        bic=math.inf, estimate=[], stderr=[], feasible=False, message=str(exc).split("\n")[0][:160])
             rows.append(row)
+            report("done", f"{'+'.join(st)}: not fitted ({row['message']})", done=i + 1, structure=st)
             continue
         fits[st] = f
         rss_a = float(np.sum(np.asarray(f.residual) ** 2))
@@ -234,12 +239,14 @@ def compare_structures(model, meas, structures: Sequence[Sequence[str]] = DEFAUL
                 except (NormalFormError, np.linalg.LinAlgError):
                     err = math.inf
                 errs.append(err if math.isfinite(err) else math.inf)
-            report({"stage": "loo", "message": f"{'+'.join(st)}: {M} leave-one-out refits"})
+            report("loo", f"{'+'.join(st)}: {M} leave-one-out refits", done=i, structure=st, refits=M)
         e = np.array(errs) if errs else np.array([math.nan])
         row.update(rss=rss_a, rms=float(math.sqrt(rss_a / M)), loo_rms=float(math.sqrt(np.mean(e**2))),
                    loo_errors=[float(x) for x in e], aic=aic, aicc=aicc, bic=bic, estimate=[float(x) for x in f.estimate],
                    stderr=[float(x) for x in f.stderr])
         rows.append(row)
+        report("done", f"{'+'.join(st)}: rms {1e3 * row['rms']:.3f} mm, AICc {row['aicc']:.2f}", done=i + 1,
+               structure=st, rms=row["rms"], loo_rms=row["loo_rms"], aicc=row["aicc"])
     rows.sort(key=lambda r: (r["loo_rms"] if loo else r["aicc"], r["aicc"], r["parameters"]))
     ok = [r for r in rows if r["feasible"] and math.isfinite(r["loo_rms"] if loo else r["rss"])]
     if not ok:

@@ -20,12 +20,14 @@ from .._frozen import FrozenResult
 from ..errors import DataError, HopfNotFoundError, ModelError
 from .data import LCOMeasurements
 from ..equilibria._search import hopf_point
+from ._progress import TaskReporter
+from ..progress import Progress
 
 __all__ = ["FlutterEstimate", "flutter_from_lcos", "find_hopf"]
 
 
 def find_hopf(model, parameter: str | None = None, bracket=None, *, widen: float = 2.0, max_widen: int = 6,
-              parameter_values=None, progress=None):
+              parameter_values=None, progress: Progress = False):
     """The model's first Hopf point (its flutter speed), wherever it lies.
 
     With ``bracket`` given, only that interval is scanned (:func:`normalform.hopf_point`).
@@ -48,8 +50,11 @@ def find_hopf(model, parameter: str | None = None, bracket=None, *, widen: float
         Number of widenings.
     parameter_values : mapping of str to float, optional
         Values of the other parameters (default the model's defaults).
-    progress : callable, optional
-        Receives a dict each time the bracket is widened.
+    progress : bool or callable, default False
+        True prints a line each time the bracket is widened; a callable receives a
+        :class:`~normalform.progress.ProgressEvent` then (task ``"find_hopf"``, ``done``
+        brackets tried of ``total``, ``data``: ``bracket``; a last event ``"found"`` with
+        ``value`` ends the task).
 
     Returns
     -------
@@ -90,15 +95,20 @@ def find_hopf(model, parameter: str | None = None, bracket=None, *, widen: float
         raise ModelError(f"{model.name!r} has no [hopf] bracket: give a bracket (--bracket LO HI).")
     lo, hi = spec.bracket
     tried = []
+    report = TaskReporter(progress, "find_hopf", max_widen + 1)
     for k in range(max_widen + 1):
         try:
-            return hopf_point(model, parameter, (lo, hi), parameter_values=parameter_values)
+            hp = hopf_point(model, parameter, (lo, hi), parameter_values=parameter_values)
         except HopfNotFoundError:
             tried.append((lo, hi))
-            if progress:
-                progress({"stage": "hopf", "message": f"no Hopf point in [{lo:g}, {hi:g}]; widening"})
+            report("widen", f"no Hopf point in [{lo:g}, {hi:g}]; widening", bracket=(lo, hi))
             lo = lo / widen if lo > 0 else lo * widen - (hi - lo)
             hi = hi * widen if hi > 0 else hi / widen + (hi - lo)
+            continue
+        if tried:
+            report("found", f"Hopf point at {hp.parameter} = {hp.value:.6g} in [{lo:g}, {hi:g}]", done=report.total,
+                   bracket=(lo, hi), value=float(hp.value))
+        return hp
     raise HopfNotFoundError(f"no Hopf point of {model.name!r} in the brackets {tried}; the identified model may not "
                             f"flutter at all: check the identified parameters, or give --bracket LO HI.")
 

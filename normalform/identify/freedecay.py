@@ -48,6 +48,8 @@ from ..equilibria._hopf_point import parameter_vector
 from .data import FreeDecayRecord, free_decay_record
 from .lsq import scaled_gauss_newton
 from .flutter import find_hopf
+from ._progress import TaskReporter
+from ..progress import Progress
 
 __all__ = [
     "GreyBoxParametrisation",
@@ -1197,7 +1199,7 @@ def _hac(Jw: np.ndarray, rw: np.ndarray, n_out: int, lags: int) -> np.ndarray:
 def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParametrisation | None = None, *,
                    at: Mapping[str, float] | None = None, start: Mapping[str, float] | None = None,
                    sigma: Sequence[float] | None = None, passes: int = 3, hac_lags: int | None = None,
-                   whiteness_lags: int = 200, max_nfev: int = 200, progress: bool | Callable = False) -> FreeDecayFit:
+                   whiteness_lags: int = 200, max_nfev: int = 200, progress: Progress = False) -> FreeDecayFit:
     """Prediction-error identification of the linear grey-box model from a free decay, (5.7)-(5.10).
 
     Paper 001, (5.7)-(5.10): the output-error model ``z(k+1) = exp(B(theta) Ts) z(k)``,
@@ -1234,7 +1236,9 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
     max_nfev : int, default 200
         Evaluation budget of each least-squares pass.
     progress : bool or callable, default False
-        True prints a line per pass; a callable receives a dict.
+        True prints a line per pass; a callable receives a :class:`~normalform.progress.ProgressEvent`
+        per least-squares pass (task ``"fit_free_decay"``, ``done`` passes of at most ``total``,
+        ``data``: ``pass``, ``cost``, ``nfev``, ``x`` the unknowns by name).
 
     Returns
     -------
@@ -1332,6 +1336,7 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
                               f"(zero sensitivity): remove them from the parametrisation.")
     sol = None
     npass = 1 if known_sigma else max(1, passes)
+    report = TaskReporter(progress, "fit_free_decay", npass)
     for k in range(npass):
         sol = sopt.least_squares(res, x, jac=jac, args=(sig,), x_scale="jac", method="lm" if N * n_out > nx else "trf",
                                  xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
@@ -1343,13 +1348,8 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
             sig_new = np.sqrt(np.mean(e**2, axis=0) * N / max(1, N - nx / n_out))
             change = float(np.max(np.abs(sig_new / sig - 1)))
             sig = sig_new
-        info = {"pass": k + 1, "cost": float(sol.cost), "nfev": sol.nfev, "x": dict(zip(gb.names, x))}
-        if progress is True:
-            import sys
-
-            print(f"free decay pass {k + 1}: cost {sol.cost:.6g}, nfev {sol.nfev}", file=sys.stderr)
-        elif callable(progress):
-            progress(info)
+        report("pass", f"{k + 1}: cost {sol.cost:.6g}, nfev {sol.nfev}", done=k + 1, **{"pass": k + 1},
+               cost=float(sol.cost), nfev=int(sol.nfev), x=dict(zip(gb.names, map(float, x))))
         if not known_sigma and k > 0 and change < 1e-3:
             break
     Jw = jac(x, sig)

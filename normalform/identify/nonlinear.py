@@ -49,6 +49,8 @@ from .data import LCOMeasurements
 from ..forms._classical import normal_form
 from ..forms._simplest import simplest_normal_form
 from ..continuation import ContinuationError, continue_from_hopf
+from ._progress import TaskReporter
+from ..progress import Progress
 
 __all__ = [
     "NormalFormForward",
@@ -611,7 +613,7 @@ class NonlinearFit(FrozenResult):
 def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "normal_form", *, order: int = 3,
                        symbolic: Sequence[str] = ("k_a2", "k_a3"), start: Mapping[str, float] | None = None,
                        k2_reference: float | None = None, identifiability_tol: float | None = None,
-                       diff_step: float = 1e-5, l1_min: float = 1e-12, progress: bool | Callable = False,
+                       diff_step: float = 1e-5, l1_min: float = 1e-12, progress: Progress = False,
                        **forward_options) -> NonlinearFit:
     """Fit the nonlinear stiffness to measured unstable-LCO amplitudes, (5.13)-(5.14) of paper 001.
 
@@ -645,7 +647,9 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
     l1_min : float, default 1e-12
         Lower bound of ``l1`` (the constraint (5.14)).
     progress : bool or callable, default False
-        True prints the cost of each evaluation (continuation); a callable gets a dict.
+        True prints the cost of each evaluation; a callable receives a
+        :class:`~normalform.progress.ProgressEvent` per evaluation (task ``"fit_lco_amplitudes"``,
+        ``done`` evaluations, ``data``: ``k2``, ``l1``, ``rss``).
     **forward_options
         Options of the forward model built from a string.
 
@@ -732,6 +736,7 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
                 "fit; check the linear model (normalform identify linear) or leave those points out.")
     m = fwd._l1
     nfev = [0]
+    report = TaskReporter(progress, "fit_lco_amplitudes")
 
     def amp(u):
         nfev[0] += 1
@@ -744,12 +749,8 @@ def fit_lco_amplitudes(model, meas: LCOMeasurements, forward: str | Any = "norma
             if getattr(fwd, "kind", "") != "continuation" or nfev[0] <= 1:
                 raise
             r = 10 * A + 1.0  # no unstable branch through the measured speeds here: reject the step
-        if progress is True:
-            import sys
-
-            print(f"  nonlinear fit: k2 = {u[0]:.6g}, l1 = {u[1]:.6g}, RSS = {r @ r:.6g}", file=sys.stderr)
-        elif callable(progress):
-            progress({"k2": u[0], "l1": u[1], "rss": float(r @ r)})
+        report("evaluation", f"k2 = {u[0]:.6g}, l1 = {u[1]:.6g}, RSS = {r @ r:.6g}", done=nfev[0], k2=float(u[0]),
+               l1=float(u[1]), rss=float(r @ r))
         return r
 
     def fd_jac(u, cols=(0, 1)):

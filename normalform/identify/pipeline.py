@@ -40,13 +40,15 @@ from ..convention import CONVENTION
 from .modelfile import write_identified_model
 from ..model._system import load_model
 from .calibration import calibrate_flutter, joint_calibration
-from .branchfit import BranchForward, _reporter, fit_lco_branch, predict_lco_branch
+from .branchfit import BranchForward, fit_lco_branch, predict_lco_branch
 from .data import load_free_decay, load_lco_measurements
 from .flutter import flutter_from_lcos
 from .freedecay import fit_free_decay, free_parametrisation
 from .comparison import compare_structures
 from .structure import DEFAULT_STRUCTURES
 from .lsq import scaled_gauss_newton
+from ._progress import TaskReporter
+from ..progress import Progress
 
 __all__ = ["IdentificationRun", "identify_run"]
 
@@ -429,7 +431,7 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
                  structure: Sequence[str] = ("k_a2", "k_a3"), compare: Sequence[Sequence[str]] | bool | None = None,
                  predict_at: Sequence[float] | None = None, calibration: str = "aero-factor", bracket=None,
                  branch: str | None = None, segment: str = "auto", records=None, profile: bool = True,
-                 column: str = "heave_amp_cbc_m", max_nfev: int = 40, progress: bool | Callable = False) -> IdentificationRun:
+                 column: str = "heave_amp_cbc_m", max_nfev: int = 40, progress: Progress = False) -> IdentificationRun:
     """Free decay -> linear model -> flutter calibration -> nonlinear fit -> predicted branch.
 
     The whole identification of paper 001, Section 5, in one call (``normalform identify
@@ -483,7 +485,12 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     max_nfev : int, default 40
         Evaluation budget of the nonlinear fit per stage.
     progress : bool or callable, default False
-        True prints the stages; a callable receives dicts.
+        True prints the stages; a callable receives a :class:`~normalform.progress.ProgressEvent`
+        per step: task ``"identify"`` for the chain's own stages (``done`` stages of ``total``;
+        ``data["stage"]`` is ``"linear"``, ``"calibration"``, ``"nonlinear"``, ``"profile"``,
+        ``"prediction"``, ``"structures"``, ``"done"``), and the events of the functions it calls
+        (tasks ``"fit_free_decay"``, ``"fit_lco_branch"``, ``"profile"``, ``"predict_lco_branch"``,
+        ``"compare_structures"``).
 
     Returns
     -------
@@ -543,7 +550,8 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     >>> abs(value + 8000.0) < 2 * std
     True
     """
-    report = _reporter(progress)
+    report = TaskReporter(progress, "identify", 5 + bool(profile) + bool(compare))
+    progress = report.callback  # one printer for every stage
     times: dict = {}
     t0 = time.perf_counter()
     base = load_model(model)
@@ -562,13 +570,14 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     times["load"] = time.perf_counter() - t0
     # 1. linear model
     t1 = time.perf_counter()
-    report({"stage": "linear", "message": f"free decay {rec.name}: {rec.n} samples ({rec.selection.get('segment')})"})
+    report("linear", f"free decay {rec.name}: {rec.n} samples ({rec.selection.get('segment')})", done=0,
+           samples=rec.n)
     par = parametrisation or free_parametrisation(base, free, outputs=rec.outputs)
-    lin = fit_free_decay(base, rec, par, progress=(lambda d: report({"stage": "linear", "message":
-                                                                    f"pass {d['pass']}: cost {d['cost']:.6g}"})))
+    lin = fit_free_decay(base, rec, par, progress=progress)
     hpe = lin.hopf(bracket=bracket)
-    report({"stage": "linear", "message": f"{', '.join(f'{k} = {v:.6g}' for k, v in lin.model_values.items())}; "
-            f"flutter speed {hpe.value:.4f} +- {hpe.value_std_hac:.4f} m/s"})
+    report("linear", f"{', '.join(f'{k} = {v:.6g}' for k, v in lin.model_values.items())}; "
+           f"flutter speed {hpe.value:.4f} +- {hpe.value_std_hac:.4f} m/s", values=dict(lin.model_values),
+           flutter_speed=float(hpe.value), flutter_speed_std=float(hpe.value_std_hac))
     times["linear"] = time.perf_counter() - t1
     # 2. calibration
     t1 = time.perf_counter()
@@ -579,7 +588,7 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     cal = calibrate_flutter(lin.identified_model(), fl, linear_speed=hpe.value, linear_std=hpe.value_std_hac,
                             linear_names=free_model, linear_covariance=lin_cov, method=calibration, hopf=hpe.hopf,
                             meas=meas)
-    report({"stage": "calibration", "message": repr(cal)})
+    report("calibration", repr(cal), method=cal.method, flutter_speed=float(cal.flutter_speed))
     times["calibration"] = time.perf_counter() - t1
     # 3. nonlinear fit
     t1 = time.perf_counter()
@@ -591,19 +600,22 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
                          prior=(hpe.value, hpe.value_std_hac) if joint else None, progress=progress)
     if joint:
         cal = joint_calibration(cal, fit)
-        report({"stage": "calibration", "message": cal.decision})
+        report("calibration", cal.decision, done=report.done, method=cal.method)
     fit_forward = fit.forward.kind
     if forward != "continuation":  # the branch is predicted by continuation: refit nothing, switch the forward
         from dataclasses import replace
 
         fit = replace(fit, forward=BranchForward(fit.model, fit.names, meas.state, hopf=fit.forward.hopf))
     times["nonlinear"] = time.perf_counter() - t1
+    report("nonlinear", f"{'+'.join(fit.names)} = {np.round(fit.estimate, 4).tolist()}",
+           estimate=dict(zip(fit.names, map(float, fit.estimate))))
     if profile:
         t1 = time.perf_counter()
         # conditional on a jointly fitted calibration factor: its uncertainty is the prior's, in the bands
         fit = fit.with_profile(K_SIGMA, names=tuple(structure), fixed=(cal.parameter,) if joint else (),
                                progress=progress)
         times["profile"] = time.perf_counter() - t1
+        report("profile", f"{len(structure)} profile interval(s)")
     # 4. prediction
     t1 = time.perf_counter()
     speeds = np.asarray(predict_at, dtype=float) if predict_at is not None else _default_speeds(meas, stable, cal.flutter_speed)
@@ -611,6 +623,7 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
         raise DataError(f"--predict-at needs positive wind speeds, got {speeds.tolist()}.")
     pred = predict_lco_branch(fit, speeds, calibration=None if joint else cal, profile=profile, progress=progress)
     times["prediction"] = time.perf_counter() - t1
+    report("prediction", repr(pred), fold_speed=pred.fold_speed, fold_std=pred.fold_std)
     # 5. structures
     comp = None
     if compare:
@@ -621,6 +634,7 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
                                   fits={tuple(fit.names): fit} if forward == "continuation" and not joint else None,
                                   progress=progress)
         times["structures"] = time.perf_counter() - t1
+        report("structures", comp.verdict)
     # covariance of the nonlinear coefficients with the calibration's variance, and the joint one
     p_nl = len(fit.names)
     sidx = [fit.names.index(n) for n in structure]
@@ -646,7 +660,7 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
                             nonlinear_covariance=cov_nl, identified_model=ident, joint_names=tuple(joint_names),
                             joint_covariance=joint_cov, timings={k: float(v) for k, v in times.items()}, sources=sources,
                             fit_forward=fit_forward)
-    report({"stage": "done", "message": repr(run)})
+    report("done", repr(run))
     return run
 
 
