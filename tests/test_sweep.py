@@ -18,7 +18,8 @@ import pandas as pd
 import pytest
 
 from normalform import continue_from_hopf, hopf_point, invariant_coefficients
-from normalform.errors import OptionError, OutputPathError, ParameterError
+from normalform.errors import OptionError, OptionTypeError, OutputPathError, ParameterError
+from normalform.progress import ProgressEvent
 from normalform.cli import main
 from normalform.sweep import criticality_map, flutter_boundary_map, read_sweep, sweep
 
@@ -149,8 +150,15 @@ def test_engine_and_kernel_paths_agree(flutter_rig):
 # ---------------------------------------------------------------------- failures are kept
 def test_failing_samples_are_recorded_not_dropped():
     pts = pd.DataFrame({"k_a": [54.11, 400.0, 54.11], "k_a2": [500.0, 500.0, 1000.0], "k_a3": [3000.0, 3000.0, 3000.0]})
-    df = sweep(RIG, samples=pts, quantities="hopf,l1,fold", scheduler="synchronous", continuation={"max_steps": 29})
+    events = []
+    df = sweep(RIG, samples=pts, quantities="hopf,l1,fold", scheduler="synchronous", continuation={"max_steps": 29},
+               progress=events.append)
     assert len(df) == 3 and df["k_a"].tolist() == [54.11, 400.0, 54.11]
+    # one ProgressEvent per chunk (one sample each here): samples done, and the failures the frame records
+    assert all(isinstance(e, ProgressEvent) and e.task == "sweep" and e.total == 3 for e in events)
+    assert [e.done for e in events] == [1, 2, 3]
+    by_chunk = {e.data["chunk"]: e.data["failures"] for e in events}
+    assert by_chunk == {i: int(df.loc[i, "error"] != "") for i in range(3)} == {0: 0, 1: 1, 2: 1}
     assert df.loc[0, "error"] == "" and np.isfinite(df.loc[0, ["hopf", "l1", "fold"]].astype(float)).all()
     assert df.loc[1, "error"].startswith("hopf: HopfNotFoundError") and df.loc[1, ["hopf", "l1", "fold"]].isna().all()
     assert df.loc[2, "error"].startswith("fold: MaxStepsError")  # the continuation ran out of steps ...
@@ -248,9 +256,17 @@ def test_parquet_chunks_metadata_csv_and_resume(tmp_path):
     # an interrupted sweep: two chunk files lost; resume computes exactly those
     files[1].unlink()
     files[4].unlink()
+    events = []
     again = sweep(RIG, ["k_a2=0:1500:20", "k_a3=0:6000:30"], quantities="l1,criticality", output=out, chunk_size=100,
-                  resume=True)
+                  resume=True, progress=events.append)
     assert again.attrs["normalform"]["chunks_computed"] == 2 and again.attrs["normalform"]["chunks_skipped"] == 4
+    # progress counts the resumed samples: 400 were on disk, the two lost chunks finish the 600
+    assert [(e.done, e.total, e.data["chunk"], e.data["rows"], e.data["failures"]) for e in events] == [
+        (500, 600, 1, (100, 200), 0), (600, 600, 4, (400, 500), 0)]
+    assert [e.data["path"] for e in events] == [str(files[1]), str(files[4])]
+    with pytest.raises(OptionTypeError, match="progress must be"):  # before any work
+        sweep(RIG, ["k_a2=0:1500:20"], quantities="l1", output=tmp_path / "never", progress="yes")
+    assert not (tmp_path / "never").exists()
     pd.testing.assert_frame_equal(again, df)
     # CSV: the same numbers (17 significant digits round-trip)
     csv = sweep(RIG, ["k_a2=0:1500:20", "k_a3=0:6000:30"], quantities="l1,criticality", output=tmp_path / "c",

@@ -24,6 +24,7 @@ import sympy as sp
 from normalform import datasets
 from normalform.errors import ModelFileError
 from normalform.cli import main
+from normalform.progress import ProgressEvent
 from normalform.sweep import margin_distribution, read_identified_model
 
 from conftest import MODELS
@@ -136,7 +137,13 @@ def test_closed_form_l1_distribution_sampled_and_delta(k3_file, tmp_path, flutte
     assert md.stats["hopf"]["delta"]["sd"] == 0 and md.stats["hopf"]["sampled"]["sd"] == 0
     # negative control: samples drawn with a covariance 1.5x too large fail the same checks
     wide = write_identified_model(tmp_path / "wide.toml", flutter_rig, ["k_a3"], [5007.38], [[1.5 * sigma**2]])
-    assert "sd" in _exact_checks(margin_distribution(None, wide, 4000, seed=3, quantities="l1"), sigma)
+    events = []
+    assert "sd" in _exact_checks(margin_distribution(None, wide, 4000, seed=3, quantities="l1", chunk_size=1500,
+                                                     progress=events.append), sigma)
+    # its progress: the draws' chunks then the delta points' (1 + 2 per uncertain parameter), one task
+    assert all(isinstance(e, ProgressEvent) and e.task == "margin_distribution" and e.total == 4003 for e in events)
+    assert [(e.done, e.data["stage"]) for e in events] == [(1500, "draws"), (3000, "draws"), (4000, "draws"),
+                                                           (4003, "delta")]
     # the histogram a reader sees: counts of all samples, both bands drawn where the statistics say
     fig = md.plot("l1")
     ax = fig.axes[0]

@@ -41,6 +41,7 @@ from ..convention import CONVENTION
 from ..equilibria._hopf_point import _resolve_parameter
 from ..equilibria._search import hopf_point
 from .store import MANIFEST, finish_frame
+from ..progress import Progress, progress_reporter, report_progress
 
 __all__ = ["sweep", "finish_frame", "Executor", "executor", "LazyExecutor", "DEFAULT_QUANTITIES"]
 
@@ -253,7 +254,7 @@ def sweep(
     vectorise: bool = True,
     continuation: Mapping[str, Any] | None = None,
     fold_window: float | None = None,
-    progress: bool | None = None,
+    progress: Progress = None,
     on_chunk: Callable[[dict], None] | None = None,
     _ui: Interface = Interface("python"),
 ):
@@ -312,9 +313,14 @@ def sweep(
     fold_window : float, optional
         The fold run continues until ``hopf + fold_window`` (default 2 % of the Hopf speed); the
         branch is confined to ``(bracket lo, hopf + 2 fold_window)``.
-    progress : bool, optional
-        A tqdm bar on stderr (``None``: only when stderr is a terminal); the Dask dashboard link
-        is printed when a cluster is used.
+    progress : bool or callable, optional
+        ``True``: a tqdm bar on stderr; ``None`` (default): the bar only when stderr is a
+        terminal; ``False``: silent.  The Dask dashboard link is printed with the bar when a
+        cluster is used.  A callable receives one :class:`~normalform.progress.ProgressEvent`
+        per finished chunk instead of the bar (task ``"sweep"``, ``done`` samples finished of
+        ``total``, resumed chunks included; ``data``: ``stage`` ``"chunk"`` or ``"failed"``,
+        ``chunk`` index, ``rows`` ``(start, stop)``, ``failures`` samples with an error,
+        ``path``, ``worker``, ``dashboard``).
     on_chunk : callable, optional
         Called with a dict (index, rows, path, worker, ...) after each chunk is written.
     _ui : Interface, default Interface("python")
@@ -376,6 +382,8 @@ def sweep(
 
     if format not in FORMATS:
         raise OptionError(f"{ui.opt('format')} must be one of {', '.join(FORMATS)}, got {format!r}.")
+    # a callable gets ProgressEvents (no bar); True/False/None drive the tqdm bar
+    report = None if progress is None or isinstance(progress, bool) else progress_reporter(progress)
     if format == "parquet" and output is not None:
         require("pyarrow")
     system = load_sweep_model(model)
@@ -525,7 +533,20 @@ def sweep(
     frames: dict[int, Any] = {}
     failed: dict[int, str] = {}
     where: dict[int, dict] = {}
-    bar = _progress_bar(progress, n_total, sum(_rows(i, chunk_size, n_total) for i in finished))
+    rows_done = [sum(_rows(i, chunk_size, n_total) for i in finished)]
+    bar = _progress_bar(False if report is not None else progress, n_total, rows_done[0])
+
+    def tick(i, failures, stage="chunk", path=None, meta=None):
+        a, b = i * chunk_size, min(n_total, (i + 1) * chunk_size)
+        failures = b - a if failures is None else failures
+        rows_done[0] += b - a
+        bar.update(b - a)
+        if report is not None:
+            report_progress(report, "sweep", rows_done[0], n_total,
+                            f"sweep: chunk {i} {'done' if stage == 'chunk' else 'failed'} (samples {a}-{b - 1}), "
+                            f"{rows_done[0]}/{n_total} samples, {failures} failed here", stage=stage, chunk=i,
+                            rows=(a, b), failures=failures, path=None if path is None else str(path),
+                            worker=(meta or {}).get("worker"), dashboard=ex_info["dashboard"])
 
     def emit(i, result):
         a, b = i * chunk_size, min(n_total, (i + 1) * chunk_size)
@@ -542,7 +563,7 @@ def sweep(
             path = store.write(i, df, {"chunk": i, "rows": [a, b], "computed_by": meta})
         frames[i] = df
         where[i] = meta
-        bar.update(b - a)
+        tick(i, sum(1 for e in errors if e), path=path, meta=meta)
         if on_chunk is not None:
             on_chunk({"index": i, "rows": (a, b), "path": path, **meta})
 
@@ -556,7 +577,7 @@ def sweep(
             return
         if ex.dashboard and (bar.disable is False or (progress is None and sys.stderr.isatty())):
             bar.write(f"Dask dashboard: {ex.dashboard}", file=sys.stderr)
-        _run_distributed(ex.client, todo, job, emit, failed, plan)
+        _run_distributed(ex.client, todo, job, emit, failed, plan, tick)
 
     try:
         if engine_qs and todo:
@@ -651,7 +672,7 @@ def _progress_bar(progress, total, initial):
                 dynamic_ncols=True)
 
 
-def _run_distributed(client, todo, job, emit, failed, plan):
+def _run_distributed(client, todo, job, emit, failed, plan, tick):
     from distributed import as_completed
 
     futures = {}
@@ -664,6 +685,7 @@ def _run_distributed(client, todo, job, emit, failed, plan):
             result = f.result()
         except Exception as exc:  # the task itself failed (e.g. KilledWorker): its samples keep the error
             failed[i] = " ".join(f"{type(exc).__name__}: {exc}".split())
+            tick(i, None, stage="failed")  # every sample of the chunk keeps the error
             continue
         emit(i, result)
 

@@ -35,6 +35,7 @@ from ..convention import CONVENTION
 from .plots import margin_histogram
 from .identified import IdentifiedModel, read_identified_model
 from .run import LazyExecutor, sweep
+from ..progress import Progress, ProgressEvent, progress_reporter
 
 __all__ = ["MarginDistribution",
            "margin_distribution"]
@@ -233,7 +234,7 @@ def margin_distribution(
     workers: int | None = None,
     output: str | Path | None = None,
     resume: bool = False,
-    progress: bool | None = None,
+    progress: Progress = None,
     _ui: Interface = Interface("python"),
     **options,
 ) -> MarginDistribution:
@@ -269,8 +270,12 @@ def margin_distribution(
         Directory of the draws (the delta-method points go to ``output/delta``).
     resume : bool, default False
         Keep chunks already written.
-    progress : bool, optional
-        A progress bar (see :func:`sweep`).
+    progress : bool or callable, optional
+        ``True``/``None``/``False``: the progress bar of each of the two sweeps (see
+        :func:`sweep`).  A callable receives one :class:`~normalform.progress.ProgressEvent` per
+        finished chunk of both (task ``"margin_distribution"``, ``done`` samples of ``total``,
+        the draws then the delta-method points; ``data`` as :func:`sweep`'s with ``stage``
+        ``"draws"`` or ``"delta"``).
     _ui : Interface, default Interface("python")
         Internal: how the caller names options.
     **options
@@ -321,14 +326,24 @@ def margin_distribution(
         raise OptionError(f"level must lie in (0, 1), got {level!r}.")
     if not delta_step > 0:
         raise OptionError(f"delta_step must be positive, got {delta_step!r}.")
+    report = None if progress is None or isinstance(progress, bool) else progress_reporter(progress)
     ident = distribution if isinstance(distribution, IdentifiedModel) else read_identified_model(distribution)
     model = ident.system if model is None else model
     out = Path(output) if output is not None else None
+    sd = ident.stderr
+    moved = [i for i in range(len(sd)) if sd[i] > 0]
+    n_delta = 1 + 2 * len(moved)
+
+    def stage(name, offset):
+        """The draws' and the delta points' events as one task (``done`` counts both)."""
+        if report is None:
+            return progress
+        return lambda e: report(ProgressEvent("margin_distribution", offset + e.done, n + n_delta, e.message,
+                                              {**e.data, "stage": name}))
+
     with LazyExecutor(scheduler, workers, ui) as ex:
         df = sweep(model, distribution=ident, n=n, seed=seed, quantities=quantities, scheduler=ex, output=out,
-                   resume=resume, progress=progress, _ui=ui, **options)
-        sd = ident.stderr
-        moved = [i for i in range(len(sd)) if sd[i] > 0]
+                   resume=resume, progress=stage("draws", 0), _ui=ui, **options)
         rows = [ident.values.copy()]
         for i in moved:
             for sign in (1, -1):
@@ -337,7 +352,7 @@ def margin_distribution(
                 rows.append(r)
         pts = pd.DataFrame(np.array(rows), columns=list(ident.parameters))
         dd = sweep(model, samples=pts, quantities=quantities, scheduler=ex,
-                   output=None if out is None else out / "delta", resume=resume, progress=progress, _ui=ui,
+                   output=None if out is None else out / "delta", resume=resume, progress=stage("delta", n), _ui=ui,
                    **options)
     ok = df["error"] == ""
     numeric = [c for c in df.columns if c not in (*ident.parameters, "error", "criticality")]
