@@ -82,7 +82,7 @@ def kernels(n_side: int):
 def _plain_fold(k23):
     """One fold continuation in a plain process (the reference for what two processes can gain)."""
     from normalform.continuation import ContinuationSettings
-    from normalform.sweep.compute import fold_speed
+    from normalform.sweep._compute import fold_speed
 
     rig = _plain_fold.__dict__.setdefault("rig", load_model(RIG))
     hp = _plain_fold.__dict__.setdefault("hp", hopf_point(rig))

@@ -17,7 +17,7 @@ from normalform.identify import (ContinuationForward, NormalFormForward, fit_fre
                                  flutter_from_lcos, free_decay_record, lco_measurements, load_free_decay,
                                  load_lco_measurements, authors_parametrisation, paper_parametrisation,
                                  simulate_free_decay, whiteness_test)
-from normalform.identify.freedecay import LinearGreyBox, _orbit
+from normalform.identify._freedecay import LinearGreyBox, _orbit
 
 DATA = datasets.path("flutter_rig")
 W_A = 17.718582566246432  # measured pitch frequency stored with the free decay (parameter_sets.json)

@@ -26,11 +26,11 @@ from normalform.identify import (augment_model, calibrate_flutter, find_hopf, fi
                                  flutter_from_lcos, free_decay_record, free_parametrisation, lco_measurements,
                                  load_free_decay, load_lco_measurements, paper_parametrisation,
                                  read_identification, simulate_free_decay, write_identified_model)
-from normalform.identify.branchfit import LCOEvaluation  # internal pieces, from their modules
-from normalform.identify.data import detect_segment
-from normalform.identify.freedecay import default_free_parameters
-from normalform.identify.structure import nonlinear_parameters
-from normalform.identify.lsq import scaled_gauss_newton
+from normalform.identify._branchfit import LCOEvaluation  # internal pieces, from their modules
+from normalform.identify._data import detect_segment
+from normalform.identify._freedecay import default_free_parameters
+from normalform.identify._structure import nonlinear_parameters
+from normalform.identify._lsq import scaled_gauss_newton
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = datasets.path("flutter_rig")

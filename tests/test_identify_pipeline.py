@@ -162,7 +162,7 @@ def test_identified_model_file_is_accepted(run1, tmp_path, capsys):
     for n, v in zip(ident.names, ident.values):
         assert float(m.defaults[n]) == v
     pytest.importorskip("pandas")
-    from normalform.sweep.identified import read_identified_model  # the reader of `normalform sweep --distribution`
+    from normalform.sweep._identified import read_identified_model  # the reader of `normalform sweep --distribution`
 
     other = read_identified_model(path)
     assert other.parameters == ident.names and np.allclose(other.covariance, C)

@@ -109,7 +109,7 @@ def test_fold_at_three_samples_equals_direct_continuation(flutter_rig):
 
 # ---------------------------------------------------------------------- engine path
 def test_engine_path_where_the_linear_part_changes(flutter_rig, monkeypatch):
-    import normalform.sweep.compute as compute
+    import normalform.sweep._compute as compute
 
     scans = []
     real = compute.hopf_point
@@ -169,8 +169,8 @@ def test_failing_samples_are_recorded_not_dropped():
 @pytest.fixture
 def no_work(monkeypatch):
     """Any Hopf computation or cluster start-up fails the test: errors must come first."""
-    import normalform.sweep.compute as compute
-    import normalform.sweep.run as run
+    import normalform.sweep._compute as compute
+    import normalform.sweep._run as run
 
     def boom(*a, **k):
         raise AssertionError("work started before the input error was reported")
@@ -308,7 +308,7 @@ def test_criticality_map_shows_the_l1_zero_curve(grid):
     dk2 = 25.0  # grid step in k_a2: linear interpolation of k2^2 errs by at most A2/B3 * dk2^2 / 4
     assert np.abs(verts[inside, 1] - A2 / B3 * verts[inside, 0] ** 2).max() < A2 / B3 * dk2**2 / 4 + 1e-6
     # and the cells are red where subcritical, blue where supercritical
-    from normalform.sweep.plots import grid_of
+    from normalform.sweep._plots import grid_of
 
     _, _, Z = grid_of(grid, "l1")
     mesh = ax.collections[0]

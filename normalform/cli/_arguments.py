@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..sweep.spec import QUANTITY_HELP
+from ..sweep._spec import QUANTITY_HELP
 
 __all__ = ["EPILOG", "add_report_command", "add_continue_command", "add_report_arguments", "add_equilibria_arguments",
            "add_curve_command", "add_identify_command", "add_sweep_command"]

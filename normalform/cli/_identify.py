@@ -23,7 +23,7 @@ from ..errors import OptionError, ParameterError
 from ._support import check_arguments, check_assignments, check_output, parameter_assignments, save_figure, write_text
 from ..model._system import load_model
 from ..identify import authors_parametrisation, fit_free_decay, fit_lco_amplitudes, flutter_from_lcos, free_parametrisation, load_free_decay, load_lco_measurements, paper_parametrisation, predict_branch
-from ..identify.pipeline import identify_run
+from ..identify._pipeline import identify_run
 from ..progress import print_event
 
 __all__ = ["run_identify"]

@@ -11,11 +11,11 @@ import sys
 from typing import Any
 
 from ..errors import OptionError
-from ..sweep.spec import QUANTITY_HELP, Interface
+from ..sweep._spec import QUANTITY_HELP, Interface
 from ._support import check_plot
-from ..sweep.run import sweep
-from ..sweep.uncertainty import margin_distribution
-from ..sweep.plots import criticality_map, flutter_boundary_map
+from ..sweep._run import sweep
+from ..sweep._uncertainty import margin_distribution
+from ..sweep._plots import criticality_map, flutter_boundary_map
 
 __all__ = ["run_sweep"]
 

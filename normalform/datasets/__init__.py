@@ -27,7 +27,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..errors import DataError
-from ..identify.data import load_free_decay, load_lco_measurements
+from ..identify._data import load_free_decay, load_lco_measurements
 
 __all__ = ["names", "files", "path", "parameter_sets", "flutter_rig_free_decay", "flutter_rig_lcos",
            "flutter_rig_cbc_timeseries"]

@@ -20,21 +20,21 @@
 * :mod:`.modelfile` -- identified model files (TOML with an ``[identification]`` table).
 """
 
-from .data import (FreeDecayRecord, LCOMeasurements, free_decay_record, lco_measurements,
+from ._data import (FreeDecayRecord, LCOMeasurements, free_decay_record, lco_measurements,
                    load_free_decay, load_lco_measurements)
-from .freedecay import (FreeDecayFit, GreyBoxParametrisation, LinearHopfEstimate, Whiteness,
+from ._freedecay import (FreeDecayFit, GreyBoxParametrisation, LinearHopfEstimate, Whiteness,
                         authors_parametrisation, fit_free_decay, free_parametrisation,
                         paper_parametrisation, simulate_free_decay, whiteness_test)
-from .flutter import FlutterEstimate, find_hopf, flutter_from_lcos
-from .nonlinear import (BranchPrediction, ContinuationForward, NonlinearFit, NormalFormForward, fit_lco_amplitudes,
+from ._flutter import FlutterEstimate, find_hopf, flutter_from_lcos
+from ._nonlinear import (BranchPrediction, ContinuationForward, NonlinearFit, NormalFormForward, fit_lco_amplitudes,
                         predict_branch)
-from .calibration import CALIBRATIONS, Calibration, calibrate_flutter
-from .branchfit import (BranchFit, BranchForward, KernelForward, LCOPrediction, fit_lco_branch,
+from ._calibration import CALIBRATIONS, Calibration, calibrate_flutter
+from ._branchfit import (BranchFit, BranchForward, KernelForward, LCOPrediction, fit_lco_branch,
                         order3_band, predict_lco_branch)
-from .comparison import StructureComparison, compare_structures
-from .structure import CATALOGUE, DEFAULT_STRUCTURES, augment_model
-from .modelfile import Identification, read_identification, write_identified_model
-from .pipeline import IdentificationRun, identify_run
+from ._comparison import StructureComparison, compare_structures
+from ._structure import CATALOGUE, DEFAULT_STRUCTURES, augment_model
+from ._modelfile import Identification, read_identification, write_identified_model
+from ._pipeline import IdentificationRun, identify_run
 
 # The contract is this list.  Internal pieces stay importable from their modules: detect_segment
 # (.data), LinearGreyBox and default_free_parameters (.freedecay), LCOEvaluation (.branchfit), Term,

@@ -21,15 +21,15 @@ pandas, tqdm, bokeh for the dashboard).
 
 from .. import _lazy_namespace
 
-#: public name -> defining module; imported on first use, so that ``normalform.sweep.spec`` (the
+#: public name -> defining module; imported on first use, so that ``normalform.sweep._spec`` (the
 #: command line's help text) does not import the engine
 _PUBLIC = {
-    "CRITICALITY": f"{__name__}.compute",
-    **dict.fromkeys(["criticality_map", "flutter_boundary_map", "margin_histogram"], f"{__name__}.plots"),
-    "sweep": f"{__name__}.run",
-    "read_sweep": f"{__name__}.store",
-    **dict.fromkeys(["IdentifiedModel", "read_identified_model"], f"{__name__}.identified"),
-    **dict.fromkeys(["MarginDistribution", "margin_distribution"], f"{__name__}.uncertainty"),
+    "CRITICALITY": f"{__name__}._compute",
+    **dict.fromkeys(["criticality_map", "flutter_boundary_map", "margin_histogram"], f"{__name__}._plots"),
+    "sweep": f"{__name__}._run",
+    "read_sweep": f"{__name__}._store",
+    **dict.fromkeys(["IdentifiedModel", "read_identified_model"], f"{__name__}._identified"),
+    **dict.fromkeys(["MarginDistribution", "margin_distribution"], f"{__name__}._uncertainty"),
 }
 
 # The contract.  The engine's pieces (KernelQuantities, linear_part_parameters, fold_speed in .compute;

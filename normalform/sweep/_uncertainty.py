@@ -30,11 +30,11 @@ import numpy as np
 
 from .._frozen import FrozenResult
 from ..errors import OptionError
-from .spec import Interface
+from ._spec import Interface
 from ..convention import CONVENTION
-from .plots import margin_histogram
-from .identified import IdentifiedModel, read_identified_model
-from .run import LazyExecutor, sweep
+from ._plots import margin_histogram
+from ._identified import IdentifiedModel, read_identified_model
+from ._run import LazyExecutor, sweep
 from ..progress import Progress, ProgressEvent, progress_reporter
 
 __all__ = ["MarginDistribution",

@@ -21,8 +21,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from ..errors import OutputPathError
-from .spec import Interface
-from .compute import CRITICALITY
+from ._spec import Interface
+from ._compute import CRITICALITY
 
 __all__ = ["SweepStore", "read_sweep", "finish_frame", "MANIFEST"]
 

@@ -39,7 +39,7 @@ from ..errors import HopfNotFoundError, NormalFormError, NotAHopfPointError
 from ..model._kernels import compile_expressions, system_kernels
 from ..equilibria._hopf_point import HopfPoint, parameter_vector, refine_hopf
 from ..equilibria._search import hopf_point
-from .spec import Quantity
+from ._spec import Quantity
 from ..forms._classical import normal_form
 from ..continuation import ContinuationError, ContinuationSettings, continue_from_hopf
 
@@ -96,7 +96,7 @@ def linear_part_parameters(system, names: Sequence[str], hopf=None, values: Mapp
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.sweep.compute import linear_part_parameters
+    >>> from normalform.sweep._compute import linear_part_parameters
     >>> linear_part_parameters(rig, ["k_a", "k_a3", "rho"])
     ('k_a', 'rho')
     """
@@ -179,8 +179,8 @@ class KernelQuantities:
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
     >>> import numpy as np
     >>> from normalform.sweep import CRITICALITY
-    >>> from normalform.sweep.compute import KernelQuantities
-    >>> from normalform.sweep.spec import parse_quantities
+    >>> from normalform.sweep._compute import KernelQuantities
+    >>> from normalform.sweep._spec import parse_quantities
     >>> kq = KernelQuantities(rig, nf.hopf_point(rig), 3, ["k_a2", "k_a3"],
     ...                       parse_quantities("l1,criticality"), "h")
     >>> out = kq({"k_a2": np.array([0.0, 750.0]), "k_a3": np.array([3000.0, 5000.0])}, 2)
@@ -319,7 +319,7 @@ def fold_speed(system, hopf: HopfPoint, *, window: float, lo: float, settings) -
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.sweep.compute import fold_speed
+    >>> from normalform.sweep._compute import fold_speed
     >>> round(fold_speed(rig, nf.hopf_point(rig), window=0.25, lo=5.0, settings=None), 3)
     10.379
     """

@@ -59,16 +59,16 @@ from .._frozen import FrozenResult
 from ..errors import (ConvergenceError, DataError, FlutterSpeedMismatchError, InfeasibleStartError, ModelError,
                       NormalFormError, ParameterError)
 from ..convention import CONVENTION
-from .data import LCOMeasurements
-from .lsq import scaled_gauss_newton
-from .flutter import find_hopf
+from ._data import LCOMeasurements
+from ._lsq import scaled_gauss_newton
+from ._flutter import find_hopf
 from ..equilibria._hopf_point import refine_hopf
 from ..continuation import ContinuationError, continue_from_hopf
 from ..forms._classical import normal_form
 from ..model._kernels import compile_expressions
 from ..forms._simplest import simplest_normal_form
 from ..errors import DegenerateError
-from .structure import augment_model, parse_term
+from ._structure import augment_model, parse_term
 from ._progress import TaskReporter
 from ..progress import Progress
 

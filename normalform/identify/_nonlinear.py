@@ -45,7 +45,7 @@ from ..errors import (ConvergenceError, DataError, DegenerateError, Identificati
 from ..model._kernels import compile_expressions
 from ..convention import CONVENTION
 from ..equilibria._search import hopf_point
-from .data import LCOMeasurements
+from ._data import LCOMeasurements
 from ..forms._classical import normal_form
 from ..forms._simplest import simplest_normal_form
 from ..continuation import ContinuationError, continue_from_hopf

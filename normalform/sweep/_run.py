@@ -30,17 +30,17 @@ import numpy as np
 
 from ..errors import (ClusterError, HopfNotFoundError, MissingDependencyError, NormalFormError,
                       OptionError, OutputPathError)
-from .compute import CRITICALITY, ChunkJob, KernelQuantities, linear_part_parameters, register_system, run_chunk
-from .spec import (Interface, SampleSet, digest, file_samples, grid_samples, model_identity, parse_over,
+from ._compute import CRITICALITY, ChunkJob, KernelQuantities, linear_part_parameters, register_system, run_chunk
+from ._spec import (Interface, SampleSet, digest, file_samples, grid_samples, model_identity, parse_over,
                    parse_quantities, parse_scheduler, check_parameters)
-from .store import FORMATS, SweepStore
-from .identified import IdentifiedModel, load_sweep_model, read_identified_model
+from ._store import FORMATS, SweepStore
+from ._identified import IdentifiedModel, load_sweep_model, read_identified_model
 from .. import __version__
 from ..continuation import ContinuationSettings
 from ..convention import CONVENTION
 from ..equilibria._hopf_point import _resolve_parameter
 from ..equilibria._search import hopf_point
-from .store import MANIFEST, finish_frame
+from ._store import MANIFEST, finish_frame
 from ..progress import Progress, progress_reporter, report_progress
 
 __all__ = ["sweep", "finish_frame", "Executor", "executor", "LazyExecutor", "DEFAULT_QUANTITIES"]
@@ -103,7 +103,7 @@ def executor(scheduler: Any = None, workers: int | None = None, *, ui: Interface
 
     Examples
     --------
-    >>> from normalform.sweep.run import executor
+    >>> from normalform.sweep._run import executor
     >>> with executor("synchronous") as ex:
     ...     ex.kind, ex.client
     ('in-process', None)

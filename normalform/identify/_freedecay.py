@@ -45,9 +45,9 @@ from ..errors import ConvergenceError, DataError, DegenerateError, ModelError, O
 from ..model._kernels import compile_expressions, system_kernels
 from ..convention import CONVENTION
 from ..equilibria._hopf_point import parameter_vector
-from .data import FreeDecayRecord, free_decay_record
-from .lsq import scaled_gauss_newton
-from .flutter import find_hopf
+from ._data import FreeDecayRecord, free_decay_record
+from ._lsq import scaled_gauss_newton
+from ._flutter import find_hopf
 from ._progress import TaskReporter
 from ..progress import Progress
 
@@ -173,7 +173,7 @@ def default_free_parameters(model, outputs: Sequence[str] = ("h", "alpha"),
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.identify.freedecay import default_free_parameters
+    >>> from normalform.identify._freedecay import default_free_parameters
     >>> default_free_parameters(rig)
     ('k_h', 'c_h', 'k_a', 'c_a')
     """
@@ -433,7 +433,7 @@ class LinearGreyBox:
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
     >>> from normalform.identify import free_parametrisation
-    >>> from normalform.identify.freedecay import LinearGreyBox
+    >>> from normalform.identify._freedecay import LinearGreyBox
     >>> gb = LinearGreyBox(rig, free_parametrisation(rig, ["k_a", "c_a"]))
     >>> gb.names
     ('k_a', 'c_a', 'h(0)', 'h_dot(0)', 'alpha(0)', 'alpha_dot(0)')

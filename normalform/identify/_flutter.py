@@ -18,7 +18,7 @@ import scipy.stats as sst
 
 from .._frozen import FrozenResult
 from ..errors import DataError, HopfNotFoundError, ModelError
-from .data import LCOMeasurements
+from ._data import LCOMeasurements
 from ..equilibria._search import hopf_point
 from ._progress import TaskReporter
 from ..progress import Progress

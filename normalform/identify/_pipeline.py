@@ -7,7 +7,7 @@
    (default: stiffness and damping of both degrees of freedom, :func:`free_parametrisation`);
    prediction-error fit with the coloured-noise (Newey-West) covariance, which the propagation
    uses; the identified model's flutter speed with its delta-method uncertainty, the Hopf bracket
-   widened until it is found (:func:`~normalform.identify.flutter.find_hopf`);
+   widened until it is found (:func:`~normalform.identify._flutter.find_hopf`);
 2. **flutter-speed calibration** against the CBC flutter speed (Fig. 8) by one documented
    correction (:mod:`.calibration`; the methods compared);
 3. **nonlinear fit** of the chosen structure by continuation, robust (:mod:`.branchfit`): the
@@ -37,16 +37,16 @@ import numpy as np
 from .._frozen import FrozenResult
 from ..errors import DataError, ParameterError
 from ..convention import CONVENTION
-from .modelfile import write_identified_model
+from ._modelfile import write_identified_model
 from ..model._system import load_model
-from .calibration import calibrate_flutter, joint_calibration
-from .branchfit import BranchForward, fit_lco_branch, predict_lco_branch
-from .data import load_free_decay, load_lco_measurements
-from .flutter import flutter_from_lcos
-from .freedecay import fit_free_decay, free_parametrisation
-from .comparison import compare_structures
-from .structure import DEFAULT_STRUCTURES
-from .lsq import scaled_gauss_newton
+from ._calibration import calibrate_flutter, joint_calibration
+from ._branchfit import BranchForward, fit_lco_branch, predict_lco_branch
+from ._data import load_free_decay, load_lco_measurements
+from ._flutter import flutter_from_lcos
+from ._freedecay import fit_free_decay, free_parametrisation
+from ._comparison import compare_structures
+from ._structure import DEFAULT_STRUCTURES
+from ._lsq import scaled_gauss_newton
 from ._progress import TaskReporter
 from ..progress import Progress
 

@@ -73,7 +73,7 @@ class Term:
 
     Examples
     --------
-    >>> from normalform.identify.structure import Term
+    >>> from normalform.identify._structure import Term
     >>> Term("k_a5", "alpha", "alpha", 5, "stiffness").description
     'quintic pitch stiffness k_a5 alpha^5'
     """
@@ -149,7 +149,7 @@ def parse_term(model, name: str) -> Term:
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.identify.structure import parse_term
+    >>> from normalform.identify._structure import parse_term
     >>> parse_term(rig, "c_a3")
     Term(name='c_a3', coordinate='alpha', variable='alpha_dot', power=3, kind='damping')
     >>> parse_term(rig, "k_a5").expr(rig)
@@ -203,7 +203,7 @@ def nonlinear_parameters(model) -> tuple[str, ...]:
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.identify.structure import nonlinear_parameters
+    >>> from normalform.identify._structure import nonlinear_parameters
     >>> nonlinear_parameters(rig)
     ('k_a2', 'k_a3')
     """

@@ -54,7 +54,7 @@ from .._frozen import FrozenResult
 from .. import config as _config
 from ..errors import ConvergenceError, FlutterSpeedMismatchError, NormalFormError, ParameterError
 from ..equilibria._hopf_point import refine_hopf
-from .flutter import find_hopf
+from ._flutter import find_hopf
 from ..model._system import System
 
 __all__ = ["Calibration", "calibrate_flutter", "joint_calibration", "CALIBRATIONS"]

@@ -74,7 +74,7 @@ class Axis:
 
     Examples
     --------
-    >>> from normalform.sweep.spec import Axis
+    >>> from normalform.sweep._spec import Axis
     >>> ax = Axis("k_a", 50.0, 58.0, 5)
     >>> ax.values.tolist(), str(ax)
     ([50.0, 52.0, 54.0, 56.0, 58.0], 'k_a=50:58:5')
@@ -133,7 +133,7 @@ def parse_over(items: Any, ui: Interface = Interface()) -> tuple[Axis, ...]:
 
     Examples
     --------
-    >>> from normalform.sweep.spec import parse_over
+    >>> from normalform.sweep._spec import parse_over
     >>> parse_over(["k_a2=0:1500:31", "k_a3=-2000:8000:21"])[1]
     Axis(name='k_a3', lo=-2000.0, hi=8000.0, n=21)
     >>> parse_over({"k_a": (50, 58, 5)})[0].values
@@ -217,7 +217,7 @@ class Quantity:
 
     Examples
     --------
-    >>> from normalform.sweep.spec import parse_quantities
+    >>> from normalform.sweep._spec import parse_quantities
     >>> q = parse_quantities("l2")[0]
     >>> q.kind, q.j, q.needs_normal_form, q.min_order
     ('lyapunov', 2, True, 5)
@@ -273,7 +273,7 @@ def parse_quantities(spec: str | Sequence[str], ui: Interface = Interface()) -> 
 
     Examples
     --------
-    >>> from normalform.sweep.spec import parse_quantities
+    >>> from normalform.sweep._spec import parse_quantities
     >>> [q.column for q in parse_quantities("hopf,l1,amplitude@16.4")]
     ['hopf', 'l1', 'amplitude@16.4']
     """
@@ -323,7 +323,7 @@ class SampleSet:
 
     Examples
     --------
-    >>> from normalform.sweep.spec import SampleSet
+    >>> from normalform.sweep._spec import SampleSet
     >>> s = SampleSet("file", ("k_a",), [[50.0], [55.0]], {})
     >>> s.n, s.column("k_a").tolist()
     (2, [50.0, 55.0])

@@ -1,7 +1,7 @@
 """Which nonlinear structure do the LCO data support: fits of candidate structures ranked by prediction error.
 
 Each candidate (:data:`normalform.identify.DEFAULT_STRUCTURES`, terms of
-:mod:`normalform.identify.structure`) is fitted by :func:`normalform.identify.fit_lco_branch`.
+:mod:`normalform.identify._structure`) is fitted by :func:`normalform.identify.fit_lco_branch`.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import numpy as np
 
 from .._frozen import FrozenResult
 from ..errors import ConvergenceError, NormalFormError
-from .branchfit import fit_lco_branch
-from .structure import DEFAULT_STRUCTURES
+from ._branchfit import fit_lco_branch
+from ._structure import DEFAULT_STRUCTURES
 from ._progress import TaskReporter
 from ..progress import Progress
 

@@ -327,7 +327,7 @@ def detect_segment(t, y, *, skip: float = 1.0, duration: float | None = 3.0) -> 
     --------
     >>> from normalform import datasets
     >>> from normalform.identify import load_free_decay
-    >>> from normalform.identify.data import detect_segment
+    >>> from normalform.identify._data import detect_segment
     >>> rec = load_free_decay(datasets.path("flutter_rig", "free_decay_model1.csv"), segment=None)
     >>> detect_segment(rec.t, rec.y)
     (5382, 20382, 0.0766)
