@@ -19,6 +19,11 @@ PACKAGE = ROOT / "normalform"
 
 #: what the reporting layer may import: the standard library, and of the package only these
 REPORTING_MAY_IMPORT = {"normalform.errors", "normalform.convention"}
+#: subpackages whose modules are not all private: the command line (its modules are private, but it is
+#: no namespace of the library) and the shipped data (a reader over data files)
+PUBLIC_MODULES_ALLOWED = {"cli", "datasets"}
+#: subpackages still being renamed to private modules (in parallel work): empty this set as each lands
+_NOT_YET_PRIVATE = {"continuation", "control"}
 HEAVY = ("sympy", "scipy", "matplotlib")
 
 
@@ -173,6 +178,31 @@ def package():
     return sources(PACKAGE, "normalform")
 
 
+def public_modules(package_dir: Path, exempt=frozenset()) -> dict[str, list[str]]:
+    """subpackage -> its modules without a leading underscore (besides ``__init__``), at any depth,
+    for every subpackage of ``package_dir`` not in ``exempt``.  A small public namespace over private
+    modules (issue 16): what a user imports is the subpackage's ``__all__``."""
+    out = {}
+    for init in sorted(package_dir.glob("*/__init__.py")):
+        sub = init.parent
+        if sub.name.startswith("_") or sub.name in exempt:
+            continue
+        public = sorted(str(p.relative_to(sub)) for p in sub.rglob("*.py")
+                        if p.name != "__init__.py" and not any(part.startswith("_") for part in p.relative_to(sub).parts))
+        out[sub.name] = public
+    return out
+
+
+def test_subpackages_have_only_private_modules():
+    found = public_modules(PACKAGE, PUBLIC_MODULES_ALLOWED | _NOT_YET_PRIVATE)
+    assert {"identify", "sweep", "model", "forms"} <= set(found)  # the packages were really read
+    bad = {k: v for k, v in found.items() if v}
+    assert not bad, f"public modules in subpackages (rename them _name.py, export through __all__): {bad}"
+    # an exemption that is no longer needed is removed, so that the rule covers the package again
+    done = {k for k, v in public_modules(PACKAGE).items() if k in _NOT_YET_PRIVATE and not v}
+    assert not done, f"{sorted(done)} now have only private modules: remove them from _NOT_YET_PRIVATE"
+
+
 def test_the_package_has_no_import_cycle(package):
     graph = import_graph(package, "normalform")
     assert sum(len(v) for v in graph.values()) > 100  # the graph was really read
@@ -256,6 +286,24 @@ def test_function_level_detector_flags_a_synthetic_module(tmp_path):
     })
     # the method's import is flagged; the module-level one and the optional third-party one are not
     assert function_level_imports(mods, "pkg") == ["pkg.bad:3 imports pkg.ok"]
+
+
+def test_private_module_check_flags_a_public_module(tmp_path):
+    _synthetic(tmp_path, {
+        "__init__.py": "",
+        "good/__init__.py": "from ._impl import f\n__all__ = ['f']\n",
+        "good/_impl.py": "def f():\n    pass\n",
+        "bad/__init__.py": "from .impl import g\n",
+        "bad/impl.py": "def g():\n    pass\n",
+        "bad/_deep/helpers.py": "",  # inside a private folder: private
+        "mixed/__init__.py": "",
+        "mixed/sub/open.py": "",  # a public module one level down
+        "_hidden/visible.py": "",  # a private subpackage is not a namespace
+        "_hidden/__init__.py": "",
+    })
+    found = public_modules(tmp_path / "pkg")
+    assert found == {"bad": ["impl.py"], "good": [], "mixed": ["sub/open.py"]}
+    assert public_modules(tmp_path / "pkg", {"bad", "mixed"}) == {"good": []}
 
 
 def test_purity_check_flags_a_mathematical_import(tmp_path):

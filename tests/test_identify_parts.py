@@ -22,11 +22,13 @@ from normalform.errors import (DataError, FlutterSpeedMismatchError, HopfNotFoun
                                ModelFileError, OptionTypeError, ParameterError)
 from normalform.progress import ProgressEvent
 from normalform.cli import main
-from normalform.identify import (augment_model, calibrate_flutter, find_hopf, fit_free_decay, fit_lco_branch,
-                                 flutter_from_lcos, free_decay_record, free_parametrisation, lco_measurements,
-                                 load_free_decay, load_lco_measurements, paper_parametrisation,
-                                 read_identification, simulate_free_decay, write_identified_model)
+from normalform.identify import (calibrate_flutter, fit_free_decay, fit_lco_branch, flutter_from_lcos,
+                                 free_decay_record, free_parametrisation, lco_measurements, load_free_decay,
+                                 load_lco_measurements, paper_parametrisation, read_identification,
+                                 simulate_free_decay, write_identified_model)
 from normalform.identify._branchfit import LCOEvaluation  # internal pieces, from their modules
+from normalform.identify._flutter import find_hopf
+from normalform.identify._structure import augment_model
 from normalform.identify._data import detect_segment
 from normalform.identify._freedecay import default_free_parameters
 from normalform.identify._structure import nonlinear_parameters

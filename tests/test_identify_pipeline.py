@@ -162,7 +162,7 @@ def test_identified_model_file_is_accepted(run1, tmp_path, capsys):
     for n, v in zip(ident.names, ident.values):
         assert float(m.defaults[n]) == v
     pytest.importorskip("pandas")
-    from normalform.sweep._identified import read_identified_model  # the reader of `normalform sweep --distribution`
+    from normalform.sweep import read_identified_model  # the reader of `normalform sweep --distribution`
 
     other = read_identified_model(path)
     assert other.parameters == ident.names and np.allclose(other.covariance, C)
@@ -243,7 +243,7 @@ def test_structure_comparison_on_model1_data(run1):
 
 def _quintic_data(flutter_rig, truth, U, noise, seed):
     sysm = flutter_rig.with_defaults(**{k: v for k, v in truth.items() if k in flutter_rig.parameter_names})
-    from normalform.identify import augment_model
+    from normalform.identify._structure import augment_model  # internal: fit_lco_branch adds the terms itself
 
     sysm, _, _ = augment_model(sysm, list(truth))
     sysm = sysm.with_defaults(**truth)

@@ -107,7 +107,7 @@ def test_branch_plot_marks_the_user_points():
 
 
 def _stub_branch_prediction(std):
-    from normalform.identify._nonlinear import BranchPrediction
+    from normalform.identify import BranchPrediction
 
     grid = np.linspace(14.5, 17.5, 7)
     branch = SimpleNamespace(values=np.linspace(17.9, 14.7, 9), harmonics=np.linspace(0, 0.02, 9)[:, None],
@@ -139,7 +139,7 @@ def _ink_fraction(fig, ax) -> float:
 
 
 def test_autocorrelation_panel_is_a_curve_not_a_block():
-    from normalform.identify._freedecay import FreeDecayFit
+    from normalform.identify import FreeDecayFit
 
     lags = np.arange(201)
     acf = 0.8 + 0.2 * np.cos(np.pi * lags / 400)  # a strongly coloured residual, as on the rig

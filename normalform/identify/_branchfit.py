@@ -1,6 +1,6 @@
 """Robust continuation-based fit of nonlinear coefficients to measured unstable LCOs (paper 001, (5.13)).
 
-The forward model maps the coefficients ``theta`` of a structure (:mod:`.structure`; the
+The forward model maps the coefficients ``theta`` of a structure (:mod:`._structure`; the
 paper's ``k_a2, k_a3`` by default) to the first-harmonic heave amplitudes of the *unstable*
 periodic orbits at the measured wind speeds, computed by collocation continuation from the
 model's Hopf point (:func:`normalform.continue_from_hopf`; the orbits are located exactly at the
@@ -31,7 +31,7 @@ Jacobian with steps scaled to each coefficient).  What makes it robust:
   ``10 max A``.
 
 Uncertainty: the Gauss-Newton covariance ``s^2 (J^T J)^+`` from the SVD of the column-scaled
-Jacobian (:mod:`.lsq`), and profile-likelihood intervals: the coefficient's values whose
+Jacobian (:mod:`._lsq`), and profile-likelihood intervals: the coefficient's values whose
 profile ``min_{others} RSS`` stays below ``RSS_min + k^2 s^2`` with ``s^2 = RSS_min / (M - p)``
 (``k = 2``: the level of the delta-method ``+- 2 sigma``, so the two agree for a linear model
 and differ by the nonlinearity; :meth:`BranchFit.profile_end`).  The fold's interval is the
@@ -209,7 +209,7 @@ class BranchForward:
     Parameters
     ----------
     model : System
-        The model, with the structure's terms (:func:`~normalform.identify.augment_model`).
+        The model, with the structure's terms.
     names : sequence of str
         The fitted coefficients.
     state : str, default "h"
@@ -482,7 +482,7 @@ class KernelForward:
     >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
     >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
     >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
-    >>> from normalform.identify import KernelForward
+    >>> from normalform.identify._branchfit import KernelForward  # internal: fit_lco_branch(forward="normal-form")
     >>> kf = KernelForward(soft, ["k_a3"], order=3)
     >>> np.round(1e3 * kf.unstable([-8000.0], U).amplitude, 3).tolist()
     [6.535, 5.512, 4.25, 2.971]
@@ -685,7 +685,7 @@ def order3_band(model, hopf, meas: LCOMeasurements, names: Sequence[str], *, sca
     >>> U = np.array([11.0, 11.4, 11.8, 12.1])  # synthetic unstable LCOs below U_f = 12.39 m/s
     >>> A = BranchForward(soft, ["k_a3"]).unstable([-8000.0], U).amplitude
     >>> meas = lco_measurements(U, A * np.array([1.01, 0.99, 1.005, 0.995]))
-    >>> from normalform.identify import order3_band
+    >>> from normalform.identify._branchfit import order3_band  # internal: the start of fit_lco_branch
     >>> band = order3_band(soft, nf.hopf_point(soft), meas, ["k_a3"])
     >>> round(band.l1, 3), round(band.l1_of({"k_a3": -8000.0}), 3)
     (0.443, 0.427)
@@ -1379,7 +1379,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
 
     ``min_theta sum_i (A(s U_i; theta) - A_i)^2`` by a trust-region Gauss-Newton method
     (:func:`scipy.optimize.least_squares`, ``trf``), the amplitudes by continuation of the full
-    model (or a normal form); robust through an order-3 band start (:func:`order3_band`),
+    model (or a normal form); robust through an order-3 band start (the coefficients the order-3 normal form allows),
     multi-start, homotopy in the data and protected evaluations.  The paper's (5.14) constraint
     ``S > 0`` (subcritical) holds on every feasible start.
 
@@ -1387,7 +1387,7 @@ def fit_lco_branch(model, meas: LCOMeasurements, structure: Sequence[str] = ("k_
     ----------
     model : System
         The (calibrated) linear model; the structure's terms are added if missing and the other
-        nonlinear coefficients held at 0 (:func:`~normalform.identify.augment_model`).
+        nonlinear coefficients held at 0.
     meas : LCOMeasurements
         Unstable LCOs (first-harmonic heave amplitudes, m).
     structure : sequence of str, default ("k_a2", "k_a3")

@@ -405,7 +405,7 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
         combined standard deviations or more, or when an LCO lies above the model's flutter
         speed; else ``"none"``.
     hopf : HopfPoint, optional
-        The model's Hopf point (default :func:`find_hopf`).
+        The model's Hopf point (default: found in the model's bracket, widened until found).
     parameter : str, default "rho"
         The aerodynamic quantity scaled by the factor.
     bracket : sequence of two floats, optional

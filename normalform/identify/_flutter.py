@@ -80,7 +80,7 @@ def find_hopf(model, parameter: str | None = None, bracket=None, *, widen: float
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.identify import find_hopf
+    >>> from normalform.identify._flutter import find_hopf  # internal: FreeDecayFit.hopf() calls it
     >>> round(find_hopf(rig).value, 4)
     12.3867
     >>> round(find_hopf(rig.with_defaults(k_a=150.0)).value, 2)  # outside the model's (5, 25) m/s

@@ -18,7 +18,7 @@ matrix ``exp([[B, 0], [dB/dtheta_j, B]] Ts)``); the channel weights are the inve
 levels, re-estimated from the residual (the Gaussian maximum-likelihood criterion for
 independent channels).  Confidence intervals come from the Jacobian: ``cov = s^2 (J^T J)^-1``
 (white noise), and a Newey-West (Bartlett) sandwich estimate that allows for coloured
-residuals, both computed from the SVD of the column-scaled Jacobian (:mod:`.lsq`; its
+residuals, both computed from the SVD of the column-scaled Jacobian (:mod:`._lsq`; its
 condition number is reported).  Whiteness of the residual is tested (autocorrelation, Ljung-Box).
 
 The default unknowns (:func:`free_parametrisation`) are the stiffness and damping of both
@@ -1049,7 +1049,7 @@ class FreeDecayFit(FrozenResult):
     def hopf(self, bracket: Sequence[float] | None = None, parameter: str | None = None, hac_lags=None) -> LinearHopfEstimate:
         """Hopf point of the identified model with delta-method standard deviations of ``U_f`` and ``omega``.
 
-        :func:`~normalform.identify.find_hopf` on ``identified_model()``: the model's bracket,
+        The first Hopf point of ``identified_model()``: the model's bracket,
         widened until a Hopf point is found, unless ``bracket`` is given.
 
         Parameters

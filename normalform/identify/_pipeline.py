@@ -7,10 +7,10 @@
    (default: stiffness and damping of both degrees of freedom, :func:`free_parametrisation`);
    prediction-error fit with the coloured-noise (Newey-West) covariance, which the propagation
    uses; the identified model's flutter speed with its delta-method uncertainty, the Hopf bracket
-   widened until it is found (:func:`~normalform.identify._flutter.find_hopf`);
+   widened until it is found;
 2. **flutter-speed calibration** against the CBC flutter speed (Fig. 8) by one documented
-   correction (:mod:`.calibration`; the methods compared);
-3. **nonlinear fit** of the chosen structure by continuation, robust (:mod:`.branchfit`): the
+   correction (:mod:`._calibration`; the methods compared);
+3. **nonlinear fit** of the chosen structure by continuation, robust (:mod:`._branchfit`): the
    order-3 band, multi-start, homotopy, protected evaluations; delta-method and profile-likelihood
    intervals;
 4. **predicted branch**: the fold and the unstable and stable first-harmonic heave amplitudes at

@@ -259,7 +259,7 @@ def augment_model(model, structure: Sequence[str], *, zero_others: bool = True):
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.identify import augment_model
+    >>> from normalform.identify._structure import augment_model  # internal: fit_lco_branch calls it
     >>> sys5, added, zeroed = augment_model(rig, ["k_a3", "k_a5"])
     >>> added, zeroed, float(sys5.defaults["k_a5"]), float(sys5.defaults["k_a2"])
     (('k_a5',), ('k_a2',), 0.0, 0.0)

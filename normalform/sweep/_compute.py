@@ -178,8 +178,7 @@ class KernelQuantities:
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
     >>> import numpy as np
-    >>> from normalform.sweep import CRITICALITY
-    >>> from normalform.sweep._compute import KernelQuantities
+    >>> from normalform.sweep._compute import CRITICALITY, KernelQuantities
     >>> from normalform.sweep._spec import parse_quantities
     >>> kq = KernelQuantities(rig, nf.hopf_point(rig), 3, ["k_a2", "k_a3"],
     ...                       parse_quantities("l1,criticality"), "h")

@@ -1,6 +1,6 @@
 """Running a sweep: planning, the Dask executor, chunked output and resume.
 
-:func:`sweep` validates every input before any work starts (:mod:`.spec`, :mod:`.store`),
+:func:`sweep` validates every input before any work starts (:mod:`._spec`, :mod:`._store`),
 computes the kernel quantities of all samples in one vectorised call, sends the engine work
 (per-sample Hopf points and normal forms when the linear part changes, fold speeds always)
 to Dask in chunks, and writes each chunk as soon as it finishes.
