@@ -18,7 +18,7 @@ matrix ``exp([[B, 0], [dB/dtheta_j, B]] Ts)``); the channel weights are the inve
 levels, re-estimated from the residual (the Gaussian maximum-likelihood criterion for
 independent channels).  Confidence intervals come from the Jacobian: ``cov = s^2 (J^T J)^-1``
 (white noise), and a Newey-West (Bartlett) sandwich estimate that allows for coloured
-residuals, both computed from the SVD of the column-scaled Jacobian (:mod:`.lsq`; its
+residuals, both computed from the SVD of the column-scaled Jacobian (:mod:`._lsq`; its
 condition number is reported).  Whiteness of the residual is tested (autocorrelation, Ljung-Box).
 
 The default unknowns (:func:`free_parametrisation`) are the stiffness and damping of both
@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import scipy.linalg as sla
@@ -45,9 +45,11 @@ from ..errors import ConvergenceError, DataError, DegenerateError, ModelError, O
 from ..model._kernels import compile_expressions, system_kernels
 from ..convention import CONVENTION
 from ..equilibria._hopf_point import parameter_vector
-from .data import FreeDecayRecord, free_decay_record
-from .lsq import scaled_gauss_newton
-from .flutter import find_hopf
+from ._data import FreeDecayRecord, free_decay_record
+from ._lsq import scaled_gauss_newton
+from ._flutter import find_hopf
+from ._progress import TaskReporter
+from ..progress import Progress
 
 __all__ = [
     "GreyBoxParametrisation",
@@ -178,7 +180,7 @@ def default_free_parameters(model, outputs: Sequence[str] = ("h", "alpha"),
     ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
-    >>> from normalform.identify.freedecay import default_free_parameters
+    >>> from normalform.identify._freedecay import default_free_parameters
     >>> default_free_parameters(rig)
     ('k_h', 'c_h', 'k_a', 'c_a')
     """
@@ -444,7 +446,7 @@ class LinearGreyBox:
     ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
     ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
     >>> from normalform.identify import free_parametrisation
-    >>> from normalform.identify.freedecay import LinearGreyBox
+    >>> from normalform.identify._freedecay import LinearGreyBox
     >>> gb = LinearGreyBox(rig, free_parametrisation(rig, ["k_a", "c_a"]))
     >>> gb.names
     ('k_a', 'c_a', 'h(0)', 'h_dot(0)', 'alpha(0)', 'alpha_dot(0)')
@@ -1060,7 +1062,7 @@ class FreeDecayFit(FrozenResult):
     def hopf(self, bracket: Sequence[float] | None = None, parameter: str | None = None, hac_lags=None) -> LinearHopfEstimate:
         """Hopf point of the identified model with delta-method standard deviations of ``U_f`` and ``omega``.
 
-        :func:`~normalform.identify.find_hopf` on ``identified_model()``: the model's bracket,
+        The first Hopf point of ``identified_model()``: the model's bracket,
         widened until a Hopf point is found, unless ``bracket`` is given.
 
         Parameters
@@ -1210,7 +1212,7 @@ def _hac(Jw: np.ndarray, rw: np.ndarray, n_out: int, lags: int) -> np.ndarray:
 def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParametrisation | None = None, *,
                    at: Mapping[str, float] | None = None, start: Mapping[str, float] | None = None,
                    sigma: Sequence[float] | None = None, passes: int = 3, hac_lags: int | None = None,
-                   whiteness_lags: int = 200, max_nfev: int = 200, progress: bool | Callable = False) -> FreeDecayFit:
+                   whiteness_lags: int = 200, max_nfev: int = 200, progress: Progress = False) -> FreeDecayFit:
     """Prediction-error identification of the linear grey-box model from a free decay, (5.7)-(5.10).
 
     Paper 001, (5.7)-(5.10): the output-error model ``z(k+1) = exp(B(theta) Ts) z(k)``,
@@ -1247,7 +1249,9 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
     max_nfev : int, default 200
         Evaluation budget of each least-squares pass.
     progress : bool or callable, default False
-        True prints a line per pass; a callable receives a dict.
+        True prints a line per pass; a callable receives a :class:`~normalform.progress.ProgressEvent`
+        per least-squares pass (task ``"fit_free_decay"``, ``done`` passes of at most ``total``,
+        ``data``: ``pass``, ``cost``, ``nfev``, ``x`` the unknowns by name).
 
     Returns
     -------
@@ -1345,6 +1349,7 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
                               f"(zero sensitivity): remove them from the parametrisation.")
     sol = None
     npass = 1 if known_sigma else max(1, passes)
+    report = TaskReporter(progress, "fit_free_decay", npass)
     for k in range(npass):
         sol = sopt.least_squares(res, x, jac=jac, args=(sig,), x_scale="jac", method="lm" if N * n_out > nx else "trf",
                                  xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=max_nfev)
@@ -1356,13 +1361,8 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
             sig_new = np.sqrt(np.mean(e**2, axis=0) * N / max(1, N - nx / n_out))
             change = float(np.max(np.abs(sig_new / sig - 1)))
             sig = sig_new
-        info = {"pass": k + 1, "cost": float(sol.cost), "nfev": sol.nfev, "x": dict(zip(gb.names, x))}
-        if progress is True:
-            import sys
-
-            print(f"free decay pass {k + 1}: cost {sol.cost:.6g}, nfev {sol.nfev}", file=sys.stderr)
-        elif callable(progress):
-            progress(info)
+        report("pass", f"{k + 1}: cost {sol.cost:.6g}, nfev {sol.nfev}", done=k + 1, **{"pass": k + 1},
+               cost=float(sol.cost), nfev=int(sol.nfev), x=dict(zip(gb.names, map(float, x))))
         if not known_sigma and k > 0 and change < 1e-3:
             break
     Jw = jac(x, sig)
