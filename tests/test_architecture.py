@@ -22,8 +22,6 @@ REPORTING_MAY_IMPORT = {"normalform.errors", "normalform.convention"}
 #: subpackages whose modules are not all private: the command line (its modules are private, but it is
 #: no namespace of the library) and the shipped data (a reader over data files)
 PUBLIC_MODULES_ALLOWED = {"cli", "datasets"}
-#: subpackages still being renamed to private modules (in parallel work): empty this set as each lands
-_NOT_YET_PRIVATE = {"continuation", "control"}
 HEAVY = ("sympy", "scipy", "matplotlib")
 
 
@@ -194,13 +192,10 @@ def public_modules(package_dir: Path, exempt=frozenset()) -> dict[str, list[str]
 
 
 def test_subpackages_have_only_private_modules():
-    found = public_modules(PACKAGE, PUBLIC_MODULES_ALLOWED | _NOT_YET_PRIVATE)
-    assert {"identify", "sweep", "model", "forms"} <= set(found)  # the packages were really read
+    found = public_modules(PACKAGE, PUBLIC_MODULES_ALLOWED)
+    assert {"identify", "sweep", "model", "forms", "continuation", "control"} <= set(found)  # really read
     bad = {k: v for k, v in found.items() if v}
     assert not bad, f"public modules in subpackages (rename them _name.py, export through __all__): {bad}"
-    # an exemption that is no longer needed is removed, so that the rule covers the package again
-    done = {k for k, v in public_modules(PACKAGE).items() if k in _NOT_YET_PRIVATE and not v}
-    assert not done, f"{sorted(done)} now have only private modules: remove them from _NOT_YET_PRIVATE"
 
 
 def test_the_package_has_no_import_cycle(package):
@@ -251,31 +246,28 @@ def test_help_imports_nothing_mathematical():
     assert _loaded(error) == []
 
 
-def public_modules(package_dir: Path) -> list[str]:
-    """The modules of a subpackage whose file name has no leading underscore (``__init__`` aside)."""
-    return sorted(p.name for p in package_dir.glob("*.py") if not p.name.startswith("_"))
-
-
-def test_continuation_and_control_modules_are_private():
-    """Their modules are private; the interface is the package's ``__all__`` (issue 16)."""
+def test_public_names_are_defined_in_private_modules():
+    """Every name of a subpackage's ``__all__`` comes from one of its private modules (or ``errors``)."""
     import importlib
 
-    for sub in ("continuation", "control"):
-        assert public_modules(PACKAGE / sub) == [], f"normalform.{sub} has public modules"
+    for sub, _ in public_modules(PACKAGE, PUBLIC_MODULES_ALLOWED).items():
         mod = importlib.import_module(f"normalform.{sub}")
-        for name in mod.__all__:  # each public name is defined in a private module (or errors)
-            defined_in = getattr(getattr(mod, name), "__module__", "")
-            assert defined_in == "normalform.errors" or defined_in.split(".")[-1].startswith("_"), (sub, name)
+        for name in mod.__all__:
+            obj = getattr(mod, name)
+            if isinstance(obj, type) or callable(obj):
+                defined_in = getattr(obj, "__module__", "")
+                assert defined_in == "normalform.errors" or defined_in.split(".")[-1].startswith("_"), (sub, name)
+    # the continuation's internals stay out of its namespace (issue 16's trimming)
     assert not {"resolve_hopf", "parameter_window", "Collocation", "SPECIAL_KINDS", "CURVE_POINT_KINDS"} & \
         set(importlib.import_module("normalform.continuation").__all__)
 
 
 # ---------------------------------------------------------------------- negative controls
 def test_public_module_finder_flags_a_synthetic_module(tmp_path):
-    (tmp_path / "sub").mkdir()
+    (tmp_path / "pkg" / "sub").mkdir(parents=True)
     for name in ("__init__.py", "_private.py", "arclength.py"):
-        (tmp_path / "sub" / name).write_text("")
-    assert public_modules(tmp_path / "sub") == ["arclength.py"]
+        (tmp_path / "pkg" / "sub" / name).write_text("")
+    assert public_modules(tmp_path / "pkg") == {"sub": ["arclength.py"]}
 
 
 def _synthetic(tmp_path: Path, files: dict[str, str]) -> dict[str, tuple[str, bool]]:
