@@ -55,8 +55,8 @@ def main():
     for m in (1, 3, 10):
         s = oscillator_chain(m)
         hp = hopf_points(s, "mu", (-0.3, 0.3), guess=np.zeros(s.n))[0]
-        rows.append((f"oscillator chain", s.n, *bench(s, hp, ds_max=0.2)))
-    print(f"time per continuation step, NTST = 40, NCOL = 4 (unknowns n*(40*4+1)+2)")
+        rows.append(("oscillator chain", s.n, *bench(s, hp, ds_max=0.2)))
+    print("time per continuation step, NTST = 40, NCOL = 4 (unknowns n*(40*4+1)+2)")
     print(f"{'system':18s} {'n':>3s} {'unknowns':>8s} {'ms/step':>9s} {'Newton it/step':>15s} {'LU total':>9s} {'steps':>6s}")
     for name, n, tps, it, nlu, steps in rows:
         print(f"{name:18s} {n:3d} {n * 161 + 2:8d} {tps * 1e3:9.2f} {it:15.2f} {nlu:9d} {steps:6d}")

@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 import normalform.manifold._center_manifold as manifold  # noqa: E402
 from normalform import System, center_manifold, hopf_point, load_model, normal_form  # noqa: E402
 from normalform.errors import NotAHopfPointError  # noqa: E402
-from normalform.forms._classical import _from_manifold, invariant_cross_check  # noqa: E402
+from normalform.forms._classical import invariant_cross_check  # noqa: E402
 
 
 # ---------------------------------------------------------------------- the previous expansion

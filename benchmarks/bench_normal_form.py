@@ -25,7 +25,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from normalform import hopf_point, load_model, normal_form  # noqa: E402
-from normalform.forms._classical import _real_part  # noqa: E402
 from normalform.oracles import random_hopf_system  # noqa: E402
 
 

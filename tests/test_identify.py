@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -99,7 +98,6 @@ def test_sensitivities_match_finite_differences(flutter_rig):
         assert np.max(np.abs(fd - J[:, :, j])) <= 1e-6 * np.max(np.abs(fd)) + 1e-12
     # B(theta) at U = 0 is the model's Jacobian with I_a = m_w (b r_a)^2, k_a = I_a w_a^2
     I_a = 5.3 * (0.15 * 1.18) ** 2
-    ref = hopf_point  # noqa: F841  (only the Jacobian is compared here)
     from normalform.equilibria import jacobian_at
 
     Jm = jacobian_at(flutter_rig, np.zeros(6), {"U": 0, "I_a": I_a, "k_a": I_a * W_A**2, "c_a": 0.55, "c_h": 14.0})

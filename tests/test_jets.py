@@ -6,7 +6,7 @@ import math
 import pytest
 import sympy as sp
 
-from normalform import System, center_manifold, invariant_coefficients, hopf_point, normal_form
+from normalform import System, invariant_coefficients, hopf_point, normal_form
 from normalform.errors import NonSmoothError, ModelError, UnsupportedFunctionError
 from normalform.manifold import SUPPORTED_FUNCTIONS
 from normalform.manifold._jets import JetRing, NotExact, expand

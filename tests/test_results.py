@@ -9,7 +9,6 @@ list or a set; a synthetic result that holds those shows the walker catches them
 
 import dataclasses
 import json
-import math
 import pathlib
 import shutil
 import subprocess

@@ -51,7 +51,7 @@ import numpy as np
 import sympy as sp
 
 from .._frozen import FrozenResult
-from ..errors import ModelError, OptionError, ParameterError
+from ..errors import ModelError, OptionError
 from ..convention import CONVENTION
 from ..equilibria._hopf_point import HopfPoint
 from ..equilibria._search import hopf_point

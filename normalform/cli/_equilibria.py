@@ -13,7 +13,6 @@ keep their names and meaning; ``--window`` is added here only if the parser does
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 

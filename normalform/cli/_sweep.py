@@ -6,12 +6,10 @@ The handler, dispatched through :data:`normalform.cli.HANDLERS` (the parser is i
 
 from __future__ import annotations
 
-import argparse
 import sys
-from typing import Any
 
 from ..errors import OptionError
-from ..sweep._spec import QUANTITY_HELP, Interface
+from ..sweep._spec import Interface
 from ._support import check_plot
 from ..sweep._run import sweep
 from ..sweep._uncertainty import margin_distribution

@@ -42,7 +42,7 @@ import sympy as sp
 
 from .._frozen import FrozenResult
 from .. import config as _config
-from ..errors import ControlDesignError, IllConditionedWarning, ModelError, UncontrollableError
+from ..errors import ControlDesignError, IllConditionedWarning, ModelError
 
 __all__ = [
     "JordanBlock",
@@ -706,7 +706,6 @@ def jordan_chains(
         g = groups[gi]
         m = len(g)
         center = centers[gi]
-        radius = cluster_tol
         if m == 1:
             W, T = _invariant_subspace(A, ev[g[0]], 0.5 * min([abs(ev[g[0]] - e) for j, e in enumerate(ev) if j != g[0]] + [1.0]), 1)
             lam = complex(T[0, 0])

@@ -31,7 +31,7 @@ import numpy as np
 
 from .._frozen import FrozenResult
 from .. import config as _config
-from ..errors import ControlDesignError, IllConditionedWarning, UncontrollableError
+from ..errors import ControlDesignError, UncontrollableError
 from ._jordan import ModalBasis, _fmt, _fmt_matrix, jordan_chains
 from ._lqr import ModalLQR
 

@@ -1107,10 +1107,9 @@ def simplest_normal_form(
             raise
         core = simplest_from_series(F, K, angular=angular, closure=False, weights=weights, progress=progress)
     qn2 = f.to_sympy(cm.q_norm2)
-    simp = (lambda e: sp.nsimplify(sp.expand(e)) if False else sp.expand(e)) if cm.exact else (lambda e: e)
+    simp = sp.expand if cm.exact else (lambda e: e)
     sigma = simp(core.sigma.param_expr())
     a = simp(core.a.param_expr() / qn2)
-    sr = core.sring
     b = []
     if angular == "parameter":
         top = (K - 1) // 2 - 1

@@ -40,7 +40,7 @@ import sympy as sp
 
 from .._frozen import FrozenResult
 from .. import config as _config
-from ..errors import (ConvergenceError, DataError, DegenerateError, IdentificationError, ModelError, OptionError,
+from ..errors import (ConvergenceError, DataError, DegenerateError, IdentificationError, OptionError,
                       ParameterError)
 from ..model._kernels import compile_expressions
 from ..convention import CONVENTION
@@ -1035,7 +1035,6 @@ def predict_branch(fit: NonlinearFit, grid=None, to: float | None = None, rel_st
     else:
         fwd = forward
     Uf = fwd.hopf.value
-    U = fit.measurements.wind_speed
     to = float(Uf + 0.5 if to is None else to)
     if grid is None:
         br0, _ = _branch_quantities(fwd, *fit.estimate, np.array([]), to)

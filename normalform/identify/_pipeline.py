@@ -402,7 +402,7 @@ class IdentificationRun(FrozenResult):
                   f"fit of {', '.join(lin.greybox.par.free)} and the initial state, Newey-West covariance; "
                   f"flutter-speed calibration {cal.method}"
                   + (f" ({cal.parameter} x {cal.factor:.6g})" if cal.parameter else "")
-                  + (f", fitted with the nonlinear coefficients, the free-decay flutter speed a prior"
+                  + (", fitted with the nonlinear coefficients, the free-decay flutter speed a prior"
                      if cal.joint_std is not None else "")
                   + f" (CBC flutter speed, Fig. 8: {cal.flutter_cbc.speed:.5g} +- {cal.flutter_cbc.speed_std:.2g} m/s); "
                   f"{self.fit_forward} fit of {', '.join(self.fit.names)} to {self.measurements.n} unstable LCOs "

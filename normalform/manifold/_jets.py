@@ -55,7 +55,7 @@ Examples
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import sympy as sp
 from sympy import QQ
