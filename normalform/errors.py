@@ -508,3 +508,16 @@ class InfeasibleStartError(ConvergenceError):
 
 
 __all__ += ["FlutterSpeedMismatchError", "InfeasibleStartError"]
+
+
+class IdentifiabilityWarning(UserWarning):
+    """Fitted parameters are not identified by the data: their standard error exceeds their value.
+
+    Issued by :func:`~normalform.identify.identify_run` when a nonlinear coefficient's one-sigma
+    interval contains zero (or its standard error is not finite); its band, and the bands built on
+    it, mean little.  Fit fewer coefficients (``structure=`` / ``--structure``), use the
+    continuation forward model, or add LCO records further from the Hopf point.
+    """
+
+
+__all__ += ["IdentifiabilityWarning"]

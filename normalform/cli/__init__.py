@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 from typing import Sequence
 
 from .. import __version__
@@ -90,6 +91,11 @@ def _handler(command: str):
 DEBUG_HINT = "rerun with --debug for the traceback, and please report it"
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning on the command line: one line, its kind and text, no source path (``--debug`` shows it)."""
+    print(f"normalform: warning ({category.__name__}): {one_line(message)}", file=sys.stderr if file is None else file)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line (``normalform COMMAND ...``) and return its exit status.
 
@@ -120,7 +126,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         if args.command not in HANDLERS:
             raise OptionError(f"unknown command {args.command!r} (see normalform --help)")
-        return _handler(args.command)(args)
+        with warnings.catch_warnings():
+            if not debug:
+                warnings.showwarning = _show_warning
+            return _handler(args.command)(args)
     except KeyboardInterrupt:
         if debug:
             raise

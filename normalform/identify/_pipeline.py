@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -35,7 +36,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .._frozen import FrozenResult
-from ..errors import DataError, ParameterError
+from ..errors import DataError, IdentifiabilityWarning, ParameterError
 from ..convention import CONVENTION
 from ._modelfile import write_identified_model
 from ..model._system import load_model
@@ -181,6 +182,21 @@ class IdentificationRun(FrozenResult):
         """
         return np.sqrt(np.maximum(np.diag(self.nonlinear_covariance), 0.0))
 
+    @property
+    def not_identified(self) -> tuple:
+        """Structure coefficients the data do not identify: standard error not finite or above ``|value|``.
+
+        The one-sigma interval of such a coefficient contains zero, so neither its size nor its
+        sign is fixed by the data (:class:`~normalform.errors.IdentifiabilityWarning`).
+
+        Returns
+        -------
+        tuple of str
+            The names, in :attr:`structure` order (empty when every coefficient is identified).
+        """
+        return tuple(n for n, s in zip(self.structure, self.nonlinear_stderr)
+                     if not (math.isfinite(s) and s <= abs(float(self.fit.value(n)))))
+
     def nonlinear_value(self, name: str) -> tuple[float, float]:
         """``(value, stderr)`` of a structure coefficient (stderr including the calibration's part).
 
@@ -243,6 +259,8 @@ class IdentificationRun(FrozenResult):
         for i, n in enumerate(structure):
             nl["parameters"][n]["stderr_fit"] = nl["parameters"][n]["stderr"]
             nl["parameters"][n]["stderr"] = _f(sd[i])
+            nl["parameters"][n]["identified"] = n not in self.not_identified
+        nl["not_identified"] = list(self.not_identified)
         nl["covariance"] = self.nonlinear_covariance.tolist()
         nl["forward"] = self.fit_forward
         if len(structure) < len(self.fit.names):
@@ -305,6 +323,10 @@ class IdentificationRun(FrozenResult):
             pr = v.get("profile")
             ptxt = f"[{_fmt(pr[0], '.5g')}, {_fmt(pr[1], '.5g')}]" if pr else ""
             L.append(f"| {n} | {v['value']:.6g} | {s:.3g} | [{v['value'] - 2 * s:.5g}, {v['value'] + 2 * s:.5g}] | {ptxt} |")
+        if self.not_identified:
+            L += ["", f"**Not identified by these data:** {', '.join(self.not_identified)} (standard error larger "
+                  "than the value, so the one-sigma interval contains zero); the bands below that depend on "
+                  "them mean little."]
         f = d["prediction"]["fold"]
         L += ["", "## 4. Predicted branch", "",
               f"Fold at {f['value']:.4f} m/s (2 sigma [{f['lower']:.4f}, {f['upper']:.4f}]"
@@ -509,6 +531,12 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     HopfNotFoundError
         The identified model has no Hopf point in the widened bracket.
 
+    Warns
+    -----
+    IdentifiabilityWarning
+        A nonlinear coefficient's standard error exceeds its value
+        (:attr:`IdentificationRun.not_identified`; also in ``to_dict()["nonlinear"]``).
+
     See Also
     --------
     fit_free_decay, calibrate_flutter, fit_lco_branch, predict_lco_branch
@@ -660,6 +688,13 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
                             nonlinear_covariance=cov_nl, identified_model=ident, joint_names=tuple(joint_names),
                             joint_covariance=joint_cov, timings={k: float(v) for k, v in times.items()}, sources=sources,
                             fit_forward=fit_forward)
+    if run.not_identified:
+        warnings.warn(
+            f"{', '.join(run.not_identified)} not identified by these data (standard error larger than the value: "
+            + ", ".join(f"{n} = {run.nonlinear_value(n)[0]:.4g} +- {run.nonlinear_value(n)[1]:.3g}"
+                        for n in run.not_identified)
+            + "); fit fewer coefficients, use the continuation forward model, or add LCO records further "
+            "from the Hopf point", IdentifiabilityWarning, stacklevel=2)
     report("done", repr(run))
     return run
 
