@@ -60,6 +60,7 @@ import argparse
 import json
 import os
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -285,6 +286,7 @@ def main(argv=None) -> int:
     worker = tmp / "worker.py"
     worker.write_text(WORKER)
     git("worktree", "add", "--detach", str(base_tree), base_sha)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit("bench_regression: terminated"))  # still remove the worktree
     trees = {"base": base_tree, "current": ROOT}
     times = {(k, t): [] for k, _, _ in workloads for t in trees}
     checks: dict = {}
