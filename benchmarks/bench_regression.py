@@ -8,6 +8,10 @@ current interleaved (base, current, base, current, ... ``--repeat`` times each, 
 round that writes both trees' bytecode caches and warms the file cache); the fastest run counts.
 It prints, per workload, the fastest base time, the fastest current time and the ratio
 current / base, with the spread of the current runs (median / fastest - 1) as a noise gauge.
+Bytecode is cached for both trees in one temporary ``PYTHONPYCACHEPREFIX`` (``PYTHONDONTWRITEBYTECODE``
+is dropped from the runs' environment: compiling every source on every start would be timed
+otherwise), and BLAS runs single-threaded (``--blas-threads``; threaded BLAS on a loaded 2-core
+machine makes the many small dense solves 5-10x slower at random).
 The machine is shared and noisy: only the ratios of one run mean anything.  Every workload also
 returns a check value (a coefficient, a point count, ...) and the two trees must agree on it, so
 that both did the same work; a disagreement is printed.
@@ -28,9 +32,9 @@ The workloads (the inputs are the current tree's ``models/``, so both trees read
 ``a_cli``      the same as a command, ``normalform report models/flutter_rig.py``, wall time of the
                whole process (start-up included).
 ``a_nf3``      the rig's order-3 ``normal_form`` given its Hopf point, warm (kernels compiled by a
-               warm-up call), fastest of 3 calls.
+               warm-up call), fastest of 5 calls.
 ``b_nf5``      an order-5 ``normal_form`` of the Lorenz system (``models/lorenz.toml``, a small
-               polynomial oracle), warm, fastest of 3.
+               polynomial oracle), warm, fastest of 5.
 ``c_jets``     the core of ``bench_jets.py``: the Taylor expansion of f(x0 + y, p0 + mu) by jets
                (the centre manifold's ``_taylor``) of the rig at order 7 (k_a2, k_a3 symbolic) and of
                bench_jets' 4-state exp/log/tanh model at order 7, fastest of 5 (sum of the two).
@@ -104,7 +108,7 @@ def a_nf3():
     rig = nf.load_model(MODELS + "/flutter_rig.py")
     h = nf.hopf_point(rig)
     nf.normal_form(rig, 3, hopf=h)  # warm-up: compiles
-    dt, res = best(lambda: nf.normal_form(rig, 3, hopf=h), 3)
+    dt, res = best(lambda: nf.normal_form(rig, 3, hopf=h), 5)
     return dt, round(res.lyapunov_value(1), 9)
 
 
@@ -113,7 +117,7 @@ def b_nf5():
     m = nf.load_model(MODELS + "/lorenz.toml")
     h = nf.hopf_point(m)
     nf.normal_form(m, 5, hopf=h)
-    dt, res = best(lambda: nf.normal_form(m, 5, hopf=h), 3)
+    dt, res = best(lambda: nf.normal_form(m, 5, hopf=h), 5)
     return dt, [f"{res.lyapunov_value(1):.9g}", f"{res.lyapunov_value(2):.9g}"]
 
 
@@ -234,9 +238,19 @@ def command(key: str, python: str, worker: Path, models: Path) -> list[str]:
     return [python, str(worker), key, str(models)]
 
 
-def run_once(key: str, kind: str, tree: Path, python: str, worker: Path, models: Path):
+def child_env(tree: Path, pycache: Path, blas_threads: int) -> dict:
+    """The environment of a run: ``tree`` first on PYTHONPATH, bytecode cached (in ``pycache``, the same
+    for both trees, so neither tree is written to and neither compiles its sources on every start),
+    BLAS threads fixed."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(MPLBACKEND="Agg", PYTHONPATH=str(tree), PYTHONPYCACHEPREFIX=str(pycache))
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        env[var] = str(blas_threads)
+    return env
+
+
+def run_once(key: str, kind: str, env: dict, tree: Path, python: str, worker: Path, models: Path):
     """(seconds, check) of one run in a fresh interpreter with ``tree`` first on PYTHONPATH."""
-    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": str(tree)}
     argv = command(key, python, worker, models)
     t = time.perf_counter()
     out = subprocess.run(argv, capture_output=True, text=True, cwd=tree, env=env)
@@ -264,6 +278,9 @@ def main(argv=None) -> int:
     ap.add_argument("--only", help="comma-separated workload keys (default all: "
                                    + ",".join(k for k, _, _ in WORKLOADS) + ")")
     ap.add_argument("--python", default=sys.executable, help="interpreter for both trees (default this one)")
+    ap.add_argument("--blas-threads", type=int, default=1,
+                    help="OPENBLAS/OMP/MKL_NUM_THREADS of the runs (default 1: on a loaded 2-core machine "
+                         "threaded BLAS makes the small dense solves 5-10x slower at random)")
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error("--repeat must be at least 1")
@@ -288,27 +305,30 @@ def main(argv=None) -> int:
     git("worktree", "add", "--detach", str(base_tree), base_sha)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit("bench_regression: terminated"))  # still remove the worktree
     trees = {"base": base_tree, "current": ROOT}
+    envs = {t: child_env(tree, tmp / "pycache", args.blas_threads) for t, tree in trees.items()}
     times = {(k, t): [] for k, _, _ in workloads for t in trees}
     checks: dict = {}
     errors: dict = {}
     try:
         print(f"base {base_sha[:10]} ({git('log', '-1', '--format=%s', base_sha)[:70]})")
         print(f"current {head}{dirty} ({ROOT})")
-        print(f"python {args.python}; {args.repeat} timed runs per workload and tree, interleaved, fastest counts")
+        print(f"python {args.python}; {args.repeat} timed runs per workload and tree, interleaved, fastest counts; "
+              f"BLAS threads {args.blas_threads}")
         for r in range(args.repeat + 1):  # round 0: untimed (bytecode caches, file cache)
             for key, _, kind in workloads:
                 for tname, tree in trees.items():
                     if (key, tname) in errors:
                         continue
                     try:
-                        sec, check = run_once(key, kind, tree, args.python, worker, models)
+                        sec, check = run_once(key, kind, envs[tname], tree, args.python, worker, models)
                     except RuntimeError as exc:
                         errors[(key, tname)] = str(exc)
                         continue
                     checks.setdefault(key, {})[tname] = check
                     if r:
                         times[(key, tname)].append(sec)
-            print(f"  round {r}/{args.repeat} done" + (" (untimed)" if r == 0 else ""), file=sys.stderr, flush=True)
+            print(f"  round {r}/{args.repeat} done" + (" (untimed: bytecode and file caches)" if r == 0 else ""),
+                  file=sys.stderr, flush=True)
     finally:
         subprocess.run(["git", "worktree", "remove", "--force", str(base_tree)], cwd=ROOT, capture_output=True)
         shutil.rmtree(tmp, ignore_errors=True)
