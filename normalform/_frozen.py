@@ -26,6 +26,12 @@ __all__ = ["freeze", "thaw", "freeze_fields", "jsonable", "FrozenResult", "short
 #: the longest ``repr`` a result prints (characters)
 REPR_LIMIT = 600
 
+#: exact types freeze and jsonable return unchanged; tested by type before the slower
+#: isinstance checks against abstract classes (numbers.Number, Mapping), which dominated
+#: building and serialising results (benchmarks/bench_regression.py, workload f)
+_PLAIN_IMMUTABLE = frozenset({str, bytes, int, float, complex, bool, type(None)})
+_PLAIN_JSON = frozenset({str, int, float, bool, type(None)})
+
 
 def freeze(value: Any) -> Any:
     """A read-only version of ``value``.
@@ -41,6 +47,8 @@ def freeze(value: Any) -> Any:
     frozen values for a mapping; a tuple (or the same namedtuple type) of frozen values
     for a list or tuple; a frozenset for a set; ``value.__freeze__()`` where defined.
     """
+    if type(value) in _PLAIN_IMMUTABLE:  # fast path; the same answer as the checks below
+        return value
     if isinstance(value, np.ndarray):
         if value.flags.writeable or value.base is not None:
             value = np.array(value, copy=True)
@@ -100,6 +108,12 @@ def jsonable(value: Any) -> Any:
     with string keys; sequences as lists; SymPy expressions as strings; results through their
     ``to_dict()``; the model a result refers to by its name.
     """
+    if type(value) in _PLAIN_JSON:  # fast paths; the same answers as the checks below
+        return value
+    if type(value) is dict:
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if type(value) is list:
+        return [jsonable(v) for v in value]
     if value is None or isinstance(value, (bool, str)):
         return value
     if isinstance(value, np.generic):
