@@ -44,8 +44,9 @@ The workloads (the inputs are the current tree's ``models/``, so both trees read
 ``e_numpy``    ``python -c "import numpy"``, the bare start-up reference (the same command in both
                trees: its ratio shows how far the noise alone moves a ratio).
 ``e_import``   ``python -c "import normalform"``.
-``f_results``  result objects: 2000 HopfPoints built (``dataclasses.replace``) and ``to_dict``-ed,
-               ``to_dict`` of the Brusselator branch 50 times and of the rig's NormalForm 20 times.
+``f_hopf``     result objects: 2000 HopfPoints of the rig built (``dataclasses.replace``, so every
+               field goes through the constructor) and ``to_dict``-ed;
+``f_to_dict``  ``to_dict`` of the Brusselator branch 50 times and of the rig's NormalForm 20 times.
 ``g_sweep``    the sweep's engine path, 20 samples over k_a on the rig (``sweep(..., quantities=
                "hopf,l1", scheduler="synchronous")``: Newton from the neighbour and an order-3 normal
                form per sample, so one HopfPoint and one NormalForm per sample), warm.
@@ -176,20 +177,33 @@ def d_bruss():
     return dt, [len(b), round(float(b.values[-1]), 9), round(float(b.periods[-1]), 6)]
 
 
-def f_results():
-    import dataclasses
-    import normalform as nf
+def _results(nf):
     m, h = _bruss(nf)
     b = nf.continue_from_hopf(m, h, window=(1.0, 3.0))
     rig = nf.load_model(MODELS + "/flutter_rig.py")
     form = nf.normal_form(rig, 3)
+    b.to_dict(), form.to_dict(), form.hopf.to_dict()  # warm-up
+    return b, form
+
+
+def f_hopf():
+    import dataclasses
+    import normalform as nf
+    _, form = _results(nf)
     hr = form.hopf
-    b.to_dict(), form.to_dict(), hr.to_dict()  # warm-up
     t = time.perf_counter()
     n = 0
     for k in range(2000):
-        p = dataclasses.replace(hr, value=hr.value + 1e-9 * k)
+        p = dataclasses.replace(hr, value=hr.value + 1e-9 * k)  # construction: every field frozen
         n += len(p.to_dict())
+    return time.perf_counter() - t, n
+
+
+def f_to_dict():
+    import normalform as nf
+    b, form = _results(nf)
+    t = time.perf_counter()
+    n = 0
     for _ in range(50):
         n += len(b.to_dict()["points"])
     for _ in range(20):
@@ -221,7 +235,8 @@ WORKLOADS = [
     ("e_numpy", "(e) python -c 'import numpy' (reference)", "process"),
     ("e_import", "(e) python -c 'import normalform'", "process"),
     ("e_help", "(e) normalform --help", "process"),
-    ("f_results", "(f) 2000 HopfPoint+to_dict, Branch/NormalForm to_dict", "worker"),
+    ("f_hopf", "(f) 2000 HopfPoints built and to_dict-ed", "worker"),
+    ("f_to_dict", "(f) Branch.to_dict x50, NormalForm.to_dict x20", "worker"),
     ("g_sweep", "(g) sweep engine path, 20 samples, warm", "worker"),
 ]
 
