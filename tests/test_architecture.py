@@ -19,6 +19,9 @@ PACKAGE = ROOT / "normalform"
 
 #: what the reporting layer may import: the standard library, and of the package only these
 REPORTING_MAY_IMPORT = {"normalform.errors", "normalform.convention"}
+#: subpackages whose modules are not all private: the command line (its modules are private, but it is
+#: no namespace of the library) and the shipped data (a reader over data files)
+PUBLIC_MODULES_ALLOWED = {"cli", "datasets"}
 HEAVY = ("sympy", "scipy", "matplotlib")
 
 
@@ -173,6 +176,28 @@ def package():
     return sources(PACKAGE, "normalform")
 
 
+def public_modules(package_dir: Path, exempt=frozenset()) -> dict[str, list[str]]:
+    """subpackage -> its modules without a leading underscore (besides ``__init__``), at any depth,
+    for every subpackage of ``package_dir`` not in ``exempt``.  A small public namespace over private
+    modules (issue 16): what a user imports is the subpackage's ``__all__``."""
+    out = {}
+    for init in sorted(package_dir.glob("*/__init__.py")):
+        sub = init.parent
+        if sub.name.startswith("_") or sub.name in exempt:
+            continue
+        public = sorted(str(p.relative_to(sub)) for p in sub.rglob("*.py")
+                        if p.name != "__init__.py" and not any(part.startswith("_") for part in p.relative_to(sub).parts))
+        out[sub.name] = public
+    return out
+
+
+def test_subpackages_have_only_private_modules():
+    found = public_modules(PACKAGE, PUBLIC_MODULES_ALLOWED)
+    assert {"identify", "sweep", "model", "forms", "continuation", "control"} <= set(found)  # really read
+    bad = {k: v for k, v in found.items() if v}
+    assert not bad, f"public modules in subpackages (rename them _name.py, export through __all__): {bad}"
+
+
 def test_the_package_has_no_import_cycle(package):
     graph = import_graph(package, "normalform")
     assert sum(len(v) for v in graph.values()) > 100  # the graph was really read
@@ -221,7 +246,30 @@ def test_help_imports_nothing_mathematical():
     assert _loaded(error) == []
 
 
+def test_public_names_are_defined_in_private_modules():
+    """Every name of a subpackage's ``__all__`` comes from one of its private modules (or ``errors``)."""
+    import importlib
+
+    for sub, _ in public_modules(PACKAGE, PUBLIC_MODULES_ALLOWED).items():
+        mod = importlib.import_module(f"normalform.{sub}")
+        for name in mod.__all__:
+            obj = getattr(mod, name)
+            if isinstance(obj, type) or callable(obj):
+                defined_in = getattr(obj, "__module__", "")
+                assert defined_in == "normalform.errors" or defined_in.split(".")[-1].startswith("_"), (sub, name)
+    # the continuation's internals stay out of its namespace (issue 16's trimming)
+    assert not {"resolve_hopf", "parameter_window", "Collocation", "SPECIAL_KINDS", "CURVE_POINT_KINDS"} & \
+        set(importlib.import_module("normalform.continuation").__all__)
+
+
 # ---------------------------------------------------------------------- negative controls
+def test_public_module_finder_flags_a_synthetic_module(tmp_path):
+    (tmp_path / "pkg" / "sub").mkdir(parents=True)
+    for name in ("__init__.py", "_private.py", "arclength.py"):
+        (tmp_path / "pkg" / "sub" / name).write_text("")
+    assert public_modules(tmp_path / "pkg") == {"sub": ["arclength.py"]}
+
+
 def _synthetic(tmp_path: Path, files: dict[str, str]) -> dict[str, tuple[str, bool]]:
     for rel, text in files.items():
         (tmp_path / "pkg" / rel).parent.mkdir(parents=True, exist_ok=True)
@@ -256,6 +304,24 @@ def test_function_level_detector_flags_a_synthetic_module(tmp_path):
     })
     # the method's import is flagged; the module-level one and the optional third-party one are not
     assert function_level_imports(mods, "pkg") == ["pkg.bad:3 imports pkg.ok"]
+
+
+def test_private_module_check_flags_a_public_module(tmp_path):
+    _synthetic(tmp_path, {
+        "__init__.py": "",
+        "good/__init__.py": "from ._impl import f\n__all__ = ['f']\n",
+        "good/_impl.py": "def f():\n    pass\n",
+        "bad/__init__.py": "from .impl import g\n",
+        "bad/impl.py": "def g():\n    pass\n",
+        "bad/_deep/helpers.py": "",  # inside a private folder: private
+        "mixed/__init__.py": "",
+        "mixed/sub/open.py": "",  # a public module one level down
+        "_hidden/visible.py": "",  # a private subpackage is not a namespace
+        "_hidden/__init__.py": "",
+    })
+    found = public_modules(tmp_path / "pkg")
+    assert found == {"bad": ["impl.py"], "good": [], "mixed": ["sub/open.py"]}
+    assert public_modules(tmp_path / "pkg", {"bad", "mixed"}) == {"good": []}
 
 
 def test_purity_check_flags_a_mathematical_import(tmp_path):

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,7 +16,7 @@ from normalform.identify import (ContinuationForward, NormalFormForward, fit_fre
                                  flutter_from_lcos, free_decay_record, lco_measurements, load_free_decay,
                                  load_lco_measurements, authors_parametrisation, paper_parametrisation,
                                  simulate_free_decay, whiteness_test)
-from normalform.identify.freedecay import LinearGreyBox, _orbit
+from normalform.identify._freedecay import LinearGreyBox, _orbit
 
 DATA = datasets.path("flutter_rig")
 W_A = 17.718582566246432  # measured pitch frequency stored with the free decay (parameter_sets.json)
@@ -99,7 +98,6 @@ def test_sensitivities_match_finite_differences(flutter_rig):
         assert np.max(np.abs(fd - J[:, :, j])) <= 1e-6 * np.max(np.abs(fd)) + 1e-12
     # B(theta) at U = 0 is the model's Jacobian with I_a = m_w (b r_a)^2, k_a = I_a w_a^2
     I_a = 5.3 * (0.15 * 1.18) ** 2
-    ref = hopf_point  # noqa: F841  (only the Jacobian is compared here)
     from normalform.equilibria import jacobian_at
 
     Jm = jacobian_at(flutter_rig, np.zeros(6), {"U": 0, "I_a": I_a, "k_a": I_a * W_A**2, "c_a": 0.55, "c_h": 14.0})
@@ -303,3 +301,17 @@ def test_continuation_forward_and_fit(flutter_rig, nf3):
     f0 = fit_lco_amplitudes(flutter_rig, meas, nf3, k2_reference=720.0)
     fit = fit_lco_amplitudes(flutter_rig, meas, cf, start={"k_a2": 720.0, "k_a3": float(f0.estimate[1])})
     assert abs(fit.estimate[0] - 750.67) < 0.5 and abs(fit.estimate[1] - 5007.38) < 5
+
+
+def test_paper_parametrisation_on_another_model_names_the_missing_parameter():
+    import normalform as nf
+    """A model without the rig's I_a/k_a gets a ParameterError naming it and the way out, not a KeyError."""
+    from normalform.errors import ParameterError
+    from normalform.identify import paper_parametrisation
+
+    other = nf.System.from_mechanical(["h", "alpha"], M=[[2, 0], [0, "J"]], D=[["c_h", 0], [0, "c_a"]],
+                                      K=[["k_h", 0], [0, "k_t"]],
+                                      parameters={"J": 0.2, "c_a": 0.5, "c_h": 1.0, "k_h": 30.0, "k_t": 5.0},
+                                      ordering="interleaved")
+    with pytest.raises(ParameterError, match=r"'k_a'.*free_parametrisation"):
+        paper_parametrisation(other)

@@ -4,7 +4,9 @@ Uses only the public API.  The error contract: a user error (every
 :class:`~normalform.errors.NormalFormError`, bad options included) prints one line
 ``normalform: error: ...`` on stderr and exits with status 2; an internal error (a bug)
 prints one line with a hint to rerun with ``--debug`` and exits with status 1; a traceback
-is shown only with ``--debug``.  Options and output paths are checked before any
+is shown only with ``--debug``.  The line gives the error's advice in command-line terms
+(:meth:`~normalform.errors.NormalFormError.render` with ``"cli"``: flags, not keywords), from the
+:class:`~normalform.errors.Advice` the error carries; no message is rewritten.  Options and output paths are checked before any
 computation (:mod:`normalform.cli._support`).  A run whose requested result was not
 computed (a normal form at a double Hopf point, a continuation stopped early) exits with
 status 2 and says why, after writing what was computed (which says it is partial).  ``report`` exits with status 3 when a built-in check fails (the
@@ -17,6 +19,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 from typing import Sequence
 
 from .. import __version__
@@ -88,6 +91,11 @@ def _handler(command: str):
 DEBUG_HINT = "rerun with --debug for the traceback, and please report it"
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning on the command line: one line, its kind and text, no source path (``--debug`` shows it)."""
+    print(f"normalform: warning ({category.__name__}): {one_line(message)}", file=sys.stderr if file is None else file)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line (``normalform COMMAND ...``) and return its exit status.
 
@@ -118,7 +126,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         if args.command not in HANDLERS:
             raise OptionError(f"unknown command {args.command!r} (see normalform --help)")
-        return _handler(args.command)(args)
+        with warnings.catch_warnings():
+            if not debug:
+                warnings.showwarning = _show_warning
+            return _handler(args.command)(args)
     except KeyboardInterrupt:
         if debug:
             raise
@@ -127,12 +138,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except InternalError as exc:
         if debug:
             raise
-        print(f"normalform: internal error: {one_line(exc)}; {DEBUG_HINT}.", file=sys.stderr)
+        print(f"normalform: internal error: {one_line(exc.render('cli'))}; {DEBUG_HINT}.", file=sys.stderr)
         return 1
     except NormalFormError as exc:
         if debug:
             raise
-        print(f"normalform: error: {one_line(exc)}", file=sys.stderr)
+        print(f"normalform: error: {one_line(exc.render('cli'))}", file=sys.stderr)
         return 2
     except SystemExit as exc:
         if not isinstance(exc.code, str):  # --help, --version

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -15,7 +14,7 @@ from .._frozen import FrozenResult, short_repr
 from ..errors import OptionError, StateError
 # the continuation errors live in normalform.errors; re-exported here, where they used to be defined
 from ..errors import BranchLeftBracketError, ContinuationError, MaxStepsError  # noqa: F401
-from .collocation import lagrange_matrices
+from ._collocation import lagrange_matrices
 
 __all__ = [
     "Orbit",
@@ -91,7 +90,7 @@ class Orbit(FrozenResult):
 
 @dataclass(repr=False, frozen=True)
 class SpecialPoint(FrozenResult):
-    """A located special point of the branch (see :data:`SPECIAL_KINDS`).
+    """A located special point of the branch (its :attr:`description` says what the kind means).
 
     Attributes
     ----------
@@ -132,7 +131,7 @@ class SpecialPoint(FrozenResult):
 
     @property
     def description(self) -> str:
-        """What the kind means, in words (:data:`SPECIAL_KINDS`)."""
+        """What the kind means, in words (AUTO's labels)."""
         return SPECIAL_KINDS[self.kind]
 
     def to_dict(self) -> dict:
@@ -163,11 +162,10 @@ class SpecialPoint(FrozenResult):
 class Branch(FrozenResult):
     """A branch of periodic orbits from a Hopf point, computed by pseudo-arclength continuation.
 
-    Orbits are computed by orthogonal collocation (:mod:`normalform.continuation.collocation`)
-    and continued by Keller's pseudo-arclength method (Keller 1977; Doedel's AUTO notes);
-    Floquet multipliers come from the collocation blocks (condensation of parameters, see
-    :meth:`~normalform.continuation.collocation.Collocation.monodromy`); special points are
-    located by the secant method on test functions (Kuznetsov 2004, Ch. 10.3).
+    Orbits are computed by orthogonal collocation and continued by Keller's pseudo-arclength
+    method (Keller 1977; Doedel's AUTO notes); Floquet multipliers come from the collocation
+    blocks (condensation of parameters: the monodromy matrix is the product of the blocks'
+    transfer matrices); special points are located by the secant method on test functions (Kuznetsov 2004, Ch. 10.3).
 
     Attributes
     ----------

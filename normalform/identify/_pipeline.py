@@ -7,10 +7,10 @@
    (default: stiffness and damping of both degrees of freedom, :func:`free_parametrisation`);
    prediction-error fit with the coloured-noise (Newey-West) covariance, which the propagation
    uses; the identified model's flutter speed with its delta-method uncertainty, the Hopf bracket
-   widened until it is found (:func:`~normalform.identify.flutter.find_hopf`);
+   widened until it is found;
 2. **flutter-speed calibration** against the CBC flutter speed (Fig. 8) by one documented
-   correction (:mod:`.calibration`; the methods compared);
-3. **nonlinear fit** of the chosen structure by continuation, robust (:mod:`.branchfit`): the
+   correction (:mod:`._calibration`; the methods compared);
+3. **nonlinear fit** of the chosen structure by continuation, robust (:mod:`._branchfit`): the
    order-3 band, multi-start, homotopy, protected evaluations; delta-method and profile-likelihood
    intervals;
 4. **predicted branch**: the fold and the unstable and stable first-harmonic heave amplitudes at
@@ -28,25 +28,28 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from .._frozen import FrozenResult
-from ..errors import DataError, ParameterError
+from ..errors import DataError, IdentifiabilityWarning, ParameterError
 from ..convention import CONVENTION
-from .modelfile import write_identified_model
+from ._modelfile import write_identified_model
 from ..model._system import load_model
-from .calibration import calibrate_flutter, joint_calibration
-from .branchfit import BranchForward, _reporter, fit_lco_branch, predict_lco_branch
-from .data import load_free_decay, load_lco_measurements
-from .flutter import flutter_from_lcos
-from .freedecay import fit_free_decay, free_parametrisation
-from .comparison import compare_structures
-from .structure import DEFAULT_STRUCTURES
-from .lsq import scaled_gauss_newton
+from ._calibration import calibrate_flutter, joint_calibration
+from ._branchfit import BranchForward, fit_lco_branch, predict_lco_branch
+from ._data import load_free_decay, load_lco_measurements
+from ._flutter import flutter_from_lcos
+from ._freedecay import fit_free_decay, free_parametrisation
+from ._comparison import compare_structures
+from ._structure import DEFAULT_STRUCTURES
+from ._lsq import scaled_gauss_newton
+from ._progress import TaskReporter
+from ..progress import Progress
 
 __all__ = ["IdentificationRun", "identify_run"]
 
@@ -179,6 +182,21 @@ class IdentificationRun(FrozenResult):
         """
         return np.sqrt(np.maximum(np.diag(self.nonlinear_covariance), 0.0))
 
+    @property
+    def not_identified(self) -> tuple:
+        """Structure coefficients the data do not identify: standard error not finite or above ``|value|``.
+
+        The one-sigma interval of such a coefficient contains zero, so neither its size nor its
+        sign is fixed by the data (:class:`~normalform.errors.IdentifiabilityWarning`).
+
+        Returns
+        -------
+        tuple of str
+            The names, in :attr:`structure` order (empty when every coefficient is identified).
+        """
+        return tuple(n for n, s in zip(self.structure, self.nonlinear_stderr)
+                     if not (math.isfinite(s) and s <= abs(float(self.fit.value(n)))))
+
     def nonlinear_value(self, name: str) -> tuple[float, float]:
         """``(value, stderr)`` of a structure coefficient (stderr including the calibration's part).
 
@@ -241,6 +259,8 @@ class IdentificationRun(FrozenResult):
         for i, n in enumerate(structure):
             nl["parameters"][n]["stderr_fit"] = nl["parameters"][n]["stderr"]
             nl["parameters"][n]["stderr"] = _f(sd[i])
+            nl["parameters"][n]["identified"] = n not in self.not_identified
+        nl["not_identified"] = list(self.not_identified)
         nl["covariance"] = self.nonlinear_covariance.tolist()
         nl["forward"] = self.fit_forward
         if len(structure) < len(self.fit.names):
@@ -303,6 +323,10 @@ class IdentificationRun(FrozenResult):
             pr = v.get("profile")
             ptxt = f"[{_fmt(pr[0], '.5g')}, {_fmt(pr[1], '.5g')}]" if pr else ""
             L.append(f"| {n} | {v['value']:.6g} | {s:.3g} | [{v['value'] - 2 * s:.5g}, {v['value'] + 2 * s:.5g}] | {ptxt} |")
+        if self.not_identified:
+            L += ["", f"**Not identified by these data:** {', '.join(self.not_identified)} (standard error larger "
+                  "than the value, so the one-sigma interval contains zero); the bands below that depend on "
+                  "them mean little."]
         f = d["prediction"]["fold"]
         L += ["", "## 4. Predicted branch", "",
               f"Fold at {f['value']:.4f} m/s (2 sigma [{f['lower']:.4f}, {f['upper']:.4f}]"
@@ -400,7 +424,7 @@ class IdentificationRun(FrozenResult):
                   f"fit of {', '.join(lin.greybox.par.free)} and the initial state, Newey-West covariance; "
                   f"flutter-speed calibration {cal.method}"
                   + (f" ({cal.parameter} x {cal.factor:.6g})" if cal.parameter else "")
-                  + (f", fitted with the nonlinear coefficients, the free-decay flutter speed a prior"
+                  + (", fitted with the nonlinear coefficients, the free-decay flutter speed a prior"
                      if cal.joint_std is not None else "")
                   + f" (CBC flutter speed, Fig. 8: {cal.flutter_cbc.speed:.5g} +- {cal.flutter_cbc.speed_std:.2g} m/s); "
                   f"{self.fit_forward} fit of {', '.join(self.fit.names)} to {self.measurements.n} unstable LCOs "
@@ -429,7 +453,7 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
                  structure: Sequence[str] = ("k_a2", "k_a3"), compare: Sequence[Sequence[str]] | bool | None = None,
                  predict_at: Sequence[float] | None = None, calibration: str = "aero-factor", bracket=None,
                  branch: str | None = None, segment: str = "auto", records=None, profile: bool = True,
-                 column: str = "heave_amp_cbc_m", max_nfev: int = 40, progress: bool | Callable = False) -> IdentificationRun:
+                 column: str = "heave_amp_cbc_m", max_nfev: int = 40, progress: Progress = False) -> IdentificationRun:
     """Free decay -> linear model -> flutter calibration -> nonlinear fit -> predicted branch.
 
     The whole identification of paper 001, Section 5, in one call (``normalform identify
@@ -483,7 +507,12 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     max_nfev : int, default 40
         Evaluation budget of the nonlinear fit per stage.
     progress : bool or callable, default False
-        True prints the stages; a callable receives dicts.
+        True prints the stages; a callable receives a :class:`~normalform.progress.ProgressEvent`
+        per step: task ``"identify"`` for the chain's own stages (``done`` stages of ``total``;
+        ``data["stage"]`` is ``"linear"``, ``"calibration"``, ``"nonlinear"``, ``"profile"``,
+        ``"prediction"``, ``"structures"``, ``"done"``), and the events of the functions it calls
+        (tasks ``"fit_free_decay"``, ``"fit_lco_branch"``, ``"profile"``, ``"predict_lco_branch"``,
+        ``"compare_structures"``).
 
     Returns
     -------
@@ -501,6 +530,12 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
         No start gives a computable unstable branch through the data.
     HopfNotFoundError
         The identified model has no Hopf point in the widened bracket.
+
+    Warns
+    -----
+    IdentifiabilityWarning
+        A nonlinear coefficient's standard error exceeds its value
+        (:attr:`IdentificationRun.not_identified`; also in ``to_dict()["nonlinear"]``).
 
     See Also
     --------
@@ -543,7 +578,8 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     >>> abs(value + 8000.0) < 2 * std
     True
     """
-    report = _reporter(progress)
+    report = TaskReporter(progress, "identify", 5 + bool(profile) + bool(compare))
+    progress = report.callback  # one printer for every stage
     times: dict = {}
     t0 = time.perf_counter()
     base = load_model(model)
@@ -562,13 +598,14 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     times["load"] = time.perf_counter() - t0
     # 1. linear model
     t1 = time.perf_counter()
-    report({"stage": "linear", "message": f"free decay {rec.name}: {rec.n} samples ({rec.selection.get('segment')})"})
+    report("linear", f"free decay {rec.name}: {rec.n} samples ({rec.selection.get('segment')})", done=0,
+           samples=rec.n)
     par = parametrisation or free_parametrisation(base, free, outputs=rec.outputs)
-    lin = fit_free_decay(base, rec, par, progress=(lambda d: report({"stage": "linear", "message":
-                                                                    f"pass {d['pass']}: cost {d['cost']:.6g}"})))
+    lin = fit_free_decay(base, rec, par, progress=progress)
     hpe = lin.hopf(bracket=bracket)
-    report({"stage": "linear", "message": f"{', '.join(f'{k} = {v:.6g}' for k, v in lin.model_values.items())}; "
-            f"flutter speed {hpe.value:.4f} +- {hpe.value_std_hac:.4f} m/s"})
+    report("linear", f"{', '.join(f'{k} = {v:.6g}' for k, v in lin.model_values.items())}; "
+           f"flutter speed {hpe.value:.4f} +- {hpe.value_std_hac:.4f} m/s", values=dict(lin.model_values),
+           flutter_speed=float(hpe.value), flutter_speed_std=float(hpe.value_std_hac))
     times["linear"] = time.perf_counter() - t1
     # 2. calibration
     t1 = time.perf_counter()
@@ -579,7 +616,7 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
     cal = calibrate_flutter(lin.identified_model(), fl, linear_speed=hpe.value, linear_std=hpe.value_std_hac,
                             linear_names=free_model, linear_covariance=lin_cov, method=calibration, hopf=hpe.hopf,
                             meas=meas)
-    report({"stage": "calibration", "message": repr(cal)})
+    report("calibration", repr(cal), method=cal.method, flutter_speed=float(cal.flutter_speed))
     times["calibration"] = time.perf_counter() - t1
     # 3. nonlinear fit
     t1 = time.perf_counter()
@@ -591,19 +628,22 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
                          prior=(hpe.value, hpe.value_std_hac) if joint else None, progress=progress)
     if joint:
         cal = joint_calibration(cal, fit)
-        report({"stage": "calibration", "message": cal.decision})
+        report("calibration", cal.decision, done=report.done, method=cal.method)
     fit_forward = fit.forward.kind
     if forward != "continuation":  # the branch is predicted by continuation: refit nothing, switch the forward
         from dataclasses import replace
 
         fit = replace(fit, forward=BranchForward(fit.model, fit.names, meas.state, hopf=fit.forward.hopf))
     times["nonlinear"] = time.perf_counter() - t1
+    report("nonlinear", f"{'+'.join(fit.names)} = {np.round(fit.estimate, 4).tolist()}",
+           estimate=dict(zip(fit.names, map(float, fit.estimate))))
     if profile:
         t1 = time.perf_counter()
         # conditional on a jointly fitted calibration factor: its uncertainty is the prior's, in the bands
         fit = fit.with_profile(K_SIGMA, names=tuple(structure), fixed=(cal.parameter,) if joint else (),
                                progress=progress)
         times["profile"] = time.perf_counter() - t1
+        report("profile", f"{len(structure)} profile interval(s)")
     # 4. prediction
     t1 = time.perf_counter()
     speeds = np.asarray(predict_at, dtype=float) if predict_at is not None else _default_speeds(meas, stable, cal.flutter_speed)
@@ -611,6 +651,7 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
         raise DataError(f"--predict-at needs positive wind speeds, got {speeds.tolist()}.")
     pred = predict_lco_branch(fit, speeds, calibration=None if joint else cal, profile=profile, progress=progress)
     times["prediction"] = time.perf_counter() - t1
+    report("prediction", repr(pred), fold_speed=pred.fold_speed, fold_std=pred.fold_std)
     # 5. structures
     comp = None
     if compare:
@@ -621,6 +662,7 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
                                   fits={tuple(fit.names): fit} if forward == "continuation" and not joint else None,
                                   progress=progress)
         times["structures"] = time.perf_counter() - t1
+        report("structures", comp.verdict)
     # covariance of the nonlinear coefficients with the calibration's variance, and the joint one
     p_nl = len(fit.names)
     sidx = [fit.names.index(n) for n in structure]
@@ -646,7 +688,14 @@ def identify_run(model, free_decay, lco, *, configuration: str | None = None, fr
                             nonlinear_covariance=cov_nl, identified_model=ident, joint_names=tuple(joint_names),
                             joint_covariance=joint_cov, timings={k: float(v) for k, v in times.items()}, sources=sources,
                             fit_forward=fit_forward)
-    report({"stage": "done", "message": repr(run)})
+    if run.not_identified:
+        warnings.warn(
+            f"{', '.join(run.not_identified)} not identified by these data (standard error larger than the value: "
+            + ", ".join(f"{n} = {run.nonlinear_value(n)[0]:.4g} +- {run.nonlinear_value(n)[1]:.3g}"
+                        for n in run.not_identified)
+            + "); fit fewer coefficients, use the continuation forward model, or add LCO records further "
+            "from the Hopf point", IdentifiabilityWarning, stacklevel=2)
+    report("done", repr(run))
     return run
 
 

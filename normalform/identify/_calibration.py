@@ -54,7 +54,7 @@ from .._frozen import FrozenResult
 from .. import config as _config
 from ..errors import ConvergenceError, FlutterSpeedMismatchError, NormalFormError, ParameterError
 from ..equilibria._hopf_point import refine_hopf
-from .flutter import find_hopf
+from ._flutter import find_hopf
 from ..model._system import System
 
 __all__ = ["Calibration", "calibrate_flutter", "joint_calibration", "CALIBRATIONS"]
@@ -405,7 +405,7 @@ def calibrate_flutter(model, flutter, *, linear_speed: float, linear_std: float,
         combined standard deviations or more, or when an LCO lies above the model's flutter
         speed; else ``"none"``.
     hopf : HopfPoint, optional
-        The model's Hopf point (default :func:`find_hopf`).
+        The model's Hopf point (default: found in the model's bracket, widened until found).
     parameter : str, default "rho"
         The aerodynamic quantity scaled by the factor.
     bracket : sequence of two floats, optional
