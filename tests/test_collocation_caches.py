@@ -1,9 +1,9 @@
 """The collocation pieces that are cached per sizes, checked against their definitions.
 
-The residual, Jacobian blocks, phase condition and interpolation of
-:class:`normalform.continuation.Collocation` reuse index arrays, the phase operator and the
-Lagrange denominators cached per ``(n, NCOL, NTST)`` (they do not depend on the mesh, and
-remeshing every few steps rebuilt them).  A cache filled for one discretisation and reused
+The residual, Jacobian blocks, phase condition and interpolation of ``Collocation``
+(``normalform/continuation/_collocation.py``) reuse index arrays, the phase operator and
+the Lagrange denominators cached per ``(n, NCOL, NTST)`` (they do not depend on the mesh,
+and remeshing every few steps rebuilt them).  A cache filled for one discretisation and reused
 for another of the same sizes must give that other one's numbers.  So every check runs on
 two meshes of the same sizes (and on two models with different ``n`` and the same
 ``NCOL, NTST``), after the caches were filled by the first, and compares with a quantity
@@ -14,7 +14,7 @@ computed without them:
 - the phase gradient against the quadrature ``int <x, x_ref'> dtau`` written out from the
   values and derivatives at the Gauss points;
 - the interval gather and the Lagrange values against direct indexing and
-  :func:`~normalform.continuation.collocation.lagrange_matrices`.
+  :func:`~normalform.continuation._collocation.lagrange_matrices`.
 
 Negative controls: the Jacobian or the Gram product of the *other* mesh (what a stale,
 mesh-keyed cache would return) fails the same comparisons.
@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 
 import normalform as nf
-from normalform.continuation.collocation import Collocation, _reference_lagrange_values, lagrange_matrices
+from normalform.continuation._collocation import Collocation, _reference_lagrange_values, lagrange_matrices
 from normalform.equilibria._hopf_point import parameter_vector
 from normalform.model import system_kernels
 
