@@ -4,12 +4,12 @@ Method (Keller 1977, in *Applications of Bifurcation Theory*; Doedel, Keller & K
 Int. J. Bifurcation Chaos 1, 745-772; the AUTO-07P manual):
 
 * **Unknowns** ``u = (x(.), T, p)``; the collocation system ``F(u) = 0``
-  (:mod:`.collocation`), with the phase condition taken relative to the previous orbit.
+  (:mod:`._collocation`), with the phase condition taken relative to the previous orbit.
 * **Weighted inner product** ``<u, v>_W = theta_x int_0^1 x.y dtau + theta_T T_u T_v +
   theta_p p_u p_v`` (``weights=``); tangents are unit vectors in this norm.
 * **Predictor** ``u + ds t``; **corrector**: Newton on ``F(u) = 0, <t, u - u_pred>_W = 0``.
   The bordered Jacobian is factorised by condensation of parameters
-  (:mod:`.condensation`, as AUTO) or, for large models, by SuperLU on a fixed sparsity
+  (:mod:`._condensation`, as AUTO) or, for large models, by SuperLU on a fixed sparsity
   pattern (``solver=``).  The corrector factorises at the predictor and then takes chord
   (simplified Newton) steps with that factorisation, refactorising only when a step
   contracts by less than ``chord_contraction``; it stops when the update is below
@@ -20,7 +20,7 @@ Int. J. Bifurcation Chaos 1, 745-772; the AUTO-07P manual):
 * **Step control**: the step grows by ``growth`` after an easy corrector (first update
   at most ``easy_correction``) and shrinks after a hard one; a failed corrector, or an angle
   between consecutive tangents above ``max_angle``, halves the step and retries.  Below
-  ``ds_min`` the run stops with a :class:`~.branch.ContinuationError` carrying the branch.
+  ``ds_min`` the run stops with a :class:`~._branch.ContinuationError` carrying the branch.
 * **Parameter window** (AUTO's ``RL0``/``RL1``): the run stops, complete, where the branch
   reaches either end of the window (located exactly, ``EP``).  ``to=VALUE`` means the
   window between the start value and ``VALUE``; folds inside it are passed and reported.
@@ -31,7 +31,7 @@ Int. J. Bifurcation Chaos 1, 745-772; the AUTO-07P manual):
   ``x0 + 2 Re(eps q e^(2 pi i tau))`` (or a user ``initial_guess``) on the hyperplane
   through the predictor orthogonal to the secant from the Hopf point, which fixes the
   amplitude and excludes the equilibrium.  The start at a period doubling
-  (:mod:`.switching`) is the same construction with the doubled orbit and the
+  (:mod:`._switching`) is the same construction with the doubled orbit and the
   period-doubling eigenfunction.
 * **Mesh adaptation** every ``adapt`` steps by equidistribution of
   ``|x^(NCOL+1)|^(1/(NCOL+1))`` (de Boor 1973; Russell & Christiansen 1978), as AUTO's
@@ -450,7 +450,7 @@ class _Engine:
         The collocation and periodicity residuals at ``u``, computed on the way, are kept
         (``.core_residual``) so that the corrector does not evaluate them again.  ``general``
         (condensed solver): Newton steps will be solved (see
-        :class:`~.condensation.CondensedLU`); ``False`` at a converged point, whose
+        :class:`~._condensation.CondensedLU`); ``False`` at a converged point, whose
         factorisation serves the tangent and the multipliers first.
         """
         self.n_lu += 1

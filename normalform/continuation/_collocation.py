@@ -855,7 +855,7 @@ class Collocation:
     def condensed(self, u: np.ndarray, border: np.ndarray):
         """Residual of the collocation and periodicity rows and a condensed LU of the bordered Jacobian.
 
-        The factorisation is a :class:`~.condensation.CondensedLU` of the Jacobian bordered by
+        The factorisation is a :class:`~._condensation.CondensedLU` of the Jacobian bordered by
         ``border`` (2 rows over all unknowns).
 
         Parameters
@@ -873,7 +873,7 @@ class Collocation:
         return self._condensed(u, border, True)
 
     def _condensed_blocks(self, C: np.ndarray, G: np.ndarray, border: np.ndarray):
-        """A :class:`~.condensation.CondensedLU` from :meth:`blocks` ``C``, ``G`` (any number of
+        """A :class:`~._condensation.CondensedLU` from :meth:`blocks` ``C``, ``G`` (any number of
         globals) and ``border`` (as many rows as globals)."""
         return CondensedLU(C[:, :, :self.n], C[:, :, self.n:], G, border)
 

@@ -1,6 +1,6 @@
 """Condensation of parameters: the Newton systems of periodic-orbit collocation, solved fast.
 
-The bordered collocation Jacobian of a periodic orbit (:class:`~.collocation.Collocation`),
+The bordered collocation Jacobian of a periodic orbit (:class:`~._collocation.Collocation`),
 with ``k`` global unknowns (the period, the parameter, ...) and ``k`` border rows (the phase
 condition, the pseudo-arclength condition, ...), has on mesh interval ``j`` the block row
 
@@ -177,7 +177,7 @@ class CondensedLU:
 
     The full system has ``n (N m + 1) + k`` unknowns ordered ``[x_0, ..., x_{Nm}, g]`` and
     rows ``[collocation (N m n), periodicity (n), border (k)]``, as
-    :meth:`~.collocation.Collocation.jacobian` builds it.  This constructor forms the
+    :meth:`~._collocation.Collocation.jacobian` builds it.  This constructor forms the
     inverses ``C1_j^-1`` at once (Newton right-hand sides will come); :meth:`_lazy` builds the
     factorisation without them, for right-hand sides that vanish on the collocation rows
     (module docstring, "Cost").

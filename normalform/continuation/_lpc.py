@@ -5,7 +5,7 @@ Comput. 27, 231-252, Sec. 3.2; Kuznetsov, Govaerts, Doedel & Dhooge 2005, SIAM J
 Anal. 43, 1407-1435; MatCont's LPC curve)
 -----------------------------------------------------------------------------------------
 Unknowns ``u = (x(.), T, alpha_1, alpha_2)`` on the collocation mesh of
-:mod:`.collocation`.  With ``F(u)`` the collocation, periodicity and phase equations and
+:mod:`._collocation`.  With ``F(u)`` the collocation, periodicity and phase equations and
 ``J = d F / d(x, T)`` (square), a fold of cycles is where ``J`` is singular.  The scalar
 
     [ J    b ] [ v ]   [ 0 ]
@@ -34,7 +34,7 @@ the offset ``Re c2 R^2 grad(Re lambda) / |grad(Re lambda)|^2`` off it (towards t
 side of the equilibrium when ``l2 < 0``).  The predicted cycle is
 ``x0 + 2 sqrt(R) Re(q e^(i theta)) + R Re(h20 e^(2 i theta)) + R h11`` with period
 ``2 pi / (omega + Im c1 R)``; it is corrected on the hyperplane orthogonal to its secant
-from the Bautin point, as the first orbit at a Hopf point (:mod:`.arclength`).
+from the Bautin point, as the first orbit at a Hopf point (:mod:`._arclength`).
 
 The curve stops at either end of the window of the second parameter (and of
 ``first_window``), or, approaching a Bautin point, when the cycles' amplitude falls below
@@ -262,7 +262,7 @@ def _newton_factorisation(fs: FoldOfCyclesSystem, u, pg, blocks, grad, row):
 
     It is the collocation Jacobian with the globals ``(T, alpha_1, alpha_2)`` bordered by the
     phase, ``g_u`` and arclength rows, so up to ``CONDENSED_MAX_STATES`` states it is factorised
-    by condensation of parameters (:mod:`.condensation`, as the periodic-orbit corrector),
+    by condensation of parameters (:mod:`._condensation`, as the periodic-orbit corrector),
     beyond by SuperLU on :meth:`FoldOfCyclesSystem.newton_matrix`.
     """
 
@@ -574,11 +574,11 @@ def continue_fold_of_cycles(
     start : Branch or CurvePoint
         A branch of cycles with a fold (``LP``; the first, or ``point``) — the curve is then
         in ``(branch.parameter, second)`` — or a Bautin point (``GH``) of a Hopf curve from
-        :func:`~.hopf_curve.continue_hopf_curve`, where the curve starts from the normal-form
+        :func:`~._hopf_curve.continue_hopf_curve`, where the curve starts from the normal-form
         predictor (module docstring) in the Hopf curve's parameters.
     second : str
         The second parameter (required for a branch; for a GH point it is the Hopf curve's).
-    to, window : the window of ``second`` (as :func:`~.arclength.parameter_window`); a
+    to, window : the window of ``second`` (as :func:`~._arclength.parameter_window`); a
         window around a fold start is followed in both directions.
     point : SpecialPoint, optional
         The fold of ``start`` to begin at (default: its first ``LP``).
