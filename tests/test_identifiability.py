@@ -86,3 +86,19 @@ def test_command_line_warnings_are_one_line_without_a_source_path():
     assert ".py:" not in plain.stderr and "hopf_points(" not in plain.stderr
     debug = subprocess.run(cmd + ["--debug"], capture_output=True, text=True, cwd=ROOT)
     assert "_report.py:" in debug.stderr  # the negative control: Python's own format names the source
+
+
+def test_command_line_warnings_can_still_be_recorded(monkeypatch):
+    """Only the format changes: a warning raised inside a command is recorded by pytest.warns around main()."""
+    from normalform import cli
+
+    def handler(args):
+        warnings.warn("a test warning", UserWarning)
+        return 0
+
+    monkeypatch.setattr(cli, "_handler", lambda name: handler)
+    with pytest.warns(UserWarning, match="a test warning"):
+        assert cli.main(["report", str(ROOT / "models" / "cstr.toml")]) == 0
+    # unrecorded (outside pytest's capture: the subprocess test above), the CLI's format is one line
+    line = cli._format_warning(UserWarning("a test\nwarning"), UserWarning, "/some/path/x.py", 3)
+    assert line == "normalform: warning (UserWarning): a test warning\n"

@@ -264,8 +264,13 @@ def test_structure_comparison_picks_the_quintic(flutter_rig):
     noise = 1e-4
     quint = _quintic_data(flutter_rig, {"k_a2": 0.0, "k_a3": -5500.0, "k_a5": 1.0e6}, U, noise, 1)
     sts = [("k_a3", "c_a3"), ("k_a3", "k_a5")]
-    cq = compare_structures(flutter_rig, quint, sts, fit_options=dict(hopf=hp, max_nfev=25))
+    events = []
+    cq = compare_structures(flutter_rig, quint, sts, fit_options=dict(hopf=hp, max_nfev=25), progress=events.append)
     assert cq.supported == ("k_a3", "k_a5") and not cq.indistinguishable, cq
+    # progress counts structures (not leave-one-out records: 8 records here, 2 structures)
+    assert {e.task for e in events} == {"compare_structures"} and all(e.total == 2 for e in events)
+    assert [e.done for e in events if e.data["stage"] in ("structure", "done")] == [0, 1, 1, 2]
+    assert all(e.done <= e.total for e in events) and events[-1].done == 2
     rows = {r["structure"]: r for r in cq.rows}
     assert rows[("k_a3", "k_a5")]["loo_rms"] < 0.75 * rows[("k_a3", "c_a3")]["loo_rms"]
     assert rows[("k_a3", "k_a5")]["loo_rms"] < 1.5 * noise and "support k_a3+k_a5" in cq.verdict

@@ -142,8 +142,9 @@ def test_closed_form_l1_distribution_sampled_and_delta(k3_file, tmp_path, flutte
                                                      progress=events.append), sigma)
     # its progress: the draws' chunks then the delta points' (1 + 2 per uncertain parameter), one task
     assert all(isinstance(e, ProgressEvent) and e.task == "margin_distribution" and e.total == 4003 for e in events)
-    assert [(e.done, e.data["stage"]) for e in events] == [(1500, "draws"), (3000, "draws"), (4000, "draws"),
-                                                           (4003, "delta")]
+    assert [(e.done, e.data["part"]) for e in events] == [(1500, "draws"), (3000, "draws"), (4000, "draws"),
+                                                          (4003, "delta")]
+    assert {e.data["stage"] for e in events} == {"chunk"}  # the sweep's own stage is kept (a failed chunk says so)
     # the histogram a reader sees: counts of all samples, both bands drawn where the statistics say
     fig = md.plot("l1")
     ax = fig.axes[0]

@@ -967,20 +967,22 @@ class ControlUnfolding(FrozenResult):
         return float(best), float(freq)
 
 
-def _check_same_point(hp, hg, gain: str, rtol: float = 1e-7) -> None:
+def _check_same_point(hp, hg, gain: str, gain_bracket: float = 1.0, rtol: float = 1e-7) -> None:
     """The Hopf point found in ``gain`` must be the zero-gain point ``hp``: gain 0, same omega and equilibrium.
 
     A bracket that holds another Hopf point of the controlled system (or none at zero gain) would
     otherwise give transversality coefficients and a c1 of a different point.
     """
     scale = 1.0 + float(np.max(np.abs(hp.equilibrium)))
-    off = {"gain value": abs(float(hg.value)), "omega": abs(float(hg.omega) - float(hp.omega)) / float(hp.omega),
+    off = {"gain value": abs(float(hg.value)) / gain_bracket,
+           "omega": abs(float(hg.omega) - float(hp.omega)) / float(hp.omega),
            "equilibrium": float(np.max(np.abs(np.asarray(hg.equilibrium) - np.asarray(hp.equilibrium)))) / scale}
     bad = {k: v for k, v in off.items() if v > rtol}
     if bad:
         raise ModelError(
             f"the Hopf point found in {gain} is not the zero-gain Hopf point at {hp.parameter} = {hp.value:.10g} "
-            f"({gain} = {float(hg.value):.6g}, omega {float(hg.omega):.10g} against {float(hp.omega):.10g}); "
+            f"({gain} = {float(hg.value):.6g}, omega {float(hg.omega):.10g} against {float(hp.omega):.10g}; "
+            f"off in {', '.join(bad)}); "
             f"narrow gain_bracket so that it holds only the zero-gain point")
 
 
@@ -1059,7 +1061,7 @@ def control_unfolding(system: System, coordinate: str = "h", velocity: str | Non
         except Exception as exc:  # noqa: BLE001 -- re-raised with advice
             raise ModelError(f"the Hopf point is not a Hopf point in {g} (the gain does not move the critical "
                              f"eigenvalue across the axis?): {exc}") from exc
-        _check_same_point(hp, hg, g)
+        _check_same_point(hp, hg, g, gain_bracket)
         nfs[g] = normal_form(ctrl, order, hopf=hg)
     lam = {k: complex(nf.evaluate(nf.eigenvalue[1])) for k, nf in nfs.items()}
     nfU = nfs[par]

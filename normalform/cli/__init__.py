@@ -91,9 +91,13 @@ def _handler(command: str):
 DEBUG_HINT = "rerun with --debug for the traceback, and please report it"
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning on the command line: one line, its kind and text, no source path (``--debug`` shows it)."""
-    print(f"normalform: warning ({category.__name__}): {one_line(message)}", file=sys.stderr if file is None else file)
+def _format_warning(message, category, filename, lineno, line=None) -> str:
+    """A warning on the command line: one line, its kind and text, no source path (``--debug`` shows it).
+
+    Only the format changes (``warnings.formatwarning``): recording (``catch_warnings(record=True)``,
+    ``pytest.warns``), filters and ``logging.captureWarnings`` work as usual around :func:`main`.
+    """
+    return f"normalform: warning ({category.__name__}): {one_line(message)}\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -128,7 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise OptionError(f"unknown command {args.command!r} (see normalform --help)")
         with warnings.catch_warnings():
             if not debug:
-                warnings.showwarning = _show_warning
+                warnings.formatwarning = _format_warning
             return _handler(args.command)(args)
     except KeyboardInterrupt:
         if debug:

@@ -1056,7 +1056,8 @@ def continue_from_hopf(
     ----------
     system : System
     hopf : HopfPoint, float or None
-        The start (see :func:`resolve_hopf`); ``None`` locates the first Hopf point in
+        The start: a HopfPoint, or the parameter value near which one is refined;
+        ``None`` locates the first Hopf point in
         ``hopf_bracket`` (default: the model's ``[hopf]`` bracket).
     parameter : str, optional
         Continuation parameter (default: the model's Hopf parameter).

@@ -42,7 +42,7 @@ from ._flutter import FlutterEstimate, flutter_from_lcos
 from ._nonlinear import (BranchPrediction, ContinuationForward, NonlinearFit, NormalFormForward, fit_lco_amplitudes,
                          predict_branch)
 from ._calibration import Calibration, calibrate_flutter
-from ._branchfit import BranchFit, BranchForward, LCOPrediction, fit_lco_branch, predict_lco_branch
+from ._branchfit import BranchFit, BranchForward, KernelForward, LCOPrediction, fit_lco_branch, predict_lco_branch
 from ._comparison import StructureComparison, compare_structures
 from ._structure import DEFAULT_STRUCTURES
 from ._modelfile import Identification, read_identification, write_identified_model
@@ -51,7 +51,7 @@ from ._pipeline import IdentificationRun, identify_run
 # The contract is this list: what a user calls and the results they get back.  Internal pieces stay
 # importable from their private modules: detect_segment (._data); LinearGreyBox, default_free_parameters
 # (._freedecay); find_hopf (._flutter); CALIBRATIONS, joint_calibration (._calibration);
-# KernelForward, LCOEvaluation, Order3Band, order3_band (._branchfit); Term, CATALOGUE, parse_term,
+# LCOEvaluation, Order3Band, order3_band (._branchfit); Term, CATALOGUE, parse_term,
 # nonlinear_parameters, augment_model (._structure); scaled_gauss_newton (._lsq).
 __all__ = [
     "FreeDecayRecord", "LCOMeasurements", "free_decay_record", "lco_measurements", "load_free_decay",
@@ -59,7 +59,7 @@ __all__ = [
     "FreeDecayFit", "GreyBoxParametrisation", "LinearHopfEstimate", "Whiteness", "authors_parametrisation",
     "fit_free_decay", "free_parametrisation", "paper_parametrisation", "simulate_free_decay", "whiteness_test",
     "FlutterEstimate", "flutter_from_lcos", "Calibration", "calibrate_flutter",
-    "BranchFit", "BranchForward", "LCOPrediction", "fit_lco_branch", "predict_lco_branch",
+    "BranchFit", "BranchForward", "KernelForward", "LCOPrediction", "fit_lco_branch", "predict_lco_branch",
     "BranchPrediction", "ContinuationForward", "NonlinearFit", "NormalFormForward", "fit_lco_amplitudes",
     "predict_branch",
     "DEFAULT_STRUCTURES", "StructureComparison", "compare_structures",

@@ -744,8 +744,10 @@ class BranchFit(FrozenResult):
         At the measured speeds.
     jacobian, singular_values, condition, rank
         Of the column-scaled Jacobian.
-    band : Order3Band
-        The start.
+    band : object
+        The order-3 normal-form estimate the fit started from: ``band.l1`` and ``band.l1_std``
+        identified from the amplitudes, ``band.l1_of(values)`` the structure's l1 (an
+        internal record).
     starts : tuple of dict
         Every start tried, its RSS, feasible.
     start_method : str

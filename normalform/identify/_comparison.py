@@ -231,11 +231,11 @@ def compare_structures(model, meas, structures: Sequence[Sequence[str]] = DEFAUL
         aic, aicc, bic = _information(rss_a, M, len(st))
         errs = []
         if loo:
-            for i in range(M):
-                keep = np.arange(M) != i
+            for k in range(M):  # leave record k out (k, not i: i counts the structures for progress)
+                keep = np.arange(M) != k
                 try:
                     _, r_all = f.refit_without(keep)
-                    err = -float(r_all[i])  # r = prediction - measurement
+                    err = -float(r_all[k])  # r = prediction - measurement
                 except (NormalFormError, np.linalg.LinAlgError):
                     err = math.inf
                 errs.append(err if math.isfinite(err) else math.inf)

@@ -274,8 +274,8 @@ def margin_distribution(
         ``True``/``None``/``False``: the progress bar of each of the two sweeps (see
         :func:`sweep`).  A callable receives one :class:`~normalform.progress.ProgressEvent` per
         finished chunk of both (task ``"margin_distribution"``, ``done`` samples of ``total``,
-        the draws then the delta-method points; ``data`` as :func:`sweep`'s with ``stage``
-        ``"draws"`` or ``"delta"``).
+        the draws then the delta-method points; ``data`` as :func:`sweep`'s (its ``stage``
+        ``"chunk"`` or ``"failed"``) with ``part`` ``"draws"`` or ``"delta"``).
     _ui : Interface, default Interface("python")
         Internal: how the caller names options.
     **options
@@ -339,7 +339,7 @@ def margin_distribution(
         if report is None:
             return progress
         return lambda e: report(ProgressEvent("margin_distribution", offset + e.done, n + n_delta, e.message,
-                                              {**e.data, "stage": name}))
+                                              {**e.data, "part": name}))
 
     with LazyExecutor(scheduler, workers, ui) as ex:
         df = sweep(model, distribution=ident, n=n, seed=seed, quantities=quantities, scheduler=ex, output=out,
