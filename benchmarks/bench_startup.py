@@ -5,13 +5,20 @@ wall time is printed with its ratio to ``python -c "import numpy"`` measured in 
 
 Run:  python benchmarks/bench_startup.py   (BENCH_STARTUP_REPEAT=n to change the repeats)
 The machine is noisy (2 shared cores): compare the ratios measured in one run.
+
+Bytecode is cached for the run (``PYTHONDONTWRITEBYTECODE`` is dropped and a temporary
+``PYTHONPYCACHEPREFIX`` used), as an installed package has it: an environment that forbids writing
+bytecode would otherwise time the compilation of every source file at every start.
 """
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import statistics
 import subprocess
+import tempfile
 import sys
 import time
 from pathlib import Path
@@ -30,9 +37,14 @@ COMMANDS = [
 ]
 
 
+_PYCACHE = tempfile.mkdtemp(prefix="normalform-bench-pycache-")
+atexit.register(shutil.rmtree, _PYCACHE, ignore_errors=True)
+
+
 def median_time(argv, expected_code) -> float:
     times = []
-    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT)}
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(MPLBACKEND="Agg", PYTHONPATH=str(ROOT), PYTHONPYCACHEPREFIX=_PYCACHE)
     subprocess.run(argv, capture_output=True, cwd=ROOT, env=env)  # warm the file cache (not timed)
     for _ in range(REPEAT):
         t = time.perf_counter()
