@@ -264,6 +264,10 @@ def test_parquet_chunks_metadata_csv_and_resume(tmp_path):
     assert [(e.done, e.total, e.data["chunk"], e.data["rows"], e.data["failures"]) for e in events] == [
         (500, 600, 1, (100, 200), 0), (600, 600, 4, (400, 500), 0)]
     assert [e.data["path"] for e in events] == [str(files[1]), str(files[4])]
+    events = []  # resumed with nothing left to do: one event, at the total
+    sweep(RIG, ["k_a2=0:1500:20", "k_a3=0:6000:30"], quantities="l1,criticality", output=out, chunk_size=100,
+          resume=True, progress=events.append)
+    assert [(e.done, e.total, e.data["stage"]) for e in events] == [(600, 600, "resumed")]
     with pytest.raises(OptionTypeError, match="progress must be"):  # before any work
         sweep(RIG, ["k_a2=0:1500:20"], quantities="l1", output=tmp_path / "never", progress="yes")
     assert not (tmp_path / "never").exists()

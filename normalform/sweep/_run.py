@@ -318,7 +318,8 @@ def sweep(
         terminal; ``False``: silent.  The Dask dashboard link is printed with the bar when a
         cluster is used.  A callable receives one :class:`~normalform.progress.ProgressEvent`
         per finished chunk instead of the bar (task ``"sweep"``, ``done`` samples finished of
-        ``total``, resumed chunks included; ``data``: ``stage`` ``"chunk"`` or ``"failed"``,
+        ``total``, resumed chunks included; ``data``: ``stage`` ``"chunk"`` or ``"failed"`` (or one
+        ``"resumed"`` event when every chunk was already written),
         ``chunk`` index, ``rows`` ``(start, stop)``, ``failures`` samples with an error,
         ``path``, ``worker``, ``dashboard``).
     on_chunk : callable, optional
@@ -579,6 +580,10 @@ def sweep(
             bar.write(f"Dask dashboard: {ex.dashboard}", file=sys.stderr)
         _run_distributed(ex.client, todo, job, emit, failed, plan, tick)
 
+    if report is not None and not todo:  # resumed with every chunk on disk: one event says so
+        report_progress(report, "sweep", rows_done[0], n_total,
+                        f"sweep: all {n_chunks} chunks were already written; nothing to compute", stage="resumed",
+                        chunk=None, rows=(0, n_total), failures=0, path=None, worker=None, dashboard=None)
     try:
         if engine_qs and todo:
             if isinstance(sched, LazyExecutor):
