@@ -11,7 +11,8 @@ from .errors import OptionError
 from .model._system import System
 from .model._numeric import NumericModel
 
-__all__ = ["random_hopf_system", "brusselator_1d", "brusselator_1d_numeric"]
+__all__ = ["random_hopf_system", "brusselator_1d", "brusselator_1d_numeric", "typical_section",
+           "circular_oscillator", "paper000_airfoil"]
 
 
 def random_hopf_system(n: int, seed: int, cubic: bool = True, terms_per_equation: int = 3) -> System:
@@ -151,3 +152,135 @@ def brusselator_1d_numeric(N: int, a: float = 2.0, b: float | None = None, du: f
     b = 1 + a**2 if b is None else b
     return NumericModel(f, jacobian, 2 * N, name=f"brusselator1d_{boundary}_{N}",
                         parameters={"A": a, "B": b, "Du": du, "Dv": dv})
+
+
+#: defaults of :func:`typical_section` (SI units: kg, N/m, N m/rad, kg/m^3, m/s)
+_TYPICAL_SECTION_DEFAULTS = {"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
+                             "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0}
+
+
+def typical_section(**overrides) -> System:
+    """A two-dof typical section with quasi-steady aerodynamics: the Examples' stand-in for the rig.
+
+    Heave ``h`` and pitch ``alpha`` (state ``[h, h_dot, alpha, alpha_dot]``, ``ordering="interleaved"``)
+    in ``M q'' + D q' + K q + N(q) = 0`` with ``q = 2 pi rho b`` (lift slope ``2 pi`` times the
+    semi-chord ``b = 0.15`` m)::
+
+        M = [[17.5, 0.19], [0.19, 0.18]]
+        D = [[c_h + q U, 0], [-0.05 q U, c_a]]
+        K = [[k_h, q U^2], [0, k_a - 0.05 q U^2]]
+        N = [0, k_a2 alpha^2 + k_a3 alpha^3]
+
+    The structural numbers are of the order of the flutter rig's, but this is a stand-in for the
+    documentation, not the rig's model (that one, with unsteady aerodynamics, is
+    ``models/flutter_rig.py``).  The Hopf point is the flutter speed, ``U_f = 12.39`` m/s, searched
+    for in ``(5, 25)`` m/s; the system is named ``"typical_section"``.
+
+    Parameters
+    ----------
+    **overrides : float
+        New defaults for any of ``k_h`` (3529.4 N/m), ``c_h`` (14.6 N s/m), ``k_a`` (54.11 N m/rad),
+        ``c_a`` (0.56 N m s/rad), ``rho`` (1.204 kg/m^3), ``k_a2`` (750 N m/rad^2),
+        ``k_a3`` (5000 N m/rad^3) and ``U`` (15 m/s), e.g. ``k_a2=0.0`` for a cubic spring only.
+
+    Returns
+    -------
+    System
+        The exact symbolic model (parameters as above, Hopf parameter ``U``).
+
+    Raises
+    ------
+    OptionError
+        If an override names no parameter of the model.
+
+    Examples
+    --------
+    >>> from normalform.oracles import typical_section
+    >>> typical_section()
+    System('typical_section', states=['h', 'h_dot', 'alpha', 'alpha_dot'], parameters={'k_h': '3529.4', 'c_h': '14.6', 'k_a': '54.11', 'c_a': '0.56', 'rho': '1.204', 'k_a2': '750', 'k_a3': '5000', 'U': '15'})
+    >>> float(typical_section(k_a2=0.0).defaults["k_a2"])  # a cubic pitch spring only
+    0.0
+    >>> typical_section(k_b=1.0)
+    Traceback (most recent call last):
+    ...
+    normalform.errors.OptionError: typical_section has no parameter k_b; choose among k_h, c_h, k_a, c_a, rho, k_a2, k_a3, U.
+    """
+    unknown = sorted(set(overrides) - set(_TYPICAL_SECTION_DEFAULTS))
+    if unknown:
+        raise OptionError(f"typical_section has no parameter {', '.join(unknown)}; "
+                          f"choose among {', '.join(_TYPICAL_SECTION_DEFAULTS)}.")
+    q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord
+    return System.from_mechanical(
+        ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
+        D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
+        K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
+        N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
+        parameters={**_TYPICAL_SECTION_DEFAULTS, **overrides},
+        hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+
+
+def circular_oscillator(mu="-3/16") -> System:
+    """An oscillator whose limit cycles are exact circles (a closed-form oracle for CBC and continuation).
+
+    ``x'' + x = g(r^2) x'`` with ``g = mu + r^2 - r^4`` and ``r^2 = x^2 + x'^2``: every circle
+    ``r^2 = s`` with ``g(s) = 0`` is a cycle of frequency 1 rad/s, so the cycles are
+    ``r^2 = (1 +- sqrt(1 + 4 mu)) / 2``.  At the default ``mu = -3/16`` there is an unstable cycle of
+    amplitude 1/2 and a stable one of amplitude ``sqrt(3)/2 = 0.866``; the equilibrium has
+    ``lambda = mu/2 +- i sqrt(1 - mu^2/4)``.  Built with :meth:`System.from_mechanical` as
+    ``M = 1, D = 0, K = 1, N = -g x'`` (states ``x, x_dot``), named ``"circles"``.
+
+    Parameters
+    ----------
+    mu : number or str, default "-3/16"
+        Default of the parameter ``mu`` (a string is read exactly, ``"-3/16"`` stays rational).
+
+    Returns
+    -------
+    System
+        The symbolic model, parameter ``mu``.
+
+    Examples
+    --------
+    >>> from normalform.oracles import circular_oscillator
+    >>> osc = circular_oscillator()
+    >>> osc
+    System('circles', states=['x', 'x_dot'], parameters={'mu': '-3/16'})
+    """
+    g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
+    return System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
+                                  parameters={"mu": mu}, name="circles")
+
+
+def paper000_airfoil():
+    """The linear airfoil of paper 000, Section 5, at its critical point: ``A`` (88), ``b`` (95), ``Q`` (97).
+
+    ``A`` is the state matrix (88) of the two-dof airfoil at the double-zero point ``p_c``, in
+    the velocity-first state ``[h', alpha', h, alpha]`` of (89), as printed (8 digits, so Jordan
+    chains and the modal LQR need ``tol=1e-6, cluster_tol=1e-3``); its eigenvalues are a double,
+    non-semi-simple pair ``+-0.67318887j`` (91).  ``b`` is the input of a control moment on the pitch
+    (95) and ``Q`` the state weight of the LQR design (97).
+
+    Returns
+    -------
+    A : ndarray, shape (4, 4)
+        State matrix (88).
+    b : ndarray, shape (4,)
+        Input vector (95).
+    Q : ndarray, shape (4, 4)
+        State weight (97).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()
+    >>> A.shape, b.shape, Q.shape
+    ((4, 4), (4,), (4, 4))
+    >>> np.sort(np.linalg.eigvals(A).imag).round(6).tolist()  # the double pair +-0.67318887j (91)
+    [-0.673189, -0.673189, 0.673189, 0.673189]
+    """
+    A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
+                  [1, 0, 0, 0], [0, 1, 0, 0]])
+    b = np.array([-4 / 7, 16 / 7, 0, 0])
+    Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])
+    return A, b, Q
