@@ -164,11 +164,9 @@ class Simulation(FrozenResult):
     at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
     both of frequency 1 rad/s.
 
-    >>> import normalform as nf
     >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
-    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
-    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
-    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> from normalform.oracles import circular_oscillator
+    >>> osc = circular_oscillator()  # x'' + x = (mu + r^2 - r^4) x', cycles r^2 = (1 +- sqrt(1 + 4 mu))/2
     >>> rig = CBCRig(osc, "x", parameter="mu")
     >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
     >>> sim = rig.simulate([-0.1875], [0.5], rig.mode_state(-0.1875, 0.5)[:, None], 1.0, settings)
@@ -247,11 +245,9 @@ class CBCRig:
     at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
     both of frequency 1 rad/s.
 
-    >>> import normalform as nf
     >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
-    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
-    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
-    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> from normalform.oracles import circular_oscillator
+    >>> osc = circular_oscillator()  # x'' + x = (mu + r^2 - r^4) x', cycles r^2 = (1 +- sqrt(1 + 4 mu))/2
     >>> rig = CBCRig(osc, "x", parameter="mu")
     >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
     >>> rig
@@ -519,11 +515,9 @@ class XiMeasurement(FrozenResult):
     at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
     both of frequency 1 rad/s.
 
-    >>> import normalform as nf
     >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
-    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
-    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
-    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> from normalform.oracles import circular_oscillator
+    >>> osc = circular_oscillator()  # x'' + x = (mu + r^2 - r^4) x', cycles r^2 = (1 +- sqrt(1 + 4 mu))/2
     >>> rig = CBCRig(osc, "x", parameter="mu")
     >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
     >>> m = measure_xi(rig, [-0.1875] * 3, [0.3, 0.5, 0.7], settings)
@@ -583,11 +577,9 @@ def measure_xi(rig: CBCRig, values, A_hat, settings: CBCSettings, x0=None, *, se
     both of frequency 1 rad/s.
     ``Xi`` is positive below the unstable cycle's amplitude and negative above it:
 
-    >>> import normalform as nf
     >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
-    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
-    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
-    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> from normalform.oracles import circular_oscillator
+    >>> osc = circular_oscillator()  # x'' + x = (mu + r^2 - r^4) x', cycles r^2 = (1 +- sqrt(1 + 4 mu))/2
     >>> rig = CBCRig(osc, "x", parameter="mu")
     >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
     >>> m = measure_xi(rig, [-0.1875] * 3, [0.3, 0.5, 0.7], settings)
@@ -671,11 +663,9 @@ class NoninvasivePoint(FrozenResult):
     at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
     both of frequency 1 rad/s.
 
-    >>> import normalform as nf
     >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
-    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
-    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
-    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> from normalform.oracles import circular_oscillator
+    >>> osc = circular_oscillator()  # x'' + x = (mu + r^2 - r^4) x', cycles r^2 = (1 +- sqrt(1 + 4 mu))/2
     >>> rig = CBCRig(osc, "x", parameter="mu")
     >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
     >>> sweep, = cbc_sweep(rig, [-0.1875], [0.4, 0.6], settings, delta=1e-4)
@@ -730,11 +720,9 @@ class CBCSweep(FrozenResult):
     at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
     both of frequency 1 rad/s.
 
-    >>> import normalform as nf
     >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
-    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
-    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
-    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> from normalform.oracles import circular_oscillator
+    >>> osc = circular_oscillator()  # x'' + x = (mu + r^2 - r^4) x', cycles r^2 = (1 +- sqrt(1 + 4 mu))/2
     >>> rig = CBCRig(osc, "x", parameter="mu")
     >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
     >>> sweep, = cbc_sweep(rig, [-0.1875], [0.4, 0.6], settings, delta=1e-4)
@@ -825,11 +813,9 @@ def cbc_sweep(rig: CBCRig, values, A_hat_grid: Sequence[float], settings: CBCSet
     at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
     both of frequency 1 rad/s.
 
-    >>> import normalform as nf
     >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
-    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
-    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
-    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> from normalform.oracles import circular_oscillator
+    >>> osc = circular_oscillator()  # x'' + x = (mu + r^2 - r^4) x', cycles r^2 = (1 +- sqrt(1 + 4 mu))/2
     >>> rig = CBCRig(osc, "x", parameter="mu")
     >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
     >>> sweep, = cbc_sweep(rig, [-0.1875], [0.4, 0.6], settings, delta=1e-4)
@@ -949,11 +935,9 @@ class ControlOffResult(FrozenResult):
     Averaging gives ``(r^2)' = r^2 g(r^2)``: the unstable cycle repels at the rate
     ``r^2 g'(r^2) = 1/8``, towards the stable equilibrium inside it:
 
-    >>> import normalform as nf
     >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
-    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
-    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
-    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> from normalform.oracles import circular_oscillator
+    >>> osc = circular_oscillator()  # x'' + x = (mu + r^2 - r^4) x', cycles r^2 = (1 +- sqrt(1 + 4 mu))/2
     >>> rig = CBCRig(osc, "x", parameter="mu")
     >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
     >>> sweep, = cbc_sweep(rig, [-0.1875], [0.4, 0.6], settings, delta=1e-4)
@@ -1009,11 +993,9 @@ def switch_off(rig: CBCRig, point: NoninvasivePoint, settings: CBCSettings, *, t
     at ``mu = -3/16`` an unstable one of amplitude 1/2 (and a stable one of amplitude 0.866),
     both of frequency 1 rad/s.
 
-    >>> import normalform as nf
     >>> from normalform.cbc import CBCRig, CBCSettings, cbc_sweep, measure_xi, switch_off
-    >>> g = "(mu + (x**2 + x_dot**2) - (x**2 + x_dot**2)**2)"
-    >>> osc = nf.System.from_mechanical(["x"], [[1]], [[0]], [[1]], N=[f"-{g}*x_dot"],
-    ...                                 parameters={"mu": "-3/16"}, name="circles")
+    >>> from normalform.oracles import circular_oscillator
+    >>> osc = circular_oscillator()  # x'' + x = (mu + r^2 - r^4) x', cycles r^2 = (1 +- sqrt(1 + 4 mu))/2
     >>> rig = CBCRig(osc, "x", parameter="mu")
     >>> settings = CBCSettings(kd=2.0, dt=0.02, settle=10.0, window=6.2832, frequency_interval=2.0)
     >>> sweep, = cbc_sweep(rig, [-0.1875], [0.4, 0.6], settings, delta=1e-4)

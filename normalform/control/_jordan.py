@@ -151,11 +151,8 @@ class ModalBasis(FrozenResult):
 
     Examples
     --------
-    >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import jordan_chains
     >>> basis = jordan_chains(A, normalization="paper", tol=1e-6, cluster_tol=1e-3)
     >>> [(blk.size, round(blk.eigenvalue.imag, 8)) for blk in basis.blocks]
@@ -333,11 +330,8 @@ class ModalControllability(FrozenResult):
 
     Examples
     --------
-    >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import jordan_chains, modal_controllability
     >>> c = modal_controllability(jordan_chains(A, tol=1e-6, cluster_tol=1e-3), b)
     >>> c.controllable, c.uncontrollable_blocks()
@@ -553,10 +547,8 @@ def admissible_transform(basis: "ModalBasis", coefficients: Sequence[Sequence[co
     Examples
     --------
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import jordan_chains
     >>> from normalform.control._jordan import admissible_transform
     >>> basis = jordan_chains(A, tol=1e-6, cluster_tol=1e-3)
@@ -664,10 +656,8 @@ def jordan_chains(
     rank tolerance:
 
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import jordan_chains
     >>> basis = jordan_chains(A, normalization="paper", tol=1e-6, cluster_tol=1e-3)
     >>> [blk.size for blk in basis.blocks], np.round(basis.eigenvalues.imag, 8).tolist()
@@ -841,11 +831,8 @@ def modal_controllability(basis: ModalBasis, b: Any, tol: float | None = None) -
 
     Examples
     --------
-    >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import jordan_chains, modal_controllability
     >>> basis = jordan_chains(A, tol=1e-6, cluster_tol=1e-3)
     >>> modal_controllability(basis, b).all_controllable
@@ -900,10 +887,8 @@ def puiseux_coefficient(basis: ModalBasis, dA: Any, block: int = 0) -> complex:
     Examples
     --------
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import jordan_chains, puiseux_coefficient
     >>> basis = jordan_chains(A, tol=1e-6, cluster_tol=1e-3)
     >>> p = 1.32567735

@@ -135,10 +135,8 @@ def riccati_residual(A: np.ndarray, b: np.ndarray, Q: np.ndarray, R: np.ndarray,
     Examples
     --------
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import modal_lqr
     >>> from normalform.control._lqr import riccati_residual
     >>> K = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3).K
@@ -202,10 +200,8 @@ class ModalLQR(FrozenResult):
     Examples
     --------
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import modal_lqr
     >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) has 8 digits
     >>> lqr.single_input, lqr.care_difference < 1e-10
@@ -355,10 +351,8 @@ def modal_lqr(
     The design of paper 000, Section 5 (closed-loop eigenvalues (102)):
 
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import modal_lqr
     >>> lqr = modal_lqr(A, b, Q, 1.0, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
     >>> np.round(lqr.G0, 6).tolist()

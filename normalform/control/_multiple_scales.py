@@ -82,10 +82,8 @@ class FirstOrderCorrection(FrozenResult):
     Examples
     --------
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
     >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
     >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
@@ -216,10 +214,8 @@ def first_order_correction(
     G1 of paper 000, Section 5 (the printed (115) is eps times it, eps = 0.1):
 
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
     >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
     >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
@@ -341,10 +337,8 @@ class MultipleScalesSolution(FrozenResult):
     Examples
     --------
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
     >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
     >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
@@ -456,10 +450,8 @@ def multiple_scales_solution(correction: FirstOrderCorrection, x_initial: Any, e
     Examples
     --------
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
     >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
     >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3

@@ -114,10 +114,8 @@ def paper_feedforward_law(correction: FirstOrderCorrection, solution: MultipleSc
     Examples
     --------
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
     >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
     >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
@@ -162,10 +160,8 @@ class ClosedLoopSimulation(FrozenResult):
     Examples
     --------
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import modal_lqr, simulate_closed_loop, state_feedback
     >>> G0 = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3).G0
     >>> sim = simulate_closed_loop(A, b, state_feedback(G0), [1, 0, 0, 0], (0, 20))
@@ -264,10 +260,8 @@ def simulate_closed_loop(
     keeps the off-diagonal entries of mu):
 
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
     >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
     >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
@@ -314,10 +308,8 @@ class Comparison(FrozenResult):
     Examples
     --------
     >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
     >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
     >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3
@@ -356,11 +348,8 @@ def compare_with_prediction(simulation: ClosedLoopSimulation, prediction: Multip
 
     Examples
     --------
-    >>> import numpy as np
-    >>> A = np.array([[0, 0, -0.28571429, -0.19632103], [0, 0, 0.14285714, -0.62065221],
-    ...               [1, 0, 0, 0], [0, 1, 0, 0]])  # paper 000, (88): the airfoil at p_c
-    >>> b = np.array([-4 / 7, 16 / 7, 0, 0])  # (95): a control moment on the pitch
-    >>> Q = np.array([[0.25, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0.25], [0, 0, 0.25, 0.5]])  # (97)
+    >>> from normalform.oracles import paper000_airfoil
+    >>> A, b, Q = paper000_airfoil()  # paper 000: the airfoil at p_c (88), pitch moment (95), weights (97)
     >>> from normalform.control import first_order_correction, modal_lqr, multiple_scales_solution
     >>> lqr = modal_lqr(A, b, Q, tol=1e-6, cluster_tol=1e-3)  # (88) carries 8 digits
     >>> corr = first_order_correction(lqr, {0: -1, 1: -3})  # (104): mu_11 = -1, mu_22 = -3

@@ -170,16 +170,8 @@ def default_free_parameters(model, outputs: Sequence[str] = ("h", "alpha"),
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.identify._freedecay import default_free_parameters
     >>> default_free_parameters(rig)
     ('k_h', 'c_h', 'k_a', 'c_a')
@@ -244,16 +236,8 @@ def free_parametrisation(model, free: Sequence[str] | None = None, *, outputs: S
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.identify import free_parametrisation
     >>> par = free_parametrisation(rig)
     >>> par.free, par.initial_state
@@ -435,16 +419,8 @@ class LinearGreyBox:
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.identify import free_parametrisation
     >>> from normalform.identify._freedecay import LinearGreyBox
     >>> gb = LinearGreyBox(rig, free_parametrisation(rig, ["k_a", "c_a"]))
@@ -831,16 +807,8 @@ class LinearHopfEstimate(FrozenResult):
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.identify import fit_free_decay, simulate_free_decay
     >>> rec = simulate_free_decay(rig, {}, {"h": 0.01, "alpha": 0.02}, N=2000, Ts=2e-3,
     ...                           noise=(1e-5, 1e-4), rng=0, method="expm")
@@ -934,16 +902,8 @@ class FreeDecayFit(FrozenResult):
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.identify import fit_free_decay, simulate_free_decay
     >>> rec = simulate_free_decay(rig, {"k_a": 50.0}, {"h": 0.01, "alpha": 0.02}, N=2000, Ts=2e-3,
     ...                           noise=(1e-5, 1e-4), rng=0, method="expm")
@@ -1279,16 +1239,8 @@ def fit_free_decay(model, record: FreeDecayRecord, parametrisation: GreyBoxParam
     Recover a changed pitch spring from a synthetic noisy free decay (the rig's record,
     :func:`normalform.datasets.flutter_rig_free_decay`, is fitted the same way):
 
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.identify import fit_free_decay, simulate_free_decay
     >>> rec = simulate_free_decay(rig, {"k_a": 50.0}, {"h": 0.01, "alpha": 0.02}, N=2000, Ts=2e-3,
     ...                           noise=(1e-5, 1e-4), rng=0, method="expm")
@@ -1436,16 +1388,8 @@ def simulate_free_decay(model, values: Mapping[str, float], initial_state: Mappi
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.identify import simulate_free_decay
     >>> rec = simulate_free_decay(rig, {}, {"h": 0.01}, N=500, Ts=2e-3)
     >>> rec

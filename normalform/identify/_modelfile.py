@@ -177,15 +177,8 @@ def write_identified_model(path: str | Path, system, *, parameters: Sequence[str
     Examples
     --------
     >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> import tempfile, pathlib
     >>> from normalform.identify import read_identification, write_identified_model
     >>> path = pathlib.Path(tempfile.mkdtemp()) / "section.toml"
@@ -261,16 +254,8 @@ class Identification(FrozenResult):
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> import tempfile, pathlib
     >>> from normalform.identify import read_identification, write_identified_model
     >>> path = pathlib.Path(tempfile.mkdtemp()) / "section.toml"
@@ -344,16 +329,8 @@ def read_identification(path: str | Path) -> Identification:
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> import tempfile, pathlib
     >>> from normalform.identify import read_identification, write_identified_model
     >>> path = pathlib.Path(tempfile.mkdtemp()) / "section.toml"

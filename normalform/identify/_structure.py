@@ -139,16 +139,8 @@ def parse_term(model, name: str) -> Term:
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.identify._structure import parse_term
     >>> parse_term(rig, "c_a3")
     Term(name='c_a3', coordinate='alpha', variable='alpha_dot', power=3, kind='damping')
@@ -193,16 +185,8 @@ def nonlinear_parameters(model) -> tuple[str, ...]:
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.identify._structure import nonlinear_parameters
     >>> nonlinear_parameters(rig)
     ('k_a2', 'k_a3')
@@ -249,16 +233,8 @@ def augment_model(model, structure: Sequence[str], *, zero_others: bool = True):
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.identify._structure import augment_model  # internal: fit_lco_branch calls it
     >>> sys5, added, zeroed = augment_model(rig, ["k_a3", "k_a5"])
     >>> added, zeroed, float(sys5.defaults["k_a5"]), float(sys5.defaults["k_a2"])

@@ -86,16 +86,8 @@ def linear_part_parameters(system, names: Sequence[str], hopf=None, values: Mapp
 
     Examples
     --------
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.sweep._compute import linear_part_parameters
     >>> linear_part_parameters(rig, ["k_a", "k_a3", "rho"])
     ('k_a', 'rho')
@@ -168,15 +160,8 @@ class KernelQuantities:
     Examples
     --------
     >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> import numpy as np
     >>> from normalform.sweep._compute import CRITICALITY, KernelQuantities
     >>> from normalform.sweep._spec import parse_quantities
@@ -309,15 +294,8 @@ def fold_speed(system, hopf: HopfPoint, *, window: float, lo: float, settings) -
     Examples
     --------
     >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.sweep._compute import fold_speed
     >>> round(fold_speed(rig, nf.hopf_point(rig), window=0.25, lo=5.0, settings=None), 3)
     10.379

@@ -353,16 +353,8 @@ def sweep(
     --------
     A grid over the nonlinear stiffness runs from one compiled kernel, in this process:
 
-    >>> import normalform as nf
-    >>> q = "2*pi*rho*0.15"  # quasi-steady lift slope x semi-chord: a two-dof stand-in for the rig
-    >>> rig = nf.System.from_mechanical(
-    ...     ["h", "alpha"], M=[[17.5, 0.19], [0.19, 0.18]],
-    ...     D=[[f"c_h + {q}*U", 0], [f"-0.05*{q}*U", "c_a"]],
-    ...     K=[["k_h", f"{q}*U**2"], [0, f"k_a - 0.05*{q}*U**2"]],
-    ...     N=[0, "k_a2*alpha**2 + k_a3*alpha**3"], ordering="interleaved",
-    ...     parameters={"k_h": 3529.4, "c_h": 14.6, "k_a": 54.11, "c_a": 0.56, "rho": 1.204,
-    ...                 "k_a2": 750.0, "k_a3": 5000.0, "U": 15.0},
-    ...     hopf={"parameter": "U", "bracket": (5.0, 25.0)}, name="typical_section")
+    >>> from normalform.oracles import typical_section
+    >>> rig = typical_section()  # a two-dof typical section, quasi-steady aero: a stand-in for the rig
     >>> from normalform.sweep import sweep
     >>> df = sweep(rig, ["k_a2=0:1500:4", "k_a3=0:6000:3"], quantities="l1,criticality")
     >>> df.shape
