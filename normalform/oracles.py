@@ -1,4 +1,4 @@
-"""Generators of test systems with known structure (used by the tests and benchmarks)."""
+"""Small models with known structure, for the tests, the benchmarks and the docstring Examples."""
 
 from __future__ import annotations
 
@@ -22,6 +22,36 @@ def random_hopf_system(n: int, seed: int, cubic: bool = True, terms_per_equation
     triangular with negative diagonal (a stable part), ``T`` a random integer matrix, rational
     ``omega``, and random rational quadratic (and cubic) terms.  The equilibrium is the origin,
     the Hopf point is ``mu = 0`` with ``d Re lambda / d mu = 1``.
+
+    Parameters
+    ----------
+    n : int
+        Number of states (at least 2).
+    seed : int
+        Seed of the generator: the same seed gives the same system.
+    cubic : bool, default True
+        Add random cubic terms (otherwise quadratic only).
+    terms_per_equation : int, default 3
+        Nonlinear terms drawn per equation.
+
+    Returns
+    -------
+    System
+        Exact (rational) system in ``x0..x{n-1}`` with the parameter ``mu`` (default 0).
+
+    Raises
+    ------
+    OptionError
+        ``n < 2``.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> from normalform.oracles import random_hopf_system
+    >>> s = random_hopf_system(3, seed=1)
+    >>> hp = nf.hopf_point(s, "mu", (-0.5, 0.5))
+    >>> abs(hp.value) < 1e-12, round(hp.omega, 12)  # mu = 0, omega = 3/4 by construction
+    (True, 0.75)
     """
     if n < 2:
         raise OptionError(f"n must be >= 2 (a Hopf point needs two states), got {n}.")
@@ -59,7 +89,36 @@ def brusselator_1d(N: int, a=2, du=1, dv=sp.Rational(1, 2), length=10):
 
     Neumann boundaries by ghost-node reflection; states ``[u_0..u_{N-1}, v_0..v_{N-1}]``.
     With ``du >= dv`` the non-uniform modes have trace < 0 and det > 0 at ``B_c``, so the
-    uniform mode (frequency ``a``) is the only critical one.  Returns ``(system, x0, omega)``.
+    uniform mode (frequency ``a``) is the only critical one.
+
+    Parameters
+    ----------
+    N : int
+        Number of nodes (``2 N`` states).
+    a : number, default 2
+        The feed ``A`` (exact numbers stay exact); the Hopf point is ``B = 1 + a^2``.
+    du, dv : number, default 1 and 1/2
+        Diffusion coefficients of ``u`` and ``v``.
+    length : number, default 10
+        Length of the domain; ``h = length / (N - 1)``.
+
+    Returns
+    -------
+    system : System
+        The model (parameters ``A, B, Du, Dv, h``; ``B`` at its Hopf value).
+    x0 : numpy.ndarray
+        The uniform equilibrium ``(a, B / a)`` on every node.
+    omega : float
+        The Hopf frequency ``a``.
+
+    Examples
+    --------
+    >>> import normalform as nf
+    >>> from normalform.oracles import brusselator_1d
+    >>> system, x0, omega = brusselator_1d(4)
+    >>> hp = nf.hopf_point(system, "B", (4.5, 5.5), guess=x0)
+    >>> round(hp.value, 10), round(hp.omega, 10), omega  # B = 1 + a^2, omega = a
+    (5.0, 2.0, 2.0)
     """
     A, B, Du, Dv, h = sp.symbols("A B Du Dv h", real=True)
     u = sp.symbols(f"u0:{N}", real=True)
@@ -94,12 +153,44 @@ def brusselator_1d_numeric(N: int, a: float = 2.0, b: float | None = None, du: f
     ``kappa_1 = (4 / h^2) sin^2(pi / (2 (N + 1)))``, so the Hopf point is
     ``B = 1 + A^2 + (Du + Dv) kappa_1`` with ``omega^2 = B A^2 - (A^2 + Dv kappa_1)^2``.
     The equilibrium is ``(A, B / A)`` on every node in both cases.
+
+    Parameters
+    ----------
+    N : int
+        Number of nodes (``2 N`` states).
+    a : float, default 2.0
+        The feed ``A``.
+    b : float, optional
+        The parameter ``B`` (default ``1 + a^2``, the Neumann Hopf point).
+    du, dv : float, default 1.0 and 0.5
+        Diffusion coefficients.
+    length : float, default 10.0
+        Length of the domain.
+    boundary : {"neumann", "dirichlet"}
+        Boundary conditions (see above).
+
+    Returns
+    -------
+    NumericModel
+        The model, with a sparse Jacobian filled in place on a fixed pattern.
+
+    Raises
+    ------
+    OptionError
+        An unknown ``boundary``.
+
+    Examples
+    --------
+    >>> from normalform.oracles import brusselator_1d_numeric
+    >>> m = brusselator_1d_numeric(50)
+    >>> m.n, m.name
+    (100, 'brusselator1d_neumann_50')
     """
     import scipy.sparse as sps
 
 
     if boundary not in ("neumann", "dirichlet"):
-        raise ValueError(f"boundary must be 'neumann' or 'dirichlet', got {boundary!r}")
+        raise OptionError(f"boundary must be 'neumann' or 'dirichlet', got {boundary!r}")
     h = length / (N - 1) if boundary == "neumann" else length / (N + 1)
     main = np.full(N, -2.0)
     upper = np.ones(N - 1)

@@ -44,7 +44,7 @@ EXCEPTION_CODES = SUMMARY
 METHOD_CODES = SUMMARY + PARAMETERS
 PROPERTY_CODES = SUMMARY
 # plain modules whose __all__ is public today (they become subpackages in the new layout)
-EXTRA_MODULES = ()
+EXTRA_MODULES = ("normalform.oracles",)
 
 
 class _Validator(numpydoc_validate.Validator):

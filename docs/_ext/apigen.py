@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT_PACKAGE = "normalform"
 # public modules of the published layout that may be plain files rather than packages
 PLAIN_MODULES = ("model", "equilibria", "manifold", "forms", "continuation", "cbc", "identify", "control",
-                 "sweep", "datasets", "reporting", "cli", "errors")
+                 "sweep", "datasets", "reporting", "cli", "errors", "oracles")
 
 
 def public_namespaces(root: str = ROOT_PACKAGE) -> list[str]:
