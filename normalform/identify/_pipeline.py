@@ -248,11 +248,12 @@ class IdentificationRun(FrozenResult):
         structure = self.structure
         nl["structure"] = list(structure)
         nl["parameters"] = {n: nl["parameters"][n] for n in structure}
+        unfixed = self.not_identified
         for i, n in enumerate(structure):
             nl["parameters"][n]["stderr_fit"] = nl["parameters"][n]["stderr"]
             nl["parameters"][n]["stderr"] = _f(sd[i])
-            nl["parameters"][n]["identified"] = n not in self.not_identified
-        nl["not_identified"] = list(self.not_identified)
+            nl["parameters"][n]["identified"] = n not in unfixed
+        nl["not_identified"] = list(unfixed)
         nl["covariance"] = self.nonlinear_covariance.tolist()
         nl["forward"] = self.fit_forward
         if len(structure) < len(self.fit.names):
@@ -315,8 +316,9 @@ class IdentificationRun(FrozenResult):
             pr = v.get("profile")
             ptxt = f"[{_fmt(pr[0], '.5g')}, {_fmt(pr[1], '.5g')}]" if pr else ""
             L.append(f"| {n} | {v['value']:.6g} | {s:.3g} | [{v['value'] - 2 * s:.5g}, {v['value'] + 2 * s:.5g}] | {ptxt} |")
-        if self.not_identified:
-            L += ["", f"**Not identified by these data:** {', '.join(self.not_identified)} (standard error larger "
+        unfixed = d["nonlinear"]["not_identified"]
+        if unfixed:
+            L += ["", f"**Not identified by these data:** {', '.join(unfixed)} (standard error larger "
                   "than the value, so the one-sigma interval contains zero); the bands below that depend on "
                   "them mean little."]
         f = d["prediction"]["fold"]
